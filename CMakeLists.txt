@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.20)
+# C is enabled besides CXX because Debian 12's CapnProtoConfig.cmake probes libatomic with a C test.
+project(grainfork VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GRAINFORK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GRAINFORK_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(GRAINFORK_TESTS "Build the unit tests" ON)
+
+# Determinism: no FMA contraction, no fast-math, no -march=native. The same binary flags are
+# recorded in every snapshot's provenance.
+set(GRAINFORK_DETERMINISM_FLAGS -ffp-contract=off -fno-fast-math)
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
+add_compile_options(${GRAINFORK_DETERMINISM_FLAGS} -Wall -Wextra)
+if(GRAINFORK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CapnProto REQUIRED)
+find_package(zstd REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(LibArchive REQUIRED)
+find_package(Threads REQUIRED)
+
+# Provenance: version, git commit and flags are baked into the binary.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE GRAINFORK_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT GRAINFORK_GIT_COMMIT)
+  set(GRAINFORK_GIT_COMMIT "unknown")
+endif()
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
+set(GRAINFORK_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+string(REPLACE ";" " " _detflags "${GRAINFORK_DETERMINISM_FLAGS}")
+set(GRAINFORK_FLAGS "${CMAKE_CXX_FLAGS_${_bt}} ${_detflags}")
+configure_file(engine/BuildInfo.hpp.in ${CMAKE_BINARY_DIR}/generated/grainfork/BuildInfo.hpp @ONLY)
+
+include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+
+add_subdirectory(engine)
+add_subdirectory(io)
+add_subdirectory(snapshot)
+add_subdirectory(analysis)
+add_subdirectory(branches)
+add_subdirectory(cli)
+add_subdirectory(bench)
+
+if(GRAINFORK_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

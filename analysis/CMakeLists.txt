@@ -1,0 +1,1 @@
+# targets of analysis/ are added as the layer lands

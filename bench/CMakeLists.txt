@@ -1,0 +1,1 @@
+# targets of bench/ are added as the layer lands

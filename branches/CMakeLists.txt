@@ -1,0 +1,1 @@
+# targets of branches/ are added as the layer lands

@@ -1,0 +1,1 @@
+# targets of cli/ are added as the layer lands

@@ -1,0 +1,75 @@
+#pragma once
+#include <cmath>
+
+namespace grainfork {
+
+/// Triclinic periodic cell in 2D with its origin at (0, 0): edge vectors a = (lx, 0) and
+/// b = (xy, ly). Lengths in mean grain diameters d̄. Every displacement between grains goes
+/// through minimum_image(); every position through wrap().
+///
+/// Fractional coordinates s satisfy x = lx*s_x + xy*s_y, y = ly*s_y, with s in [0, 1)^2 for a
+/// wrapped position.
+struct Box {
+    double lx = 1.0;
+    double ly = 1.0;
+    double xy = 0.0;
+
+    double area() const { return lx * ly; }
+
+    /// Distance between the two lines s_x = const one cell apart (the cell's width across x).
+    double width_x() const { return lx * ly / std::sqrt(xy * xy + ly * ly); }
+    /// Distance between the lines s_y = const one cell apart.
+    double width_y() const { return ly; }
+
+    /// Reduces a displacement (dx, dy) to its minimum image. Exact for any displacement whose
+    /// shortest image has |dx| < lx/2 and |dy| < ly/2, which holds for contact distances in any
+    /// cell wider than twice the interaction range and |xy| <= lx/2 (kept so by flip()).
+    void minimum_image(double& dx, double& dy) const {
+        const double ny = std::round(dy / ly);
+        dy -= ny * ly;
+        dx -= ny * xy;
+        dx -= std::round(dx / lx) * lx;
+    }
+
+    /// Brings a position into the primary cell, s in [0, 1)^2.
+    void wrap(double& x, double& y) const {
+        if (y < 0.0 || y >= ly) {
+            const double n = std::floor(y / ly);
+            y -= n * ly;
+            x -= n * xy;
+            if (y >= ly) {  // y slightly negative rounds up to exactly ly
+                y -= ly;
+                x -= xy;
+            }
+            if (y < 0.0) y = 0.0;
+        }
+        const double sx = (x - xy * (y / ly)) / lx;
+        if (sx < 0.0 || sx >= 1.0) {
+            x -= std::floor(sx) * lx;
+            if ((x - xy * (y / ly)) / lx >= 1.0) x -= lx;
+        }
+    }
+
+    /// Moves a point affinely from this cell to `to` (x' = H' H^-1 x), written as an increment
+    /// so that a pure tilt change leaves y untouched and changes x by exactly (Δxy)*s_y.
+    void remap(const Box& to, double& x, double& y) const {
+        const double sy = y / ly;
+        const double xr = x - xy * sy;  // x measured from the cell's sheared left edge
+        x += (to.xy - xy) * sy;
+        if (to.lx != lx) x += (to.lx / lx - 1.0) * xr;
+        if (to.ly != ly) y += (to.ly / ly - 1.0) * y;
+    }
+
+    /// True if |xy| > lx/2: the cell should be flipped to the equivalent, less tilted one.
+    bool needs_flip() const { return std::abs(xy) > 0.5 * lx; }
+    /// The same lattice with the tilt reduced by one lx (no physical change).
+    Box flipped() const {
+        Box b = *this;
+        b.xy += (xy > 0.0) ? -lx : lx;
+        return b;
+    }
+
+    bool operator==(const Box&) const = default;
+};
+
+}  // namespace grainfork

@@ -1,0 +1,79 @@
+#pragma once
+#include <string>
+
+#include "engine/Box.hpp"
+
+namespace grainfork {
+
+/// Which measured stress a stress-controlled axis responds to (compressive positive).
+enum class StressComponent { XX, YY, Pressure };
+
+/// How one box degree of freedom (L_x, L_y or the tilt xy) evolves, applied once at the end of
+/// every step (MODEL.md §4–5). Times in τ, stresses in E·d̄ (2D: force per length).
+struct AxisDrive {
+    enum class Mode { Fixed, Rate, Stress, Oscillate };
+    Mode mode = Mode::Fixed;
+    /// Rate: for L, the true strain rate (L ← L·(1 + rate·Δt)); for xy, the shear rate γ̇
+    /// (xy ← xy + γ̇·L_y·Δt, so the accumulated strain grows by γ̇·Δt per step).
+    double rate = 0.0;
+    /// Stress: first-order (Berendsen-like) feedback L ← L·(1 − (Δt/t_p)(σ_target − σ)/B_ref).
+    double target = 0.0;
+    StressComponent component = StressComponent::Pressure;
+    double t_p = 0.0;
+    double b_ref = 0.0;
+    /// Oscillate: L = ref·(1 + amplitude·sin(2π(t − t0)/period)), or for xy
+    /// xy = ref + amplitude·L_y·sin(2π(t − t0)/period), t the time at the end of the step.
+    double amplitude = 0.0;
+    double period = 0.0;
+    double t0 = 0.0;
+    double ref = 0.0;
+
+    static AxisDrive fixed() { return {}; }
+    static AxisDrive with_rate(double r) { AxisDrive d; d.mode = Mode::Rate; d.rate = r; return d; }
+    static AxisDrive stress(double target, StressComponent c, double t_p, double b_ref) {
+        AxisDrive d;
+        d.mode = Mode::Stress;
+        d.target = target;
+        d.component = c;
+        d.t_p = t_p;
+        d.b_ref = b_ref;
+        return d;
+    }
+    static AxisDrive oscillate(double ref, double amplitude, double period, double t0) {
+        AxisDrive d;
+        d.mode = Mode::Oscillate;
+        d.ref = ref;
+        d.amplitude = amplitude;
+        d.period = period;
+        d.t0 = t0;
+        return d;
+    }
+    bool operator==(const AxisDrive&) const = default;
+};
+
+/// The imposed deformation of the cell: L_x, L_y and the tilt xy, each driven independently
+/// (two Stress drives on the same component give coupled isotropic control).
+struct Deformation {
+    AxisDrive x, y, xy;
+    bool any_stress() const {
+        return x.mode == AxisDrive::Mode::Stress || y.mode == AxisDrive::Mode::Stress;
+    }
+    bool is_fixed() const {
+        return x.mode == AxisDrive::Mode::Fixed && y.mode == AxisDrive::Mode::Fixed &&
+               xy.mode == AxisDrive::Mode::Fixed;
+    }
+    bool operator==(const Deformation&) const = default;
+};
+
+/// Stress components seen by the controllers (compressive positive).
+struct StressSample {
+    double xx = 0.0, yy = 0.0;
+    double pressure() const { return 0.5 * (xx + yy); }
+};
+
+/// The box after one step of deformation from `box` at time `t_end` (end of the step).
+Box deform(const Box& box, const Deformation& d, const StressSample& sigma, double dt, double t_end);
+
+void validate(const Deformation& d);
+
+}  // namespace grainfork

@@ -1,0 +1,1 @@
+# targets of io/ are added as the layer lands

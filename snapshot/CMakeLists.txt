@@ -1,0 +1,1 @@
+# targets of snapshot/ are added as the layer lands

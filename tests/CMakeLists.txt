@@ -1,0 +1,16 @@
+# grainfork_add_test(NAME <target> SOURCES <files...> LIBS <libs...> [LABELS <labels...>])
+# One GoogleTest executable per layer area; every TEST() becomes its own ctest test.
+function(grainfork_add_test)
+  cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
+  target_compile_definitions(${T_NAME} PRIVATE
+    GRAINFORK_SOURCE_DIR="${CMAKE_SOURCE_DIR}" GRAINFORK_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+endfunction()
+
+add_subdirectory(engine)
+add_subdirectory(io)
+add_subdirectory(snapshot)
+add_subdirectory(analysis)
+add_subdirectory(branches)

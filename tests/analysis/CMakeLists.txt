@@ -1,0 +1,1 @@
+# tests of analysis/ (grainfork_add_test)

@@ -1,0 +1,1 @@
+# tests of branches/ (grainfork_add_test)

@@ -1,0 +1,1 @@
+# tests of io/ (grainfork_add_test)

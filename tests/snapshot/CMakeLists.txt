@@ -1,0 +1,1 @@
+# tests of snapshot/ (grainfork_add_test)
