@@ -33,8 +33,15 @@ class Simulation {
 public:
     explicit Simulation(State state, SimulationOptions options = {});
 
-    /// The full state, contact history included (synchronised from the pair list on demand).
+    /// The full state, contact history included (synchronised from the pair list on demand,
+    /// O(contacts): use the cheap accessors below inside loops).
     const State& state();
+    std::uint64_t step_count() const { return state_.step; }
+    double time() const { return state_.time; }
+    double strain() const { return state_.strain; }
+    const Box& box() const { return state_.box; }
+    const Particles& particles() const { return state_.particles; }
+    const Dynamics& dynamics() const { return state_.dynamics; }
     /// Advances one step.
     StepStatus step();
     /// Advances up to n steps, stopping at the first failed one.
@@ -53,6 +60,7 @@ public:
     void zero_velocities();
     /// Records protocol progress in the state.
     ProtocolState& protocol() { return state_.protocol; }
+    const ProtocolState& protocol() const { return state_.protocol; }
 
     std::uint64_t neighbor_builds() const { return list_.builds(); }
     std::size_t size() const { return state_.particles.size(); }

@@ -1,1 +1,3 @@
-# targets of io/ are added as the layer lands
+# File formats that are not snapshots: LAMMPS data, extended XYZ, thermo CSV, atomic text writes.
+add_library(grainfork_io LammpsData.cpp TextFile.cpp ThermoCsv.cpp Sha256.cpp)
+target_link_libraries(grainfork_io PUBLIC grainfork_engine OpenSSL::Crypto)

@@ -1,0 +1,90 @@
+// grainfork prepare | shear | run: the shear-run pipeline (MODEL.md §7.1–7.5).
+#include <memory>
+
+#include "cli/Command.hpp"
+#include "cli/MaterialFlags.hpp"
+#include "cli/Signals.hpp"
+#include "run/Pipeline.hpp"
+
+namespace grainfork::cli {
+
+namespace {
+
+struct Common {
+    int threads = 0;
+    bool quiet = false;
+    double skin = 0.3;
+    void add_to(CLI::App* cmd) {
+        add_threads_flag(cmd, threads);
+        cmd->add_flag("--quiet", quiet, "no progress display on stderr");
+        cmd->add_option("--skin", skin, "neighbor-list skin [d̄] (performance only; default 0.3)");
+    }
+    RunOptions options() const {
+        apply_threads(threads);
+        RunOptions o;
+        o.quiet = quiet;
+        o.skin = skin;
+        o.stop = install_stop_handlers();
+        return o;
+    }
+};
+
+int code(RunStatus s) { return static_cast<int>(s); }
+
+}  // namespace
+
+void register_run(CLI::App& app) {
+    {
+        struct Opt {
+            std::string config, out;
+            Common common;
+        };
+        auto o = std::make_shared<Opt>();
+        CLI::App* cmd = app.add_subcommand(
+            "prepare", "generate the gas from the seed and prepare a dense packing at pressure P "
+                       "(compaction, relaxation, isotropic stress control)");
+        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")->required()->check(CLI::ExistingFile);
+        cmd->add_option("--out", o->out, "run directory to create")->required();
+        o->common.add_to(cmd);
+        cmd->callback([o] {
+            const RunConfig c = RunConfig::from_file(o->config);
+            set_exit(code(prepare_run(c, o->out, o->common.options())));
+        });
+    }
+    {
+        struct Opt {
+            std::string dir;
+            bool resume = false;
+            Common common;
+        };
+        auto o = std::make_shared<Opt>();
+        CLI::App* cmd = app.add_subcommand(
+            "shear", "simple shear at constant σ_yy from the prepared state of a run directory, "
+                     "writing snapshots at the snapshot strains");
+        cmd->add_option("DIR", o->dir, "run directory (made by prepare)")->required()->check(CLI::ExistingDirectory);
+        cmd->add_flag("--resume", o->resume,
+                      "continue from the latest checkpoint or snapshot (after a kill or preemption)");
+        o->common.add_to(cmd);
+        cmd->callback([o] { set_exit(code(shear_run(o->dir, o->resume, o->common.options()))); });
+    }
+    {
+        struct Opt {
+            std::string config, out;
+            Common common;
+        };
+        auto o = std::make_shared<Opt>();
+        CLI::App* cmd = app.add_subcommand("run", "the whole pipeline: prepare, then shear");
+        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")->required()->check(CLI::ExistingFile);
+        cmd->add_option("--out", o->out, "run directory to create")->required();
+        o->common.add_to(cmd);
+        cmd->callback([o] {
+            const RunConfig c = RunConfig::from_file(o->config);
+            const RunOptions opts = o->common.options();
+            RunStatus s = prepare_run(c, o->out, opts);
+            if (s == RunStatus::Ok) s = shear_run(o->out, false, opts);
+            set_exit(code(s));
+        });
+    }
+}
+
+}  // namespace grainfork::cli

@@ -1,0 +1,40 @@
+#include <cstdio>
+#include <exception>
+
+#include "cli/Command.hpp"
+#include "engine/Error.hpp"
+#include "grainfork/BuildInfo.hpp"
+
+namespace grainfork::cli {
+namespace {
+int g_exit = kOk;
+}
+void set_exit(int code) { g_exit = code; }
+}  // namespace grainfork::cli
+
+int main(int argc, char** argv) {
+    using namespace grainfork;
+    CLI::App app{"grainfork: sheared dry frictional granular media in 2D, exactly reproducible"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", std::string(build::kVersion) + " (" + build::kGitCommit + ")");
+    // The command table: one line per subcommand.
+    cli::register_md(app);
+    cli::register_run(app);
+    cli::register_info(app);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = app.exit(e);
+        return rc == 0 ? 0 : cli::kUserError;
+    } catch (const BlowUp& e) {
+        std::fprintf(stderr, "grainfork: %s\n", e.what());
+        return cli::kBlowUp;
+    } catch (const Error& e) {
+        std::fprintf(stderr, "grainfork: error: %s\n", e.what());
+        return cli::kUserError;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "grainfork: internal error: %s\n", e.what());
+        return cli::kFailure;
+    }
+    return cli::g_exit;
+}

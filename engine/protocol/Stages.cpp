@@ -1,0 +1,119 @@
+#include "engine/protocol/Stages.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "engine/Error.hpp"
+
+namespace grainfork {
+
+namespace {
+Dynamics with(const Simulation& sim, const ContactLawSpec& law, Kinematics k, double dt,
+              const Deformation& d) {
+    Dynamics dyn = sim.dynamics();
+    dyn.law = law;
+    dyn.kinematics = k;
+    dyn.dt = dt;
+    dyn.deformation = d;
+    return dyn;
+}
+std::uint64_t elapsed_steps(const Simulation& sim) {
+    return sim.step_count() - sim.protocol().stage_start_step;
+}
+}  // namespace
+
+double packing_fraction(const Particles& p, const Box& box) {
+    double a = 0.0;
+    for (double r : p.radius) a += std::numbers::pi * r * r;
+    return a / box.area();
+}
+
+void CompactionStage::begin(Simulation& sim) const {
+    Deformation d;
+    d.x = AxisDrive::with_rate(-rate);
+    d.y = AxisDrive::with_rate(-rate);
+    sim.set_dynamics(with(sim, law, kinematics, dt, d));
+    // aux: total grain area, so done() is O(1)
+    sim.protocol().aux = packing_fraction(sim.particles(), Box{1.0, 1.0, 0.0});
+}
+
+bool CompactionStage::done(Simulation& sim) const {
+    return sim.protocol().aux / sim.box().area() >= phi_target;
+}
+
+double CompactionStage::progress(const Simulation& sim) const {
+    const auto& ps = sim.protocol();
+    const double phi = ps.aux / sim.box().area();
+    return std::min(1.0, std::log(phi) / std::log(phi_target));  // crude: phi grows from < 1
+}
+
+void RelaxationStage::begin(Simulation& sim) const {
+    sim.set_dynamics(with(sim, law, kinematics, dt, Deformation{}));
+    sim.protocol().aux = std::ceil(duration / dt);
+}
+
+bool RelaxationStage::done(Simulation& sim) const {
+    return static_cast<double>(elapsed_steps(sim)) >= sim.protocol().aux;
+}
+
+double RelaxationStage::progress(const Simulation& sim) const {
+    const double n = sim.protocol().aux;
+    return n > 0 ? static_cast<double>(elapsed_steps(sim)) / n : 1.0;
+}
+
+void PressureStage::begin(Simulation& sim) const {
+    Deformation d;
+    d.x = AxisDrive::stress(pressure, StressComponent::Pressure, t_p, b_ref);
+    d.y = d.x;
+    sim.set_dynamics(with(sim, law, kinematics, dt, d));
+}
+
+bool PressureStage::done(Simulation& sim) const {
+    const std::uint64_t n = elapsed_steps(sim);
+    if (n == 0 || n % check_every != 0) return false;
+    const double t = static_cast<double>(n) * dt;
+    if (t < min_time) return false;
+    const Observables o = sim.observe();
+    const bool converged = std::abs(o.pressure - pressure) <= tolerance * pressure &&
+                           o.ke / static_cast<double>(sim.size()) < ke_per_grain;
+    if (converged) return true;
+    if (t >= max_time) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "preparation.pressure stage did not converge within max_time = %g: "
+                      "P = %.6g (target %.6g, tolerance %g), kinetic energy per grain = %.3g "
+                      "(threshold %.3g); raise max_time or relax the tolerances",
+                      max_time, o.pressure, pressure, tolerance,
+                      o.ke / static_cast<double>(sim.size()), ke_per_grain);
+        throw Error(buf);
+    }
+    return false;
+}
+
+void ShearStage::begin(Simulation& sim) const {
+    Deformation d;
+    d.y = AxisDrive::stress(sigma_yy, StressComponent::YY, t_p, b_ref);
+    d.xy = AxisDrive::with_rate(rate);
+    sim.set_dynamics(with(sim, law, kinematics, dt, d));
+}
+
+bool ShearStage::done(Simulation& sim) const { return sim.strain() >= gamma_max; }
+
+double ShearStage::progress(const Simulation& sim) const {
+    const auto& ps = sim.protocol();
+    const double span = gamma_max - ps.stage_start_strain;
+    return span > 0 ? (sim.strain() - ps.stage_start_strain) / span : 1.0;
+}
+
+std::vector<double> default_snapshot_strains(std::size_t n_log, double lo, double hi) {
+    std::vector<double> g{0.0};
+    for (std::size_t k = 0; k < n_log; ++k) {
+        const double f = n_log > 1 ? static_cast<double>(k) / static_cast<double>(n_log - 1) : 0.0;
+        g.push_back(lo * std::pow(hi / lo, f));
+    }
+    g.back() = hi;  // exactly the end strain
+    return g;
+}
+
+}  // namespace grainfork

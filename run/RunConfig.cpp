@@ -1,0 +1,318 @@
+#include "run/RunConfig.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "engine/Error.hpp"
+#include "io/TextFile.hpp"
+
+namespace grainfork {
+
+namespace {
+
+struct Parser {
+    std::string file;
+
+    [[noreturn]] void fail(const std::string& msg) const { throw Error(file + ": " + msg); }
+
+    const toml::table* section(const toml::table& root, const std::string& name,
+                               const std::set<std::string>& known) const {
+        const toml::node* n = root.get(name);
+        if (!n) return nullptr;
+        const toml::table* t = n->as_table();
+        if (!t) fail("[" + name + "] must be a table");
+        for (const auto& [k, v] : *t)
+            if (!known.count(std::string(k.str()))) {
+                std::string list;
+                for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
+                fail("unknown key '" + name + "." + std::string(k.str()) + "' (known keys of [" +
+                     name + "]: " + list + ")");
+            }
+        return t;
+    }
+
+    void get(const toml::table* t, const std::string& sec, const char* key, double& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        if (auto v = n->as_floating_point()) out = v->get();
+        else if (auto i = n->as_integer()) out = static_cast<double>(i->get());
+        else fail(sec + "." + key + " must be a number");
+    }
+    void get(const toml::table* t, const std::string& sec, const char* key, std::uint64_t& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        auto i = n->as_integer();
+        if (!i) fail(sec + "." + key + " must be an integer");
+        if (i->get() < 0) fail(sec + "." + key + " = " + std::to_string(i->get()) + ": must be >= 0");
+        out = static_cast<std::uint64_t>(i->get());
+    }
+    void get(const toml::table* t, const std::string& sec, const char* key, std::string& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        auto s = n->as_string();
+        if (!s) fail(sec + "." + key + " must be a string");
+        out = s->get();
+    }
+    void get(const toml::table* t, const std::string& sec, const char* key,
+             std::vector<double>& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        auto a = n->as_array();
+        if (!a) fail(sec + "." + key + " must be an array of numbers");
+        out.clear();
+        for (const auto& e : *a) {
+            if (auto v = e.as_floating_point()) out.push_back(v->get());
+            else if (auto i = e.as_integer()) out.push_back(static_cast<double>(i->get()));
+            else fail(sec + "." + key + " must be an array of numbers");
+        }
+    }
+    void check(bool ok, const std::string& key, double v, const std::string& allowed) const {
+        if (ok) return;
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        fail(key + " = " + buf + ": must be " + allowed);
+    }
+};
+
+bool pos(double v) { return std::isfinite(v) && v > 0.0; }
+bool nonneg(double v) { return std::isfinite(v) && v >= 0.0; }
+
+std::string num(double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    std::string s = buf;
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";  // keep TOML floats floats
+    return s;
+}
+
+}  // namespace
+
+RunConfig RunConfig::from_file(const std::filesystem::path& file) {
+    return from_string(read_text(file), file.string());
+}
+
+RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
+    Parser p{name};
+    toml::table root;
+    try {
+        root = toml::parse(text, name);
+    } catch (const toml::parse_error& e) {
+        p.fail("line " + std::to_string(e.source().begin.line) + ": TOML syntax error: " +
+               std::string(e.description()));
+    }
+    const std::set<std::string> sections{"system", "material", "preparation", "shear",
+                                         "snapshots", "output"};
+    for (const auto& [k, v] : root)
+        if (!sections.count(std::string(k.str())))
+            p.fail("unknown section or key '" + std::string(k.str()) +
+                   "' (known: system, material, preparation, shear, snapshots, output)");
+    RunConfig c;
+    const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
+    p.get(sys, "system", "n", c.system.n);
+    p.get(sys, "system", "seed", c.system.seed);
+    p.get(sys, "system", "size_ratio", c.system.size_ratio);
+    const auto* mat = p.section(root, "material", {"law", "kn", "kt", "gamma_n", "gamma_t", "mu",
+                                                   "kinematics", "max_overlap_fraction"});
+    p.get(mat, "material", "law", c.material.law);
+    p.get(mat, "material", "kn", c.material.params.kn);
+    p.get(mat, "material", "kt", c.material.params.kt);
+    p.get(mat, "material", "gamma_n", c.material.params.gamma_n);
+    p.get(mat, "material", "gamma_t", c.material.params.gamma_t);
+    p.get(mat, "material", "mu", c.material.params.mu);
+    p.get(mat, "material", "kinematics", c.material.kinematics);
+    p.get(mat, "material", "max_overlap_fraction", c.material.max_overlap_fraction);
+    auto& pr = c.preparation;
+    const auto* prep = p.section(root, "preparation",
+                                 {"dt", "phi_initial", "phi_compact", "compaction_rate", "relax_time",
+                                  "pressure", "tolerance", "ke_per_grain", "check_every",
+                                  "min_time", "max_time", "t_p", "b_ref"});
+    p.get(prep, "preparation", "dt", pr.dt);
+    p.get(prep, "preparation", "phi_initial", pr.phi_initial);
+    p.get(prep, "preparation", "phi_compact", pr.phi_compact);
+    p.get(prep, "preparation", "compaction_rate", pr.compaction_rate);
+    p.get(prep, "preparation", "relax_time", pr.relax_time);
+    p.get(prep, "preparation", "pressure", pr.pressure);
+    p.get(prep, "preparation", "tolerance", pr.tolerance);
+    p.get(prep, "preparation", "ke_per_grain", pr.ke_per_grain);
+    p.get(prep, "preparation", "check_every", pr.check_every);
+    p.get(prep, "preparation", "min_time", pr.min_time);
+    p.get(prep, "preparation", "max_time", pr.max_time);
+    p.get(prep, "preparation", "t_p", pr.t_p);
+    p.get(prep, "preparation", "b_ref", pr.b_ref);
+    auto& sh = c.shear;
+    const auto* shr = p.section(root, "shear", {"dt", "rate", "inertial_number", "sigma_yy",
+                                                "gamma_max", "t_p", "b_ref"});
+    bool has_rate = shr && shr->get("rate"), has_i = shr && shr->get("inertial_number");
+    if (has_rate && has_i) p.fail("give either shear.rate or shear.inertial_number, not both");
+    p.get(shr, "shear", "dt", sh.dt);
+    p.get(shr, "shear", "rate", sh.rate);
+    p.get(shr, "shear", "inertial_number", sh.inertial_number);
+    p.get(shr, "shear", "sigma_yy", sh.sigma_yy);
+    p.get(shr, "shear", "gamma_max", sh.gamma_max);
+    p.get(shr, "shear", "t_p", sh.t_p);
+    p.get(shr, "shear", "b_ref", sh.b_ref);
+    const auto* snp = p.section(root, "snapshots", {"strains"});
+    p.get(snp, "snapshots", "strains", c.snapshot_strains);
+    const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
+    p.get(out, "output", "thermo_every", c.output.thermo_every);
+    p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
+
+    // validation: every key, its value and the allowed range
+    p.check(c.system.n >= 4 && c.system.n <= 100000000, "system.n", static_cast<double>(c.system.n),
+            "in [4, 1e8]");
+    p.check(c.system.size_ratio >= 1.0 && c.system.size_ratio <= 10.0, "system.size_ratio",
+            c.system.size_ratio, "in [1, 10]");
+    if (c.material.law != "hertz" && c.material.law != "hooke")
+        p.fail("material.law = \"" + c.material.law + "\": must be \"hertz\" or \"hooke\"");
+    if (c.material.kinematics != "lammps" && c.material.kinematics != "consistent")
+        p.fail("material.kinematics = \"" + c.material.kinematics +
+               "\": must be \"lammps\" or \"consistent\"");
+    const auto& mp = c.material.params;
+    p.check(pos(mp.kn), "material.kn", mp.kn, "> 0");
+    p.check(nonneg(mp.kt), "material.kt", mp.kt, ">= 0");
+    p.check(nonneg(mp.gamma_n), "material.gamma_n", mp.gamma_n, ">= 0");
+    p.check(nonneg(mp.gamma_t), "material.gamma_t", mp.gamma_t, ">= 0");
+    p.check(nonneg(mp.mu), "material.mu", mp.mu, ">= 0");
+    p.check(c.material.max_overlap_fraction > 0 && c.material.max_overlap_fraction <= 1,
+            "material.max_overlap_fraction", c.material.max_overlap_fraction, "in (0, 1]");
+    p.check(pos(pr.dt), "preparation.dt", pr.dt, "> 0");
+    p.check(pr.phi_initial > 0 && pr.phi_initial < 0.5, "preparation.phi_initial", pr.phi_initial,
+            "in (0, 0.5)");
+    p.check(pr.phi_compact > pr.phi_initial && pr.phi_compact < 0.95, "preparation.phi_compact",
+            pr.phi_compact, "in (phi_initial, 0.95)");
+    p.check(pos(pr.compaction_rate), "preparation.compaction_rate", pr.compaction_rate, "> 0");
+    p.check(nonneg(pr.relax_time), "preparation.relax_time", pr.relax_time, ">= 0");
+    p.check(pos(pr.pressure), "preparation.pressure", pr.pressure, "> 0");
+    p.check(pr.tolerance > 0 && pr.tolerance < 1, "preparation.tolerance", pr.tolerance, "in (0, 1)");
+    p.check(pos(pr.ke_per_grain), "preparation.ke_per_grain", pr.ke_per_grain, "> 0");
+    p.check(pr.check_every >= 1, "preparation.check_every", static_cast<double>(pr.check_every), ">= 1");
+    p.check(nonneg(pr.min_time), "preparation.min_time", pr.min_time, ">= 0");
+    p.check(pos(pr.max_time) && pr.max_time >= pr.min_time, "preparation.max_time", pr.max_time,
+            "> 0 and >= min_time");
+    p.check(pos(pr.t_p), "preparation.t_p", pr.t_p, "> 0");
+    p.check(pos(pr.b_ref), "preparation.b_ref", pr.b_ref, "> 0");
+    p.check(pos(sh.dt), "shear.dt", sh.dt, "> 0");
+    p.check(pos(sh.sigma_yy), "shear.sigma_yy", sh.sigma_yy, "> 0");
+    if (has_i) {
+        p.check(pos(sh.inertial_number), "shear.inertial_number", sh.inertial_number, "> 0");
+        sh.rate = sh.inertial_number * std::sqrt(sh.sigma_yy);  // γ̇ = I sqrt(P/ρ)/d̄, ρ = d̄ = 1
+    } else {
+        sh.inertial_number = 0.0;
+        p.check(pos(sh.rate), "shear.rate", sh.rate, "> 0");
+    }
+    p.check(pos(sh.gamma_max) && sh.gamma_max <= 100, "shear.gamma_max", sh.gamma_max, "in (0, 100]");
+    p.check(pos(sh.t_p), "shear.t_p", sh.t_p, "> 0");
+    p.check(pos(sh.b_ref), "shear.b_ref", sh.b_ref, "> 0");
+    for (std::size_t k = 0; k < c.snapshot_strains.size(); ++k) {
+        const double g = c.snapshot_strains[k];
+        const std::string key = "snapshots.strains[" + std::to_string(k) + "]";
+        p.check(nonneg(g) && g <= sh.gamma_max, key, g, "in [0, shear.gamma_max]");
+        if (k > 0) p.check(g > c.snapshot_strains[k - 1], key, g, "greater than the previous strain");
+    }
+    p.check(c.output.thermo_every >= 1, "output.thermo_every",
+            static_cast<double>(c.output.thermo_every), ">= 1");
+    return c;
+}
+
+std::string RunConfig::to_toml() const {
+    std::ostringstream o;
+    o << "# grainfork run configuration, resolved: every default filled in.\n\n"
+      << "[system]\nn = " << system.n << "\nseed = " << system.seed
+      << "\nsize_ratio = " << num(system.size_ratio) << "\n\n"
+      << "[material]\nlaw = \"" << material.law << "\"\nkn = " << num(material.params.kn)
+      << "\nkt = " << num(material.params.kt) << "\ngamma_n = " << num(material.params.gamma_n)
+      << "\ngamma_t = " << num(material.params.gamma_t) << "\nmu = " << num(material.params.mu)
+      << "\nkinematics = \"" << material.kinematics << "\"\nmax_overlap_fraction = "
+      << num(material.max_overlap_fraction) << "\n\n";
+    const auto& p = preparation;
+    o << "[preparation]\ndt = " << num(p.dt) << "\nphi_initial = " << num(p.phi_initial)
+      << "\nphi_compact = " << num(p.phi_compact) << "\ncompaction_rate = " << num(p.compaction_rate)
+      << "\nrelax_time = " << num(p.relax_time) << "\npressure = " << num(p.pressure)
+      << "\ntolerance = " << num(p.tolerance) << "\nke_per_grain = " << num(p.ke_per_grain)
+      << "\ncheck_every = " << p.check_every << "\nmin_time = " << num(p.min_time)
+      << "\nmax_time = " << num(p.max_time) << "\nt_p = " << num(p.t_p) << "\nb_ref = " << num(p.b_ref)
+      << "\n\n";
+    o << "[shear]\ndt = " << num(shear.dt) << "\nrate = " << num(shear.rate);
+    if (shear.inertial_number > 0)
+        o << "  # from inertial_number = " << num(shear.inertial_number);
+    o << "\nsigma_yy = " << num(shear.sigma_yy) << "\ngamma_max = " << num(shear.gamma_max)
+      << "\nt_p = " << num(shear.t_p) << "\nb_ref = " << num(shear.b_ref) << "\n\n";
+    o << "[snapshots]\nstrains = [";
+    for (std::size_t k = 0; k < snapshot_strains.size(); ++k)
+        o << (k ? ", " : "") << num(snapshot_strains[k]);
+    o << "]\n\n[output]\nthermo_every = " << output.thermo_every
+      << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
+    return o.str();
+}
+
+ContactLawSpec RunConfig::material_law() const {
+    return {law_kind_from_string(material.law, "material.law"), material.params};
+}
+
+ContactLawSpec RunConfig::preparation_law() const {
+    ContactLawSpec s = material_law();
+    s.params.mu = 0.0;
+    s.params.kt = 0.0;
+    return s;
+}
+
+Kinematics RunConfig::kinematics() const {
+    return kinematics_from_string(material.kinematics, "material.kinematics");
+}
+
+Protocol RunConfig::preparation_protocol() const {
+    Protocol p;
+    auto comp = std::make_unique<CompactionStage>();
+    comp->law = preparation_law();
+    comp->kinematics = kinematics();
+    comp->dt = preparation.dt;
+    comp->rate = preparation.compaction_rate;
+    comp->phi_target = preparation.phi_compact;
+    p.push_back(std::move(comp));
+    auto relax = std::make_unique<RelaxationStage>();
+    relax->law = preparation_law();
+    relax->kinematics = kinematics();
+    relax->dt = preparation.dt;
+    relax->duration = preparation.relax_time;
+    p.push_back(std::move(relax));
+    auto press = std::make_unique<PressureStage>();
+    press->law = preparation_law();
+    press->kinematics = kinematics();
+    press->dt = preparation.dt;
+    press->pressure = preparation.pressure;
+    press->t_p = preparation.t_p;
+    press->b_ref = preparation.b_ref;
+    press->tolerance = preparation.tolerance;
+    press->ke_per_grain = preparation.ke_per_grain;
+    press->check_every = preparation.check_every;
+    press->min_time = preparation.min_time;
+    press->max_time = preparation.max_time;
+    p.push_back(std::move(press));
+    return p;
+}
+
+Protocol RunConfig::shear_protocol() const {
+    Protocol p;
+    auto s = std::make_unique<ShearStage>();
+    s->law = material_law();
+    s->kinematics = kinematics();
+    s->dt = shear.dt;
+    s->rate = shear.rate;
+    s->sigma_yy = shear.sigma_yy;
+    s->t_p = shear.t_p;
+    s->b_ref = shear.b_ref;
+    s->gamma_max = shear.gamma_max;
+    s->snapshot_strains = snapshot_strains;
+    p.push_back(std::move(s));
+    return p;
+}
+
+}  // namespace grainfork

@@ -1,0 +1,74 @@
+#pragma once
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "engine/protocol/Stages.hpp"
+
+namespace grainfork {
+
+/// One run described by one TOML file (docs/config.md lists every key). Every value is
+/// validated (the message names the key, the value and the allowed range) and unknown keys are
+/// rejected by name. Units: reduced (d̄ = 1, ρ = 1, E = 1; time τ; stress E·d̄).
+struct RunConfig {
+    struct System {
+        std::uint64_t n = 1000;
+        std::uint64_t seed = 1;
+        double size_ratio = 1.4;
+    } system;
+    struct Material {
+        std::string law = "hertz";
+        ContactParams params;
+        std::string kinematics = "lammps";
+        double max_overlap_fraction = 0.5;
+    } material;
+    struct Preparation {
+        double dt = 1.4e-2;
+        double phi_initial = 0.23;
+        double phi_compact = 0.8;
+        double compaction_rate = 1e-3;
+        double relax_time = 7e4;
+        double pressure = 1.014e-4;
+        double tolerance = 0.01;
+        double ke_per_grain = 1e-9;
+        std::uint64_t check_every = 1000;
+        double min_time = 0.0;
+        double max_time = 1e6;
+        double t_p = 6.0;
+        double b_ref = 1e-2;
+    } preparation;
+    struct Shear {
+        double dt = 1.4e-3;
+        double rate = 2.625e-5;  ///< γ̇; resolved from inertial_number if that was given
+        double inertial_number = 0.0;  ///< as given (0: the rate was given)
+        double sigma_yy = 1.014e-4;
+        double gamma_max = 0.3;
+        double t_p = 6.0;
+        double b_ref = 1e-2;
+    } shear;
+    std::vector<double> snapshot_strains = default_snapshot_strains();
+    struct Output {
+        std::uint64_t thermo_every = 1000;
+        std::uint64_t checkpoint_every = 0;  ///< steps between resume checkpoints (0: only at snapshots)
+    } output;
+
+    /// Parses and validates; grainfork::Error names the file, key and problem.
+    static RunConfig from_file(const std::filesystem::path& file);
+    static RunConfig from_string(const std::string& text, const std::string& name);
+
+    /// The resolved configuration (all defaults filled) as TOML; from_string(to_toml()) gives
+    /// back the same configuration.
+    std::string to_toml() const;
+
+    ContactLawSpec material_law() const;
+    /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).
+    ContactLawSpec preparation_law() const;
+    Kinematics kinematics() const;
+
+    /// Preparation stages §7.2–7.4 and the shear stage §7.5.
+    Protocol preparation_protocol() const;
+    Protocol shear_protocol() const;
+};
+
+}  // namespace grainfork

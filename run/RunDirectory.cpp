@@ -1,0 +1,94 @@
+#include "run/RunDirectory.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/Error.hpp"
+#include "io/TextFile.hpp"
+
+namespace grainfork {
+
+std::string layout::snapshot_file(std::size_t index, double target) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s/%02zu_gamma_%.4e.gfsnap", kSnapshots, index, target);
+    return buf;
+}
+
+Manifest Manifest::read(const std::filesystem::path& dir) {
+    const auto file = dir / layout::kManifest;
+    if (!std::filesystem::exists(file))
+        throw Error(dir.string() + ": not a grainfork run directory (no manifest.json)");
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(read_text(file));
+        Manifest m;
+        m.format_version = j.at("format_version").get<int>();
+        if (m.format_version > 1)
+            throw Error(file.string() + ": format_version " + std::to_string(m.format_version) +
+                        " is newer than this grainfork understands (1)");
+        m.config_hash = j.value("config_hash", "");
+        m.prepared_hash = j.value("prepared_hash", "");
+        m.prepared_step = j.value("prepared_step", std::uint64_t{0});
+        m.shear_status = j.value("shear_status", "not started");
+        m.checkpoint_hash = j.value("checkpoint_hash", "");
+        m.checkpoint_step = j.value("checkpoint_step", std::uint64_t{0});
+        m.final_hash = j.value("final_hash", "");
+        m.message = j.value("message", "");
+        for (const auto& s : j.value("snapshots", nlohmann::json::array())) {
+            SnapshotEntry e;
+            e.index = s.at("index").get<std::size_t>();
+            e.target_strain = s.at("target_strain").get<double>();
+            e.strain = s.at("strain").get<double>();
+            e.step = s.at("step").get<std::uint64_t>();
+            e.time = s.at("time").get<double>();
+            e.file = s.at("file").get<std::string>();
+            e.state_hash = s.at("state_hash").get<std::string>();
+            e.bytes = s.at("bytes").get<std::uint64_t>();
+            m.snapshots.push_back(e);
+        }
+        return m;
+    } catch (const nlohmann::json::exception& e) {
+        throw Error(file.string() + ": malformed manifest: " + e.what());
+    }
+}
+
+void Manifest::write(const std::filesystem::path& dir) const {
+    nlohmann::ordered_json j;
+    j["format"] = "grainfork-run";
+    j["format_version"] = format_version;
+    j["config_hash"] = config_hash;
+    j["prepared_file"] = layout::kPrepared;
+    j["prepared_hash"] = prepared_hash;
+    j["prepared_step"] = prepared_step;
+    j["shear_status"] = shear_status;
+    j["checkpoint_hash"] = checkpoint_hash;
+    j["checkpoint_step"] = checkpoint_step;
+    j["final_hash"] = final_hash;
+    if (!message.empty()) j["message"] = message;
+    j["snapshots"] = nlohmann::ordered_json::array();
+    for (const auto& e : snapshots)
+        j["snapshots"].push_back({{"index", e.index},
+                                  {"target_strain", e.target_strain},
+                                  {"strain", e.strain},
+                                  {"step", e.step},
+                                  {"time", e.time},
+                                  {"file", e.file},
+                                  {"state_hash", e.state_hash},
+                                  {"bytes", e.bytes}});
+    write_text_atomic(dir / layout::kManifest, j.dump(2) + "\n");
+}
+
+void Manifest::put(const SnapshotEntry& e) {
+    auto it = std::find_if(snapshots.begin(), snapshots.end(),
+                           [&](const SnapshotEntry& s) { return s.index == e.index; });
+    if (it != snapshots.end())
+        *it = e;
+    else
+        snapshots.push_back(e);
+    std::sort(snapshots.begin(), snapshots.end(),
+              [](const SnapshotEntry& a, const SnapshotEntry& b) { return a.index < b.index; });
+}
+
+}  // namespace grainfork
