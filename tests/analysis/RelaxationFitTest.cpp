@@ -1,0 +1,252 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "analysis/RelaxationFit.hpp"
+#include "tests/analysis/GaussianNoise.hpp"
+
+namespace grainfork::analysis {
+namespace {
+
+struct Curve {
+    std::vector<double> t, sigma;
+};
+
+// A relaxation test as recorded: the starting state at t = 0, then n log-spaced times from
+// t_min to t_max (the paper's T_r = 5.7e3), σ = model + Gaussian noise of std `noise`.
+Curve make_curve(double sigma_0, double sigma_c, double beta, double iota, double noise,
+                 std::uint64_t seed, int n = 150, double t_min = 0.1, double t_max = 5.7e3) {
+    test::GaussianNoise rng(seed);
+    Curve c;
+    c.t.push_back(0.0);
+    c.sigma.push_back(sigma_0);  // σ_0 is the recorded starting stress (noise-free by definition)
+    for (int k = 0; k < n; ++k) {
+        const double t = t_min * std::pow(t_max / t_min, k / double(n - 1));
+        c.t.push_back(t);
+        c.sigma.push_back(relaxation_model(t, sigma_0, sigma_c, beta, iota) + noise * rng.normal());
+    }
+    return c;
+}
+
+// ∫₀^∞ exp(−(t/ι)^β) dt by Simpson's rule after t = ι e^s (independent of the Gamma formula).
+double integrate_kww(double iota, double beta) {
+    const double a = -40.0, b = 8.0;
+    const int m = 200000;
+    const double h = (b - a) / m;
+    double sum = 0.0;
+    for (int k = 0; k <= m; ++k) {
+        const double s = a + k * h;
+        const double f = std::exp(-std::exp(beta * s)) * std::exp(s);
+        sum += f * ((k == 0 || k == m) ? 1.0 : (k % 2 ? 4.0 : 2.0));
+    }
+    return iota * sum * h / 3.0;
+}
+
+void expect_no_fit(const RelaxationFit& r) {
+    EXPECT_EQ(r.status, Status::no_fit);
+    EXPECT_FALSE(r.reason.empty());
+    EXPECT_TRUE(std::isnan(r.beta));
+    EXPECT_TRUE(std::isnan(r.sigma_c));
+    EXPECT_TRUE(std::isnan(r.t_star));
+}
+
+TEST(RelaxationFit, ExactCurveIsRecoveredToSolverPrecision) {
+    // No noise: the only error left is the optimiser's stopping tolerance (1e-12 relative).
+    for (double beta : {0.6, 1.0, 1.8, 4.0}) {
+        const Curve c = make_curve(1e-4, 3e-5, beta, 40.0, 0.0, 1);
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        ASSERT_TRUE(r.ok()) << r.reason;
+        EXPECT_NEAR(r.sigma_c / 3e-5, 1.0, 1e-7) << "beta " << beta;
+        EXPECT_NEAR(r.beta / beta, 1.0, 1e-7);
+        EXPECT_NEAR(r.iota / 40.0, 1.0, 1e-7);
+        EXPECT_GT(r.r_squared, 1.0 - 1e-12);
+    }
+}
+
+// Noise tolerances: a fit parameter is accepted within 4 of its own reported 1-sigma errors
+// (two-sided probability 6e-5 for a Gaussian estimate, and the seed is fixed, so this is a
+// deterministic check) AND the error bar itself must be small (the data are informative), so a
+// huge error bar cannot make the first check vacuous.
+TEST(RelaxationFit, RecoversCompressedExponential) {
+    // Pressure-like: σ_0 = 1e-4 relaxing to σ_c = 3e-5, β = 1.8, ι* = 80; noise 1% of σ_0 − σ_c.
+    const double s0 = 1e-4, sc = 3e-5, beta = 1.8, iota = 80.0, noise = 7e-7;
+    const Curve c = make_curve(s0, sc, beta, iota, noise, 20260101);
+    const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(r.ok()) << r.reason;
+    EXPECT_NEAR(r.sigma_c, sc, 4 * r.sigma_c_err);
+    EXPECT_NEAR(r.beta, beta, 4 * r.beta_err);
+    EXPECT_NEAR(r.iota, iota, 4 * r.iota_err);
+    EXPECT_LT(r.sigma_c_err, 0.01 * sc);
+    EXPECT_LT(r.beta_err, 0.05 * beta);
+    EXPECT_LT(r.iota_err, 0.03 * iota);
+    const double t_star_true = iota / beta * std::tgamma(1.0 / beta);
+    EXPECT_NEAR(r.t_star, t_star_true, 4 * r.t_star_err);
+    // The residual RMS estimates the noise (150 points: ±6% at 1 sigma; allow 20%).
+    EXPECT_NEAR(r.rms / noise, 1.0, 0.2);
+    EXPECT_GT(r.r_squared, 0.99);
+}
+
+TEST(RelaxationFit, RecoversStretchedExponential) {
+    // Shear-stress-like: τ_0 = 3e-5 relaxing to 2e-6 with β = 0.6, ι* = 20 (the slow tail needs
+    // the full record: at T_r = 285 ι*, exp(−285^0.6) ≈ 1e-13).
+    const double s0 = 3e-5, sc = 2e-6, beta = 0.6, iota = 20.0, noise = 2.8e-7;
+    const Curve c = make_curve(s0, sc, beta, iota, noise, 777);
+    const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(r.ok()) << r.reason;
+    EXPECT_NEAR(r.sigma_c, sc, 4 * r.sigma_c_err);
+    EXPECT_NEAR(r.beta, beta, 4 * r.beta_err);
+    EXPECT_NEAR(r.iota, iota, 4 * r.iota_err);
+    EXPECT_LT(r.sigma_c_err, 0.05 * sc);
+    EXPECT_LT(r.beta_err, 0.05 * beta);
+    EXPECT_LT(r.iota_err, 0.1 * iota);
+    EXPECT_NEAR(r.t_star, iota / beta * std::tgamma(1.0 / beta), 4 * r.t_star_err);
+}
+
+TEST(RelaxationFit, NegativeShearStressRelaxingTowardsZeroIsADecay) {
+    const Curve c = make_curve(-3e-5, -1e-6, 1.5, 30.0, 1e-7, 5);
+    const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(r.ok()) << r.reason;
+    EXPECT_NEAR(r.beta, 1.5, 4 * r.beta_err);
+    EXPECT_NEAR(r.sigma_c, -1e-6, 4 * r.sigma_c_err);
+}
+
+TEST(RelaxationFit, TStarIsTheIntegralOfTheFittedCurve) {
+    const Curve c = make_curve(1e-4, 3e-5, 1.8, 80.0, 7e-7, 3);
+    const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(r.ok()) << r.reason;
+    // Same formula, same operations: agreement to rounding.
+    EXPECT_NEAR(r.t_star, r.iota / r.beta * std::tgamma(1.0 / r.beta), 1e-12 * r.t_star);
+    EXPECT_DOUBLE_EQ(relaxation_time(r.iota, r.beta), r.t_star);
+    // Against direct quadrature (Simpson, 2e5 intervals in ln t: error far below 1e-8).
+    for (double beta : {0.6, 1.0, 1.8, 3.0})
+        EXPECT_NEAR(relaxation_time(80.0, beta) / integrate_kww(80.0, beta), 1.0, 1e-8)
+            << "beta " << beta;
+    EXPECT_NEAR(relaxation_time(5.0, 1.0), 5.0, 1e-13);  // exponential: t* = ι*
+}
+
+TEST(RelaxationFit, TStarUncertaintyMatchesFiniteDifferencePropagation) {
+    const Curve c = make_curve(1e-4, 3e-5, 0.8, 50.0, 7e-7, 11);
+    const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(r.ok()) << r.reason;
+    // g = ∇t*(σ_c, β, ι) by central differences; σ_t*² = gᵀ C g.
+    const double hb = 1e-6 * r.beta, hi = 1e-6 * r.iota;
+    const Eigen::Vector3d g(
+        0.0,
+        (relaxation_time(r.iota, r.beta + hb) - relaxation_time(r.iota, r.beta - hb)) / (2 * hb),
+        (relaxation_time(r.iota + hi, r.beta) - relaxation_time(r.iota - hi, r.beta)) / (2 * hi));
+    EXPECT_NEAR(r.t_star_err, std::sqrt(g.dot(r.covariance * g)), 1e-5 * r.t_star_err);
+}
+
+TEST(RelaxationFit, StressUnitsDoNotChangeShapeParameters) {
+    Curve c = make_curve(1e-4, 3e-5, 1.8, 80.0, 7e-7, 9);
+    const RelaxationFit a = fit_relaxation(c.t, c.sigma);
+    for (double& s : c.sigma) s *= 1000.0;
+    const RelaxationFit b = fit_relaxation(c.t, c.sigma);
+    ASSERT_TRUE(a.ok() && b.ok());
+    // The fit works on stress scaled by its own amplitude: only rounding differs.
+    EXPECT_NEAR(b.beta / a.beta, 1.0, 1e-8);
+    EXPECT_NEAR(b.iota / a.iota, 1.0, 1e-8);
+    EXPECT_NEAR(b.sigma_c / (1000 * a.sigma_c), 1.0, 1e-8);
+    EXPECT_NEAR(b.sigma_c_err / (1000 * a.sigma_c_err), 1.0, 1e-6);
+}
+
+// The reported 1-sigma errors are the actual scatter of the estimates: refit 200 independent
+// noisy curves and compare the sample standard deviation of each parameter with the mean
+// reported error. The sample std of 200 draws is uncertain by 1/sqrt(2·199) = 5%, so ±25% is a
+// 5-sigma band; a wrong covariance formula (e.g. a missing s² or a factor 2) fails it.
+TEST(RelaxationFit, ReportedErrorsMatchScatterOverRealizations) {
+    const int runs = 200;
+    std::vector<double> beta, iota, sc;
+    double beta_err = 0, iota_err = 0, sc_err = 0;
+    for (int i = 0; i < runs; ++i) {
+        const Curve c = make_curve(1e-4, 3e-5, 1.8, 80.0, 7e-7, 1000 + i);
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        ASSERT_TRUE(r.ok()) << r.reason;
+        beta.push_back(r.beta), iota.push_back(r.iota), sc.push_back(r.sigma_c);
+        beta_err += r.beta_err / runs, iota_err += r.iota_err / runs,
+            sc_err += r.sigma_c_err / runs;
+    }
+    auto sd = [](const std::vector<double>& v) {
+        double m = 0;
+        for (double x : v) m += x / v.size();
+        double s = 0;
+        for (double x : v) s += (x - m) * (x - m);
+        return std::sqrt(s / (v.size() - 1));
+    };
+    EXPECT_NEAR(sd(beta) / beta_err, 1.0, 0.25);
+    EXPECT_NEAR(sd(iota) / iota_err, 1.0, 0.25);
+    EXPECT_NEAR(sd(sc) / sc_err, 1.0, 0.25);
+}
+
+TEST(RelaxationFit, DegenerateInputsGiveNoFitWithReason) {
+    const Curve good = make_curve(1e-4, 3e-5, 1.8, 80.0, 7e-7, 4);
+    {  // too few points
+        const std::vector<double> t(good.t.begin(), good.t.begin() + 7);
+        const std::vector<double> s(good.sigma.begin(), good.sigma.begin() + 7);
+        const RelaxationFit r = fit_relaxation(t, s);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("too few"), std::string::npos) << r.reason;
+    }
+    {  // NaN
+        Curve c = good;
+        c.sigma[40] = std::numeric_limits<double>::quiet_NaN();
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("non-finite"), std::string::npos) << r.reason;
+    }
+    {  // flat
+        const std::vector<double> s(good.t.size(), 1e-4);
+        const RelaxationFit r = fit_relaxation(good.t, s);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("flat"), std::string::npos) << r.reason;
+    }
+    {  // no relaxation: noise around a constant
+        test::GaussianNoise rng(8);
+        std::vector<double> s;
+        for (std::size_t k = 0; k < good.t.size(); ++k) s.push_back(1e-4 + 1e-7 * rng.normal());
+        const RelaxationFit r = fit_relaxation(good.t, s);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("noise"), std::string::npos) << r.reason;
+    }
+    {  // monotonic increase
+        std::vector<double> s;
+        for (double t : good.t) s.push_back(1e-4 + 1e-8 * t);
+        const RelaxationFit r = fit_relaxation(good.t, s);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("grows"), std::string::npos) << r.reason;
+    }
+    {  // an exponential-like rise to a plateau is not a relaxation either
+        const Curve c = make_curve(3e-5, 1e-4, 1.0, 50.0, 1e-7, 2);
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        expect_no_fit(r);
+    }
+    {  // times out of order
+        Curve c = good;
+        std::swap(c.t[10], c.t[11]);
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        expect_no_fit(r);
+        EXPECT_NE(r.reason.find("increasing"), std::string::npos) << r.reason;
+    }
+    {  // relaxation barely started within the record: σ_c would be extrapolated
+        const Curve c = make_curve(1e-4, 3e-5, 1.0, 1e5, 1e-8, 6);
+        const RelaxationFit r = fit_relaxation(c.t, c.sigma);
+        expect_no_fit(r);
+    }
+    {  // a step down at once, then flat: no timescale between samples to determine
+        std::vector<double> s(good.t.size(), 3e-5);
+        s[0] = 1e-4;
+        const RelaxationFit r = fit_relaxation(good.t, s);
+        expect_no_fit(r);
+    }
+}
+
+TEST(RelaxationFit, MismatchedLengthsAreAProgrammerError) {
+    const std::vector<double> t{0, 1, 2}, s{1, 2};
+    EXPECT_THROW(fit_relaxation(t, s), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace grainfork::analysis
