@@ -44,7 +44,7 @@ struct RunConfig {
         double inertial_number = 0.0;  ///< as given (0: the rate was given)
         double sigma_yy = 1.014e-4;
         double gamma_max = 0.3;
-        double t_p = 6.0;
+        double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
     std::vector<double> snapshot_strains = default_snapshot_strains();

@@ -6,11 +6,15 @@ function(grainfork_add_test)
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
   target_compile_definitions(${T_NAME} PRIVATE
     GRAINFORK_SOURCE_DIR="${CMAKE_SOURCE_DIR}" GRAINFORK_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${T_LABELS}")
+  # One thread unless a test sets its own count: ctest may run tests side by side, and
+  # oversubscribed OpenMP barriers are very slow. Results do not depend on the count.
+  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
 add_subdirectory(engine)
 add_subdirectory(io)
 add_subdirectory(snapshot)
+add_subdirectory(run)
 add_subdirectory(analysis)
 add_subdirectory(branches)

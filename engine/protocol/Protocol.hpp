@@ -59,7 +59,8 @@ struct RunOutcome {
 
 /// The run loop, written once: runs `protocol` from where the state's ProtocolState says it
 /// stands (a fresh state starts at stage 0), emitting events to the observers in their order.
-/// Returns Interrupted as soon as `*stop` becomes true (between two steps).
+/// Returns Interrupted as soon as `*stop` becomes true (between two steps). A state that has
+/// finished another protocol (e.g. the preparation) must have its ProtocolState reset first.
 ///
 /// StrainReached γ_k fires at the first state of the stage (its start, or the end of a step)
 /// whose accumulated strain is >= γ_k; several targets crossed by one step fire in order, each

@@ -62,7 +62,7 @@ struct ShearStage final : Stage {
     double dt = 1.4e-3;
     double rate = 2.625e-5;
     double sigma_yy = 1.014e-4;
-    double t_p = 6.0;
+    double t_p = 1.0;
     double b_ref = 1e-2;
     double gamma_max = 0.3;
     std::vector<double> snapshot_strains;

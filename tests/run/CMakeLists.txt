@@ -1,0 +1,2 @@
+grainfork_add_test(NAME test_run SOURCES ConfigTest.cpp ProtocolTest.cpp
+                   LIBS grainfork_run LABELS run)
