@@ -169,6 +169,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         m.put(entry);
         csv.flush();
         m.write(dir);
+        if (options.on_snapshot) options.on_snapshot(entry);
     });
     CallbackObserver checkpoints(
         Event::Kind::Every,

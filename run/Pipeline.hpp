@@ -2,8 +2,10 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 
 #include "run/RunConfig.hpp"
+#include "run/RunDirectory.hpp"
 
 namespace grainfork {
 
@@ -11,6 +13,9 @@ struct RunOptions {
     bool quiet = false;                   ///< no progress display on stderr
     const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT/SIGTERM: checkpoint and return
     double skin = 0.3;
+    /// Called after each snapshot is written and listed in the manifest (the branch engine
+    /// hooks in here to launch that snapshot's tests while the shear continues).
+    std::function<void(const SnapshotEntry&)> on_snapshot;
 };
 
 /// Exit status of a pipeline stage (the CLI's exit code).
