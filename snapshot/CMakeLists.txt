@@ -1,1 +1,16 @@
-# targets of snapshot/ are added as the layer lands
+# snapshot/: the only layer that knows Cap'n Proto, zstd and libarchive.
+capnp_generate_cpp(GRAINFORK_CAPNP_SRCS GRAINFORK_CAPNP_HDRS grainfork.capnp)
+
+add_library(grainfork_snapshot
+  Snapshot.cpp StateHash.cpp Sha256.cpp AtomicFile.cpp Archive.cpp ${GRAINFORK_CAPNP_SRCS})
+# The generated header is included as "snapshot/grainfork.capnp.h".
+target_include_directories(grainfork_snapshot PUBLIC ${CMAKE_SOURCE_DIR} PRIVATE ${CMAKE_BINARY_DIR})
+target_link_libraries(grainfork_snapshot
+  PUBLIC grainfork_engine
+  PRIVATE CapnProto::capnp zstd::libzstd_shared OpenSSL::Crypto LibArchive::LibArchive
+          nlohmann_json::nlohmann_json)
+
+if(GRAINFORK_FUZZ)
+  # Coverage feedback for the fuzzer comes from this library (fuzz/CMakeLists.txt links it).
+  target_compile_options(grainfork_snapshot PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endif()
