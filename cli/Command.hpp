@@ -19,6 +19,7 @@ void set_exit(int code);
 
 void register_md(CLI::App& app);
 void register_info(CLI::App& app);
+void register_archive(CLI::App& app);
 void register_run(CLI::App& app);
 
 }  // namespace grainfork::cli

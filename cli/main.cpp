@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
     cli::register_md(app);
     cli::register_run(app);
     cli::register_info(app);
+    cli::register_archive(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
