@@ -12,5 +12,6 @@ target_link_libraries(grainfork_snapshot
 
 if(GRAINFORK_FUZZ)
   # Coverage feedback for the fuzzer comes from this library (fuzz/CMakeLists.txt links it).
-  target_compile_options(grainfork_snapshot PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  target_compile_options(grainfork_snapshot PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize-recover=undefined)
 endif()
