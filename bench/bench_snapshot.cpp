@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -86,22 +87,37 @@ State dense_state(std::size_t n, std::uint64_t seed) {
     return s;
 }
 
+double thread_cpu_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Median wall-clock and median thread-CPU time of `reps` calls, in ms. On a shared machine the
+/// CPU time is the steadier figure (it leaves out time the thread spent descheduled); the wall
+/// time of a file write includes waiting for fsync.
+struct Timing {
+    double wall = 0, cpu = 0;
+};
 template <class F>
-double median_ms(int reps, F f) {
-    std::vector<double> t;
+Timing median_ms(int reps, F f) {
+    std::vector<double> wall, cpu;
     for (int r = 0; r < reps; ++r) {
+        const double c0 = thread_cpu_ms();
         const auto t0 = Clock::now();
         f();
-        t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        wall.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        cpu.push_back(thread_cpu_ms() - c0);
     }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
+    std::sort(wall.begin(), wall.end());
+    std::sort(cpu.begin(), cpu.end());
+    return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
 }
 
 struct Row {
     std::size_t n = 0;
     std::string variant;
-    double encode_ms = 0, save_ms = 0, decode_ms = 0, load_ms = 0;
+    Timing encode, save, decode, load;
     std::size_t bytes = 0;
     double bytes_per_particle() const { return static_cast<double>(bytes) / static_cast<double>(n); }
 };
@@ -156,23 +172,26 @@ int main(int argc, char** argv) {
             row.n = n;
             row.variant = variant;
             std::vector<std::uint8_t> bytes;
-            row.encode_ms = median_ms(r, [&] { bytes = encode_snapshot(s, prov, o); });
+            row.encode = median_ms(r, [&] { bytes = encode_snapshot(s, prov, o); });
             row.bytes = bytes.size();
-            row.decode_ms = median_ms(r, [&] {
+            row.decode = median_ms(r, [&] {
                 const Snapshot d = decode_snapshot(bytes, "bench");
                 if (d.state.particles.size() != n) std::abort();
             });
             if (io) {
-                row.save_ms = median_ms(r, [&] { write_file_atomic(file, encode_snapshot(s, prov, o)); });
-                row.load_ms = median_ms(r, [&] {
+                row.save = median_ms(r, [&] { write_file_atomic(file, encode_snapshot(s, prov, o)); });
+                row.load = median_ms(r, [&] {
                     const Snapshot d = load_snapshot(file);
                     if (d.state.particles.size() != n) std::abort();
                 });
                 std::filesystem::remove(file);
             }
-            std::printf("N=%-7zu %-28s encode %7.2f ms  decode %7.2f ms", n, variant.c_str(),
-                        row.encode_ms, row.decode_ms);
-            if (io) std::printf("  save %7.2f ms  load %7.2f ms", row.save_ms, row.load_ms);
+            std::printf("N=%-7zu %-26s encode %6.2f (cpu %6.2f) decode %6.2f (cpu %6.2f)", n,
+                        variant.c_str(), row.encode.wall, row.encode.cpu, row.decode.wall,
+                        row.decode.cpu);
+            if (io)
+                std::printf(" save %6.2f (cpu %6.2f) load %6.2f (cpu %6.2f)", row.save.wall,
+                            row.save.cpu, row.load.wall, row.load.cpu);
             std::printf("  %6.1f B/particle\n", row.bytes_per_particle());
             std::fflush(stdout);
             rows.push_back(row);
@@ -196,24 +215,26 @@ int main(int argc, char** argv) {
             measure("zstd level " + std::to_string(level), full, o, false);
         }
         // What the hash check costs inside decode.
-        const double hash_ms = median_ms(r, [&] {
+        const Timing hash = median_ms(r, [&] {
             if (state_hash(full).empty()) std::abort();
         });
-        std::printf("N=%-7zu state_hash alone %.2f ms; %zu contacts\n", n, hash_ms,
-                    full.contacts.size());
+        std::printf("N=%-7zu state_hash alone %.2f ms (cpu %.2f); %zu contacts\n", n, hash.wall,
+                    hash.cpu, full.contacts.size());
     }
 
     std::string json = "{\n  \"benchmark\": \"snapshot\",\n  \"targets\": {\"write_ms_1e4\": 5, "
                        "\"read_ms_1e4\": 5, \"bytes_per_particle\": 64},\n  \"rows\": [\n";
     for (std::size_t i = 0; i < rows.size(); ++i) {
         const Row& w = rows[i];
-        char buf[512];
+        char buf[768];
         std::snprintf(buf, sizeof buf,
-                      "    {\"n\": %zu, \"variant\": \"%s\", \"encode_ms\": %.4f, \"decode_ms\": "
-                      "%.4f, \"save_ms\": %.4f, \"load_ms\": %.4f, \"bytes\": %zu, "
-                      "\"bytes_per_particle\": %.3f}%s\n",
-                      w.n, w.variant.c_str(), w.encode_ms, w.decode_ms, w.save_ms, w.load_ms,
-                      w.bytes, w.bytes_per_particle(), i + 1 < rows.size() ? "," : "");
+                      "    {\"n\": %zu, \"variant\": \"%s\", \"encode_ms\": %.4f, "
+                      "\"encode_cpu_ms\": %.4f, \"decode_ms\": %.4f, \"decode_cpu_ms\": %.4f, "
+                      "\"save_ms\": %.4f, \"save_cpu_ms\": %.4f, \"load_ms\": %.4f, "
+                      "\"load_cpu_ms\": %.4f, \"bytes\": %zu, \"bytes_per_particle\": %.3f}%s\n",
+                      w.n, w.variant.c_str(), w.encode.wall, w.encode.cpu, w.decode.wall,
+                      w.decode.cpu, w.save.wall, w.save.cpu, w.load.wall, w.load.cpu, w.bytes,
+                      w.bytes_per_particle(), i + 1 < rows.size() ? "," : "");
         json += buf;
     }
     json += "  ]\n}\n";

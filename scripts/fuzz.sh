@@ -2,7 +2,8 @@
 # Builds the snapshot-reader fuzzer (libFuzzer + ASan + UBSan, clang) in build-fuzz/ and runs it.
 #   scripts/fuzz.sh [SECONDS]     default 30; CI calls it with a short time
 # The corpus grows in build-fuzz/fuzz/corpus (kept between runs); seeds come from the checked-in
-# fixture tests/data/snapshot-v1.gfsnap. A crash, sanitizer report or leak fails the script and
+# fixture tests/data/snapshot-v1.gfsnap, plus fuzz/regressions/ (inputs that once failed: add
+# each new crash input there once it is fixed). A crash, sanitizer report or leak fails the script and
 # leaves the input in build-fuzz/fuzz/artifacts/.
 set -euo pipefail
 seconds="${1:-30}"
@@ -28,4 +29,5 @@ mkdir -p "$corpus" "$artifacts"
 
 echo "fuzz.sh: fuzzing decode_snapshot for ${seconds}s" >&2
 "$build/fuzz/fuzz_snapshot" -max_total_time="$seconds" -max_len=16384 -timeout=10 \
-  -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" "$corpus" "$seeds"
+  -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" \
+  "$corpus" "$seeds" "$root/fuzz/regressions"

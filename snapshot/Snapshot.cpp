@@ -118,7 +118,7 @@ std::vector<std::uint8_t> frame_chunks(std::span<const std::span<const std::uint
     }
     std::vector<std::uint8_t> out(scratch.begin(),
                                   scratch.begin() + static_cast<std::ptrdiff_t>(kHeaderBytes + ob.pos));
-    if (scratch.size() > (std::size_t{64} << 20)) std::vector<std::uint8_t>().swap(scratch);
+    if (scratch.size() > (std::size_t{16} << 20)) std::vector<std::uint8_t>().swap(scratch);  // keep only small ones
     return out;
 }
 

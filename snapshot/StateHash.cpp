@@ -129,6 +129,7 @@ private:
 class HashSink {
 public:
     void put(const void* p, std::size_t n) {
+        if (n == 0) return;  // an empty vector's data() may be null, which memcpy must not see
         if (n >= sizeof buf_) {
             flush();
             sha_.update(p, n);
@@ -157,6 +158,7 @@ class VectorSink {
 public:
     explicit VectorSink(std::vector<std::uint8_t>& out) : out_(out) {}
     void put(const void* p, std::size_t n) {
+        if (n == 0) return;
         const auto* b = static_cast<const std::uint8_t*>(p);
         out_.insert(out_.end(), b, b + n);
     }
