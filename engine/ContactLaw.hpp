@@ -93,7 +93,7 @@ struct HistoryLaw {
             sliding = true;
             if (smag != 0.0) {
                 const double scale = fn / ft;
-                // With K_T = 0 the spring carries no force; it is left as it is (LAMMPS would
+                // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
                 // divide by zero here).
                 if (p.kt > 0.0) {
                     const double dx = g.meff * gt_over_kt * ux;
@@ -107,6 +107,14 @@ struct HistoryLaw {
                 ftx = 0.0;
                 fty = 0.0;
             }
+        }
+        if (p.kt == 0.0) {
+            // No tangential spring (K_T = 0: the preparation's "tangential force off"), so no
+            // memory either. Otherwise the sliding distance accumulated while the spring carried
+            // no force (~0.2 d̄ after a compaction) would load nearly every contact to the
+            // Coulomb limit the moment friction is switched on, in a packing at rest.
+            sx = 0.0;
+            sy = 0.0;
         }
         return {g.lx * ccel + ftx, g.ly * ccel + fty, -(g.lx * fty - g.ly * ftx) * rinv, sx, sy,
                 sliding};

@@ -1,0 +1,116 @@
+// Determinism as a design property (STYLE.md): results are bitwise independent of storage
+// order, thread count, neighbor-list rebuild schedule and skin.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include "TestPackings.hpp"
+#include "engine/Simulation.hpp"
+
+namespace grainfork {
+namespace {
+
+/// A dense frictional packing set up for simple shear with σ_yy stress control, starting at
+/// strain 0.35 so that a 1e4-step run at γ̇ = 2e-2, Δt = 1.4e-3 (strain +0.28) crosses the cell
+/// flip at 0.5 and rebuilds the neighbor list several times.
+State sheared_frictional(std::uint64_t seed) {
+    test::PackingSpec spec;
+    spec.n = 256;
+    spec.seed = seed;
+    State s = test::shear_to(test::dense_packing(spec), 0.35);
+    test::set_law(s, test::paper_params());
+    s.dynamics.dt = 1.4e-3;
+    s.dynamics.deformation.xy = AxisDrive::with_rate(2e-2);
+    Simulation probe(s);
+    s.dynamics.deformation.y =
+        AxisDrive::stress(probe.stress_sample().yy, StressComponent::YY, 2.0, 1e-2);
+    return s;
+}
+
+struct RunResult {
+    State state;
+    std::uint64_t builds;
+    std::uint64_t sliding;
+};
+
+RunResult run(const State& s, std::uint64_t steps, SimulationOptions opt = {}) {
+    Simulation sim(s, opt);
+    const StepStatus st = sim.run(steps);
+    EXPECT_TRUE(st) << st.message;
+    return {sim.state(), sim.neighbor_builds(), sim.observe().sliding};
+}
+
+class ThreadCount {
+public:
+    explicit ThreadCount(int n) : saved_(omp_get_max_threads()) { omp_set_num_threads(n); }
+    ~ThreadCount() { omp_set_num_threads(saved_); }
+
+private:
+    int saved_;
+};
+
+TEST(Determinism, StorageOrderDoesNotChangeForces) {
+    test::PackingSpec spec;
+    spec.n = 200;
+    spec.seed = 51;
+    State s = test::shear_to(test::dense_packing(spec), 0.2);
+    test::set_law(s, test::paper_params());
+    State shuffled = s;
+    shuffled.particles.permute(test::random_permutation(s.particles.size(), 8));
+    ASSERT_NE(shuffled.particles.id, s.particles.id);
+    Simulation a(s), b(shuffled);
+    EXPECT_TRUE(test::particles_bitwise_equal(a.state().particles, b.state().particles, true));
+    EXPECT_TRUE(test::contacts_bitwise_equal(a.state().contacts, b.state().contacts));
+    // and the trajectories stay identical under frictional shear
+    for (State* st : {&s, &shuffled}) {
+        st->dynamics.deformation.xy = AxisDrive::with_rate(0.02);
+        st->dynamics.dt = 5e-3;
+    }
+    const RunResult ra = run(s, 1000), rb = run(shuffled, 1000);
+    EXPECT_TRUE(test::states_bitwise_equal(ra.state, rb.state));
+    EXPECT_GT(ra.sliding, 0u);
+}
+
+TEST(Determinism, OneAndTwoThreadsBitwiseIdentical) {
+    const State s = sheared_frictional(52);
+    RunResult one, two;
+    {
+        ThreadCount t(1);
+        one = run(s, 10000);
+    }
+    {
+        ThreadCount t(2);
+        ASSERT_EQ(omp_get_max_threads(), 2);
+        two = run(s, 10000);
+    }
+    EXPECT_TRUE(test::states_bitwise_equal(one.state, two.state));
+    EXPECT_EQ(one.builds, two.builds);
+    // the run must have exercised what it claims to
+    EXPECT_LT(one.state.box.xy, 0.0) << "no flip happened";
+    EXPECT_GT(one.builds, 4u);  // construction + flip + at least 3 skin-triggered rebuilds
+    test::report("neighbor_builds", static_cast<double>(one.builds));
+    EXPECT_GT(one.sliding, 0u);
+    EXPECT_NE(one.state.box.ly, s.box.ly) << "stress control inactive";
+}
+
+TEST(Determinism, RebuildEveryStepBitwiseIdentical) {
+    const State s = sheared_frictional(53);
+    SimulationOptions every;
+    every.rebuild_every_step = true;
+    const RunResult normal = run(s, 10000), always = run(s, 10000, every);
+    EXPECT_TRUE(test::states_bitwise_equal(normal.state, always.state));
+    EXPECT_GE(always.builds, 10001u);  // one at construction, one per step (+ flips)
+    EXPECT_LT(normal.builds, 1000u);
+}
+
+TEST(Determinism, SkinDoesNotChangeResults) {
+    const State s = sheared_frictional(54);
+    SimulationOptions thin, thick;
+    thin.skin = 0.08;
+    thick.skin = 0.6;
+    const RunResult a = run(s, 10000, thin), b = run(s, 10000, thick);
+    EXPECT_TRUE(test::states_bitwise_equal(a.state, b.state));
+    EXPECT_GT(a.builds, 2 * b.builds) << "the skins should give different rebuild schedules";
+}
+
+}  // namespace
+}  // namespace grainfork

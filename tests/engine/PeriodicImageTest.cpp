@@ -1,0 +1,166 @@
+// Periodic images (MODEL.md §5): shifting grains by lattice vectors of the (tilted) cell, or
+// describing the same lattice by the flipped cell, changes no force.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "TestPackings.hpp"
+#include "engine/Simulation.hpp"
+
+namespace grainfork {
+namespace {
+
+// Tolerance of the force comparisons. A lattice shift moves a coordinate by up to ~5 L ≈ 60 and
+// back (wrap), so a position can change by a few ulp of 60, ~1e-14. Forces respond with
+// |dF/dl| ≲ K_N·1.5·h ≈ 0.3 while the forces themselves are ~1e-3…1e-2, so the change is
+// ≲ 1e-11 of the largest force; 1e-9 leaves a factor 100 and still catches any wrong image
+// (which would change a force by O(1) of itself).
+constexpr double kTol = 1e-9;
+
+State frictional_state(double strain, std::uint64_t seed) {
+    test::PackingSpec spec;
+    spec.n = 144;
+    spec.seed = seed;
+    State s = test::dense_packing(spec);
+    if (strain > 0.0) s = test::shear_to(std::move(s), strain);
+    // friction on, and 300 steps of it to load the tangential springs: the comparisons cover
+    // tangential forces (spring and damping) and torques too
+    test::set_law(s, test::paper_params());
+    s.dynamics.dt = 5e-3;
+    Simulation sim(std::move(s));
+    if (!sim.run(300)) throw std::runtime_error("frictional_state failed");
+    State out = sim.state();
+    out.forces_valid = false;
+    return out;
+}
+
+double max_abs(const std::vector<double>& v) {
+    double m = 0.0;
+    for (double x : v) m = std::max(m, std::abs(x));
+    return m;
+}
+
+void expect_forces_close(const State& a, const State& b, double tol) {
+    const Particles& pa = a.particles;
+    const Particles& pb = b.particles;
+    ASSERT_EQ(pa.size(), pb.size());
+    const auto ib = test::index_by_id(pb);
+    const double fscale = std::max(max_abs(pa.fx), max_abs(pa.fy));
+    const double tscale = max_abs(pa.torque);
+    ASSERT_GT(fscale, 0.0);
+    ASSERT_GT(tscale, 0.0) << "no torques: the tangential part is not being tested";
+    int bad = 0;
+    for (std::size_t k = 0; k < pa.size() && bad < 10; ++k) {
+        const std::size_t q = ib[pa.id[k]];
+        const bool ok = std::abs(pa.fx[k] - pb.fx[q]) <= tol * fscale &&
+                        std::abs(pa.fy[k] - pb.fy[q]) <= tol * fscale &&
+                        std::abs(pa.torque[k] - pb.torque[q]) <= tol * tscale;
+        if (!ok) {
+            ++bad;
+            ADD_FAILURE() << "id " << pa.id[k] << ": F = (" << pa.fx[k] << ", " << pa.fy[k]
+                          << "), T = " << pa.torque[k] << " vs F = (" << pb.fx[q] << ", "
+                          << pb.fy[q] << "), T = " << pb.torque[q];
+        }
+    }
+    ASSERT_EQ(a.contacts.size(), b.contacts.size());
+    for (std::size_t k = 0; k < a.contacts.size(); ++k) {
+        EXPECT_EQ(a.contacts[k].lo, b.contacts[k].lo);
+        EXPECT_EQ(a.contacts[k].hi, b.contacts[k].hi);
+    }
+}
+
+class LatticeShift : public ::testing::TestWithParam<double> {};
+
+TEST_P(LatticeShift, ForcesUnchanged) {
+    const double strain = GetParam();
+    const State s = frictional_state(strain, 21);
+    Simulation ref(s);
+    State shifted = s;
+    const Box& b = shifted.box;
+    const Philox rng(3, 0x6c61u);
+    Particles& p = shifted.particles;
+    for (std::size_t k = 0; k < p.size(); ++k) {
+        // x += n a + m b with a = (lx, 0), b = (xy, ly), n, m in {−3, …, 3}
+        const double n = std::floor(test::uniform(rng, p.id[k], 0, -3.0, 4.0));
+        const double m = std::floor(test::uniform(rng, p.id[k], 1, -3.0, 4.0));
+        p.x[k] += n * b.lx + m * b.xy;
+        p.y[k] += m * b.ly;
+    }
+    shifted.forces_valid = false;
+    Simulation moved(std::move(shifted));  // wraps into the primary cell
+    if (strain > 0.0) {
+        EXPECT_NE(ref.state().box.xy, 0.0);
+    }
+    expect_forces_close(ref.state(), moved.state(), kTol);
+    // a rigid translation of everything by an arbitrary vector is not a lattice shift but must
+    // not change forces either
+    State translated = s;
+    for (std::size_t k = 0; k < translated.particles.size(); ++k) {
+        translated.particles.x[k] += 0.37 * b.lx;
+        translated.particles.y[k] += 0.61 * b.ly;
+    }
+    translated.forces_valid = false;
+    Simulation trans(std::move(translated));
+    expect_forces_close(ref.state(), trans.state(), kTol);
+}
+
+// 0: square cell; 0.3: tilted cell; 0.7: the engine flipped the cell at strain 0.5, so the
+// packing now lives in a cell of negative tilt.
+INSTANTIATE_TEST_SUITE_P(Tilt, LatticeShift, ::testing::Values(0.0, 0.3, 0.7));
+
+/// The packing remapped affinely to a cell with tilt exactly +L_x/2 (the largest allowed).
+State at_half_tilt() {
+    State s = frictional_state(0.47, 22);
+    Box to = s.box;
+    to.xy = 0.5 * to.lx;
+    for (std::size_t k = 0; k < s.particles.size(); ++k)
+        s.box.remap(to, s.particles.x[k], s.particles.y[k]);
+    s.box = to;
+    s.forces_valid = false;
+    return s;
+}
+
+TEST(Flip, FlippedCellGivesSameForces) {
+    const State a = at_half_tilt();
+    State b = a;
+    b.box = a.box.flipped();  // tilt −L_x/2: the same lattice
+    ASSERT_EQ(b.box.xy, -0.5 * b.box.lx);
+    Simulation sa(a), sb(b);
+    expect_forces_close(sa.state(), sb.state(), kTol);
+}
+
+TEST(Flip, RunThroughFlipMatchesRunWithoutFlip) {
+    // Shear from tilt +L_x/2: the first step's deformation pushes |xy| past L_x/2 and the engine
+    // flips the cell. The same shear from the flipped description (tilt −L_x/2) never flips.
+    // Both trajectories must agree. After 300 steps (0.42 τ) rounding differences ~1e-15 have
+    // not grown noticeably (collision times here are ~10 τ), so positions agree to 1e-11 and
+    // forces to kTol.
+    State a = at_half_tilt();
+    State b = a;
+    b.box = a.box.flipped();
+    for (State* s : {&a, &b}) {
+        s->dynamics.dt = 1.4e-3;
+        s->dynamics.deformation.xy = AxisDrive::with_rate(0.05);
+    }
+    Simulation sa(std::move(a)), sb(std::move(b));
+    ASSERT_TRUE(sa.run(300));
+    ASSERT_TRUE(sb.run(300));
+    const State& ra = sa.state();
+    const State& rb = sb.state();
+    EXPECT_LT(ra.box.xy, 0.0) << "run A should have flipped";
+    EXPECT_NEAR(ra.box.xy, rb.box.xy, 1e-12 * ra.box.lx);
+    EXPECT_NEAR(ra.strain, rb.strain, 1e-12);
+    const auto ib = test::index_by_id(rb.particles);
+    for (std::size_t k = 0; k < ra.particles.size(); ++k) {
+        const std::size_t q = ib[ra.particles.id[k]];
+        double dx = ra.particles.x[k] - rb.particles.x[q];
+        double dy = ra.particles.y[k] - rb.particles.y[q];
+        rb.box.minimum_image(dx, dy);
+        EXPECT_LT(std::hypot(dx, dy), 1e-11) << "id " << ra.particles.id[k];
+    }
+    expect_forces_close(ra, rb, kTol);
+    EXPECT_GT(ra.contacts.size(), ra.particles.size());
+}
+
+}  // namespace
+}  // namespace grainfork

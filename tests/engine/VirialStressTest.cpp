@@ -1,0 +1,118 @@
+// The virial stress (MODEL.md §6) of a static frictionless undamped packing equals the strain
+// derivative of its elastic energy. σ_αβ = (1/A) Σ l_α F_β; under the affine map
+// x_β → x_β + e x_α of cell and grains (Box::remap), each branch vector changes by
+// Δl_β = e l_α, so dU/de = Σ ∂U/∂l_β l_α = −Σ l_α F_β = −A σ_αβ (compressive positive):
+//   L_x, xy → (1 + e) L_x, xy   gives σ_xx
+//   L_y → L_y (1 + e)           gives σ_yy
+//   xy → xy + e L_y (x += e y)  gives σ_yx (= σ_xy for central forces)
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "TestPackings.hpp"
+#include "engine/Simulation.hpp"
+
+namespace grainfork {
+namespace {
+
+enum class Mode { XX, YY, Tilt };
+
+/// Elastic energy of `s` after the affine deformation e in `mode` (box and grains, Box::remap).
+double energy_after(const State& s, Mode mode, double e) {
+    State d = s;
+    Box to = s.box;
+    switch (mode) {
+        // x → (1 + e) x maps a = (L_x, 0) and b = (xy, L_y) to ((1 + e) L_x, 0) and
+        // ((1 + e) xy, L_y): the tilt scales too (changing L_x alone in a tilted cell would add
+        // a shear −e·xy/L_y)
+        case Mode::XX:
+            to.lx = s.box.lx * (1.0 + e);
+            to.xy = s.box.xy * (1.0 + e);
+            break;
+        case Mode::YY: to.ly = s.box.ly * (1.0 + e); break;
+        case Mode::Tilt: to.xy = s.box.xy + e * s.box.ly; break;
+    }
+    for (std::size_t k = 0; k < d.particles.size(); ++k)
+        s.box.remap(to, d.particles.x[k], d.particles.y[k]);
+    d.box = to;
+    d.forces_valid = false;
+    return Simulation(std::move(d)).normal_energy();
+}
+
+/// Central difference of U. Step e = 1e-6 against overlaps δ ≈ 1e-2: truncation
+/// ~(e/δ)² ≈ 1e-8 relative; rounding ~ε_mach U/(e ∂U/∂e) ≈ 1e-16 δ/e ≈ 1e-12; a pair whose
+/// gap is below e·d̄ may touch inside the stencil, but its energy ∝ δ^(5/2) (Hertz) is ~1e-16
+/// of U. So 1e-6 of the pressure is a safe tolerance for every component.
+double minus_dU_over_A(const State& s, Mode mode) {
+    const double e = 1e-6;
+    const double up = energy_after(s, mode, e), um = energy_after(s, mode, -e);
+    return -(up - um) / (2.0 * e) / s.box.area();
+}
+
+struct StressCase {
+    LawKind law;
+    double strain;  // pre-shear of the packing (0: isotropic compression only)
+};
+
+class VirialStress : public ::testing::TestWithParam<StressCase> {};
+
+TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
+    const StressCase c = GetParam();
+    test::PackingSpec spec;
+    spec.n = 100;
+    spec.seed = 31;
+    State s = test::dense_packing(spec);
+    if (c.strain > 0.0) s = test::shear_to(std::move(s), c.strain);
+    test::set_law(s, test::conservative_params(), c.law);
+    test::zero_motion(s);
+    Simulation sim(s);
+    const Observables o = sim.observe();
+    ASSERT_GT(o.pressure, 0.0);
+    ASSERT_GT(o.contacts, s.particles.size());  // a jammed, contact-rich packing
+    const double tol = 1e-6 * o.pressure;
+    EXPECT_NEAR(o.sxx, minus_dU_over_A(s, Mode::XX), tol);
+    EXPECT_NEAR(o.syy, minus_dU_over_A(s, Mode::YY), tol);
+    const double s_tilt = minus_dU_over_A(s, Mode::Tilt);
+    EXPECT_NEAR(o.syx, s_tilt, tol);
+    EXPECT_NEAR(o.sxy, s_tilt, tol);  // central forces: σ symmetric
+    // the shear component must be resolved, not just zero on both sides
+    if (c.strain > 0.0) {
+        EXPECT_GT(std::abs(o.sxy), 100.0 * tol);
+    }
+    EXPECT_EQ(o.ke, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Laws, VirialStress,
+                         ::testing::Values(StressCase{LawKind::Hertz, 0.0},
+                                           StressCase{LawKind::Hertz, 0.2},
+                                           StressCase{LawKind::Hooke, 0.2}));
+
+TEST(VirialStress, KineticPartIsMassWeightedVelocityProduct) {
+    // A dilute gas without contacts: σ is the kinetic part (1/A) Σ m v_α v_β alone.
+    State s = random_gas(50, 0.05, 3);
+    const Philox rng(9, 1);
+    double kxx = 0, kyy = 0, kxy = 0;
+    for (std::size_t k = 0; k < s.particles.size(); ++k) {
+        Particles& p = s.particles;
+        p.vx[k] = test::uniform(rng, k, 0, -1.0, 1.0);
+        p.vy[k] = test::uniform(rng, k, 1, -1.0, 1.0);
+    }
+    Simulation sim(s);
+    const Particles& p = sim.state().particles;
+    for (std::size_t k = 0; k < p.size(); ++k) {
+        kxx += p.mass[k] * p.vx[k] * p.vx[k];
+        kyy += p.mass[k] * p.vy[k] * p.vy[k];
+        kxy += p.mass[k] * p.vx[k] * p.vy[k];
+    }
+    const Observables o = sim.observe();
+    ASSERT_EQ(o.contacts, 0u);
+    const double a = sim.state().box.area();
+    EXPECT_NEAR(o.sxx, kxx / a, 1e-14 * kxx / a);
+    EXPECT_NEAR(o.syy, kyy / a, 1e-14 * kyy / a);
+    EXPECT_NEAR(o.sxy, kxy / a, 1e-14 * kxx / a);
+    EXPECT_NEAR(o.pressure, 0.5 * (o.sxx + o.syy), 1e-16);
+    EXPECT_EQ(o.tau, -o.sxy);
+}
+
+}  // namespace
+}  // namespace grainfork
