@@ -119,7 +119,9 @@ struct Row {
     std::string variant;
     Timing encode, save, decode, load;
     std::size_t bytes = 0;
-    double bytes_per_particle() const { return static_cast<double>(bytes) / static_cast<double>(n); }
+    double bytes_per_particle() const {
+        return static_cast<double>(bytes) / static_cast<double>(n);
+    }
 };
 
 std::vector<std::size_t> parse_list(const std::string& s) {
@@ -149,12 +151,17 @@ int main(int argc, char** argv) {
             }
             return argv[++i];
         };
-        if (a == "--n") sizes = parse_list(value());
-        else if (a == "--reps") reps = std::stoi(value());
-        else if (a == "--json") json_path = value();
-        else if (a == "--dir") dir = value();
+        if (a == "--n")
+            sizes = parse_list(value());
+        else if (a == "--reps")
+            reps = std::stoi(value());
+        else if (a == "--json")
+            json_path = value();
+        else if (a == "--dir")
+            dir = value();
         else {
-            std::fprintf(stderr, "usage: %s [--n 10000,100000] [--reps R] [--json FILE] [--dir DIR]\n",
+            std::fprintf(stderr,
+                         "usage: %s [--n 10000,100000] [--reps R] [--json FILE] [--dir DIR]\n",
                          argv[0]);
             return 2;
         }
@@ -165,7 +172,8 @@ int main(int argc, char** argv) {
         const State full = dense_state(n, 42);
         const int r = reps > 0 ? reps : (n <= 20000 ? 31 : 9);
         const Provenance prov = current_provenance();
-        const std::filesystem::path file = dir / ("grainfork-bench-" + std::to_string(n) + ".gfsnap");
+        const std::filesystem::path file =
+            dir / ("grainfork-bench-" + std::to_string(n) + ".gfsnap");
 
         auto measure = [&](const std::string& variant, const State& s, EncodeOptions o, bool io) {
             Row row;
@@ -179,7 +187,8 @@ int main(int argc, char** argv) {
                 if (d.state.particles.size() != n) std::abort();
             });
             if (io) {
-                row.save = median_ms(r, [&] { write_file_atomic(file, encode_snapshot(s, prov, o)); });
+                row.save =
+                    median_ms(r, [&] { write_file_atomic(file, encode_snapshot(s, prov, o)); });
                 row.load = median_ms(r, [&] {
                     const Snapshot d = load_snapshot(file);
                     if (d.state.particles.size() != n) std::abort();
@@ -200,7 +209,8 @@ int main(int argc, char** argv) {
         measure("default", full, EncodeOptions{}, true);
         State no_forces = full;
         no_forces.forces_valid = false;
-        for (auto* v : {&no_forces.particles.fx, &no_forces.particles.fy, &no_forces.particles.torque})
+        for (auto* v :
+             {&no_forces.particles.fx, &no_forces.particles.fy, &no_forces.particles.torque})
             std::fill(v->begin(), v->end(), 0.0);
         measure("forces not valid (zeros)", no_forces, EncodeOptions{}, false);
         State no_contacts = full;
@@ -222,8 +232,9 @@ int main(int argc, char** argv) {
                     hash.cpu, full.contacts.size());
     }
 
-    std::string json = "{\n  \"benchmark\": \"snapshot\",\n  \"targets\": {\"write_ms_1e4\": 5, "
-                       "\"read_ms_1e4\": 5, \"bytes_per_particle\": 64},\n  \"rows\": [\n";
+    std::string json =
+        "{\n  \"benchmark\": \"snapshot\",\n  \"targets\": {\"write_ms_1e4\": 5, "
+        "\"read_ms_1e4\": 5, \"bytes_per_particle\": 64},\n  \"rows\": [\n";
     for (std::size_t i = 0; i < rows.size(); ++i) {
         const Row& w = rows[i];
         char buf[768];

@@ -39,8 +39,9 @@ void print_members(const ArchiveManifest& m) {
 
 void register_archive(CLI::App& app) {
     CLI::App* arch = app.add_subcommand(
-        "archive", "one shareable file for a run directory: config, manifest, snapshots, results "
-                   "(a tar, zstd-compressed for .tar.zst, with a SHA-256 manifest)");
+        "archive",
+        "one shareable file for a run directory: config, manifest, snapshots, results "
+        "(a tar, zstd-compressed for .tar.zst, with a SHA-256 manifest)");
     arch->require_subcommand(1);
 
     {
@@ -48,7 +49,8 @@ void register_archive(CLI::App& app) {
             std::string dir, out;
         };
         auto o = std::make_shared<Opt>();
-        CLI::App* cmd = arch->add_subcommand("pack", "pack a run directory into FILE (.tar or .tar.zst)");
+        CLI::App* cmd =
+            arch->add_subcommand("pack", "pack a run directory into FILE (.tar or .tar.zst)");
         cmd->add_option("DIR", o->dir, "run directory")->required()->check(CLI::ExistingDirectory);
         cmd->add_option("-o,--out", o->out, "archive to write (.tar or .tar.zst)")->required();
         cmd->callback([o] {
@@ -95,16 +97,17 @@ void register_archive(CLI::App& app) {
         };
         auto o = std::make_shared<Opt>();
         CLI::App* cmd = arch->add_subcommand(
-            "verify", "read every member and check it against the manifest; exit 1 and name each "
-                      "corrupted, missing or extra member if any");
+            "verify",
+            "read every member and check it against the manifest; exit 1 and name each "
+            "corrupted, missing or extra member if any");
         cmd->add_option("FILE", o->file, "archive")->required();
         cmd->add_flag("--json", o->json, "print the report as JSON");
         cmd->callback([o] {
             const ArchiveReport r = verify_archive(o->file);
             if (o->json) {
-                nlohmann::ordered_json j = {{"file", o->file},     {"ok", r.ok()},
-                                            {"checked", r.checked}, {"corrupted", r.corrupted},
-                                            {"missing", r.missing}, {"extra", r.extra},
+                nlohmann::ordered_json j = {{"file", o->file},       {"ok", r.ok()},
+                                            {"checked", r.checked},  {"corrupted", r.corrupted},
+                                            {"missing", r.missing},  {"extra", r.extra},
                                             {"problems", r.problems}};
                 std::printf("%s\n", j.dump(2).c_str());
             } else {
@@ -113,7 +116,8 @@ void register_archive(CLI::App& app) {
                 for (const auto& p : r.extra) std::printf("extra:     %s\n", p.c_str());
                 for (const auto& p : r.problems) std::printf("problem:   %s\n", p.c_str());
                 if (r.ok())
-                    std::printf("%s: OK, %zu members match the manifest\n", o->file.c_str(), r.checked);
+                    std::printf("%s: OK, %zu members match the manifest\n", o->file.c_str(),
+                                r.checked);
                 else
                     std::printf("%s: FAILED\n", o->file.c_str());
             }
@@ -126,13 +130,16 @@ void register_archive(CLI::App& app) {
         };
         auto o = std::make_shared<Opt>();
         CLI::App* cmd = arch->add_subcommand(
-            "unpack", "unpack into a new run directory (checked against the manifest first; "
-                      "nothing is left behind if it does not match)");
+            "unpack",
+            "unpack into a new run directory (checked against the manifest first; "
+            "nothing is left behind if it does not match)");
         cmd->add_option("FILE", o->file, "archive")->required();
-        cmd->add_option("-o,--out", o->out, "run directory to create (absent or empty)")->required();
+        cmd->add_option("-o,--out", o->out, "run directory to create (absent or empty)")
+            ->required();
         cmd->callback([o] {
             const ArchiveManifest m = unpack_archive(o->file, o->out);
-            std::printf("%s: %zu members unpacked and verified\n", o->out.c_str(), m.members.size());
+            std::printf("%s: %zu members unpacked and verified\n", o->out.c_str(),
+                        m.members.size());
             set_exit(kOk);
         });
     }

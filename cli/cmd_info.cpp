@@ -17,19 +17,26 @@ namespace {
 
 const char* mode_name(AxisDrive::Mode m) {
     switch (m) {
-        case AxisDrive::Mode::Fixed: return "fixed";
-        case AxisDrive::Mode::Rate: return "rate";
-        case AxisDrive::Mode::Stress: return "stress";
-        case AxisDrive::Mode::Oscillate: return "oscillate";
+        case AxisDrive::Mode::Fixed:
+            return "fixed";
+        case AxisDrive::Mode::Rate:
+            return "rate";
+        case AxisDrive::Mode::Stress:
+            return "stress";
+        case AxisDrive::Mode::Oscillate:
+            return "oscillate";
     }
     return "?";
 }
 
 const char* component_name(StressComponent c) {
     switch (c) {
-        case StressComponent::XX: return "xx";
-        case StressComponent::YY: return "yy";
-        case StressComponent::Pressure: return "pressure";
+        case StressComponent::XX:
+            return "xx";
+        case StressComponent::YY:
+            return "yy";
+        case StressComponent::Pressure:
+            return "pressure";
     }
     return "?";
 }
@@ -40,17 +47,25 @@ double packing_fraction(const State& s) {
     return s.box.area() > 0.0 ? a / s.box.area() : 0.0;
 }
 
-nlohmann::ordered_json box_json(const Box& b) { return {{"lx", b.lx}, {"ly", b.ly}, {"xy", b.xy}}; }
-
-nlohmann::ordered_json drive_json(const AxisDrive& d) {
-    return {{"mode", mode_name(d.mode)}, {"rate", d.rate},     {"target", d.target},
-            {"component", component_name(d.component)},       {"t_p", d.t_p},
-            {"b_ref", d.b_ref},          {"amplitude", d.amplitude}, {"period", d.period},
-            {"t0", d.t0},                {"ref", d.ref}};
+nlohmann::ordered_json box_json(const Box& b) {
+    return {{"lx", b.lx}, {"ly", b.ly}, {"xy", b.xy}};
 }
 
-nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes, const Snapshot& snap,
-                                 const std::string& hash) {
+nlohmann::ordered_json drive_json(const AxisDrive& d) {
+    return {{"mode", mode_name(d.mode)},
+            {"rate", d.rate},
+            {"target", d.target},
+            {"component", component_name(d.component)},
+            {"t_p", d.t_p},
+            {"b_ref", d.b_ref},
+            {"amplitude", d.amplitude},
+            {"period", d.period},
+            {"t0", d.t0},
+            {"ref", d.ref}};
+}
+
+nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes,
+                                 const Snapshot& snap, const std::string& hash) {
     const State& s = snap.state;
     const Dynamics& d = s.dynamics;
     const Provenance& p = snap.provenance;
@@ -65,7 +80,8 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes, 
     j["schema_version"] = snap.schema_version;
     j["file_bytes"] = bytes;
     j["bytes_per_particle"] =
-        s.particles.size() ? static_cast<double>(bytes) / static_cast<double>(s.particles.size()) : 0.0;
+        s.particles.size() ? static_cast<double>(bytes) / static_cast<double>(s.particles.size())
+                           : 0.0;
     j["packing_fraction"] = packing_fraction(s);
     j["forces_valid"] = s.forces_valid;
     j["seed"] = s.seed;
@@ -78,21 +94,20 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes, 
                   {"start_strain", s.protocol.stage_start_strain},
                   {"next_event", s.protocol.next_event},
                   {"aux", s.protocol.aux}};
-    j["dynamics"] = {
-        {"law",
-         {{"kind", to_string(d.law.kind)},
-          {"kn", d.law.params.kn},
-          {"kt", d.law.params.kt},
-          {"gamma_n", d.law.params.gamma_n},
-          {"gamma_t", d.law.params.gamma_t},
-          {"mu", d.law.params.mu}}},
-        {"dt", d.dt},
-        {"kinematics", to_string(d.kinematics)},
-        {"max_overlap_fraction", d.max_overlap_fraction},
-        {"deformation",
-         {{"x", drive_json(d.deformation.x)},
-          {"y", drive_json(d.deformation.y)},
-          {"xy", drive_json(d.deformation.xy)}}}};
+    j["dynamics"] = {{"law",
+                      {{"kind", to_string(d.law.kind)},
+                       {"kn", d.law.params.kn},
+                       {"kt", d.law.params.kt},
+                       {"gamma_n", d.law.params.gamma_n},
+                       {"gamma_t", d.law.params.gamma_t},
+                       {"mu", d.law.params.mu}}},
+                     {"dt", d.dt},
+                     {"kinematics", to_string(d.kinematics)},
+                     {"max_overlap_fraction", d.max_overlap_fraction},
+                     {"deformation",
+                      {{"x", drive_json(d.deformation.x)},
+                       {"y", drive_json(d.deformation.y)},
+                       {"xy", drive_json(d.deformation.xy)}}}};
     j["provenance"] = {{"version", p.version},         {"git_commit", p.git_commit},
                        {"compiler", p.compiler},       {"flags", p.flags},
                        {"created_utc", p.created_utc}, {"parent_hash", p.parent_hash},
@@ -103,15 +118,19 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes, 
 std::string describe_drive(const AxisDrive& d) {
     char buf[256];
     switch (d.mode) {
-        case AxisDrive::Mode::Fixed: return "fixed";
-        case AxisDrive::Mode::Rate: std::snprintf(buf, sizeof buf, "rate %.10g", d.rate); break;
+        case AxisDrive::Mode::Fixed:
+            return "fixed";
+        case AxisDrive::Mode::Rate:
+            std::snprintf(buf, sizeof buf, "rate %.10g", d.rate);
+            break;
         case AxisDrive::Mode::Stress:
             std::snprintf(buf, sizeof buf, "stress %.10g on %s, t_p %.10g, B_ref %.10g", d.target,
                           component_name(d.component), d.t_p, d.b_ref);
             break;
         case AxisDrive::Mode::Oscillate:
-            std::snprintf(buf, sizeof buf, "oscillate ref %.10g, amplitude %.10g, period %.10g, t0 %.10g",
-                          d.ref, d.amplitude, d.period, d.t0);
+            std::snprintf(buf, sizeof buf,
+                          "oscillate ref %.10g, amplitude %.10g, period %.10g, t0 %.10g", d.ref,
+                          d.amplitude, d.period, d.t0);
             break;
     }
     return buf;
@@ -123,9 +142,11 @@ void print_human(const std::string& file, std::uintmax_t bytes, const Snapshot& 
     const Dynamics& d = s.dynamics;
     const Provenance& p = snap.provenance;
     const double n = static_cast<double>(s.particles.size());
-    std::printf("snapshot     %s (%ju bytes%s, schema v%u)\n", file.c_str(), bytes,
-                n > 0 ? (", " + std::to_string(static_cast<int>(bytes / n + 0.5)) + " B/grain").c_str() : "",
-                snap.schema_version);
+    std::printf(
+        "snapshot     %s (%ju bytes%s, schema v%u)\n", file.c_str(), bytes,
+        n > 0 ? (", " + std::to_string(static_cast<int>(bytes / n + 0.5)) + " B/grain").c_str()
+              : "",
+        snap.schema_version);
     std::printf("state hash   %s\n", hash.c_str());
     std::printf("grains       %zu, contacts %zu, packing fraction %.6f\n", s.particles.size(),
                 s.contacts.size(), packing_fraction(s));
@@ -136,15 +157,18 @@ void print_human(const std::string& file, std::uintmax_t bytes, const Snapshot& 
     if (q.stage.empty())
         std::printf("stage        (none)\n");
     else
-        std::printf("stage        %s (#%u) since step %" PRIu64 ", t %.10g, strain %.10g; next event %u; aux %.10g\n",
+        std::printf("stage        %s (#%u) since step %" PRIu64
+                    ", t %.10g, strain %.10g; next event %u; aux %.10g\n",
                     q.stage.c_str(), q.stage_index, q.stage_start_step, q.stage_start_time,
                     q.stage_start_strain, q.next_event, q.aux);
     std::printf("contact law  %s: kn %.10g, kt %.10g, gamma_n %.10g, gamma_t %.10g, mu %.10g\n",
                 to_string(d.law.kind).c_str(), d.law.params.kn, d.law.params.kt,
                 d.law.params.gamma_n, d.law.params.gamma_t, d.law.params.mu);
-    std::printf("dynamics     dt %.10g, kinematics %s, max overlap fraction %.6g, forces %s, seed %" PRIu64 "\n",
-                d.dt, to_string(d.kinematics).c_str(), d.max_overlap_fraction,
-                s.forces_valid ? "valid" : "not valid", s.seed);
+    std::printf(
+        "dynamics     dt %.10g, kinematics %s, max overlap fraction %.6g, forces %s, seed %" PRIu64
+        "\n",
+        d.dt, to_string(d.kinematics).c_str(), d.max_overlap_fraction,
+        s.forces_valid ? "valid" : "not valid", s.seed);
     std::printf("deformation  x: %s\n             y: %s\n             xy: %s\n",
                 describe_drive(d.deformation.x).c_str(), describe_drive(d.deformation.y).c_str(),
                 describe_drive(d.deformation.xy).c_str());
@@ -165,8 +189,9 @@ void register_info(CLI::App& app) {
     };
     auto o = std::make_shared<Opt>();
     CLI::App* cmd = app.add_subcommand(
-        "info", "summary of a snapshot: state hash, grains, step, time, strain, box, contacts, "
-                "stage, dynamics, provenance");
+        "info",
+        "summary of a snapshot: state hash, grains, step, time, strain, box, contacts, "
+        "stage, dynamics, provenance");
     cmd->add_option("SNAP", o->file, "snapshot file (.gfsnap)")->required();
     cmd->add_flag("--json", o->json, "print one JSON object instead of the summary");
     cmd->callback([o] {

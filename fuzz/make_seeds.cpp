@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
         const std::vector<std::uint8_t> file = read_file_bytes(argv[1]);
         const Snapshot snap = decode_snapshot(file, argv[1]);
         write_file_atomic(out / "fixture.gfsnap", file);
-        write_file_atomic(out / "fixture.message", encode_snapshot_message(snap.state, snap.provenance));
+        write_file_atomic(out / "fixture.message",
+                          encode_snapshot_message(snap.state, snap.provenance));
         State small = snap.state;  // 3 grains, 1 contact: short inputs reach deep paths quickly
         for (auto* v : {&small.particles.radius, &small.particles.mass, &small.particles.inertia,
                         &small.particles.x, &small.particles.y, &small.particles.vx,

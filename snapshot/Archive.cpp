@@ -31,7 +31,8 @@ constexpr const char* kFormatName = "grainfork-archive";
 constexpr std::size_t kChunk = 1 << 20;
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 enum class Compression { None, Zstd };
@@ -43,7 +44,9 @@ Compression compression_for(const fs::path& file) {
     throw Error(file.string() + ": archive name must end in .tar or .tar.zst");
 }
 
-std::string errno_text(int err) { return std::strerror(err); }
+std::string errno_text(int err) {
+    return std::strerror(err);
+}
 
 std::string utc_now() {
     const std::time_t now = std::time(nullptr);
@@ -214,8 +217,8 @@ void write_all(archive* a, const void* data, std::size_t n, const fs::path& file
     while (n > 0) {
         const la_ssize_t w = archive_write_data(a, p, n);
         if (w <= 0)
-            throw Error(file.string() + ": writing member " + member + " failed (" +
-                        la_error(a) + ")");
+            throw Error(file.string() + ": writing member " + member + " failed (" + la_error(a) +
+                        ")");
         p += w;
         n -= static_cast<std::size_t>(w);
     }
@@ -298,8 +301,10 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
         std::unique_ptr<archive, WriteFree> a(archive_write_new());
         if (!a) throw std::bad_alloc();
         archive_write_set_format_pax_restricted(a.get());
-        if (compression == Compression::Zstd && archive_write_add_filter_zstd(a.get()) != ARCHIVE_OK)
-            throw Error(file.string() + ": zstd compression unavailable (" + la_error(a.get()) + ")");
+        if (compression == Compression::Zstd &&
+            archive_write_add_filter_zstd(a.get()) != ARCHIVE_OK)
+            throw Error(file.string() + ": zstd compression unavailable (" + la_error(a.get()) +
+                        ")");
         if (archive_write_open_filename(a.get(), tmp.path.c_str()) != ARCHIVE_OK)
             throw Error(file.string() + ": cannot create (" + la_error(a.get()) + ")");
         const std::time_t now = std::time(nullptr);
@@ -416,8 +421,8 @@ ArchiveReport verify_archive(const fs::path& file) {
         }
         if (path == kArchiveManifestName) {
             std::string text;
-            const std::string err = read_entry_data(
-                a.get(), [&](const std::uint8_t* p, std::size_t n) {
+            const std::string err =
+                read_entry_data(a.get(), [&](const std::uint8_t* p, std::size_t n) {
                     text.append(reinterpret_cast<const char*>(p), n);
                 });
             if (!err.empty()) {
@@ -478,14 +483,16 @@ ArchiveReport verify_archive(const fs::path& file) {
 ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
     std::error_code ec;
     if (fs::exists(dir, ec)) {
-        if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": exists and is not a directory");
-        if (!fs::is_empty(dir, ec)) throw Error(dir.string() + ": directory exists and is not empty");
+        if (!fs::is_directory(dir, ec))
+            throw Error(dir.string() + ": exists and is not a directory");
+        if (!fs::is_empty(dir, ec))
+            throw Error(dir.string() + ": directory exists and is not empty");
     }
     const fs::path parent = dir.has_parent_path() ? dir.parent_path() : fs::path(".");
     if (!fs::is_directory(parent, ec))
         throw Error(dir.string() + ": parent directory " + parent.string() + " does not exist");
-    const std::string base = dir.filename().empty() ? dir.parent_path().filename().string()
-                                                    : dir.filename().string();
+    const std::string base =
+        dir.filename().empty() ? dir.parent_path().filename().string() : dir.filename().string();
     TempPath tmp{parent / ("." + base + tmp_suffix())};
     if (!fs::create_directory(tmp.path, ec))
         throw Error(tmp.path.string() + ": cannot create (" + ec.message() + ")");
@@ -515,9 +522,10 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
                         "\" (not a regular file)");
         if (path == kArchiveManifestName) {
             std::string text;
-            const std::string err = read_entry_data(a.get(), [&](const std::uint8_t* p, std::size_t n) {
-                text.append(reinterpret_cast<const char*>(p), n);
-            });
+            const std::string err =
+                read_entry_data(a.get(), [&](const std::uint8_t* p, std::size_t n) {
+                    text.append(reinterpret_cast<const char*>(p), n);
+                });
             if (!err.empty()) throw Error(file.string() + ": damaged manifest (" + err + ")");
             try {
                 manifest = parse_manifest(text);
@@ -563,8 +571,8 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
         ts.tv_nsec = archive_entry_mtime_nsec(e);
         mtimes.emplace_back(out, ts);
     }
-    if (!manifest) throw Error(file.string() + ": not a grainfork archive (no " +
-                               kArchiveManifestName + ")");
+    if (!manifest)
+        throw Error(file.string() + ": not a grainfork archive (no " + kArchiveManifestName + ")");
     std::set<std::string> listed;
     for (const ArchiveMember& m : manifest->members) {
         listed.insert(m.path);
@@ -572,10 +580,12 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
         if (it == seen.end())
             problems.push_back("missing member " + m.path);
         else if (it->second.size != m.size || it->second.sha256 != m.sha256)
-            problems.push_back("corrupted member " + m.path + " (SHA-256 differs from the manifest)");
+            problems.push_back("corrupted member " + m.path +
+                               " (SHA-256 differs from the manifest)");
     }
     for (const auto& [path, s] : seen)
-        if (!listed.count(path)) problems.push_back("extra member " + path + " (not in the manifest)");
+        if (!listed.count(path))
+            problems.push_back("extra member " + path + " (not in the manifest)");
     if (!problems.empty()) {
         std::string msg = file.string() + ": not unpacked, the archive is damaged:";
         for (const std::string& p : problems) msg += "\n  " + p;

@@ -54,7 +54,9 @@ struct ArchiveReport {
     std::vector<std::string> extra;      ///< in the archive, not in the manifest
     std::vector<std::string> problems;   ///< anything else (damaged container, bad manifest...)
     std::size_t checked = 0;             ///< members read and hashed
-    bool ok() const { return corrupted.empty() && missing.empty() && extra.empty() && problems.empty(); }
+    bool ok() const {
+        return corrupted.empty() && missing.empty() && extra.empty() && problems.empty();
+    }
 };
 
 /// Reads every member of `file` and compares it with the manifest. Throws grainfork::Error only

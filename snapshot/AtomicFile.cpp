@@ -45,9 +45,8 @@ void write_file_atomic(const std::filesystem::path& path, std::span<const std::u
     const std::string name = path.filename().string();
     if (name.empty() || name == "." || name == "..")
         throw Error(path.string() + ": not a file name");
-    const std::filesystem::path tmp =
-        dir / ("." + name + ".tmp." + std::to_string(::getpid()) + "." +
-               std::to_string(counter.fetch_add(1)));
+    const std::filesystem::path tmp = dir / ("." + name + ".tmp." + std::to_string(::getpid()) +
+                                             "." + std::to_string(counter.fetch_add(1)));
 
     Fd f;
     f.fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);

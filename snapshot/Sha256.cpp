@@ -7,7 +7,9 @@
 namespace grainfork {
 
 namespace {
-EVP_MD_CTX* as_ctx(void* p) { return static_cast<EVP_MD_CTX*>(p); }
+EVP_MD_CTX* as_ctx(void* p) {
+    return static_cast<EVP_MD_CTX*>(p);
+}
 }  // namespace
 
 Sha256::Sha256() : ctx_(EVP_MD_CTX_new()) {
@@ -15,7 +17,9 @@ Sha256::Sha256() : ctx_(EVP_MD_CTX_new()) {
         throw std::runtime_error("OpenSSL: cannot initialise SHA-256");
 }
 
-Sha256::~Sha256() { EVP_MD_CTX_free(as_ctx(ctx_)); }
+Sha256::~Sha256() {
+    EVP_MD_CTX_free(as_ctx(ctx_));
+}
 
 void Sha256::update(const void* data, std::size_t bytes) {
     if (bytes != 0 && EVP_DigestUpdate(as_ctx(ctx_), data, bytes) != 1)

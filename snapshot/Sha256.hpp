@@ -9,7 +9,7 @@ namespace grainfork {
 
 /// Incremental SHA-256 (OpenSSL EVP underneath). Not copyable; one object per digest.
 class Sha256 {
-public:
+  public:
     Sha256();
     ~Sha256();
     Sha256(const Sha256&) = delete;
@@ -26,7 +26,7 @@ public:
     /// One-shot lowercase hex digest of `bytes`.
     static std::string of(std::span<const std::uint8_t> bytes);
 
-private:
+  private:
     void* ctx_;  // EVP_MD_CTX*, kept opaque so OpenSSL headers stay out of users' includes
 };
 

@@ -37,7 +37,9 @@ inline std::uint64_t load64(const std::uint8_t* p) {
     std::memcpy(&v, p, 8);
     return v;
 }
-inline void store64(std::uint8_t* p, std::uint64_t v) { std::memcpy(p, &v, 8); }
+inline void store64(std::uint8_t* p, std::uint64_t v) {
+    std::memcpy(p, &v, 8);
+}
 
 /// Shuffles n words into `out` (n*8 bytes): word i is `load(i)`, called in increasing i.
 template <class Load>
@@ -72,6 +74,5 @@ void unshuffle8(const std::uint8_t* in, std::size_t n, Store store) {
         store(i, w);
     }
 }
-
 
 }  // namespace grainfork::shuffle

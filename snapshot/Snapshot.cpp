@@ -47,8 +47,12 @@ std::uint64_t get_u64(const std::uint8_t* p) {
     std::memcpy(&v, p, 8);
     return v;
 }
-void put_u32(std::uint8_t* p, std::uint32_t v) { std::memcpy(p, &v, 4); }
-void put_u64(std::uint8_t* p, std::uint64_t v) { std::memcpy(p, &v, 8); }
+void put_u32(std::uint8_t* p, std::uint32_t v) {
+    std::memcpy(p, &v, 4);
+}
+void put_u64(std::uint8_t* p, std::uint64_t v) {
+    std::memcpy(p, &v, 8);
+}
 
 /// First four bytes of SHA-256 over the header before the check word, little-endian.
 std::uint32_t header_check(const std::uint8_t* header, std::uint32_t header_bytes) {
@@ -116,9 +120,10 @@ std::vector<std::uint8_t> frame_chunks(std::span<const std::span<const std::uint
         zstd_check(left, "compress");
         if (left == 0) break;
     }
-    std::vector<std::uint8_t> out(scratch.begin(),
-                                  scratch.begin() + static_cast<std::ptrdiff_t>(kHeaderBytes + ob.pos));
-    if (scratch.size() > (std::size_t{16} << 20)) std::vector<std::uint8_t>().swap(scratch);  // keep only small ones
+    std::vector<std::uint8_t> out(
+        scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(kHeaderBytes + ob.pos));
+    if (scratch.size() > (std::size_t{16} << 20))
+        std::vector<std::uint8_t>().swap(scratch);  // keep only small ones
     return out;
 }
 
@@ -170,9 +175,9 @@ std::optional<std::string> structure_problem(const State& s) {
     const Particles& p = s.particles;
     const std::size_t n = p.id.size();
     const std::pair<const char*, std::size_t> sizes[] = {
-        {"radius", p.radius.size()}, {"mass", p.mass.size()},   {"inertia", p.inertia.size()},
-        {"x", p.x.size()},           {"y", p.y.size()},         {"vx", p.vx.size()},
-        {"vy", p.vy.size()},         {"omega", p.omega.size()}, {"fx", p.fx.size()},
+        {"radius", p.radius.size()}, {"mass", p.mass.size()},    {"inertia", p.inertia.size()},
+        {"x", p.x.size()},           {"y", p.y.size()},          {"vx", p.vx.size()},
+        {"vy", p.vy.size()},         {"omega", p.omega.size()},  {"fx", p.fx.size()},
         {"fy", p.fy.size()},         {"torque", p.torque.size()}};
     for (const auto& [field, size] : sizes)
         if (size != n)
@@ -232,7 +237,9 @@ void put_words(schema::Column::Builder col, std::size_t n, schema::Coding coding
         case schema::Coding::PLAIN:
             for (std::size_t i = 0; i < n; ++i) shuffle::store64(out + 8 * i, load(i));
             return;
-        case schema::Coding::SHUFFLE: shuffle::shuffle8(n, out, load); return;
+        case schema::Coding::SHUFFLE:
+            shuffle::shuffle8(n, out, load);
+            return;
         case schema::Coding::DELTA_SHUFFLE: {
             std::uint64_t prev = 0;
             shuffle::shuffle8(n, out, [&prev, &load](std::size_t i) {
@@ -250,7 +257,8 @@ void put_words(schema::Column::Builder col, std::size_t n, schema::Coding coding
 template <class T>
 void put_column(schema::Column::Builder col, const std::vector<T>& v, schema::Coding coding) {
     static_assert(sizeof(T) == 8);
-    put_words(col, v.size(), coding, [&v](std::size_t i) { return std::bit_cast<std::uint64_t>(v[i]); });
+    put_words(col, v.size(), coding,
+              [&v](std::size_t i) { return std::bit_cast<std::uint64_t>(v[i]); });
 }
 
 schema::LawKind to_schema(LawKind k) {
@@ -262,18 +270,25 @@ schema::Kinematics to_schema(Kinematics k) {
 }
 schema::DriveMode to_schema(AxisDrive::Mode m) {
     switch (m) {
-        case AxisDrive::Mode::Fixed: return schema::DriveMode::FIXED;
-        case AxisDrive::Mode::Rate: return schema::DriveMode::RATE;
-        case AxisDrive::Mode::Stress: return schema::DriveMode::STRESS;
-        case AxisDrive::Mode::Oscillate: return schema::DriveMode::OSCILLATE;
+        case AxisDrive::Mode::Fixed:
+            return schema::DriveMode::FIXED;
+        case AxisDrive::Mode::Rate:
+            return schema::DriveMode::RATE;
+        case AxisDrive::Mode::Stress:
+            return schema::DriveMode::STRESS;
+        case AxisDrive::Mode::Oscillate:
+            return schema::DriveMode::OSCILLATE;
     }
     throw Error("snapshot: unknown AxisDrive mode " + std::to_string(static_cast<int>(m)));
 }
 schema::StressComponent to_schema(StressComponent c) {
     switch (c) {
-        case StressComponent::XX: return schema::StressComponent::XX;
-        case StressComponent::YY: return schema::StressComponent::YY;
-        case StressComponent::Pressure: return schema::StressComponent::PRESSURE;
+        case StressComponent::XX:
+            return schema::StressComponent::XX;
+        case StressComponent::YY:
+            return schema::StressComponent::YY;
+        case StressComponent::Pressure:
+            return schema::StressComponent::PRESSURE;
     }
     throw Error("snapshot: unknown stress component " + std::to_string(static_cast<int>(c)));
 }
@@ -379,7 +394,9 @@ void put_provenance(schema::Provenance::Builder b, const Provenance& p) {
 // ---------------------------------------------------------------------------------------------
 // message -> State
 
-std::string str(capnp::Text::Reader t) { return std::string(t.cStr(), t.size()); }
+std::string str(capnp::Text::Reader t) {
+    return std::string(t.cStr(), t.size());
+}
 
 /// Thrown inside the decoder with the problem only; decode_snapshot prefixes the file name.
 struct Bad {
@@ -410,7 +427,9 @@ void get_words(const CheckedColumn& col, std::size_t n, const char* field, Store
         case schema::Coding::PLAIN:
             for (std::size_t i = 0; i < n; ++i) store(i, shuffle::load64(in + 8 * i));
             return;
-        case schema::Coding::SHUFFLE: shuffle::unshuffle8(in, n, store); return;
+        case schema::Coding::SHUFFLE:
+            shuffle::unshuffle8(in, n, store);
+            return;
         case schema::Coding::DELTA_SHUFFLE: {
             std::uint64_t acc = 0;
             shuffle::unshuffle8(in, n, [&acc, &store](std::size_t i, std::uint64_t w) {
@@ -441,37 +460,50 @@ std::string enum_problem(const char* field, std::uint16_t raw) {
 
 LawKind from_schema(schema::LawKind k) {
     switch (k) {
-        case schema::LawKind::HERTZ: return LawKind::Hertz;
-        case schema::LawKind::HOOKE: return LawKind::Hooke;
+        case schema::LawKind::HERTZ:
+            return LawKind::Hertz;
+        case schema::LawKind::HOOKE:
+            return LawKind::Hooke;
     }
     throw Bad{enum_problem("dynamics.law.kind", static_cast<std::uint16_t>(k))};
 }
 Kinematics from_schema(schema::Kinematics k) {
     switch (k) {
-        case schema::Kinematics::LAMMPS: return Kinematics::Lammps;
-        case schema::Kinematics::CONSISTENT: return Kinematics::Consistent;
+        case schema::Kinematics::LAMMPS:
+            return Kinematics::Lammps;
+        case schema::Kinematics::CONSISTENT:
+            return Kinematics::Consistent;
     }
     throw Bad{enum_problem("dynamics.kinematics", static_cast<std::uint16_t>(k))};
 }
 AxisDrive::Mode from_schema(schema::DriveMode m, const std::string& field) {
     switch (m) {
-        case schema::DriveMode::FIXED: return AxisDrive::Mode::Fixed;
-        case schema::DriveMode::RATE: return AxisDrive::Mode::Rate;
-        case schema::DriveMode::STRESS: return AxisDrive::Mode::Stress;
-        case schema::DriveMode::OSCILLATE: return AxisDrive::Mode::Oscillate;
+        case schema::DriveMode::FIXED:
+            return AxisDrive::Mode::Fixed;
+        case schema::DriveMode::RATE:
+            return AxisDrive::Mode::Rate;
+        case schema::DriveMode::STRESS:
+            return AxisDrive::Mode::Stress;
+        case schema::DriveMode::OSCILLATE:
+            return AxisDrive::Mode::Oscillate;
     }
     throw Bad{enum_problem(field.c_str(), static_cast<std::uint16_t>(m))};
 }
 StressComponent from_schema(schema::StressComponent c, const std::string& field) {
     switch (c) {
-        case schema::StressComponent::XX: return StressComponent::XX;
-        case schema::StressComponent::YY: return StressComponent::YY;
-        case schema::StressComponent::PRESSURE: return StressComponent::Pressure;
+        case schema::StressComponent::XX:
+            return StressComponent::XX;
+        case schema::StressComponent::YY:
+            return StressComponent::YY;
+        case schema::StressComponent::PRESSURE:
+            return StressComponent::Pressure;
     }
     throw Bad{enum_problem(field.c_str(), static_cast<std::uint16_t>(c))};
 }
 
-Box get_box(schema::Box::Reader b) { return Box{b.getLx(), b.getLy(), b.getXy()}; }
+Box get_box(schema::Box::Reader b) {
+    return Box{b.getLx(), b.getLy(), b.getXy()};
+}
 
 AxisDrive get_drive(schema::AxisDrive::Reader b, const std::string& field) {
     AxisDrive d;
@@ -517,8 +549,7 @@ State get_state(schema::State::Reader b) {
     const CheckedColumn sy = check_column(cb.getSy(), m, "contacts.sy");
     std::vector<ContactRecord>& c = s.contacts;
     c.resize(static_cast<std::size_t>(m));
-    get_words(lo, c.size(), "contacts.lo",
-              [&c](std::size_t i, std::uint64_t w) { c[i].lo = w; });
+    get_words(lo, c.size(), "contacts.lo", [&c](std::size_t i, std::uint64_t w) { c[i].lo = w; });
     get_words(dhi, c.size(), "contacts.hiMinusLo",
               [&c](std::size_t i, std::uint64_t w) { c[i].hi = c[i].lo + w; });
     get_words(sx, c.size(), "contacts.sx",
@@ -582,8 +613,8 @@ kj::Array<capnp::word> decompress(std::span<const std::uint8_t> frame,
     if (ZSTD_isError(frame_size)) {
         if (ZSTD_getErrorCode(frame_size) == ZSTD_error_srcSize_wrong)
             throw Bad{"truncated snapshot (zstd frame incomplete)"};
-        throw Bad{std::string("corrupted snapshot (zstd frame: ") +
-                  ZSTD_getErrorName(frame_size) + ")"};
+        throw Bad{std::string("corrupted snapshot (zstd frame: ") + ZSTD_getErrorName(frame_size) +
+                  ")"};
     }
     if (frame_size < frame.size())
         throw Bad{std::to_string(frame.size() - frame_size) +
@@ -596,11 +627,10 @@ kj::Array<capnp::word> decompress(std::span<const std::uint8_t> frame,
                   " bytes, header says " + std::to_string(message_bytes) + ")"};
     if (message_bytes / kMaxZstdRatio > frame.size())
         throw Bad{"corrupted snapshot (header claims " + std::to_string(message_bytes) +
-                  " bytes, impossible from " + std::to_string(frame.size()) +
-                  " compressed bytes)"};
+                  " bytes, impossible from " + std::to_string(frame.size()) + " compressed bytes)"};
     auto words = kj::heapArray<capnp::word>(static_cast<std::size_t>(message_bytes / 8));
-    const std::size_t got = ZSTD_decompressDCtx(dctx(), words.begin(), message_bytes,
-                                                frame.data(), frame.size());
+    const std::size_t got =
+        ZSTD_decompressDCtx(dctx(), words.begin(), message_bytes, frame.data(), frame.size());
     if (ZSTD_isError(got)) {
         if (ZSTD_getErrorCode(got) == ZSTD_error_checksum_wrong)
             throw Bad{"checksum mismatch (file corrupted)"};
@@ -636,8 +666,7 @@ Snapshot decode_or_bad(std::span<const std::uint8_t> bytes, const std::string& n
                   "); upgrade grainfork to read it"};
     const std::uint64_t message_bytes = get_u64(bytes.data() + 16);
     if (message_bytes == 0 || message_bytes % 8 != 0)
-        throw Bad{"corrupted snapshot header (message size " + std::to_string(message_bytes) +
-                  ")"};
+        throw Bad{"corrupted snapshot header (message size " + std::to_string(message_bytes) + ")"};
 
     const kj::Array<capnp::word> words = decompress(bytes.subspan(header_bytes), message_bytes);
 
@@ -701,8 +730,8 @@ std::vector<std::uint8_t> frame_snapshot_message(std::span<const std::uint8_t> m
 namespace {
 
 std::unique_ptr<capnp::MallocMessageBuilder> build_message(const State& state,
-                                                          const Provenance& provenance,
-                                                          const EncodeOptions& options) {
+                                                           const Provenance& provenance,
+                                                           const EncodeOptions& options) {
     if (auto problem = structure_problem(state))
         throw Error("cannot save snapshot: inconsistent state: " + *problem);
     const std::size_t n = state.particles.size(), m = state.contacts.size();
@@ -721,7 +750,8 @@ std::unique_ptr<capnp::MallocMessageBuilder> build_message(const State& state,
 
 }  // namespace
 
-std::vector<std::uint8_t> encode_snapshot_message(const State& state, const Provenance& provenance) {
+std::vector<std::uint8_t> encode_snapshot_message(const State& state,
+                                                  const Provenance& provenance) {
     const auto builder = build_message(state, provenance, EncodeOptions{});
     const kj::Array<capnp::word> flat = capnp::messageToFlatArray(*builder);
     const auto bytes = flat.asBytes();

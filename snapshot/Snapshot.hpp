@@ -39,8 +39,8 @@ struct Snapshot {
 
 /// Knobs of the encoder (the defaults are what save_snapshot uses).
 struct EncodeOptions {
-    int zstd_level = 1;  ///< zstd compression level; the benchmark picks the default
-    bool shuffle = true; ///< byte-shuffled columns; false writes them plain (for comparison)
+    int zstd_level = 1;   ///< zstd compression level; the benchmark picks the default
+    bool shuffle = true;  ///< byte-shuffled columns; false writes them plain (for comparison)
 };
 
 /// The snapshot file bytes of `state`: magic, header, one zstd frame (content checksum on)
@@ -73,7 +73,6 @@ std::vector<std::uint8_t> encode_snapshot_message(const State& state, const Prov
 /// given header version: the container layer of encode_snapshot, exposed for the fuzzer and
 /// for tests that need files with other versions or hand-made messages.
 std::vector<std::uint8_t> frame_snapshot_message(std::span<const std::uint8_t> message,
-                                                 std::uint32_t schema_version,
-                                                 int zstd_level = 1);
+                                                 std::uint32_t schema_version, int zstd_level = 1);
 
 }  // namespace grainfork

@@ -19,16 +19,16 @@ static_assert(std::endian::native == std::endian::little,
 [[maybe_unused]] void field_count_guard(const State& s) {
     [[maybe_unused]] const auto& [particles, box, box_rate, contacts, step, time, strain,
                                   forces_valid, dynamics, protocol, seed] = s;
-    [[maybe_unused]] const auto& [id, radius, mass, inertia, x, y, vx, vy, omega, fx, fy,
-                                  torque] = s.particles;
+    [[maybe_unused]] const auto& [id, radius, mass, inertia, x, y, vx, vy, omega, fx, fy, torque] =
+        s.particles;
     [[maybe_unused]] const auto& [lx, ly, xy] = s.box;
     [[maybe_unused]] const auto& [lo, hi, sx, sy] = ContactRecord{};
     [[maybe_unused]] const auto& [law, dt, kinematics, deformation, max_overlap] = s.dynamics;
     [[maybe_unused]] const auto& [kind, params] = s.dynamics.law;
     [[maybe_unused]] const auto& [kn, kt, gamma_n, gamma_t, mu] = s.dynamics.law.params;
     [[maybe_unused]] const auto& [dx, dy, dxy] = s.dynamics.deformation;
-    [[maybe_unused]] const auto& [mode, rate, target, component, t_p, b_ref, amplitude, period,
-                                  t0, ref] = s.dynamics.deformation.x;
+    [[maybe_unused]] const auto& [mode, rate, target, component, t_p, b_ref, amplitude, period, t0,
+                                  ref] = s.dynamics.deformation.x;
     [[maybe_unused]] const auto& [stage, stage_index, stage_start_step, stage_start_time,
                                   stage_start_strain, next_event, aux] = s.protocol;
 }
@@ -36,7 +36,7 @@ static_assert(std::endian::native == std::endian::little,
 /// Writes the canonical encoding into a sink with `void put(const void*, size_t)`.
 template <class Sink>
 class Canonical {
-public:
+  public:
     explicit Canonical(Sink& sink) : sink_(sink) {}
 
     void u8(std::uint8_t v) { sink_.put(&v, 1); }
@@ -81,8 +81,8 @@ public:
         sink_.put(kTag, sizeof kTag);  // including the NUL
         const Particles& p = s.particles;
         column(p.id);
-        for (const auto* c : {&p.radius, &p.mass, &p.inertia, &p.x, &p.y, &p.vx, &p.vy,
-                              &p.omega, &p.fx, &p.fy, &p.torque})
+        for (const auto* c : {&p.radius, &p.mass, &p.inertia, &p.x, &p.y, &p.vx, &p.vy, &p.omega,
+                              &p.fx, &p.fy, &p.torque})
             column(*c);
         box(s.box);
         box(s.box_rate);
@@ -121,13 +121,13 @@ public:
         u64(s.seed);
     }
 
-private:
+  private:
     Sink& sink_;
 };
 
 /// Buffers small writes so SHA-256 sees few, large updates; large columns go straight through.
 class HashSink {
-public:
+  public:
     void put(const void* p, std::size_t n) {
         if (n == 0) return;  // an empty vector's data() may be null, which memcpy must not see
         if (n >= sizeof buf_) {
@@ -144,7 +144,7 @@ public:
         return sha_.finish_hex();
     }
 
-private:
+  private:
     void flush() {
         sha_.update(buf_, used_);
         used_ = 0;
@@ -155,7 +155,7 @@ private:
 };
 
 class VectorSink {
-public:
+  public:
     explicit VectorSink(std::vector<std::uint8_t>& out) : out_(out) {}
     void put(const void* p, std::size_t n) {
         if (n == 0) return;
@@ -163,7 +163,7 @@ public:
         out_.insert(out_.end(), b, b + n);
     }
 
-private:
+  private:
     std::vector<std::uint8_t>& out_;
 };
 

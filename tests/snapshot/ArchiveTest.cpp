@@ -87,8 +87,9 @@ TEST(Archive, RoundTripPlainAndZstd) {
                                    [](const auto& a, const auto& b) { return a.path < b.path; }));
         const ArchiveManifest listed = list_archive(dir / name);
         EXPECT_EQ(listed.members, packed.members);
-        const auto snap = std::find_if(listed.members.begin(), listed.members.end(),
-                                       [](const auto& m) { return m.path == "snapshots/001000.gfsnap"; });
+        const auto snap =
+            std::find_if(listed.members.begin(), listed.members.end(),
+                         [](const auto& m) { return m.path == "snapshots/001000.gfsnap"; });
         ASSERT_NE(snap, listed.members.end());
         ASSERT_TRUE(snap->snapshot.has_value());
         EXPECT_EQ(snap->snapshot->state_hash, state_hash(test::sample_state(100, 2)));
@@ -117,7 +118,8 @@ TEST(Archive, OrdinaryTarListsIt) {
     if (std::system("tar --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "no tar";
     const auto dir = test::scratch_dir("ArchiveTar");
     pack_archive(make_run(dir / "run"), dir / "run.tar");
-    const std::string cmd = "tar -tf " + (dir / "run.tar").string() + " > " + (dir / "list").string();
+    const std::string cmd =
+        "tar -tf " + (dir / "run.tar").string() + " > " + (dir / "list").string();
     ASSERT_EQ(std::system(cmd.c_str()), 0);
     const auto b = read_file_bytes(dir / "list");
     const std::string list(b.begin(), b.end());
@@ -145,7 +147,8 @@ TEST(Archive, VerifyNamesCorruptedMember) {
         FAIL();
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("corrupted member results/curves/shear.csv"),
-                  std::string::npos) << e.what();
+                  std::string::npos)
+            << e.what();
     }
     EXPECT_FALSE(fs::exists(dir / "out"));
     for (const auto& e : fs::directory_iterator(dir))
@@ -157,8 +160,8 @@ TEST(Archive, VerifyNamesMissingAndExtraMembers) {
     pack_archive(make_run(dir / "run"), dir / "run.tar");
     rewrite_tar(dir / "run.tar", dir / "tampered.tar",
                 [](const std::string& path, std::string& data) {
-                    if (path == "manifest.json") data += " ";                 // corrupted
-                    return path != "snapshots/000000.gfsnap";                 // missing
+                    if (path == "manifest.json") data += " ";  // corrupted
+                    return path != "snapshots/000000.gfsnap";  // missing
                 },
                 {{"results/sneaked-in.txt", "hello"}, {"notes.md", "x"}});  // extra
     const ArchiveReport r = verify_archive(dir / "tampered.tar");
@@ -248,7 +251,8 @@ TEST(Archive, PackRefusals) {
         pack_archive(run, dir / "x.tar");
         FAIL();
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("000000.gfsnap: truncated"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("000000.gfsnap: truncated"), std::string::npos)
+            << e.what();
     }
     EXPECT_FALSE(fs::exists(dir / "x.tar"));
 }

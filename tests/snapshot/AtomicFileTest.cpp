@@ -16,13 +16,15 @@ namespace {
 namespace fs = std::filesystem;
 
 std::size_t entries(const fs::path& dir) {
-    return static_cast<std::size_t>(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+    return static_cast<std::size_t>(
+        std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
 
 TEST(AtomicFile, WritesAndReplaces) {
     const auto dir = test::scratch_dir("WritesAndReplaces");
     write_file_atomic(dir / "a.txt", std::string_view("first"));
-    EXPECT_EQ(test::read_bytes(dir / "a.txt"), std::vector<std::uint8_t>({'f', 'i', 'r', 's', 't'}));
+    EXPECT_EQ(test::read_bytes(dir / "a.txt"),
+              std::vector<std::uint8_t>({'f', 'i', 'r', 's', 't'}));
     write_file_atomic(dir / "a.txt", std::string_view("second, longer"));
     const auto b = read_file_bytes(dir / "a.txt");
     EXPECT_EQ(std::string(b.begin(), b.end()), "second, longer");
@@ -48,7 +50,8 @@ TEST(AtomicFile, MissingParentDirectory) {
         save_snapshot(target, test::sample_state(10), Provenance{});
         FAIL();
     } catch (const Error& e) {
-        EXPECT_EQ(std::string(e.what()), target.string() + ": cannot create file (No such file or directory)");
+        EXPECT_EQ(std::string(e.what()),
+                  target.string() + ": cannot create file (No such file or directory)");
     }
     EXPECT_FALSE(fs::exists(target));
     EXPECT_EQ(entries(dir), 0u);

@@ -28,12 +28,14 @@ TEST(SnapshotBadInput, TruncatedAtEveryCutPoint) {
     const State s = test::sample_state(60, 2);
     const auto bytes = encode_snapshot(s, current_provenance());
     std::size_t checked = 0;
-    for (std::size_t cut = 0; cut < bytes.size(); cut += (cut < 64 || cut + 64 > bytes.size()) ? 1 : 7) {
+    for (std::size_t cut = 0; cut < bytes.size();
+         cut += (cut < 64 || cut + 64 > bytes.size()) ? 1 : 7) {
         const std::vector<std::uint8_t> part(bytes.begin(), bytes.begin() + cut);
         const std::string e = decode_error(part, "run/cut.gfsnap");
         ASSERT_FALSE(e.empty()) << "cut at " << cut << " of " << bytes.size() << " decoded";
         EXPECT_TRUE(contains(e, "run/cut.gfsnap: ")) << e;
-        EXPECT_TRUE(contains(e, "truncated") || (cut == 0 && contains(e, "empty file"))) << cut << ": " << e;
+        EXPECT_TRUE(contains(e, "truncated") || (cut == 0 && contains(e, "empty file")))
+            << cut << ": " << e;
         ++checked;
     }
     EXPECT_GT(checked, 200u);
@@ -72,14 +74,14 @@ TEST(SnapshotBadInput, FlipInCompressedDataIsAChecksumOrCorruptionError) {
     auto bad = bytes;
     bad[bytes.size() / 2] ^= 0x10;
     const std::string e = decode_error(bad, "mid.gfsnap");
-    EXPECT_TRUE(contains(e, "checksum mismatch (file corrupted)") || contains(e, "corrupted"))
-        << e;
+    EXPECT_TRUE(contains(e, "checksum mismatch (file corrupted)") || contains(e, "corrupted")) << e;
     bad = bytes;
     bad[bytes.size() - 2] ^= 0x10;  // inside the frame's content checksum
     EXPECT_EQ(decode_error(bad, "end.gfsnap"), "end.gfsnap: checksum mismatch (file corrupted)");
     bad = bytes;
     bad[9] ^= 0x01;  // schema version in the header
-    EXPECT_EQ(decode_error(bad, "hdr.gfsnap"), "hdr.gfsnap: header checksum mismatch (file corrupted)");
+    EXPECT_EQ(decode_error(bad, "hdr.gfsnap"),
+              "hdr.gfsnap: header checksum mismatch (file corrupted)");
 }
 
 TEST(SnapshotBadInput, WrongMagic) {
@@ -92,9 +94,10 @@ TEST(SnapshotBadInput, WrongMagic) {
 TEST(SnapshotBadInput, NewerSchemaVersion) {
     const std::vector<std::uint8_t> message(64, 0);
     const auto bytes = frame_snapshot_message(message, 7);
-    EXPECT_EQ(decode_error(bytes, "future.gfsnap"),
-              "future.gfsnap: snapshot schema version 7 is newer than this grainfork (supports <= " +
-                  std::to_string(kSchemaVersion) + "); upgrade grainfork to read it");
+    EXPECT_EQ(
+        decode_error(bytes, "future.gfsnap"),
+        "future.gfsnap: snapshot schema version 7 is newer than this grainfork (supports <= " +
+            std::to_string(kSchemaVersion) + "); upgrade grainfork to read it");
 }
 
 TEST(SnapshotBadInput, LammpsDataFileNamesTheFileAndTheKind) {
@@ -115,7 +118,9 @@ TEST(SnapshotBadInput, LammpsDataFileNamesTheFileAndTheKind) {
 }
 
 TEST(SnapshotBadInput, OtherForeignFiles) {
-    auto bytes_of = [](const std::string& s) { return std::vector<std::uint8_t>(s.begin(), s.end()); };
+    auto bytes_of = [](const std::string& s) {
+        return std::vector<std::uint8_t>(s.begin(), s.end());
+    };
     EXPECT_TRUE(contains(decode_error(bytes_of("{\"state_hash\": \"ab\"}\n"), "r.json"),
                          "this looks like a JSON text file"));
     EXPECT_TRUE(contains(decode_error(bytes_of("[run]\nn = 100\n"), "c.toml"), "a text file"));

@@ -18,7 +18,9 @@ const char* const kFixture = GRAINFORK_SOURCE_DIR "/tests/data/snapshot-v1.gfsna
 const char* const kFixtureHash = "27d3168d0a4e2512b058c2bb3ffaf4fd6cb9cd9ea65ccf742dc9810d84800a1f";
 
 // Written by tests/snapshot/FixtureState.cpp; printed as hex floats (exact).
-constexpr std::uint64_t id[20] = {1, 8, 15, 2, 9, 16, 3, 10, 17, 4, 11, 18, 5, 12, 19, 6, 13, 20, 7, 14, };
+constexpr std::uint64_t id[20] = {
+    1, 8, 15, 2, 9, 16, 3, 10, 17, 4, 11, 18, 5, 12, 19, 6, 13, 20, 7, 14,
+};
 constexpr double radius[20] = {
     0x1.2aaaaaaaaaaabp-1, 0x1.aaaaaaaaaaaabp-2, 0x1.2aaaaaaaaaaabp-1, 0x1.aaaaaaaaaaaabp-2,
     0x1.2aaaaaaaaaaabp-1, 0x1.aaaaaaaaaaaabp-2, 0x1.2aaaaaaaaaaabp-1, 0x1.aaaaaaaaaaaabp-2,
@@ -42,58 +44,58 @@ constexpr double inertia[20] = {
 };
 constexpr double x[20] = {
     0x1.25faa4e4628f6p-1, 0x1.64b3aadc58a3dp+1, 0x1.3e945821e0ccep+2, 0x1.a3c4b5d469999p+0,
-    0x1.e6acaed9efaep+1, 0x1.b609177efc29p-1, 0x1.5b69454d8e666p+1, 0x1.38b4f6ab487aep+2,
+    0x1.e6acaed9efaep+1,  0x1.b609177efc29p-1,  0x1.5b69454d8e666p+1, 0x1.38b4f6ab487aep+2,
     0x1.efb86551b6666p+0, 0x1.e0355806fc7aep+1, 0x1.6b18aee28b852p-1, 0x1.76556df10199ap+1,
     0x1.2f31967be35c3p+2, 0x1.d82a2e2940a3ep+0, 0x1.03753d479e3d7p+2, 0x1.4e7968a8aa3d7p-1,
     0x1.6ddb6d22db333p+1, 0x1.4289fb1deee14p+2, 0x1.b8a8f81d97ae2p+0, 0x1.f8e86ce353852p+1,
 };
 constexpr double y[20] = {
-    0x1.1a14c314ep-1, 0x1.93e05d4c0eb85p+0, 0x1.472db7fceb333p+1, 0x1.e6a561824f5c2p-2,
+    0x1.1a14c314ep-1,     0x1.93e05d4c0eb85p+0, 0x1.472db7fceb333p+1, 0x1.e6a561824f5c2p-2,
     0x1.8a5dc3618eb85p+0, 0x1.d0980740f2e15p+1, 0x1.f8a6b943d47aep-2, 0x1.824538a5c70a3p+0,
     0x1.cc62e06404ccdp+1, 0x1.02789027cb852p-1, 0x1.4a8e456366148p+1, 0x1.d1146b84d947bp+1,
     0x1.10da80488e148p-1, 0x1.44c65e9aa0f5dp+1, 0x1.d1ced209d6b85p+1, 0x1.8a24dc8218f5dp+0,
-    0x1.47b69e2bc75c2p+1, 0x1.caa2a50778p+1, 0x1.8d2365bcb7ae1p+0, 0x1.480121f820f5dp+1,
+    0x1.47b69e2bc75c2p+1, 0x1.caa2a50778p+1,    0x1.8d2365bcb7ae1p+0, 0x1.480121f820f5dp+1,
 };
 constexpr double vx[20] = {
     -0x1.5f6c6a71de69bp-15, -0x1.bb46bc28f5c29p-15, -0x1.892a009d49518p-17, 0x1.c18aa2b6ae7d6p-16,
     -0x1.1dbff7b4a233ap-16, -0x1.9c24b25460aa7p-15, -0x1.5234a5d638866p-15, 0x1.9920d624dd2f2p-14,
-    -0x1.1f0d694467382p-19, 0x1.71b909f559b3dp-14, 0x1.6ae56f0068db9p-20, -0x1.a624e3e425aefp-15,
-    0x1.ff01fe69ad42dp-15, 0x1.4426d51eb851fp-14, 0x1.18ba18adab9f6p-16, -0x1.aea122d0e5604p-19,
-    0x1.5e783141205bcp-16, -0x1.3168b624dd2f2p-14, 0x1.a2fa93afb7e91p-14, -0x1.dd34c809d4952p-15,
+    -0x1.1f0d694467382p-19, 0x1.71b909f559b3dp-14,  0x1.6ae56f0068db9p-20,  -0x1.a624e3e425aefp-15,
+    0x1.ff01fe69ad42dp-15,  0x1.4426d51eb851fp-14,  0x1.18ba18adab9f6p-16,  -0x1.aea122d0e5604p-19,
+    0x1.5e783141205bcp-16,  -0x1.3168b624dd2f2p-14, 0x1.a2fa93afb7e91p-14,  -0x1.dd34c809d4952p-15,
 };
 constexpr double vy[20] = {
-    -0x1.1295dd7dbf488p-17, -0x1.2a61b2fb7e91p-14, 0x1.292e2b886594bp-14, 0x1.0727a7ef9db23p-19,
-    0x1.9d1283886594bp-16, -0x1.d32385e9e1b09p-15, -0x1.16573d9e83e43p-15, -0x1.81e5ed59b3d08p-14,
+    -0x1.1295dd7dbf488p-17, -0x1.2a61b2fb7e91p-14,  0x1.292e2b886594bp-14,  0x1.0727a7ef9db23p-19,
+    0x1.9d1283886594bp-16,  -0x1.d32385e9e1b09p-15, -0x1.16573d9e83e43p-15, -0x1.81e5ed59b3d08p-14,
     -0x1.603224226809ep-14, -0x1.8959fd8793ddap-14, -0x1.80f5d8902de01p-14, -0x1.371c3c67381d8p-14,
-    -0x1.7cb5674f0d845p-14, 0x1.4dd2e8adab9f6p-15, -0x1.30eb48cb295eap-14, -0x1.50a7896872b02p-14,
-    -0x1.384e2b81d7dcp-14, -0x1.b0f19161e4f77p-15, -0x1.12f4ff79a6b51p-14, -0x1.1ca96ab020c4ap-14,
+    -0x1.7cb5674f0d845p-14, 0x1.4dd2e8adab9f6p-15,  -0x1.30eb48cb295eap-14, -0x1.50a7896872b02p-14,
+    -0x1.384e2b81d7dcp-14,  -0x1.b0f19161e4f77p-15, -0x1.12f4ff79a6b51p-14, -0x1.1ca96ab020c4ap-14,
 };
 constexpr double omega[20] = {
     -0x1.4dac8f3b645a2p-12, -0x1.b4396d916872bp-15, -0x1.6ead69db22d0ep-12, 0x1.900a1c28f5c29p-14,
     -0x1.6be2e020c49bbp-12, -0x1.d6cdad4fdf3b6p-13, -0x1.76cdf83126e98p-12, -0x1.2a9f14083126fp-11,
-    0x1.b153c2d0e5604p-13, 0x1.d7495f9db22d1p-12, -0x1.a75d6820c49bbp-11, -0x1.afa8b0624dd2fp-13,
-    0x1.5c64345a1cac1p-12, 0x1.46d93570a3d71p-11, -0x1.155a943958106p-13, 0x1.e173f322d0e56p-11,
-    -0x1.b0392f0a3d70ap-11, 0x1.c19eff7ced917p-14, -0x1.3eaac34395811p-11, -0x1.4444d10624dd3p-12,
+    0x1.b153c2d0e5604p-13,  0x1.d7495f9db22d1p-12,  -0x1.a75d6820c49bbp-11, -0x1.afa8b0624dd2fp-13,
+    0x1.5c64345a1cac1p-12,  0x1.46d93570a3d71p-11,  -0x1.155a943958106p-13, 0x1.e173f322d0e56p-11,
+    -0x1.b0392f0a3d70ap-11, 0x1.c19eff7ced917p-14,  -0x1.3eaac34395811p-11, -0x1.4444d10624dd3p-12,
 };
 constexpr double fx[20] = {
     -0x1.aa4556a8f5c29p-8, -0x1.797b9770a3d71p-10, -0x1.9e7728428f5c3p-8, -0x1.f3815a70a3d71p-9,
-    0x1.0cd74bc28f5c3p-10, 0x1.a7405e851eb85p-9, 0x1.cb1ae6a3d70a4p-10, 0x1.2643af947ae15p-8,
-    -0x1.634474199999ap-8, -0x1.0fcb10d70a3d7p-9, -0x1.0602a7f851eb8p-7, -0x1.0d8eabf0a3d71p-8,
-    0x1.9410988f5c29p-10, 0x1.a1246dfae147bp-8, 0x1.c924baf0a3d71p-8, -0x1.78e5d4428f5c3p-8,
-    0x1.3ae918828f5c3p-7, 0x1.510143a3d70a4p-9, 0x1.37ef39f333333p-7, -0x1.99097775c28f6p-8,
+    0x1.0cd74bc28f5c3p-10, 0x1.a7405e851eb85p-9,   0x1.cb1ae6a3d70a4p-10, 0x1.2643af947ae15p-8,
+    -0x1.634474199999ap-8, -0x1.0fcb10d70a3d7p-9,  -0x1.0602a7f851eb8p-7, -0x1.0d8eabf0a3d71p-8,
+    0x1.9410988f5c29p-10,  0x1.a1246dfae147bp-8,   0x1.c924baf0a3d71p-8,  -0x1.78e5d4428f5c3p-8,
+    0x1.3ae918828f5c3p-7,  0x1.510143a3d70a4p-9,   0x1.37ef39f333333p-7,  -0x1.99097775c28f6p-8,
 };
 constexpr double fy[20] = {
-    0x1.ac11bf28f5c29p-8, -0x1.1f9c171eb851fp-9, 0x1.e9c976851eb85p-8, 0x1.0f660e3851eb8p-7,
-    -0x1.b17619ccccccdp-8, 0x1.327117fae147bp-7, 0x1.633974999999ap-8, -0x1.03398170a3d71p-10,
-    -0x1.4a080e7ae147bp-9, -0x1.fa6c70b851eb9p-9, -0x1.eccd45a3d70a4p-8, -0x1.ac4e871eb851fp-9,
-    -0x1.749d9547ae148p-10, -0x1.41af794cccccdp-7, 0x1.64bf853d70a3ep-8, -0x1.26d826c28f5c3p-8,
-    0x1.043192e147ae1p-11, -0x1.3d6d6e28f5c29p-9, 0x1.52463ba3d70a4p-8, 0x1.c23dec147ae15p-9,
+    0x1.ac11bf28f5c29p-8,   -0x1.1f9c171eb851fp-9, 0x1.e9c976851eb85p-8,  0x1.0f660e3851eb8p-7,
+    -0x1.b17619ccccccdp-8,  0x1.327117fae147bp-7,  0x1.633974999999ap-8,  -0x1.03398170a3d71p-10,
+    -0x1.4a080e7ae147bp-9,  -0x1.fa6c70b851eb9p-9, -0x1.eccd45a3d70a4p-8, -0x1.ac4e871eb851fp-9,
+    -0x1.749d9547ae148p-10, -0x1.41af794cccccdp-7, 0x1.64bf853d70a3ep-8,  -0x1.26d826c28f5c3p-8,
+    0x1.043192e147ae1p-11,  -0x1.3d6d6e28f5c29p-9, 0x1.52463ba3d70a4p-8,  0x1.c23dec147ae15p-9,
 };
 constexpr double torque[20] = {
-    0x1.4c2d7cbc6a7fp-13, -0x1.1618a3ae147aep-12, 0x1.1fcd48e978d5p-11, -0x1.abd8d86a7ef9ep-12,
-    -0x1.777b45d2f1aap-13, -0x1.e815ad7ced917p-11, 0x1.52658ef9db22dp-14, -0x1.58477722d0e56p-12,
-    -0x1.025d3545a1cacp-10, -0x1.f318a2bc6a7fp-11, -0x1.0296bf624dd2fp-10, 0x1.de1f776c8b43ap-14,
-    0x1.3a204276c8b44p-12, 0x1.750b7b3333333p-13, 0x1.9b0a283126e98p-15, 0x1.1373528f5c28fp-14,
+    0x1.4c2d7cbc6a7fp-13,   -0x1.1618a3ae147aep-12, 0x1.1fcd48e978d5p-11,   -0x1.abd8d86a7ef9ep-12,
+    -0x1.777b45d2f1aap-13,  -0x1.e815ad7ced917p-11, 0x1.52658ef9db22dp-14,  -0x1.58477722d0e56p-12,
+    -0x1.025d3545a1cacp-10, -0x1.f318a2bc6a7fp-11,  -0x1.0296bf624dd2fp-10, 0x1.de1f776c8b43ap-14,
+    0x1.3a204276c8b44p-12,  0x1.750b7b3333333p-13,  0x1.9b0a283126e98p-15,  0x1.1373528f5c28fp-14,
     -0x1.f8edf9f3b645ap-12, -0x1.8b5d458d4fdf4p-11, -0x1.b3565aed91687p-11, 0x1.f487beccccccdp-11,
 };
 const ContactRecord contacts[14] = {
@@ -160,8 +162,12 @@ TEST(SnapshotFixture, V1LoadsFieldByField) {
     for (std::size_t k = 0; k < 14; ++k) {
         EXPECT_EQ(s.contacts[k].lo, contacts[k].lo) << k;
         EXPECT_EQ(s.contacts[k].hi, contacts[k].hi) << k;
-        EXPECT_EQ(std::bit_cast<std::uint64_t>(s.contacts[k].sx), std::bit_cast<std::uint64_t>(contacts[k].sx)) << k;
-        EXPECT_EQ(std::bit_cast<std::uint64_t>(s.contacts[k].sy), std::bit_cast<std::uint64_t>(contacts[k].sy)) << k;
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(s.contacts[k].sx),
+                  std::bit_cast<std::uint64_t>(contacts[k].sx))
+            << k;
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(s.contacts[k].sy),
+                  std::bit_cast<std::uint64_t>(contacts[k].sy))
+            << k;
     }
     EXPECT_TRUE(std::signbit(s.contacts[3].sy) && s.contacts[3].sy == 0.0);
 
@@ -174,9 +180,12 @@ TEST(SnapshotFixture, V1LoadsFieldByField) {
     EXPECT_EQ(d.law.params, (ContactParams{2.5, 2.0, 50.0, 25.0, 0.5}));
     EXPECT_EQ(d.dt, 1.4e-3);
     EXPECT_EQ(d.kinematics, Kinematics::Consistent);
-    expect_drive(d.deformation.x, AxisDrive::Mode::Stress, 0.0, 0.01, StressComponent::Pressure, 5.0, 0.2);
-    expect_drive(d.deformation.y, AxisDrive::Mode::Stress, 0.0, 0.01, StressComponent::Pressure, 5.0, 0.2);
-    expect_drive(d.deformation.xy, AxisDrive::Mode::Rate, 1e-3, 0.0, StressComponent::Pressure, 0.0, 0.0);
+    expect_drive(d.deformation.x, AxisDrive::Mode::Stress, 0.0, 0.01, StressComponent::Pressure,
+                 5.0, 0.2);
+    expect_drive(d.deformation.y, AxisDrive::Mode::Stress, 0.0, 0.01, StressComponent::Pressure,
+                 5.0, 0.2);
+    expect_drive(d.deformation.xy, AxisDrive::Mode::Rate, 1e-3, 0.0, StressComponent::Pressure, 0.0,
+                 0.0);
     EXPECT_EQ(d.max_overlap_fraction, 0.3);
     EXPECT_EQ(s.protocol, (ProtocolState{"shear", 2, 100000, 140.0, 0.0093, 3, 0.25}));
     EXPECT_EQ(s.seed, 0x5eed1234abcdull);

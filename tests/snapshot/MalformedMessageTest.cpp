@@ -47,12 +47,14 @@ TEST(SnapshotMalformedMessage, UneditedMessageDecodes) {
 }
 
 TEST(SnapshotMalformedMessage, ColumnOfWrongLength) {
-    expect_error([](schema::Snapshot::Builder r) { r.getState().getParticles().getVx().initData(8); },
-                 "particles.vx holds 8 bytes, expected 12 values");
+    expect_error(
+        [](schema::Snapshot::Builder r) { r.getState().getParticles().getVx().initData(8); },
+        "particles.vx holds 8 bytes, expected 12 values");
     expect_error([](schema::Snapshot::Builder r) { r.getState().getParticles().setCount(13); },
                  "particles.id holds 96 bytes, expected 13 values");
-    expect_error([](schema::Snapshot::Builder r) { r.getState().getContacts().getSy().initData(3); },
-                 "contacts.sy holds 3 bytes");
+    expect_error(
+        [](schema::Snapshot::Builder r) { r.getState().getContacts().getSy().initData(3); },
+        "contacts.sy holds 3 bytes");
     expect_error(
         [](schema::Snapshot::Builder r) {
             r.getState().getParticles().setCount(std::uint64_t{1} << 61);
@@ -61,23 +63,33 @@ TEST(SnapshotMalformedMessage, ColumnOfWrongLength) {
 }
 
 TEST(SnapshotMalformedMessage, UnknownEnumerants) {
-    expect_error([](schema::Snapshot::Builder r) {
-        r.getState().getDynamics().getLaw().setKind(static_cast<schema::LawKind>(9));
-    }, "dynamics.law.kind has unknown value 9");
-    expect_error([](schema::Snapshot::Builder r) {
-        r.getState().getDynamics().setKinematics(static_cast<schema::Kinematics>(5));
-    }, "dynamics.kinematics has unknown value 5");
-    expect_error([](schema::Snapshot::Builder r) {
-        r.getState().getDynamics().getDeformation().getXy().setMode(
-            static_cast<schema::DriveMode>(4));
-    }, "dynamics.deformation.xy.mode has unknown value 4");
-    expect_error([](schema::Snapshot::Builder r) {
-        r.getState().getDynamics().getDeformation().getY().setComponent(
-            static_cast<schema::StressComponent>(3));
-    }, "dynamics.deformation.y.component has unknown value 3");
-    expect_error([](schema::Snapshot::Builder r) {
-        r.getState().getParticles().getOmega().setCoding(static_cast<schema::Coding>(7));
-    }, "particles.omega.coding has unknown value 7");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            r.getState().getDynamics().getLaw().setKind(static_cast<schema::LawKind>(9));
+        },
+        "dynamics.law.kind has unknown value 9");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            r.getState().getDynamics().setKinematics(static_cast<schema::Kinematics>(5));
+        },
+        "dynamics.kinematics has unknown value 5");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            r.getState().getDynamics().getDeformation().getXy().setMode(
+                static_cast<schema::DriveMode>(4));
+        },
+        "dynamics.deformation.xy.mode has unknown value 4");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            r.getState().getDynamics().getDeformation().getY().setComponent(
+                static_cast<schema::StressComponent>(3));
+        },
+        "dynamics.deformation.y.component has unknown value 3");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            r.getState().getParticles().getOmega().setCoding(static_cast<schema::Coding>(7));
+        },
+        "particles.omega.coding has unknown value 7");
 }
 
 TEST(SnapshotMalformedMessage, AnyCodingDecodesAnyColumn) {
@@ -90,21 +102,24 @@ TEST(SnapshotMalformedMessage, AnyCodingDecodesAnyColumn) {
                   // x written plain instead of shuffled: undo the shuffle by hand
                   const std::size_t n = shuffled.size() / 8;
                   for (std::size_t i = 0; i < n; ++i)
-                      for (std::size_t k = 0; k < 8; ++k) x.getData()[8 * i + k] = shuffled[k * n + i];
+                      for (std::size_t k = 0; k < 8; ++k)
+                          x.getData()[8 * i + k] = shuffled[k * n + i];
                   x.setCoding(schema::Coding::PLAIN);
               }),
               "");
 }
 
 TEST(SnapshotMalformedMessage, InconsistentStateIsRefused) {
-    expect_error([](schema::Snapshot::Builder r) {
-        auto c = r.getState().getContacts();
-        c.setCount(1);
-        c.getLo().initData(8);
-        c.getHiMinusLo().initData(8);  // hi == lo
-        c.getSx().initData(8);
-        c.getSy().initData(8);
-    }, "inconsistent state in snapshot: contact 0 (0, 0): lo must be below hi");
+    expect_error(
+        [](schema::Snapshot::Builder r) {
+            auto c = r.getState().getContacts();
+            c.setCount(1);
+            c.getLo().initData(8);
+            c.getHiMinusLo().initData(8);  // hi == lo
+            c.getSx().initData(8);
+            c.getSy().initData(8);
+        },
+        "inconsistent state in snapshot: contact 0 (0, 0): lo must be below hi");
 }
 
 TEST(SnapshotMalformedMessage, StoredHashMustMatch) {
@@ -118,8 +133,7 @@ TEST(SnapshotMalformedMessage, StoredHashMustMatch) {
 TEST(SnapshotMalformedMessage, VersionsMustAgree) {
     expect_error([](schema::Snapshot::Builder r) { r.setSchemaVersion(0); },
                  "message says schema version 0, header 1");
-    expect_error([](schema::Snapshot::Builder r) { r.disownState(); },
-                 "no state in the message");
+    expect_error([](schema::Snapshot::Builder r) { r.disownState(); }, "no state in the message");
 }
 
 TEST(SnapshotMalformedMessage, GarbageMessage) {

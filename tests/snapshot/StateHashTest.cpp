@@ -14,7 +14,9 @@ namespace {
 using Mutation = std::pair<std::string, std::function<void(State&)>>;
 
 /// The smallest change to a double: its last mantissa bit.
-void nudge(double& v) { v = std::bit_cast<double>(std::bit_cast<std::uint64_t>(v) ^ 1u); }
+void nudge(double& v) {
+    v = std::bit_cast<double>(std::bit_cast<std::uint64_t>(v) ^ 1u);
+}
 
 std::vector<Mutation> single_field_mutations() {
     std::vector<Mutation> m;
@@ -23,12 +25,20 @@ std::vector<Mutation> single_field_mutations() {
     };
     add("particles.id", [](State& s) { std::swap(s.particles.id[2], s.particles.id[3]); });
     const std::pair<const char*, std::vector<double> Particles::*> cols[] = {
-        {"radius", &Particles::radius}, {"mass", &Particles::mass}, {"inertia", &Particles::inertia},
-        {"x", &Particles::x},           {"y", &Particles::y},       {"vx", &Particles::vx},
-        {"vy", &Particles::vy},         {"omega", &Particles::omega}, {"fx", &Particles::fx},
-        {"fy", &Particles::fy},         {"torque", &Particles::torque}};
+        {"radius", &Particles::radius},
+        {"mass", &Particles::mass},
+        {"inertia", &Particles::inertia},
+        {"x", &Particles::x},
+        {"y", &Particles::y},
+        {"vx", &Particles::vx},
+        {"vy", &Particles::vy},
+        {"omega", &Particles::omega},
+        {"fx", &Particles::fx},
+        {"fy", &Particles::fy},
+        {"torque", &Particles::torque}};
     for (const auto& [name, col] : cols) {
-        add(std::string("particles.") + name + "[0]", [col](State& s) { nudge((s.particles.*col)[0]); });
+        add(std::string("particles.") + name + "[0]",
+            [col](State& s) { nudge((s.particles.*col)[0]); });
         add(std::string("particles.") + name + "[last]",
             [col](State& s) { nudge((s.particles.*col).back()); });
     }
@@ -39,7 +49,8 @@ std::vector<Mutation> single_field_mutations() {
         std::swap(perm[0], perm[1]);
         s.particles.permute(perm);
     });
-    for (const auto& [name, box] : {std::pair{"box", &State::box}, std::pair{"box_rate", &State::box_rate}}) {
+    for (const auto& [name, box] :
+         {std::pair{"box", &State::box}, std::pair{"box_rate", &State::box_rate}}) {
         add(std::string(name) + ".lx", [box](State& s) { nudge((s.*box).lx); });
         add(std::string(name) + ".ly", [box](State& s) { nudge((s.*box).ly); });
         add(std::string(name) + ".xy", [box](State& s) { nudge((s.*box).xy); });
@@ -63,15 +74,16 @@ std::vector<Mutation> single_field_mutations() {
     add("kinematics", [](State& s) { s.dynamics.kinematics = Kinematics::Lammps; });
     add("max_overlap_fraction", [](State& s) { nudge(s.dynamics.max_overlap_fraction); });
     for (const auto& [axis, drive] :
-         {std::pair{"x", &Deformation::x}, std::pair{"y", &Deformation::y}, std::pair{"xy", &Deformation::xy}}) {
+         {std::pair{"x", &Deformation::x}, std::pair{"y", &Deformation::y},
+          std::pair{"xy", &Deformation::xy}}) {
         const std::string a = std::string("deformation.") + axis;
         auto d = [drive](State& s) -> AxisDrive& { return s.dynamics.deformation.*drive; };
         add(a + ".mode", [d](State& s) { d(s).mode = AxisDrive::Mode::Fixed; });
         add(a + ".rate", [d](State& s) { d(s).rate += 1.0; });
         add(a + ".target", [d](State& s) { d(s).target += 1.0; });
         add(a + ".component", [d](State& s) {
-            d(s).component = d(s).component == StressComponent::XX ? StressComponent::YY
-                                                                   : StressComponent::XX;
+            d(s).component =
+                d(s).component == StressComponent::XX ? StressComponent::YY : StressComponent::XX;
         });
         add(a + ".t_p", [d](State& s) { d(s).t_p += 1.0; });
         add(a + ".b_ref", [d](State& s) { d(s).b_ref += 1.0; });
@@ -149,9 +161,8 @@ TEST(StateHash, IsTheSha256OfTheDocumentedEncoding) {
     // 12 empty columns, 2 boxes, empty contacts, step, time, strain, forces_valid, law (u32 +
     // 5 f64), dt, kinematics, 3 drives (2 u32 + 8 f64 each), max_overlap, stage (u64 + 0),
     // stage_index, stage_start_step, 2 f64, next_event, aux, seed
-    const std::size_t expected = tag.size() + 1 + 12 * 8 + 6 * 8 + 8 + 8 + 8 + 8 + 1 +
-                                 (4 + 5 * 8) + 8 + 4 + 3 * (2 * 4 + 8 * 8) + 8 + 8 + 4 + 8 +
-                                 2 * 8 + 4 + 8 + 8;
+    const std::size_t expected = tag.size() + 1 + 12 * 8 + 6 * 8 + 8 + 8 + 8 + 8 + 1 + (4 + 5 * 8) +
+                                 8 + 4 + 3 * (2 * 4 + 8 * 8) + 8 + 8 + 4 + 8 + 2 * 8 + 4 + 8 + 8;
     EXPECT_EQ(bytes.size(), expected);
     EXPECT_EQ(state_hash(s), "851c6d8062a0bca4627323a13d67ff8ca645ddd748acca3632214d004a45abbc");
 }

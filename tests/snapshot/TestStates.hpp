@@ -24,14 +24,17 @@ struct Mix {
         return z ^ (z >> 31);
     }
     double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
-    double symmetric() { return 2.0 * uniform() - 1.0; }                      // [-1, 1)
+    double symmetric() { return 2.0 * uniform() - 1.0; }                        // [-1, 1)
 };
 
-inline double bits_to_double(std::uint64_t b) { return std::bit_cast<double>(b); }
+inline double bits_to_double(std::uint64_t b) {
+    return std::bit_cast<double>(b);
+}
 
 /// A state of n grains with about `contacts_per_grain` contacts each, all fields non-default.
 /// Grains are stored in a shuffled order of their ids 1..n.
-inline State sample_state(std::size_t n, std::uint64_t seed = 1, std::size_t contacts_per_grain = 2) {
+inline State sample_state(std::size_t n, std::uint64_t seed = 1,
+                          std::size_t contacts_per_grain = 2) {
     Mix rng{seed};
     State s;
     const double L = std::sqrt(0.93 * static_cast<double>(std::max<std::size_t>(n, 1)));
