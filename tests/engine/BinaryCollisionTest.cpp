@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <ostream>
+#include <string>
 
 #include "TestPackings.hpp"
 #include "engine/Simulation.hpp"
@@ -141,6 +143,14 @@ struct HertzCase {
     const char* why;
     double dt = 0.0;  ///< engine step; 0: t_c / kStepsPerCollision
 };
+void PrintTo(const HertzCase& c, std::ostream* os) {
+    *os << c.why << " (gamma_n = " << c.gamma_n << ", v0 = " << c.v0 << ")";
+}
+
+std::string hertz_case_name(std::size_t k) {
+    const char* names[] = {"elastic", "weak_damping", "strong_damping", "paper_damping"};
+    return names[k];
+}
 
 class HertzCollision : public ::testing::TestWithParam<HertzCase> {};
 
@@ -185,7 +195,8 @@ INSTANTIATE_TEST_SUITE_P(
         // with a long slow separation tail. Here the relevant time is the damping time
         // 1/(Γ_N h) ≈ 1.2 at the largest overlap (δ ≈ 3e-4), not t_c, so the half-step bias is
         // Γ_N h Δt/2 ≈ 6e-4 relative (measured: 1e-4 on t_c, 2e-4 on e).
-        HertzCase{99.8, 0.01, 1e-3, 1e-3, "paper damping and step, e ~ 5e-5", 1.4e-3}));
+        HertzCase{99.8, 0.01, 1e-3, 1e-3, "paper damping and step, e ~ 5e-5", 1.4e-3}),
+    [](const auto& info) { return hertz_case_name(info.index); });
 
 TEST(HertzCollision, ElasticReferenceMatchesClosedForm) {
     // A check of the test's own reference integrator: for Γ_N = 0 the Hertz contact time is
@@ -209,6 +220,14 @@ struct HookeCase {
     double gamma_n, v0;
     double tol_duration, tol_restitution;
 };
+void PrintTo(const HookeCase& c, std::ostream* os) {
+    *os << "gamma_n = " << c.gamma_n << ", v0 = " << c.v0;
+}
+
+std::string hooke_case_name(std::size_t k) {
+    const char* names[] = {"elastic", "zeta_0_2", "zeta_0_6"};
+    return names[k];
+}
 
 class HookeCollision : public ::testing::TestWithParam<HookeCase> {};
 
@@ -239,7 +258,8 @@ INSTANTIATE_TEST_SUITE_P(
         // ζ ≈ 0.2 (e ≈ 0.52) and ζ ≈ 0.6 (e ≈ 0.09): the damping force m Γ_N δ' jumps on at
         // touch and the attractive tail jumps off at separation, plus the half-step velocity
         // bias: O(ζ Δt/t_c) ~ 1e-4 relative.
-        HookeCase{1.0, 0.1, 5e-4, 1e-3}, HookeCase{3.0, 0.05, 5e-4, 3e-3}));
+        HookeCase{1.0, 0.1, 5e-4, 1e-3}, HookeCase{3.0, 0.05, 5e-4, 3e-3}),
+    [](const auto& info) { return hooke_case_name(info.index); });
 
 }  // namespace
 }  // namespace grainfork

@@ -60,7 +60,8 @@ struct EnergyRecord {
     double e0 = 0, max_dev = 0, first_mean = 0, last_mean = 0;
 };
 
-/// Runs `steps` steps and records the energy E = KE + U after each.
+/// Runs `steps` steps and records the energy E = KE + U every 5th step (observe() is the costly
+/// part; the fluctuation is resolved: the fastest contact period is ~300 steps).
 EnergyRecord run_energy(State s, std::uint64_t steps) {
     Simulation sim(std::move(s));
     EnergyRecord r;
@@ -72,10 +73,11 @@ EnergyRecord run_energy(State s, std::uint64_t steps) {
             ADD_FAILURE() << st.message;
             return r;
         }
+        if (n % 5 != 0) continue;
         const double e = sim.observe().ke + sim.normal_energy();
         r.max_dev = std::max(r.max_dev, std::abs(e - r.e0));
-        if (n <= window) r.first_mean += e / static_cast<double>(window);
-        if (n > steps - window) r.last_mean += e / static_cast<double>(window);
+        if (n <= window) r.first_mean += 5.0 * e / static_cast<double>(window);
+        if (n > steps - window) r.last_mean += 5.0 * e / static_cast<double>(window);
     }
     return r;
 }

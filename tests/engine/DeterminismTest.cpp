@@ -12,9 +12,9 @@ namespace {
 /// A dense frictional packing set up for simple shear with σ_yy stress control, starting at
 /// strain 0.35 so that a 1e4-step run at γ̇ = 2e-2, Δt = 1.4e-3 (strain +0.28) crosses the cell
 /// flip at 0.5 and rebuilds the neighbor list several times.
-State sheared_frictional(std::uint64_t seed) {
+State sheared_frictional(std::uint64_t seed, std::size_t n = 256) {
     test::PackingSpec spec;
-    spec.n = 256;
+    spec.n = n;
     spec.seed = seed;
     State s = test::shear_to(test::dense_packing(spec), 0.35);
     test::set_law(s, test::paper_params());
@@ -93,7 +93,7 @@ TEST(Determinism, OneAndTwoThreadsBitwiseIdentical) {
 }
 
 TEST(Determinism, RebuildEveryStepBitwiseIdentical) {
-    const State s = sheared_frictional(53);
+    const State s = sheared_frictional(53, 160);  // 7 cells across: the cell path is used
     SimulationOptions every;
     every.rebuild_every_step = true;
     const RunResult normal = run(s, 10000), always = run(s, 10000, every);
@@ -103,7 +103,7 @@ TEST(Determinism, RebuildEveryStepBitwiseIdentical) {
 }
 
 TEST(Determinism, SkinDoesNotChangeResults) {
-    const State s = sheared_frictional(54);
+    const State s = sheared_frictional(54, 160);
     SimulationOptions thin, thick;
     thin.skin = 0.08;
     thick.skin = 0.6;

@@ -5,7 +5,9 @@
 // cells.
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <set>
+#include <string>
 #include <utility>
 
 #include "TestPackings.hpp"
@@ -57,6 +59,10 @@ std::set<std::pair<std::uint64_t, std::uint64_t>> touching_oracle(const State& s
             if (best < rs * rs) out.insert(std::minmax(p.id[i], p.id[j]));
         }
     return out;
+}
+
+void PrintTo(const Geometry& g, std::ostream* os) {
+    *os << g.name << " (pre-shear " << g.strain << (g.half_tilt ? ", tilt L_x/2" : "") << ")";
 }
 
 class NeighborSearchOracle : public ::testing::TestWithParam<Geometry> {};

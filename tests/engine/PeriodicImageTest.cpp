@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "TestPackings.hpp"
 #include "engine/Simulation.hpp"
@@ -69,6 +70,11 @@ void expect_forces_close(const State& a, const State& b, double tol) {
     }
 }
 
+std::string tilt_case_name(std::size_t k) {
+    const char* names[] = {"square", "tilted", "flipped"};
+    return names[k];
+}
+
 class LatticeShift : public ::testing::TestWithParam<double> {};
 
 TEST_P(LatticeShift, ForcesUnchanged) {
@@ -106,7 +112,8 @@ TEST_P(LatticeShift, ForcesUnchanged) {
 
 // 0: square cell; 0.3: tilted cell; 0.7: the engine flipped the cell at strain 0.5, so the
 // packing now lives in a cell of negative tilt.
-INSTANTIATE_TEST_SUITE_P(Tilt, LatticeShift, ::testing::Values(0.0, 0.3, 0.7));
+INSTANTIATE_TEST_SUITE_P(Tilt, LatticeShift, ::testing::Values(0.0, 0.3, 0.7),
+                         [](const auto& info) { return tilt_case_name(info.index); });
 
 /// The packing remapped affinely to a cell with tilt exactly +L_x/2 (the largest allowed).
 State at_half_tilt() {

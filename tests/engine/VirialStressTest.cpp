@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
+#include <string>
 
 #include "TestPackings.hpp"
 #include "engine/Simulation.hpp"
@@ -54,6 +56,10 @@ struct StressCase {
     double strain;  // pre-shear of the packing (0: isotropic compression only)
 };
 
+void PrintTo(const StressCase& c, std::ostream* os) {
+    *os << to_string(c.law) << ", pre-shear " << c.strain;
+}
+
 class VirialStress : public ::testing::TestWithParam<StressCase> {};
 
 TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
@@ -85,7 +91,11 @@ TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
 INSTANTIATE_TEST_SUITE_P(Laws, VirialStress,
                          ::testing::Values(StressCase{LawKind::Hertz, 0.0},
                                            StressCase{LawKind::Hertz, 0.2},
-                                           StressCase{LawKind::Hooke, 0.2}));
+                                           StressCase{LawKind::Hooke, 0.2}),
+                         [](const auto& info) {
+                             return to_string(info.param.law) +
+                                    (info.param.strain > 0.0 ? "_sheared" : "_isotropic");
+                         });
 
 TEST(VirialStress, KineticPartIsMassWeightedVelocityProduct) {
     // A dilute gas without contacts: σ is the kinetic part (1/A) Σ m v_α v_β alone.
