@@ -21,5 +21,7 @@ void register_md(CLI::App& app);
 void register_info(CLI::App& app);
 void register_archive(CLI::App& app);
 void register_run(CLI::App& app);
+void register_analyze(CLI::App& app);
+void register_plot(CLI::App& app);
 
 }  // namespace grainfork::cli

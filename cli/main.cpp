@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
     // The command table: one line per subcommand.
     cli::register_md(app);
     cli::register_run(app);
+    cli::register_analyze(app);
+    cli::register_plot(app);
     cli::register_info(app);
     cli::register_archive(app);
     try {

@@ -1,0 +1,52 @@
+#pragma once
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace grainfork::analysis {
+
+/// A CSV table as the run directory holds them (thermo.csv, branch timeseries.csv, the analysis
+/// tables): a header line of column names, then one record per line. Fields may be quoted
+/// (RFC 4180: "a, b" and "" for a literal quote); no field spans lines. Blank lines are
+/// skipped. A record with more or fewer fields than the header is an error that names the line,
+/// so a truncated last line (a file still being written) is reported, not misread.
+class CsvTable {
+public:
+    /// Parses `text`; grainfork::Error naming `name` and the line on a malformed record.
+    static CsvTable parse(std::string_view text, const std::string& name);
+    /// Reads and parses `file`; grainfork::Error if it cannot be read or is malformed.
+    static CsvTable read(const std::filesystem::path& file);
+
+    const std::vector<std::string>& header() const { return header_; }
+    std::size_t rows() const { return rows_.size(); }
+    bool has(std::string_view column) const { return find(column).has_value(); }
+    std::optional<std::size_t> find(std::string_view column) const;
+
+    const std::string& cell(std::size_t row, std::size_t column) const {
+        return rows_[row][column];
+    }
+    /// Column `name` as numbers: "nan", "inf", "-inf" and an empty field are accepted (empty
+    /// reads as NaN); grainfork::Error if the column is missing or a field is not a number.
+    std::vector<double> numbers(std::string_view name) const;
+    /// Column `name` as numbers restricted to the rows where `keep[row]` is true.
+    std::vector<double> numbers(std::string_view name, const std::vector<bool>& keep) const;
+    std::vector<std::string> strings(std::string_view name) const;
+
+private:
+    std::string name_;
+    std::vector<std::string> header_;
+    std::vector<std::vector<std::string>> rows_;
+    std::size_t column(std::string_view name) const;
+};
+
+/// A field for a CSV record: quoted (RFC 4180) if it holds a comma, a quote or a line break;
+/// line breaks are replaced by "; " first so that every record stays on one line.
+std::string csv_field(std::string_view text);
+
+/// A number for a CSV table or a message: 12 significant digits, "nan", "inf" or "-inf".
+std::string csv_number(double v);
+
+}  // namespace grainfork::analysis

@@ -1,0 +1,378 @@
+#include "analysis/EnsembleAnalysis.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <set>
+
+#include "analysis/CsvTable.hpp"
+#include "analysis/Ensemble.hpp"
+#include "engine/Error.hpp"
+#include "io/TextFile.hpp"
+
+namespace grainfork::analysis {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+namespace {
+
+constexpr double kNaN = kMissing;
+constexpr std::size_t kMaxCurvePoints = 2000;
+
+std::string n(double v) { return csv_number(v); }
+json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+template <class Row>
+struct Quantity {
+    const char* name;
+    std::function<double(const RunAnalysis&, const Row&)> get;
+};
+
+using ModQ = Quantity<ModuliRow>;
+using RelQ = Quantity<RelaxationRow>;
+
+const std::vector<ModQ>& moduli_quantities() {
+    static const std::vector<ModQ> q = {
+        {"strain", [](const RunAnalysis&, const ModuliRow& r) { return r.strain; }},
+        {"G", [](const RunAnalysis&, const ModuliRow& r) { return r.G.storage(); }},
+        {"G_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.G.loss(); }},
+        {"G_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.G.axis(); }},
+        {"K", [](const RunAnalysis&, const ModuliRow& r) { return r.K.storage(); }},
+        {"K_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.K.loss(); }},
+        {"K_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.K.axis(); }},
+        {"G_s", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.storage(); }},
+        {"G_s_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.loss(); }},
+        {"G_s_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.axis(); }},
+        {"d_G", [](const RunAnalysis&, const ModuliRow& r) { return r.d_G; }},
+        {"d_K", [](const RunAnalysis&, const ModuliRow& r) { return r.d_K; }},
+        {"nu", [](const RunAnalysis&, const ModuliRow& r) { return r.nu; }},
+    };
+    return q;
+}
+
+const std::vector<RelQ>& relaxation_quantities() {
+    using R = RelaxationRow;
+    using A = RunAnalysis;
+    static const std::vector<RelQ> q = {
+        {"strain", [](const A&, const R& r) { return r.strain; }},
+        {"P_sigma_0", [](const A&, const R& r) { return r.P.sigma_0; }},
+        {"P_sigma_c", [](const A&, const R& r) { return r.P.sigma_c; }},
+        {"P_c_over_syy",
+         [](const A& a, const R& r) { return r.P.sigma_c / a.conditions.sigma_yy; }},
+        {"P_beta", [](const A&, const R& r) { return r.P.beta; }},
+        {"P_iota", [](const A&, const R& r) { return r.P.iota; }},
+        {"P_t_star", [](const A&, const R& r) { return r.P.t_star; }},
+        {"tau_sigma_0", [](const A&, const R& r) { return r.tau.sigma_0; }},
+        {"tau_sigma_c", [](const A&, const R& r) { return r.tau.sigma_c; }},
+        {"tau_c_over_syy",
+         [](const A& a, const R& r) { return r.tau.sigma_c / a.conditions.sigma_yy; }},
+        {"tau_beta", [](const A&, const R& r) { return r.tau.beta; }},
+        {"tau_iota", [](const A&, const R& r) { return r.tau.iota; }},
+        {"tau_t_star", [](const A&, const R& r) { return r.tau.t_star; }},
+        {"Z_0", [](const A&, const R& r) { return r.Z_0; }},
+        {"Z_end", [](const A&, const R& r) { return r.Z_end; }},
+    };
+    return q;
+}
+
+struct Scalar {
+    const char* name;
+    std::function<double(const RunAnalysis&)> get;
+};
+
+const std::vector<Scalar>& run_scalars() {
+    using A = RunAnalysis;
+    static const std::vector<Scalar> q = {
+        {"I", [](const A& a) { return a.inertial_number; }},
+        {"mu", [](const A& a) { return a.features.stationary_mu; }},
+        {"mu_std", [](const A& a) { return a.features.stationary_mu_std; }},
+        {"P_stationary", [](const A& a) { return a.stationary_pressure; }},
+        {"peak_tau", [](const A& a) { return a.features.peak_tau; }},
+        {"peak_strain", [](const A& a) { return a.features.peak_strain; }},
+        {"peak_P", [](const A& a) { return a.features.peak_pressure; }},
+        {"peak_Z", [](const A& a) { return a.features.peak_z; }},
+        {"peak_phi", [](const A& a) { return a.features.peak_phi; }},
+        {"end_strain", [](const A& a) { return a.features.end_strain; }},
+        {"end_tau", [](const A& a) { return a.features.end_tau; }},
+        {"end_P", [](const A& a) { return a.features.end_pressure; }},
+        {"end_Z", [](const A& a) { return a.features.end_z; }},
+        {"end_phi", [](const A& a) { return a.features.end_phi; }},
+        {"G_0", [](const A& a) { return a.G_0; }},
+        {"K_0", [](const A& a) { return a.K_0; }},
+    };
+    return q;
+}
+
+// Linear interpolation of (x, y) at g, x ascending; NaN outside [x.front(), x.back()].
+double interpolate(const std::vector<double>& x, const std::vector<double>& y, double g) {
+    if (x.empty() || !(g >= x.front()) || !(g <= x.back())) return kNaN;
+    const auto it = std::lower_bound(x.begin(), x.end(), g);
+    const std::size_t k = static_cast<std::size_t>(it - x.begin());
+    if (x[k] == g) return y[k];
+    const double w = (g - x[k - 1]) / (x[k] - x[k - 1]);
+    return y[k - 1] + w * (y[k] - y[k - 1]);
+}
+
+// A run's shear curve as (strain ascending, strictly) → values; repeated strains keep the
+// last sample.
+struct SortedCurve {
+    std::vector<double> x;
+    std::vector<std::vector<double>> y;  // tau, P, Z, phi, mu
+};
+
+SortedCurve sorted_curve(const ShearSeries& s) {
+    std::vector<std::size_t> order(s.strain.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return s.strain[a] < s.strain[b]; });
+    SortedCurve c;
+    c.y.resize(5);
+    auto at = [](const std::vector<double>& v, std::size_t k) { return k < v.size() ? v[k] : kNaN; };
+    for (std::size_t k : order) {
+        if (!std::isfinite(s.strain[k])) continue;
+        const double vals[5] = {s.tau[k], s.P[k], at(s.Z, k), at(s.phi, k), s.tau[k] / s.syy[k]};
+        if (!c.x.empty() && c.x.back() == s.strain[k]) {
+            for (int q = 0; q < 5; ++q) c.y[q].back() = vals[q];
+            continue;
+        }
+        c.x.push_back(s.strain[k]);
+        for (int q = 0; q < 5; ++q) c.y[q].push_back(vals[q]);
+    }
+    return c;
+}
+
+std::string stats_cells(const EnsembleStats& s) {
+    return n(s.mean) + "," + n(s.stddev) + "," + std::to_string(s.count);
+}
+
+template <class Row>
+std::string per_strain_stats(const EnsembleAnalysis& e,
+                             const std::vector<Quantity<Row>>& quantities,
+                             const std::function<const std::vector<Row>&(const RunAnalysis&)>& rows) {
+    std::string s = "condition,target_strain,runs";
+    for (const auto& q : quantities)
+        s += std::string(",") + q.name + "_mean," + q.name + "_std," + q.name + "_n";
+    s += "\n";
+    for (const auto& c : e.conditions) {
+        std::vector<double> keys;
+        std::vector<std::vector<double>> values(quantities.size());
+        for (std::size_t m : c.members) {
+            const RunAnalysis& a = e.runs[m];
+            for (const Row& r : rows(a)) {
+                keys.push_back(r.target_strain);
+                for (std::size_t q = 0; q < quantities.size(); ++q)
+                    values[q].push_back(quantities[q].get(a, r));
+            }
+        }
+        std::vector<double> ones(keys.size(), 1.0);
+        const auto runs = summarize_by_key(keys, ones);
+        std::vector<std::vector<KeyedStats>> stats;
+        for (const auto& v : values) stats.push_back(summarize_by_key(keys, v));
+        for (std::size_t k = 0; k < runs.size(); ++k) {
+            s += c.id + "," + n(runs[k].key) + "," + std::to_string(runs[k].stats.count);
+            for (const auto& st : stats) s += "," + stats_cells(st[k].stats);
+            s += "\n";
+        }
+    }
+    return s;
+}
+
+std::string shear_stats_csv(const EnsembleAnalysis& e) {
+    static const char* names[5] = {"tau", "P", "Z", "phi", "mu"};
+    std::string s = "condition,strain,runs";
+    for (const char* q : names) s += std::string(",") + q + "_mean," + q + "_std," + q + "_n";
+    s += "\n";
+    for (const auto& c : e.conditions) {
+        std::vector<SortedCurve> curves;
+        std::size_t longest = 0;
+        for (std::size_t m : c.members) {
+            curves.push_back(sorted_curve(e.runs[m].shear));
+            if (curves.back().x.size() > curves[longest].x.size()) longest = curves.size() - 1;
+        }
+        if (curves.empty() || curves[longest].x.empty()) continue;
+        const std::vector<double>& x = curves[longest].x;
+        const std::size_t stride = (x.size() + kMaxCurvePoints - 1) / kMaxCurvePoints;
+        for (std::size_t k = 0; k < x.size(); k += stride) {
+            const double g = x[k];
+            std::size_t runs = 0;
+            std::string cells;
+            for (int q = 0; q < 5; ++q) {
+                std::vector<double> v;
+                for (const auto& cv : curves) v.push_back(interpolate(cv.x, cv.y[q], g));
+                const EnsembleStats st = summarize(v);
+                if (q == 0) runs = st.count;
+                cells += "," + stats_cells(st);
+            }
+            s += c.id + "," + n(g) + "," + std::to_string(runs) + cells + "\n";
+        }
+    }
+    return s;
+}
+
+std::string runs_csv(const EnsembleAnalysis& e) {
+    std::string s = "dir,condition,seed,n,shear_rate,sigma_yy,I_nominal,shear_status,mu_status";
+    for (const auto& q : run_scalars()) s += std::string(",") + q.name;
+    s += "\n";
+    for (const auto& c : e.conditions)
+        for (std::size_t m : c.members) {
+            const RunAnalysis& a = e.runs[m];
+            s += csv_field(fs::absolute(a.dir).lexically_normal().string()) + "," + c.id + "," +
+                 std::to_string(a.conditions.seed) + "," + std::to_string(a.conditions.n) + "," +
+                 n(a.conditions.shear_rate) + "," + n(a.conditions.sigma_yy) + "," +
+                 n(a.conditions.inertial_number_nominal) + "," + csv_field(a.shear_status) + "," +
+                 to_string(a.features.stationary_status);
+            for (const auto& q : run_scalars()) s += "," + n(q.get(a));
+            s += "\n";
+        }
+    return s;
+}
+
+std::string conditions_csv(const EnsembleAnalysis& e) {
+    std::string s = "condition,key,shear_rate,sigma_yy,I_nominal,runs";
+    for (const auto& q : run_scalars())
+        s += std::string(",") + q.name + "_mean," + q.name + "_std," + q.name + "_n";
+    s += "\n";
+    for (const auto& c : e.conditions) {
+        s += c.id + "," + c.key + "," + n(c.shear_rate) + "," + n(c.sigma_yy) + "," +
+             n(c.inertial_number_nominal) + "," + std::to_string(c.members.size());
+        for (const auto& q : run_scalars()) {
+            std::vector<double> v;
+            for (std::size_t m : c.members) v.push_back(q.get(e.runs[m]));
+            s += "," + stats_cells(summarize(v));
+        }
+        s += "\n";
+    }
+    return s;
+}
+
+json ensemble_json(const EnsembleAnalysis& e) {
+    json j;
+    j["format"] = "grainfork-ensemble";
+    j["format_version"] = 1;
+    j["conditions"] = json::array();
+    for (const auto& c : e.conditions) {
+        json m = json::array();
+        for (std::size_t k : c.members)
+            m.push_back(fs::absolute(e.runs[k].dir).lexically_normal().string());
+        j["conditions"].push_back({{"id", c.id},
+                                   {"key", c.key},
+                                   {"shear_rate", jnum(c.shear_rate)},
+                                   {"sigma_yy", jnum(c.sigma_yy)},
+                                   {"inertial_number_nominal", jnum(c.inertial_number_nominal)},
+                                   {"runs", m}});
+    }
+    const MuIFit& f = e.mu_of_i;
+    j["mu_of_I"] = {{"model", "mu = mu_1 + (mu_2 - mu_1)/(I_0/I + 1)"},
+                    {"status", to_string(f.status)},
+                    {"reason", f.reason},
+                    {"points", e.mu_of_i_points},
+                    {"conditions", e.mu_of_i_distinct_i},
+                    {"mu_1", jnum(f.ok() ? f.mu_1 : kNaN)},
+                    {"mu_1_err", jnum(f.ok() ? f.mu_1_err : kNaN)},
+                    {"mu_2", jnum(f.ok() ? f.mu_2 : kNaN)},
+                    {"mu_2_err", jnum(f.ok() ? f.mu_2_err : kNaN)},
+                    {"I_0", jnum(f.ok() ? f.i_0 : kNaN)},
+                    {"I_0_err", jnum(f.ok() ? f.i_0_err : kNaN)},
+                    {"r2", jnum(f.ok() ? f.r_squared : kNaN)},
+                    {"rms", jnum(f.ok() ? f.rms : kNaN)}};
+    j["notes"] = e.notes;
+    j["files"] = {"ensemble.json",      "runs.csv",         "conditions.csv",
+                  "moduli_stats.csv",   "relaxation_stats.csv", "shear_stats.csv"};
+    return j;
+}
+
+}  // namespace
+
+EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
+    EnsembleAnalysis e;
+    e.runs = std::move(runs);
+    // Group by condition key (runs without config.toml share the empty key).
+    std::map<std::string, std::vector<std::size_t>> groups;
+    for (std::size_t k = 0; k < e.runs.size(); ++k)
+        groups[e.runs[k].conditions.condition_key].push_back(k);
+    for (auto& [key, members] : groups) {
+        ConditionGroup c;
+        c.key = key;
+        c.members = members;
+        const RunConditions& rc = e.runs[members.front()].conditions;
+        c.shear_rate = rc.shear_rate;
+        c.sigma_yy = rc.sigma_yy;
+        c.inertial_number_nominal = rc.inertial_number_nominal;
+        std::set<std::uint64_t> seeds;
+        for (std::size_t m : members)
+            if (e.runs[m].conditions.has_config && !seeds.insert(e.runs[m].conditions.seed).second)
+                e.notes.push_back("seed " + std::to_string(e.runs[m].conditions.seed) +
+                                  " appears twice in one condition (" + e.runs[m].dir.string() +
+                                  "): the runs are not independent");
+        e.conditions.push_back(std::move(c));
+    }
+    std::stable_sort(e.conditions.begin(), e.conditions.end(),
+                     [](const ConditionGroup& a, const ConditionGroup& b) {
+                         // NaN (unknown I) last
+                         const double x = a.inertial_number_nominal, y = b.inertial_number_nominal;
+                         if (std::isnan(x) != std::isnan(y)) return std::isnan(y);
+                         return x < y;
+                     });
+    for (std::size_t k = 0; k < e.conditions.size(); ++k)
+        e.conditions[k].id = "c" + std::to_string(k + 1);
+
+    // μ(I): one point per run, unweighted; the fit's covariance is scaled by the residual
+    // variance, so the seed-to-seed scatter within a condition enters the uncertainties.
+    std::vector<double> is, mus;
+    std::set<std::string> distinct;
+    for (const auto& c : e.conditions)
+        for (std::size_t m : c.members) {
+            const RunAnalysis& a = e.runs[m];
+            if (std::isfinite(a.inertial_number) && a.features.stationary_status == Status::ok &&
+                std::isfinite(a.features.stationary_mu)) {
+                is.push_back(a.inertial_number);
+                mus.push_back(a.features.stationary_mu);
+                distinct.insert(c.id);
+            }
+        }
+    e.mu_of_i_points = is.size();
+    e.mu_of_i_distinct_i = distinct.size();
+    if (distinct.size() < 3) {
+        e.mu_of_i.status = Status::no_fit;
+        e.mu_of_i.reason = "mu(I) needs runs at >= 3 loading conditions (different I); got " +
+                           std::to_string(distinct.size()) + " with a stationary mu and an I";
+    } else {
+        e.mu_of_i = fit_mu_of_i(is, mus);
+    }
+    return e;
+}
+
+void write_ensemble_analysis(const EnsembleAnalysis& e, const fs::path& out) {
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw Error(out.string() + ": cannot create directory: " + ec.message());
+    write_text_atomic(out / "runs.csv", runs_csv(e));
+    write_text_atomic(out / "conditions.csv", conditions_csv(e));
+    write_text_atomic(out / "moduli_stats.csv",
+                      per_strain_stats<ModuliRow>(e, moduli_quantities(),
+                                                  [](const RunAnalysis& a) -> const auto& {
+                                                      return a.moduli;
+                                                  }));
+    write_text_atomic(out / "relaxation_stats.csv",
+                      per_strain_stats<RelaxationRow>(e, relaxation_quantities(),
+                                                      [](const RunAnalysis& a) -> const auto& {
+                                                          return a.relaxation;
+                                                      }));
+    write_text_atomic(out / "shear_stats.csv", shear_stats_csv(e));
+    write_text_atomic(out / "ensemble.json", ensemble_json(e).dump(2) + "\n");
+}
+
+EnsembleAnalysis analyze_ensemble(const std::vector<fs::path>& dirs, const fs::path& out) {
+    if (dirs.empty()) throw Error("analyze: no run directory given");
+    std::vector<RunAnalysis> runs;
+    for (const auto& d : dirs) runs.push_back(analyze_run(d));
+    EnsembleAnalysis e = combine_runs(std::move(runs));
+    write_ensemble_analysis(e, out);
+    return e;
+}
+
+}  // namespace grainfork::analysis

@@ -1,0 +1,71 @@
+#include "analysis/Plot.hpp"
+
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "engine/Error.hpp"
+
+extern char** environ;
+
+namespace grainfork::analysis {
+
+namespace fs = std::filesystem;
+
+fs::path plot_script() {
+    fs::path p;
+    if (const char* env = std::getenv("GRAINFORK_PLOT_SCRIPT"); env && *env)
+        p = env;
+    else
+        p = fs::path(GRAINFORK_SOURCE_DIR) / "scripts" / "plot.py";
+    if (!fs::exists(p))
+        throw Error("plot script " + p.string() +
+                    " not found (set GRAINFORK_PLOT_SCRIPT to the path of scripts/plot.py)");
+    return p;
+}
+
+fs::path plot_python() {
+    if (const char* env = std::getenv("GRAINFORK_PYTHON"); env && *env) return env;
+    return "/usr/bin/python3";
+}
+
+void plot(const fs::path& dir) {
+    const fs::path script = plot_script();
+    const fs::path python = plot_python();
+    if (!fs::exists(python))
+        throw Error(python.string() +
+                    " not found: the figures need Debian's python3 with python3-matplotlib "
+                    "(apt-get install python3-matplotlib), or set GRAINFORK_PYTHON");
+    std::vector<std::string> args = {python.string(), script.string(), dir.string()};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    // The environment plus MPLBACKEND=Agg (no display needed).
+    std::vector<std::string> env_store;
+    for (char** e = environ; *e; ++e)
+        if (std::strncmp(*e, "MPLBACKEND=", 11) != 0) env_store.emplace_back(*e);
+    env_store.emplace_back("MPLBACKEND=Agg");
+    std::vector<char*> envp;
+    for (auto& e : env_store) envp.push_back(e.data());
+    envp.push_back(nullptr);
+
+    pid_t pid = 0;
+    const int rc = posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), envp.data());
+    if (rc != 0) throw Error("cannot start " + python.string() + ": " + std::strerror(rc));
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0)
+        if (errno != EINTR) throw Error(std::string("waitpid: ") + std::strerror(errno));
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+    if (WIFEXITED(status))
+        throw Error("plot script " + script.string() + " failed with exit status " +
+                    std::to_string(WEXITSTATUS(status)) + " (its messages are above)");
+    throw Error("plot script " + script.string() + " killed by signal " +
+                std::to_string(WTERMSIG(status)));
+}
+
+}  // namespace grainfork::analysis

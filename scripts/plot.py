@@ -1,0 +1,846 @@
+#!/usr/bin/python3
+"""grainfork figures (docs/analysis.md), from the CSV/JSON outputs only.
+
+    /usr/bin/python3 scripts/plot.py DIR     # a run directory analysed by `grainfork analyze DIR`
+    /usr/bin/python3 scripts/plot.py ADIR    # an ensemble directory (`grainfork analyze ... --out ADIR`)
+
+Writes PNG and PDF into DIR/analysis/figures/ or ADIR/figures/. Needs Debian's python3 with
+python3-matplotlib and python3-numpy (the Agg backend: no display). Exit status 0 on success,
+2 for a directory that is neither, 3 if matplotlib or numpy is missing.
+
+Reduced units throughout (MODEL.md §1): d̄ = ρ = E = 1; stress in E·d̄ (force per length in
+2D), time in t₀ = d̄·sqrt(ρ/E); strains and the inertial number are dimensionless.
+"""
+
+import csv
+import json
+import math
+import os
+import sys
+
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import colors as mcolors
+    from matplotlib.ticker import FixedLocator, NullLocator
+    import numpy as np
+except ImportError as e:  # pragma: no cover
+    sys.stderr.write(
+        "grainfork plot: %s\n  the figures need Debian's python3 with matplotlib and numpy:\n"
+        "  apt-get install python3-matplotlib python3-numpy (and run /usr/bin/python3)\n" % e
+    )
+    sys.exit(3)
+
+STRESS = r"E$\,\bar{d}$"  # unit of stress (and of moduli: stress per unit strain)
+TIME = r"$t_0$"
+UNITS_NOTE = (r"reduced units: $\bar{d} = \rho = E = 1$; stress in E$\,\bar{d}$ (force per length), "
+              r"time in $t_0 = \bar{d}\sqrt{\rho/E}$")
+PAPER_DC = 0.23  # critical damage of the paper (Discussion)
+FORMATS = ("png", "pdf")
+
+plt.rcParams.update({
+    "font.size": 10,
+    "axes.titlesize": 10.5,
+    "axes.labelsize": 10.5,
+    "legend.fontsize": 8.5,
+    "legend.framealpha": 0.85,
+    "axes.grid": True,
+    "grid.alpha": 0.25,
+    "grid.linewidth": 0.6,
+    "lines.linewidth": 1.5,
+    "lines.markersize": 5,
+    "savefig.dpi": 150,
+    "figure.dpi": 100,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+})
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+
+class Table:
+    """A CSV table: t["col"] is a numpy float array (nan where not a number), t.s("col") strings."""
+
+    def __init__(self, path):
+        self.path = path
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+        self.header = rows[0] if rows else []
+        self.rows = [r for r in rows[1:] if r]
+
+    def __len__(self):
+        return len(self.rows)
+
+    def has(self, col):
+        return col in self.header
+
+    def s(self, col):
+        k = self.header.index(col)
+        return [r[k] for r in self.rows]
+
+    def __getitem__(self, col):
+        def num(x):
+            try:
+                return float(x)
+            except ValueError:
+                return math.nan
+
+        if col not in self.header:
+            return np.full(len(self.rows), math.nan)
+        return np.array([num(x) for x in self.s(col)], dtype=float)
+
+    def where(self, mask):
+        t = Table.__new__(Table)
+        t.path, t.header = self.path, self.header
+        t.rows = [r for r, m in zip(self.rows, mask) if m]
+        return t
+
+
+def read_table(path):
+    return Table(path) if os.path.exists(path) else None
+
+
+def read_json(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def num(x):
+    return math.nan if x is None else float(x)
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+
+def fmt(v, digits=3):
+    """1.014e-04 → '1.01×10⁻⁴' (mathtext)."""
+    if v is None or not np.isfinite(v):
+        return "n/a"
+    if v == 0:
+        return "0"
+    # round to `digits` significant digits first, so 9.9996e-4 prints as 1.00×10⁻³
+    v = float(("%." + str(digits - 1) + "e") % v)
+    e = int(math.floor(math.log10(abs(v))))
+    if -2 <= e <= 3:
+        return ("%." + str(max(digits - 1 - e, 0)) + "f") % v
+    m = v / 10 ** e
+    return r"$%s\times10^{%d}$" % (("%." + str(digits - 1) + "f") % m, e)
+
+
+def scale_of(*arrays):
+    """(factor, e): values of magnitude ~10^e (|e| > 2) are shown divided by factor = 10^e with
+    the axis label saying [10^e unit]; e is None when no scaling is needed."""
+    vals = np.concatenate([np.abs(np.asarray(a, dtype=float)).ravel() for a in arrays])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if not vals.size:
+        return 1.0, None
+    e = int(math.floor(math.log10(np.percentile(vals, 95))))
+    if -2 <= e <= 2:
+        return 1.0, None
+    return 10.0 ** e, e
+
+
+def unit_label(name, e, unit=STRESS):
+    """'name [10^e unit]', 'name [unit]', 'name [10^e]' or 'name'."""
+    parts = ([r"$10^{%d}$" % e] if e is not None else []) + ([unit] if unit else [])
+    return name + (" [" + " ".join(parts) + "]" if parts else "")
+
+
+def save(fig, outdir, name, made):
+    os.makedirs(outdir, exist_ok=True)
+    y = -0.005
+    if fig.legends:  # a figure-level legend below the panels: the note goes under it
+        fig.canvas.draw()
+        for leg in fig.legends:
+            y = min(y, leg.get_window_extent().transformed(fig.transFigure.inverted()).y0 - 0.005)
+    fig.text(0.995, y, UNITS_NOTE, ha="right", va="top", fontsize=7, color="0.45")
+    for ext in FORMATS:
+        fig.savefig(os.path.join(outdir, name + "." + ext), bbox_inches="tight")
+    plt.close(fig)
+    made.append(name)
+
+
+def condition_title(cond):
+    parts = []
+    if cond.get("n"):
+        parts.append(r"$N = %d$" % cond["n"])
+    if np.isfinite(num(cond.get("sigma_yy"))):
+        parts.append(r"$\sigma_{yy} = $" + fmt(num(cond["sigma_yy"])) + " " + STRESS)
+    if np.isfinite(num(cond.get("shear_rate"))):
+        parts.append(r"$\dot\gamma = $" + fmt(num(cond["shear_rate"])) + r" $t_0^{-1}$")
+    if np.isfinite(num(cond.get("I"))):
+        parts.append(r"$I = $" + fmt(num(cond["I"])))
+    if cond.get("seed") is not None:
+        parts.append("seed %d" % cond["seed"])
+    return ",  ".join(parts)
+
+
+class StrainAxis:
+    """Log-γ axis on which γ = 0 (the unsheared state) is drawn at a position left of the
+    smallest positive strain, with a tick labelled 0 and a break mark."""
+
+    def __init__(self, gammas):
+        g = np.asarray(gammas, dtype=float)
+        pos = g[np.isfinite(g) & (g > 0)]
+        self.gmin = pos.min() if pos.size else 1e-4
+        self.gmax = pos.max() if pos.size else 1.0
+        self.zero = self.gmin / 4.0
+        self.has_zero = bool(np.any(g == 0))
+
+    def x(self, gammas):
+        g = np.asarray(gammas, dtype=float)
+        return np.where(g > 0, g, np.where(g == 0, self.zero, np.nan))
+
+    def setup(self, ax, label=True):
+        ax.set_xscale("log")
+        lo = self.zero / 1.8 if self.has_zero else self.gmin / 1.8
+        ax.set_xlim(lo, self.gmax * 1.8)
+        if self.has_zero:
+            ticks = [self.zero] + [10.0 ** k for k in range(-8, 2)
+                                   if self.gmin / 1.01 <= 10.0 ** k <= self.gmax * 1.8]
+            labels = ["0"] + [r"$10^{%d}$" % round(math.log10(t)) for t in ticks[1:]]
+            ax.xaxis.set_major_locator(FixedLocator(ticks))
+            ax.set_xticklabels(labels)
+            ax.xaxis.set_minor_locator(NullLocator())
+            brk = math.sqrt(self.zero * self.gmin)
+            ax.axvline(brk, color="0.6", lw=0.8, ls=(0, (1, 2)))
+        if label:
+            ax.set_xlabel(r"shear strain $\gamma$")
+
+
+def place_inset(ax, xs, ys):
+    """An inset box (axes fraction) free of data: the first of the candidates (two sizes, four
+    corners; the lower ones leave room for the inset's tick labels) that no data point falls
+    in. If every candidate is crowded, the y range is extended upwards to make room on top."""
+    ax.autoscale_view()
+    trans = ax.transData + ax.transAxes.inverted()
+    ok = np.isfinite(xs) & np.isfinite(ys)
+    xy = np.column_stack([xs, ys])[ok]
+    if len(xy) > 4000:
+        xy = xy[:: len(xy) // 4000]
+    for w, h in ((0.5, 0.4), (0.44, 0.34)):
+        for x0, y0 in ((0.97 - w, 0.2), (0.97 - w, 0.96 - h), (0.14, 0.96 - h), (0.14, 0.2)):
+            pts = trans.transform(xy)
+            inside = np.sum((pts[:, 0] > x0 - 0.1) & (pts[:, 0] < x0 + w + 0.03) &
+                            (pts[:, 1] > y0 - 0.15) & (pts[:, 1] < y0 + h + 0.03))
+            if inside == 0:
+                return (x0, y0, w, h)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + 0.85 * (hi - lo))
+    return (0.97 - 0.5, 0.96 - 0.38, 0.5, 0.38)
+
+
+def log_inset(ax, draw, xs, ys):
+    """A log-γ inset (as in the paper) of the same curves; `draw(ax_inset)` plots them."""
+    ins = ax.inset_axes(place_inset(ax, xs, ys))
+    draw(ins)
+    ins.set_xscale("log")
+    ins.tick_params(labelsize=7.5)
+    ins.set_xlabel(r"$\gamma$ (log scale)", fontsize=7.5, labelpad=1)
+    ins.grid(True, alpha=0.2)
+    for side in ("top", "right"):
+        ins.spines[side].set_visible(True)
+    ins.patch.set_alpha(0.92)
+    return ins
+
+
+def status_note(ax, n_bad, what="snapshots without a fit (see the CSV)"):
+    if n_bad:
+        ax.set_title("%d %s" % (n_bad, what), loc="right", fontsize=7.5, color="0.4")
+
+
+# --------------------------------------------------------------------------------------------
+# one run
+
+def shear_series(run):
+    t = read_table(os.path.join(run, "thermo.csv"))
+    if t is None or len(t) == 0:
+        return None
+    if t.has("stage"):
+        t = t.where([s == "shear" for s in t.s("stage")])
+    return t if len(t) else None
+
+
+def fig_shear_curves(run, summ, outdir, made):
+    t = shear_series(run)
+    if t is None:
+        return
+    rel = read_table(os.path.join(run, "analysis", "relaxation.csv"))
+    g, syy = t["strain"], num(summ["condition"]["sigma_yy"])
+    peak, stat = summ["shear"]["peak"], summ["shear"]["stationary"]
+    fs_, us = scale_of(t["tau"], t["P"])
+    panels = [("tau", "shear stress $\\tau$", True, "tab:blue", "tau_sigma_0", "tau"),
+              ("P", "pressure $P$", True, "tab:red", "P_sigma_0", "P"),
+              ("Z", "coordination number $Z$", False, "tab:green", "Z_0", "Z"),
+              ("phi", "packing fraction $\\phi$", False, "tab:purple", None, "phi")]
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
+    titles = ("(a) shear stress", "(b) pressure", "(c) coordination number", "(d) packing fraction")
+    for ax, (col, name, stress, color, snapcol, pkey), title in zip(axes.flat, panels, titles):
+        f = fs_ if stress else 1.0
+        y = t[col] / f
+        ax.plot(g, y, color=color, lw=1.2)
+        ax.axvspan(stat["strain_begin"], stat["strain_end"], color="0.92", zorder=0)
+        pk, gp = num(peak[pkey]) / f, num(peak["strain"])
+        if np.isfinite(pk) and np.isfinite(gp):
+            ax.plot([gp], [pk], "o", color="k", ms=5, zorder=5)
+        ax.set_ylabel(unit_label(name, us) if stress else name)
+        ax.set_xlabel(r"shear strain $\gamma$")
+        ax.set_xlim(left=0)
+        ax.set_title(title, loc="left")
+        handles = []
+        if col == "tau" and np.isfinite(syy) and syy > 0:
+            sec = ax.secondary_yaxis("right", functions=(lambda v, f=f: v * f / syy,
+                                                              lambda v, f=f: v * syy / f))
+            sec.set_ylabel(r"$\mu = \tau/\sigma_{yy}$")
+            ax.spines["right"].set_visible(True)
+            if stat["status"] == "ok":
+                handles.append(ax.axhline(num(stat["mu"]) * syy / f, color="0.35", ls="--", lw=0.9,
+                                          label=r"stationary $\mu = %.3f$" % num(stat["mu"])))
+        if col == "P" and np.isfinite(syy):
+            handles.append(ax.axhline(syy / f, color="0.35", ls=":", lw=0.9,
+                                      label=r"$\sigma_{yy}$ (imposed)"))
+        if col == "tau" and np.isfinite(gp):
+            handles.insert(0, ax.plot([], [], "o", color="k", ms=5,
+                                      label=r"peak $\tau$ at $\gamma = $" + fmt(gp))[0])
+
+        def draw(ins, y=y, color=color, snapcol=snapcol, pk=pk, gp=gp, f=f):
+            m = g > 0
+            ins.plot(g[m], y[m], color=color, lw=1.0)
+            if rel is not None and snapcol and len(rel):
+                ins.plot(rel["target_strain"], rel[snapcol] / f, "o", mfc="none", mec="k", ms=3.2,
+                         mew=0.7)
+            if np.isfinite(pk) and np.isfinite(gp) and gp > 0:
+                ins.plot([gp], [pk], "o", color="k", ms=3.5)
+
+        log_inset(ax, draw, g, y)
+        if handles:
+            ax.legend(handles=handles, loc="lower left" if col == "tau" else "best", fontsize=8)
+    c = dict(summ["condition"])
+    c.update(n=summ["run"]["n"], seed=summ["run"]["seed"], I=stat["inertial_number"])
+    fig.suptitle("Simple shear at constant $\\sigma_{yy}$ — " + condition_title(c)
+                 + "\nblack dots: state at the $\\tau$ peak; grey band: stationary window; insets: "
+                   "log $\\gamma$, open circles: states at the snapshots", fontsize=10)
+    fig.tight_layout()
+    save(fig, outdir, "shear_curves", made)
+
+
+def broken(sx, gammas, *ys):
+    """x positions on a StrainAxis and the values, with a gap (NaN) between the γ = 0 point and
+    the rest so that no line crosses the axis break; values that are NaN (no fit) break the line
+    too."""
+    x = sx.x(gammas)
+    order = np.argsort(x)
+    x = x[order]
+    ys = [np.asarray(y, dtype=float)[order] for y in ys]
+    if np.any(x == sx.zero) and np.any(x > sx.zero):
+        k = int(np.searchsorted(x, sx.zero, side="right"))
+        x = np.insert(x, k, np.nan)
+        ys = [np.insert(y, k, np.nan) for y in ys]
+    return (x, *ys)
+
+
+def fig_moduli(run, outdir, made):
+    m = read_table(os.path.join(run, "analysis", "moduli.csv"))
+    if m is None or len(m) == 0:
+        return
+    sx = StrainAxis(m["target_strain"])
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
+    for ax, q, name, color, sub in ((axes[0, 0], "K", "bulk modulus", "tab:red", "a"),
+                                    (axes[0, 1], "G", "shear modulus", "tab:blue", "b")):
+        x, v, e, axis = broken(sx, m["target_strain"], m[q], m[q + "_err"], m[q + "_axis"])
+        h1 = ax.errorbar(x, v, yerr=e, fmt="o-", color=color, ms=4.5, capsize=2,
+                         label=r"storage modulus $%s'$ (fit of trend + sin + cos)" % q)
+        h2, = ax.plot(x, axis, "s", mfc="none", mec="k", mew=0.8, ms=7,
+                      label="slope of the loop's principal axis")
+        ax.set_ylabel(r"%s $%s$ [%s]" % (name, q, STRESS))
+        sx.setup(ax)
+        ax.set_ylim(bottom=0, top=np.nanmax(np.concatenate([v, axis, [0]])) * 1.18 or 1)
+        ax.legend(handles=[h1, h2], loc="lower left", fontsize=8)
+        status_note(ax, int(np.sum([st != "ok" for st in m.s(q + "_status")])))
+        ax.set_title("(%s) %s" % (sub, name), loc="left")
+    ax = axes[1, 0]
+    for q, color, mk in (("K", "tab:red", "o"), ("G", "tab:blue", "s")):
+        x, d = broken(sx, m["target_strain"], m["d_" + q])
+        ax.plot(x, d, mk + "-", color=color, ms=4.5, label=r"$d_%s = 1 - %s/%s_0$" % (q, q, q))
+    ax.axhline(PAPER_DC, color="0.5", ls=":", lw=0.9)
+    ax.text(1.0, PAPER_DC, r"paper's $d_c \approx 0.23$ ", transform=ax.get_yaxis_transform(),
+            fontsize=7.5, color="0.4", va="bottom", ha="right")
+    ax.axhline(0, color="0.5", lw=0.7)
+    ax.set_ylabel("damage $d$")
+    sx.setup(ax)
+    ax.legend(loc="upper left")
+    ax.set_title("(c) damage", loc="left")
+    ax = axes[1, 1]
+    x, nu = broken(sx, m["target_strain"], m["nu"])
+    ax.plot(x, nu, "o-", color="tab:olive", ms=4.5)
+    ax.set_ylabel(r"$\nu_{2D} = (K - G)/(K + G)$")
+    sx.setup(ax)
+    status_note(ax, int(np.sum(~np.isfinite(m["nu"]))))
+    ax.set_title(r"(d) 2D Poisson ratio", loc="left")
+    fig.suptitle("Elastic moduli from the oscillatory tests (last 10 of the cycles) at each saved strain",
+                 fontsize=11)
+    fig.tight_layout()
+    save(fig, outdir, "moduli", made)
+
+
+def gamma_colors(targets):
+    pos = np.asarray([g for g in targets if g > 0])
+    norm = mcolors.LogNorm(vmin=pos.min() if pos.size else 1e-4, vmax=pos.max() if pos.size else 1)
+    # viridis without its pale yellow end, which is hard to see on white
+    cmap = mcolors.LinearSegmentedColormap.from_list(
+        "viridis_dark", plt.get_cmap("viridis")(np.linspace(0.0, 0.85, 256)))
+    return norm, cmap, (lambda g: "k" if g == 0 else cmap(norm(g)))
+
+
+def fig_relaxation_curves(run, summ, outdir, made):
+    c = read_table(os.path.join(run, "analysis", "relaxation_curves.csv"))
+    if c is None or len(c) == 0:
+        return
+    idx, targets = c["index"].astype(int), c["target_strain"]
+    tmap = {int(i): tg for i, tg in zip(idx, targets)}
+    norm, cmap, color = gamma_colors(list(tmap.values()))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
+    fst, ust = scale_of(c["P"], c["tau"])
+    panels = (("P", unit_label("pressure $P$", ust), fst, "(a) pressure"),
+              ("tau", unit_label(r"shear stress $\tau$", ust), fst, "(b) shear stress"),
+              ("Z", r"coordination number $Z$", 1.0, "(c) coordination number"))
+    for ax, (q, label, f, title) in zip(axes, panels):
+        for i in sorted(tmap):
+            m = (idx == i) & (c["t"] > 0)
+            ax.plot(c["t"][m], c[q][m] / f, color=color(tmap[i]), lw=2.0, alpha=0.55)
+            if q != "Z":
+                fit = c[q + "_fit"][m] / f
+                if np.any(np.isfinite(fit)):
+                    ax.plot(c["t"][m], fit, color="k", lw=0.8, ls=(0, (4, 2)))
+        ax.set_xscale("log")
+        ax.set_xlabel(r"time $t$ since the start of the test [%s]" % TIME)
+        ax.set_ylabel(label)
+        ax.set_title(title, loc="left")
+    axes[0].plot([], [], color="0.3", lw=2.0, alpha=0.55, label="simulation")
+    axes[0].plot([], [], color="k", lw=0.8, ls=(0, (4, 2)),
+                 label=r"fit $\sigma_c + (\sigma_0-\sigma_c)\,e^{-(t/\iota^*)^\beta}$")
+    axes[0].legend(loc="lower left", fontsize=8)
+    nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["P_fit"][idx == i])))
+    status_note(axes[0], nbad, "curves without a fit")
+    nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["tau_fit"][idx == i])))
+    status_note(axes[1], nbad, "curves without a fit")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    cb = fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02)
+    cb.set_label(r"strain $\gamma$ of the snapshot (black: $\gamma = 0$)")
+    fig.suptitle("Relaxation at fixed box, started from each snapshot", fontsize=11)
+    save(fig, outdir, "relaxation_curves", made)
+
+
+def fig_relaxation_parameters(run, summ, outdir, made):
+    r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
+    if r is None or len(r) == 0:
+        return
+    syy = num(summ["condition"]["sigma_yy"])
+    norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
+    sx = StrainAxis(r["target_strain"])
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
+    series = (("P", "tab:red", "o", r"pressure $P$", "P"), ("tau", "tab:blue", "s", r"shear stress $\tau$", r"\tau"))
+    for q, color, mk, name, sym in series:
+        x, b, be, ts, tse = broken(sx, r["target_strain"], r[q + "_beta"], r[q + "_beta_err"],
+                                   r[q + "_t_star"], r[q + "_t_star_err"])
+        axes[0, 0].errorbar(x, b, yerr=be, fmt=mk + "-", color=color, ms=4.5, capsize=2, label=name)
+        axes[0, 1].errorbar(x, ts, yerr=tse, fmt=mk + "-", color=color, ms=4.5, capsize=2, label=name)
+    axes[0, 0].axhline(1.0, color="0.5", ls=":", lw=0.9)
+    axes[0, 0].text(1.0, 1.0, r"$\beta = 1$: exponential ", transform=axes[0, 0].get_yaxis_transform(),
+                    ha="right", va="bottom", fontsize=7.5, color="0.4")
+    axes[0, 0].set_ylabel(r"exponent $\beta$ ($\beta > 1$: compressed)")
+    axes[0, 0].set_title(r"(a) relaxation exponent", loc="left")
+    axes[0, 1].set_ylabel(r"$t^* = (\iota^*/\beta)\,\Gamma(1/\beta)$ [%s]" % TIME)
+    axes[0, 1].set_yscale("log")
+    axes[0, 1].set_title(r"(b) characteristic relaxation time", loc="left")
+    nbad = [sum(1 for st in r.s(q + "_status") if st != "ok") for q in ("P", "tau")]
+    status_note(axes[0, 1], nbad[0] + nbad[1], "P/τ curves without a fit")
+    for (q, color, mk, name, sym), ax, sub in zip(series, axes[1], ("c", "d")):
+        x, sc, sce, s0 = broken(sx, r["target_strain"], r[q + "_sigma_c"] / norm_,
+                                r[q + "_sigma_c_err"] / norm_, r[q + "_sigma_0"] / norm_)
+        ax.plot(x, s0, mk, mfc="none", mec=color, ms=5.5, alpha=0.8,
+                label=r"initial $%s_0$ (at the snapshot)" % sym)
+        ax.errorbar(x, sc, yerr=sce, fmt=mk + "-", color=color, ms=4.5, capsize=2,
+                    label=r"residual $%s_c$ (fit)" % sym)
+        ax.axhline(0, color="0.5", lw=0.7)
+        ax.set_ylabel(r"$%s/\sigma_{yy}$" % (sym + "_c") if norm_ != 1.0 else
+                      r"$%s_c$ [%s]" % (sym, STRESS))
+        sx.setup(ax)
+        ax.set_ylim(top=ax.get_ylim()[1] * 1.25)
+        ax.legend(loc="upper right", fontsize=8)
+        status_note(ax, nbad[0 if q == "P" else 1], "without a fit")
+        ax.set_title("(%s) residual %s" % (sub, "pressure" if q == "P" else "shear stress"), loc="left")
+    st = summ["shear"]["stationary"]
+    if st["status"] == "ok" and norm_ != 1.0:
+        axes[1, 1].axhline(num(st["mu"]), color="0.35", ls="--", lw=0.9)
+        axes[1, 1].text(0.02, num(st["mu"]), r"stationary $\mu$ of the shear",
+                        transform=axes[1, 1].get_yaxis_transform(), fontsize=7.5, color="0.35",
+                        va="bottom")
+    for ax in axes[0]:
+        sx.setup(ax)
+        ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(r"Relaxation fits $(\sigma - \sigma_c)/(\sigma_0 - \sigma_c) = "
+                 r"\exp[-(t/\iota^*)^\beta]$ at each snapshot", fontsize=11)
+    fig.tight_layout()
+    save(fig, outdir, "relaxation_parameters", made)
+
+
+def fig_residual_vs_damage(run, summ, outdir, made):
+    r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
+    m = read_table(os.path.join(run, "analysis", "moduli.csv"))
+    if r is None or m is None or len(r) == 0:
+        return
+    syy = num(summ["condition"]["sigma_yy"])
+    norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
+    d = {int(i): (dk, dg) for i, dk, dg in zip(m["index"], m["d_K"], m["d_G"])}
+    norm, cmap, color = gamma_colors(list(r["target_strain"]))
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4), layout="constrained")
+    for ax, q, k, lab, dl in ((axes[0], "P", 0, "P_c", "d_K"), (axes[1], "tau", 1, r"\tau_c", "d_G")):
+        xs, ys, es, cs = [], [], [], []
+        for i, g, sc, err, st in zip(r["index"].astype(int), r["target_strain"], r[q + "_sigma_c"],
+                                     r[q + "_sigma_c_err"], r.s(q + "_status")):
+            if st != "ok" or int(i) not in d or not np.isfinite(d[int(i)][k]):
+                continue
+            xs.append(d[int(i)][k]), ys.append(sc / norm_), es.append(err / norm_), cs.append(g)
+        if xs:
+            ax.errorbar(xs, ys, yerr=es, fmt="none", ecolor="0.6", capsize=2, zorder=1)
+            ax.scatter(xs, ys, c=[color(g) for g in cs], s=32, zorder=2, edgecolors="k",
+                       linewidths=0.4)
+        else:
+            ax.text(0.5, 0.5, "no snapshot with both a damage and a residual stress",
+                    transform=ax.transAxes, ha="center", color="0.4")
+        ax.axvline(PAPER_DC, color="0.5", ls=":", lw=0.9)
+        ax.text(PAPER_DC, 0.98, r" paper's $d_c$", transform=ax.get_xaxis_transform(), fontsize=7.5,
+                color="0.4", va="top")
+        ax.axhline(0, color="0.5", lw=0.7)
+        ax.set_xlabel(r"damage $%s$" % dl)
+        ax.set_ylabel(r"residual $%s/\sigma_{yy}$" % lab if norm_ != 1.0 else r"$%s$ [%s]" % (lab, STRESS))
+    axes[0].set_title("(a) residual pressure vs bulk damage", loc="left")
+    axes[1].set_title("(b) residual shear stress vs shear damage", loc="left")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    cb = fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.03)
+    cb.set_label(r"strain $\gamma$ of the snapshot (black: $\gamma = 0$)")
+    save(fig, outdir, "residual_vs_damage", made)
+
+
+def detrended_loop(t, strain, stress, period, cycles=10):
+    """Last `cycles` periods, with the linear trend of a trend+sin+cos least-squares fit removed
+    from both signals (the settling drift is much larger than the oscillation)."""
+    m = t >= t[-1] - cycles * period * (1 + 1e-9)
+    t, e, s = t[m], strain[m], stress[m]
+    if len(t) < 8:
+        return None
+    w = 2 * math.pi / period
+    u = (t - t.mean()) / max(np.ptp(t) / 2, 1e-300)
+    X = np.column_stack([np.ones_like(t), u, np.sin(w * t), np.cos(w * t)])
+    ce, *_ = np.linalg.lstsq(X, e, rcond=None)
+    cs, *_ = np.linalg.lstsq(X, s, rcond=None)
+    return e - X[:, :2] @ ce[:2], s - X[:, :2] @ cs[:2]
+
+
+def fig_loops(run, outdir, made):
+    from matplotlib import patheffects
+
+    m = read_table(os.path.join(run, "analysis", "moduli.csv"))
+    man = os.path.join(run, "manifest.json")
+    if m is None or len(m) == 0 or not os.path.exists(man):
+        return
+    stems = {int(s["index"]): os.path.splitext(os.path.basename(s["file"]))[0]
+             for s in read_json(man).get("snapshots", [])}
+    index = list(m["index"].astype(int))
+    norm, cmap, color = gamma_colors(list(m["target_strain"]))
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.6))
+    any_loop = False
+    for ax, kind, q, xl, yl, sub in (
+            (axes[0], "oscillatory-bulk", "K", r"volumetric strain $\epsilon$", r"$P$", "(a) biaxial compression"),
+            (axes[1], "oscillatory-shear", "G", r"pure-shear strain $\gamma$",
+             r"$(\sigma_{xx} - \sigma_{yy})/2$", "(b) pure shear")):
+        ok = [i for i, st in zip(index, m.s(q + "_status")) if st == "ok"]
+        picks = sorted(set([ok[0], ok[len(ok) // 2], ok[-1]])) if ok else []
+        loops = []
+        for i in picks:
+            d = os.path.join(run, "branches", stems.get(i, ""), kind)
+            ts = read_table(os.path.join(d, "timeseries.csv"))
+            if ts is None:
+                continue
+            period = 7.1e-4
+            try:
+                period = float(read_json(os.path.join(d, "spec.json"))["params"].get("period", period))
+            except Exception:
+                pass
+            loop = detrended_loop(ts["time"], ts["strain"], ts["stress"], period)
+            if loop is not None:
+                loops.append((i, loop))
+        if not loops:
+            ax.text(0.5, 0.5, "no %s branch with a fit" % kind, transform=ax.transAxes, ha="center",
+                    color="0.4")
+        fe, ue = scale_of(*[lp[0] for _, lp in loops]) if loops else (1.0, None)
+        fsg, us = scale_of(*[lp[1] for _, lp in loops]) if loops else (1.0, None)
+        for i, (e, sg) in loops:
+            row = index.index(i)
+            g = m["target_strain"][row]
+            col = color(g)
+            ax.plot(e / fe, sg / fsg, color=col, lw=0.7, alpha=0.75)
+            ee = np.linspace(e.min(), e.max(), 2)
+            ax.plot(ee / fe, -m[q + "_axis"][row] * ee / fsg, color=col, lw=1.6, ls="--",
+                    path_effects=[patheffects.withStroke(linewidth=3.2, foreground="white")],
+                    label=r"$\gamma = $" + fmt(g) + r":  $%s' = $" % q + fmt(m[q][row]) +
+                    ", axis " + fmt(m[q + "_axis"][row]))
+            any_loop = True
+        ax.set_xlabel(unit_label(xl, ue, unit=None))
+        ax.set_ylabel(unit_label(yl + r" $-$ trend", us))
+        if loops:
+            ax.legend(loc="upper right", fontsize=7.5, title="dashed: principal axis of the loop",
+                      title_fontsize=7.5)
+        ax.set_title(sub, loc="left")
+    if not any_loop:
+        plt.close(fig)
+        return
+    fig.suptitle("Stress–strain loops of the last 10 oscillation cycles (settling trend removed; "
+                 "compressive stress positive, so the slopes are $-K$ and $-G$)", fontsize=10.5)
+    fig.tight_layout()
+    save(fig, outdir, "oscillation_loops", made)
+
+
+def plot_run(run):
+    summ = read_json(os.path.join(run, "analysis", "summary.json"))
+    outdir = os.path.join(run, "analysis", "figures")
+    made = []
+    for f in (lambda: fig_shear_curves(run, summ, outdir, made),
+              lambda: fig_moduli(run, outdir, made),
+              lambda: fig_relaxation_curves(run, summ, outdir, made),
+              lambda: fig_relaxation_parameters(run, summ, outdir, made),
+              lambda: fig_residual_vs_damage(run, summ, outdir, made),
+              lambda: fig_loops(run, outdir, made)):
+        f()
+    return outdir, made
+
+
+# --------------------------------------------------------------------------------------------
+# ensemble
+
+def cond_info(adir):
+    conds = read_table(os.path.join(adir, "conditions.csv"))
+    info = {}
+    for k, cid in enumerate(conds.s("condition")):
+        info[cid] = dict(rate=conds["shear_rate"][k], syy=conds["sigma_yy"][k],
+                         I=conds["I_mean"][k], I_nom=conds["I_nominal"][k], runs=int(conds["runs"][k]))
+    ids = list(info)
+    cmap = plt.get_cmap("plasma")
+    for k, cid in enumerate(ids):
+        info[cid]["color"] = cmap(0.05 + 0.8 * k / max(len(ids) - 1, 1)) if len(ids) > 1 else "tab:blue"
+        c = info[cid]
+        I = c["I"] if np.isfinite(c["I"]) else c["I_nom"]
+        c["label"] = (r"$I = $" + fmt(I, 2) + r"  ($\sigma_{yy} = $" + fmt(c["syy"], 3) + r", $\dot\gamma = $"
+                      + fmt(c["rate"], 3) + "; %d run%s)" % (c["runs"], "s" if c["runs"] != 1 else ""))
+    return info
+
+
+def band(ax, x, mean, std, color, label=None, marker=None, ls="-"):
+    m = np.isfinite(x) & np.isfinite(mean)
+    s = np.where(np.isfinite(std), std, 0.0)
+    ax.fill_between(x[m], (mean - s)[m], (mean + s)[m], color=color, alpha=0.2, lw=0)
+    return ax.plot(x, np.where(m, mean, np.nan), color=color, label=label, marker=marker, ms=3.5, ls=ls,
+                   mfc="none" if ls != "-" else color)[0]
+
+
+def condition_legend(fig, info, extra=(),
+                     title=r"loading conditions (bands: mean $\pm$ standard deviation over the seeds)"):
+    handles = [plt.Line2D([], [], color=ci["color"], lw=2) for ci in info.values()] + [h for h, _ in extra]
+    labels = [ci["label"] for ci in info.values()] + [lab for _, lab in extra]
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+               ncol=2 if len(labels) > 1 else 1, fontsize=8.5, frameon=False,
+               title=title, title_fontsize=8.5)
+
+
+def fig_ensemble_shear(adir, info, outdir, made):
+    t = read_table(os.path.join(adir, "shear_stats.csv"))
+    if t is None or len(t) == 0:
+        return
+    same_syy = len(set(np.round(np.log10([c["syy"] for c in info.values()]), 9))) <= 1
+    fst, ust = scale_of(t["tau_mean"], t["P_mean"])
+    panels = [("mu", r"$\mu = \tau/\sigma_{yy}$", 1.0) if not same_syy
+              else ("tau", unit_label(r"shear stress $\tau$", ust), fst),
+              ("P", unit_label("pressure $P$", ust), fst), ("Z", r"coordination number $Z$", 1.0),
+              ("phi", r"packing fraction $\phi$", 1.0)]
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
+    cid = t.s("condition")
+    for ax, (q, label, f), sub in zip(axes.flat, panels, ("(a) shear stress", "(b) pressure",
+                                                          "(c) coordination number", "(d) packing fraction")):
+        xs_all, ys_all = [], []
+        for c, ci in info.items():
+            m = np.array([x == c for x in cid])
+            g, mean, std = t["strain"][m], t[q + "_mean"][m] / f, t[q + "_std"][m] / f
+            band(ax, g, mean, std, ci["color"])
+            xs_all.append(g), ys_all.append(mean)
+        ax.set_ylabel(label)
+        ax.set_xlabel(r"shear strain $\gamma$")
+        ax.set_xlim(left=0)
+        ax.axvspan(0.15, 0.3, color="0.92", zorder=0)
+        ax.set_title(sub, loc="left")
+        xs_all, ys_all = np.concatenate(xs_all), np.concatenate(ys_all)
+
+        def draw(ins, q=q, f=f):
+            for c, ci in info.items():
+                m = np.array([x == c for x in cid])
+                g = t["strain"][m]
+                k = g > 0
+                band(ins, g[k], t[q + "_mean"][m][k] / f, t[q + "_std"][m][k] / f, ci["color"])
+
+        log_inset(ax, draw, xs_all, ys_all)
+    fig.suptitle(r"Simple shear: ensemble mean $\pm$ standard deviation over seeds "
+                 "(grey: stationary window; insets: log $\\gamma$)", fontsize=11)
+    fig.tight_layout()
+    condition_legend(fig, info)
+    save(fig, outdir, "ensemble_shear", made)
+
+
+def per_strain_panels(adir, info, table, panels, title, name, outdir, made, logy=(), extra=()):
+    t = read_table(os.path.join(adir, table))
+    if t is None or len(t) == 0:
+        return
+    sx = StrainAxis(t["target_strain"])
+    cid = t.s("condition")
+    rows = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(10.5, 3.8 * rows), squeeze=False)
+    for k, (ax, (cols, label, sub)) in enumerate(zip(axes.flat, panels)):
+        for c, ci in info.items():
+            m = np.array([x == c for x in cid])
+            for col, ls in zip(cols, ("-", "--")):
+                x, mean, std = broken(sx, t["target_strain"][m], t[col + "_mean"][m], t[col + "_std"][m])
+                band(ax, x, mean, std, ci["color"], marker="o" if ls == "-" else "s", ls=ls)
+        ax.set_ylabel(label)
+        ax.set_title(sub, loc="left")
+        sx.setup(ax)
+        if k in logy:
+            ax.set_yscale("log")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    condition_legend(fig, info, extra)
+    save(fig, outdir, name, made)
+
+
+def fig_ensemble_residual_vs_damage(adir, info, outdir, made):
+    m = read_table(os.path.join(adir, "moduli_stats.csv"))
+    r = read_table(os.path.join(adir, "relaxation_stats.csv"))
+    if m is None or r is None or len(m) == 0:
+        return
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4))
+    for ax, dq, sq, lab in ((axes[0], "d_K", "P_c_over_syy", "P_c"), (axes[1], "d_G", "tau_c_over_syy", r"\tau_c")):
+        for c, ci in info.items():
+            mm = np.array([x == c for x in m.s("condition")])
+            rm = np.array([x == c for x in r.s("condition")])
+            # both tables hold the same target strains per condition, in the same order
+            x, xe = m[dq + "_mean"][mm], m[dq + "_std"][mm]
+            y, ye = r[sq + "_mean"][rm], r[sq + "_std"][rm]
+            n = min(len(x), len(y))
+            x, xe, y, ye = x[:n], xe[:n], y[:n], ye[:n]
+            ok = np.isfinite(x) & np.isfinite(y)
+            ax.errorbar(x[ok], y[ok], xerr=np.nan_to_num(xe[ok]), yerr=np.nan_to_num(ye[ok]), fmt="o",
+                        color=ci["color"], ms=4.5, capsize=2, lw=0.8, mec="k", mew=0.4)
+        ax.axvline(PAPER_DC, color="0.5", ls=":", lw=0.9)
+        ax.text(PAPER_DC, 0.98, r" paper's $d_c$", transform=ax.get_xaxis_transform(), fontsize=7.5,
+                color="0.4", va="top")
+        ax.axhline(0, color="0.5", lw=0.7)
+        ax.set_xlabel(r"damage $%s$" % dq)
+        ax.set_ylabel(r"residual $%s/\sigma_{yy}$" % lab)
+    axes[0].set_title("(a) residual pressure vs bulk damage", loc="left")
+    axes[1].set_title("(b) residual shear stress vs shear damage", loc="left")
+    fig.suptitle(r"Residual stresses against damage, one point per saved strain (mean $\pm$ std)",
+                 fontsize=11)
+    fig.tight_layout()
+    condition_legend(fig, info)
+    save(fig, outdir, "ensemble_residual_vs_damage", made)
+
+
+def fig_mu_of_i(adir, info, ens, outdir, made):
+    runs = read_table(os.path.join(adir, "runs.csv"))
+    conds = read_table(os.path.join(adir, "conditions.csv"))
+    if runs is None or conds is None:
+        return
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    ax.plot(runs["I"], runs["mu"], ".", color="0.5", ms=5, zorder=2)
+    for k, cid in enumerate(conds.s("condition")):
+        ci = info[cid]
+        ax.errorbar([conds["I_mean"][k]], [conds["mu_mean"][k]], yerr=[np.nan_to_num(conds["mu_std"][k])],
+                    xerr=[np.nan_to_num(conds["I_std"][k])], fmt="o", color=ci["color"], ms=7,
+                    capsize=3, zorder=3, mec="k", mew=0.5)
+    f = ens["mu_of_I"]
+    I = runs["I"][np.isfinite(runs["I"])]
+    extra = [(plt.Line2D([], [], ls="none", marker=".", color="0.5"), "single runs")]
+    if f["status"] == "ok" and I.size:
+        lo, hi = I.min() / 3, I.max() * 3
+        xi = np.logspace(math.log10(lo), math.log10(hi), 200)
+        mu1, mu2, i0 = f["mu_1"], f["mu_2"], f["I_0"]
+        h = ax.plot(xi, mu1 + (mu2 - mu1) / (i0 / xi + 1), "k-", lw=1.3, zorder=1)[0]
+        extra.append((h, r"fit $\mu(I) = \mu_1 + (\mu_2 - \mu_1)/(I_0/I + 1)$"))
+        txt = (r"$\mu_1 = %.4f \pm %.2g$" "\n" r"$\mu_2 = %.4f \pm %.2g$" "\n" r"$I_0 = $%s $\pm$ %s"
+               "\n" r"$R^2 = %.4f$, %d runs, %d conditions") % (
+                   mu1, f["mu_1_err"], mu2, f["mu_2_err"], fmt(i0), fmt(f["I_0_err"], 2), f["r2"],
+                   f["points"], f["conditions"])
+        ax.text(0.03, 0.97, txt, transform=ax.transAxes, va="top", fontsize=8.5,
+                bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))
+    else:
+        ax.text(0.03, 0.97, "no μ(I) fit: " + f.get("reason", ""), transform=ax.transAxes, va="top",
+                fontsize=8.5, color="0.3", wrap=True)
+    ax.set_xscale("log")
+    ax.set_xlabel(r"inertial number $I = \dot\gamma\,\bar{d}\,\sqrt{\rho/P}$ ($P$: stationary mean)")
+    ax.set_ylabel(r"stationary friction $\mu = \tau/\sigma_{yy}$ over $\gamma \in [0.15, 0.3]$")
+    ax.set_title(r"Effective friction against the inertial number (mean $\pm$ std per condition)",
+                 loc="left", fontsize=10)
+    fig.tight_layout()
+    condition_legend(fig, info, extra, title=r"loading conditions (error bars: mean $\pm$ std over the seeds)")
+    save(fig, outdir, "mu_of_I", made)
+
+
+def plot_ensemble(adir):
+    ens = read_json(os.path.join(adir, "ensemble.json"))
+    outdir = os.path.join(adir, "figures")
+    made = []
+    info = cond_info(adir)
+    fig_ensemble_shear(adir, info, outdir, made)
+    per_strain_panels(adir, info, "moduli_stats.csv",
+                      [(["K"], r"bulk modulus $K$ [%s]" % STRESS, "(a) bulk modulus"),
+                       (["G"], r"shear modulus $G$ [%s]" % STRESS, "(b) shear modulus"),
+                       (["d_K"], r"bulk damage $d_K = 1 - K/K_0$", "(c) bulk damage"),
+                       (["d_G"], r"shear damage $d_G = 1 - G/G_0$", "(d) shear damage")],
+                      r"Elastic moduli and damage at the saved strains", "ensemble_moduli", outdir, made)
+    dashed = [(plt.Line2D([], [], color="0.3", marker="o", ms=3.5), r"shear stress $\tau$"),
+              (plt.Line2D([], [], color="0.3", ls="--", marker="s", mfc="none", ms=3.5), "pressure $P$")]
+    per_strain_panels(adir, info, "relaxation_stats.csv",
+                      [(["tau_beta", "P_beta"], r"exponent $\beta$", r"(a) relaxation exponent"),
+                       (["tau_t_star", "P_t_star"], r"$t^* = (\iota^*/\beta)\,\Gamma(1/\beta)$ [%s]" % TIME,
+                        "(b) characteristic relaxation time"),
+                       (["P_c_over_syy"], r"residual pressure $P_c/\sigma_{yy}$", "(c) residual pressure"),
+                       (["tau_c_over_syy"], r"residual shear stress $\tau_c/\sigma_{yy}$",
+                        "(d) residual shear stress")],
+                      r"Relaxation fits at the saved strains", "ensemble_relaxation", outdir, made,
+                      logy=(1,), extra=dashed)
+    fig_ensemble_residual_vs_damage(adir, info, outdir, made)
+    fig_mu_of_i(adir, info, ens, outdir, made)
+    return outdir, made
+
+
+def main(argv):
+    if len(argv) != 2:
+        sys.stderr.write("usage: plot.py DIR|ADIR\n")
+        return 2
+    d = argv[1]
+    if os.path.exists(os.path.join(d, "ensemble.json")):
+        outdir, made = plot_ensemble(d)
+    elif os.path.exists(os.path.join(d, "analysis", "summary.json")):
+        outdir, made = plot_run(d)
+    else:
+        sys.stderr.write("grainfork plot: %s holds neither analysis/summary.json (a run: run "
+                         "`grainfork analyze DIR` first) nor ensemble.json (an ensemble)\n" % d)
+        return 2
+    for name in made:
+        print(os.path.join(outdir, name + ".png"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
