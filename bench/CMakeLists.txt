@@ -1,4 +1,6 @@
-# targets of bench/ are added as the layer lands
+# Engine throughput on dense sheared packings, 1 thread vs all cores (bench/bench_engine.cpp).
+add_executable(grainfork_bench bench_engine.cpp)
+target_link_libraries(grainfork_bench PRIVATE grainfork_engine CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # Snapshot write/read speed and bytes per particle (bench/bench_snapshot.cpp).
 add_executable(grainfork_bench_snapshot bench_snapshot.cpp)
