@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace {

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "cli/Command.hpp"
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork::cli {

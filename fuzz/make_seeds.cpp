@@ -6,7 +6,7 @@
 #include <exception>
 #include <filesystem>
 
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 #include "snapshot/Snapshot.hpp"
 
 int main(int argc, char** argv) {

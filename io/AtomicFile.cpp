@@ -1,4 +1,4 @@
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

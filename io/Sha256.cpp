@@ -1,4 +1,4 @@
-#include "snapshot/Sha256.hpp"
+#include "io/Sha256.hpp"
 
 #include <openssl/evp.h>
 

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <string_view>
 
 namespace grainfork {
 
@@ -29,5 +30,10 @@ class Sha256 {
   private:
     void* ctx_;  // EVP_MD_CTX*, kept opaque so OpenSSL headers stay out of users' includes
 };
+
+/// Lowercase hex SHA-256 of `bytes` (the digest `sha256sum` prints).
+inline std::string sha256_hex(std::string_view bytes) {
+    return Sha256::of({reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()});
+}
 
 }  // namespace grainfork

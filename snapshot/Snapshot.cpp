@@ -16,8 +16,8 @@
 
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
-#include "snapshot/AtomicFile.hpp"
-#include "snapshot/Sha256.hpp"
+#include "io/AtomicFile.hpp"
+#include "io/Sha256.hpp"
 #include "snapshot/Shuffle.hpp"
 #include "snapshot/grainfork.capnp.h"
 

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <span>
 
-#include "snapshot/Sha256.hpp"
+#include "io/Sha256.hpp"
 
 namespace grainfork {
 

@@ -9,7 +9,7 @@
 #include <map>
 
 #include "snapshot/Archive.hpp"
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 #include "snapshot/Snapshot.hpp"
 #include "tests/snapshot/TestStates.hpp"
 

@@ -6,7 +6,7 @@
 
 #include <csignal>
 
-#include "snapshot/AtomicFile.hpp"
+#include "io/AtomicFile.hpp"
 #include "snapshot/Snapshot.hpp"
 #include "tests/snapshot/TestStates.hpp"
 
