@@ -6,8 +6,9 @@
 // Γ_T = 94.2, μ = 0.7), Δt = 1.4e-3, γ̇ = 2.625e-5, σ_yy held by stress control of L_y (t_p = 2,
 // B_ref = 1e-2, as the LAMMPS reference deck /work/shared/bench/lammps/in.shear). The σ_yy
 // target is the packing's own σ_yy after preparation, so the controller starts in balance and
-// the packing stays dense; throughput depends on the contact network, not on the stress value. The same warmed-up state is run on 1 thread and on
-// all threads; the two final states must be bitwise identical (checked and reported).
+// the packing stays dense; throughput depends on the contact network, not on the stress value. The
+// same warmed-up state is run on 1 thread and on all threads; the two final states must be bitwise
+// identical (checked and reported).
 //
 //   grainfork_bench [--sizes 1000,10000,100000] [--steps 0] [--threads 0] [--json FILE]
 //
@@ -17,8 +18,8 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -164,7 +165,8 @@ std::vector<std::size_t> parse_sizes(const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"grainfork engine throughput benchmark (dense sheared packings, paper parameters)"};
+    CLI::App app{
+        "grainfork engine throughput benchmark (dense sheared packings, paper parameters)"};
     std::string sizes_text = "1000,10000,100000";
     std::uint64_t steps_flag = 0, warmup = 200, seed = 4928459;
     int max_threads = 0;
@@ -190,15 +192,24 @@ int main(int argc, char** argv) {
                          {"omp_num_procs", omp_get_num_procs()},
                          {"cpu_model", cpu_model()},
                          {"loadavg_at_start", read_first_line("/proc/loadavg")}};
-    report["build"] = {{"version", gf::build::kVersion},   {"git_commit", gf::build::kGitCommit},
-                       {"compiler", gf::build::kCompiler}, {"flags", gf::build::kFlags},
+    report["build"] = {{"version", gf::build::kVersion},
+                       {"git_commit", gf::build::kGitCommit},
+                       {"compiler", gf::build::kCompiler},
+                       {"flags", gf::build::kFlags},
                        {"build_type", gf::build::kBuildType}};
-    report["workload"] = {{"law", "hertz/history"},  {"kn", 2.2},          {"kt", 1.81},
-                          {"gamma_n", 99.8},         {"gamma_t", 94.2},    {"mu", 0.7},
-                          {"dt", 1.4e-3},            {"shear_rate", 2.625e-5},
+    report["workload"] = {{"law", "hertz/history"},
+                          {"kn", 2.2},
+                          {"kt", 1.81},
+                          {"gamma_n", 99.8},
+                          {"gamma_t", 94.2},
+                          {"mu", 0.7},
+                          {"dt", 1.4e-3},
+                          {"shear_rate", 2.625e-5},
                           {"sigma_yy_target", "packing's own after preparation"},
-                          {"t_p", 2.0},              {"b_ref", 1e-2},
-                          {"skin", gf::SimulationOptions{}.skin},         {"warmup_steps", warmup}};
+                          {"t_p", 2.0},
+                          {"b_ref", 1e-2},
+                          {"skin", gf::SimulationOptions{}.skin},
+                          {"warmup_steps", warmup}};
     std::printf("grainfork_bench  %s  %s  %s  nproc=%u  threads(all)=%d\n", gf::build::kGitCommit,
                 gf::build::kCompiler, gf::build::kFlags, std::thread::hardware_concurrency(), all);
     std::printf("%9s %7s %9s %7s %6s %9s | %12s %9s | %12s %9s %7s | %s\n", "N", "steps", "prep[s]",
@@ -228,8 +239,8 @@ int main(int argc, char** argv) {
         const std::uint64_t steps =
             steps_flag > 0
                 ? steps_flag
-                : std::clamp<std::uint64_t>(static_cast<std::uint64_t>(2e7 / static_cast<double>(n)),
-                                            200, 20000);
+                : std::clamp<std::uint64_t>(
+                      static_cast<std::uint64_t>(2e7 / static_cast<double>(n)), 200, 20000);
         const std::string load = read_first_line("/proc/loadavg");
         const Measurement one = measure(start, steps, 1);
         const Measurement par = measure(start, steps, all);
@@ -269,9 +280,10 @@ int main(int argc, char** argv) {
     report["machine"]["loadavg_at_end"] = read_first_line("/proc/loadavg");
     const double load1 = std::atof(read_first_line("/proc/loadavg").c_str());
     if (load1 > static_cast<double>(omp_get_num_procs()) - 0.5)
-        std::printf("note: load average %.2f on %d processors: other work shares the cores, so\n"
-                    "      the multi-thread figures (fork/join barriers) are pessimistic\n",
-                    load1, omp_get_num_procs());
+        std::printf(
+            "note: load average %.2f on %d processors: other work shares the cores, so\n"
+            "      the multi-thread figures (fork/join barriers) are pessimistic\n",
+            load1, omp_get_num_procs());
     if (!json_path.empty()) {
         std::ofstream out(json_path);
         out << report.dump(2) << "\n";

@@ -206,8 +206,8 @@ TEST(HertzCollision, ElasticReferenceMatchesClosedForm) {
     const Collision coarse = ref.solve(v0, 1e-3);
     const Collision r = ref.solve(v0, coarse.duration / 2e5);
     const double dmax = std::pow(5.0 * kMeff * v0 * v0 / (4.0 * kn * std::sqrt(kReff)), 0.4);
-    const double tc = 2.0 * dmax / v0 * std::sqrt(std::numbers::pi) * std::tgamma(1.4) /
-                      std::tgamma(0.9);
+    const double tc =
+        2.0 * dmax / v0 * std::sqrt(std::numbers::pi) * std::tgamma(1.4) / std::tgamma(0.9);
     EXPECT_NEAR(r.duration, tc, 1e-8 * tc);  // RK4 at 2e5 steps: error << 1e-8
     EXPECT_NEAR(r.restitution, 1.0, 1e-8);
 }

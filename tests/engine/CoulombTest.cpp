@@ -19,9 +19,15 @@ constexpr double kRel = 1e-13;
 struct Vec {
     double x, y;
 };
-double dot(Vec a, Vec b) { return a.x * b.x + a.y * b.y; }
-double cross(Vec a, Vec b) { return a.x * b.y - a.y * b.x; }
-double norm(Vec a) { return std::sqrt(dot(a, a)); }
+double dot(Vec a, Vec b) {
+    return a.x * b.x + a.y * b.y;
+}
+double cross(Vec a, Vec b) {
+    return a.x * b.y - a.y * b.x;
+}
+double norm(Vec a) {
+    return std::sqrt(dot(a, a));
+}
 
 /// A pair with radii 0.55 and 0.45 at distance 0.97 (δ = 0.03) along direction angle `theta`.
 ContactGeometry pair_at(double theta, double dist = 0.97) {
@@ -44,8 +50,7 @@ double hertz_h(const ContactGeometry& g) {
 double normal_force(const ContactParams& p, const ContactGeometry& g, double h = -1.0) {
     if (h < 0.0) h = hertz_h(g);
     const double r = std::sqrt(g.rsq);
-    return h * (p.kn * (g.ri + g.rj - r) -
-                g.meff * p.gamma_n * (g.vrx * g.lx + g.vry * g.ly) / r);
+    return h * (p.kn * (g.ri + g.rj - r) - g.meff * p.gamma_n * (g.vrx * g.lx + g.vry * g.ly) / r);
 }
 
 TEST(Coulomb, SlidingStartsExactlyAtMuFn) {
@@ -57,7 +62,7 @@ TEST(Coulomb, SlidingStartsExactlyAtMuFn) {
     const double theta = 0.7;
     ContactGeometry g = pair_at(theta);
     const Vec t{-std::sin(theta), std::cos(theta)};  // tangent
-    const double speed = 2e-2, dt = 1e-2;  // threshold after ~130 calls
+    const double speed = 2e-2, dt = 1e-2;            // threshold after ~130 calls
     g.vrx = speed * t.x;
     g.vry = speed * t.y;
     const double h = hertz_h(g);
@@ -74,8 +79,8 @@ TEST(Coulomb, SlidingStartsExactlyAtMuFn) {
         const ContactForce f = law.force(g, sx, sy, true, dt);
         const Vec ft{f.fx - normal_force(p, g) * g.lx / std::sqrt(g.rsq),
                      f.fy - normal_force(p, g) * g.ly / std::sqrt(g.rsq)};
-        ASSERT_EQ(f.sliding, trial > fn_lim) << "call " << n << ": trial |F_t| = " << trial
-                                             << ", mu|F_n| = " << fn_lim;
+        ASSERT_EQ(f.sliding, trial > fn_lim)
+            << "call " << n << ": trial |F_t| = " << trial << ", mu|F_n| = " << fn_lim;
         if (!f.sliding) {
             // sticking: F_t = −h K_T s, opposite to the sliding direction
             EXPECT_NEAR(ft.x, -h * p.kt * f.sx, kRel * trial + 1e-18);
@@ -107,8 +112,8 @@ TEST(Coulomb, RescaleFormulaWithTangentialDamping) {
     const Philox rng(42, 1);
     int sliding = 0, sticking = 0;
     for (std::uint64_t k = 0; k < 2000; ++k) {
-        ContactGeometry g = pair_at(test::uniform(rng, k, 0, -3.2, 3.2),
-                                    test::uniform(rng, k, 1, 0.9, 0.999));
+        ContactGeometry g =
+            pair_at(test::uniform(rng, k, 0, -3.2, 3.2), test::uniform(rng, k, 1, 0.9, 0.999));
         g.vrx = test::uniform(rng, k, 2, -1e-2, 1e-2);
         g.vry = test::uniform(rng, k, 3, -1e-2, 1e-2);
         g.wsum = test::uniform(rng, k, 4, -1e-2, 1e-2);

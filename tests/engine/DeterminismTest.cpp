@@ -40,11 +40,11 @@ RunResult run(const State& s, std::uint64_t steps, SimulationOptions opt = {}) {
 }
 
 class ThreadCount {
-public:
+  public:
     explicit ThreadCount(int n) : saved_(omp_get_max_threads()) { omp_set_num_threads(n); }
     ~ThreadCount() { omp_set_num_threads(saved_); }
 
-private:
+  private:
     int saved_;
 };
 

@@ -11,7 +11,7 @@
 namespace {
 
 class SingleThread : public ::testing::Environment {
-public:
+  public:
     void SetUp() override {
         if (std::getenv("OMP_NUM_THREADS") == nullptr) omp_set_num_threads(1);
     }

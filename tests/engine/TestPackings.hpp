@@ -7,8 +7,8 @@
 
 #include <bit>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -21,7 +21,9 @@
 namespace grainfork::test {
 
 /// Paper table parameters (MODEL.md §3).
-inline ContactParams paper_params() { return ContactParams{}; }
+inline ContactParams paper_params() {
+    return ContactParams{};
+}
 
 /// Tangential force off (μ_g = 0, K_T = 0, as in the preparation of MODEL.md §3), paper normal law.
 inline ContactParams frictionless_params() {
@@ -66,16 +68,16 @@ inline void zero_motion(State& s) {
 struct PackingSpec {
     std::size_t n = 128;
     std::uint64_t seed = 1;
-    double phi = 0.86;       ///< packing fraction reached by the compression (φ_J ≈ 0.84 in 2D)
-    double rate = 5e-3;      ///< compression true strain rate per axis, 1/τ
-    double dt = 1.4e-2;      ///< 10× the production step, as in MODEL.md §4 preparation
+    double phi = 0.86;   ///< packing fraction reached by the compression (φ_J ≈ 0.84 in 2D)
+    double rate = 5e-3;  ///< compression true strain rate per axis, 1/τ
+    double dt = 1.4e-2;  ///< 10× the production step, as in MODEL.md §4 preparation
     std::uint64_t relax_steps = 2000;  ///< frictionless damped relaxation at fixed volume after
 };
 
 /// Random gas at φ = 0.23 (MODEL.md §7.1), frictionless damped affine compression at a constant
-/// rate to `phi` (preparation_params()), then a short relaxation at fixed volume. The number of compression steps is
-/// computed in advance from φ(n) = φ_0 (1 + rate Δt)^(−2n), so the result depends on nothing
-/// but the spec.
+/// rate to `phi` (preparation_params()), then a short relaxation at fixed volume. The number of
+/// compression steps is computed in advance from φ(n) = φ_0 (1 + rate Δt)^(−2n), so the result
+/// depends on nothing but the spec.
 inline State dense_packing(const PackingSpec& spec = {}) {
     State s = random_gas(spec.n, 0.23, spec.seed);
     set_law(s, preparation_params());
@@ -147,10 +149,14 @@ inline ::testing::AssertionResult particles_bitwise_equal(const Particles& a, co
             const std::vector<double>* va;
             const std::vector<double>* vb;
         };
-        const Field all[] = {{"fx", &a.fx, &b.fx},       {"fy", &a.fy, &b.fy},
-                             {"torque", &a.torque, &b.torque}, {"x", &a.x, &b.x},
-                             {"y", &a.y, &b.y},          {"vx", &a.vx, &b.vx},
-                             {"vy", &a.vy, &b.vy},       {"omega", &a.omega, &b.omega}};
+        const Field all[] = {{"fx", &a.fx, &b.fx},
+                             {"fy", &a.fy, &b.fy},
+                             {"torque", &a.torque, &b.torque},
+                             {"x", &a.x, &b.x},
+                             {"y", &a.y, &b.y},
+                             {"vx", &a.vx, &b.vx},
+                             {"vy", &a.vy, &b.vy},
+                             {"omega", &a.omega, &b.omega}};
         const std::size_t nfields = forces_only ? 3 : 8;
         for (std::size_t f = 0; f < nfields; ++f)
             if (!same_bits((*all[f].va)[k], (*all[f].vb)[q])) {
@@ -178,17 +184,17 @@ inline ::testing::AssertionResult contacts_bitwise_equal(const ContactHistory& a
             !same_bits(a[k].sy, b[k].sy))
             return ::testing::AssertionFailure()
                    << "contact " << k << " differs: (" << a[k].lo << "," << a[k].hi << ") s=("
-                   << a[k].sx << "," << a[k].sy << ") vs (" << b[k].lo << "," << b[k].hi
-                   << ") s=(" << b[k].sx << "," << b[k].sy << ")";
+                   << a[k].sx << "," << a[k].sy << ") vs (" << b[k].lo << "," << b[k].hi << ") s=("
+                   << b[k].sx << "," << b[k].sy << ")";
     return ::testing::AssertionSuccess();
 }
 
 /// Whole-state bitwise comparison matched by id: particles, contacts, box, clocks.
 inline ::testing::AssertionResult states_bitwise_equal(const State& a, const State& b) {
     if (!(a.box == b.box))
-        return ::testing::AssertionFailure() << "boxes differ: (" << a.box.lx << "," << a.box.ly
-                                             << "," << a.box.xy << ") vs (" << b.box.lx << ","
-                                             << b.box.ly << "," << b.box.xy << ")";
+        return ::testing::AssertionFailure()
+               << "boxes differ: (" << a.box.lx << "," << a.box.ly << "," << a.box.xy << ") vs ("
+               << b.box.lx << "," << b.box.ly << "," << b.box.xy << ")";
     if (a.step != b.step || !same_bits(a.time, b.time) || !same_bits(a.strain, b.strain))
         return ::testing::AssertionFailure() << "step/time/strain differ";
     auto r = particles_bitwise_equal(a.particles, b.particles);

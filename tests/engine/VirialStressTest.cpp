@@ -31,8 +31,12 @@ double energy_after(const State& s, Mode mode, double e) {
             to.lx = s.box.lx * (1.0 + e);
             to.xy = s.box.xy * (1.0 + e);
             break;
-        case Mode::YY: to.ly = s.box.ly * (1.0 + e); break;
-        case Mode::Tilt: to.xy = s.box.xy + e * s.box.ly; break;
+        case Mode::YY:
+            to.ly = s.box.ly * (1.0 + e);
+            break;
+        case Mode::Tilt:
+            to.xy = s.box.xy + e * s.box.ly;
+            break;
     }
     for (std::size_t k = 0; k < d.particles.size(); ++k)
         s.box.remap(to, d.particles.x[k], d.particles.y[k]);
