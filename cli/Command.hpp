@@ -23,5 +23,6 @@ void register_archive(CLI::App& app);
 void register_run(CLI::App& app);
 void register_analyze(CLI::App& app);
 void register_plot(CLI::App& app);
+void register_branch(CLI::App& app);
 
 }  // namespace grainfork::cli

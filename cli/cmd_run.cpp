@@ -1,8 +1,10 @@
-// grainfork prepare | shear | run: the shear-run pipeline (MODEL.md §7.1–7.5).
+// grainfork prepare | shear | run: the shear-run pipeline (MODEL.md §7.1–7.5); run adds the
+// branch tests of every snapshot (§7.6–7.7).
 #include <memory>
 
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
+#include "branches/RunBranches.hpp"
 #include "cli/Signals.hpp"
 #include "run/Pipeline.hpp"
 
@@ -73,16 +75,22 @@ void register_run(CLI::App& app) {
             Common common;
         };
         auto o = std::make_shared<Opt>();
-        CLI::App* cmd = app.add_subcommand("run", "the whole pipeline: prepare, then shear");
+        CLI::App* cmd = app.add_subcommand(
+            "run", "the whole pipeline: prepare, then shear, with each snapshot's branch tests "
+                   "([branches]) run in parallel processes while the shear continues");
         cmd->add_option("CONFIG", o->config, "run configuration (TOML)")->required()->check(CLI::ExistingFile);
         cmd->add_option("--out", o->out, "run directory to create")->required();
         o->common.add_to(cmd);
         cmd->callback([o] {
             const RunConfig c = RunConfig::from_file(o->config);
-            const RunOptions opts = o->common.options();
+            RunOptions opts = o->common.options();
             RunStatus s = prepare_run(c, o->out, opts);
-            if (s == RunStatus::Ok) s = shear_run(o->out, false, opts);
-            set_exit(code(s));
+            if (s != RunStatus::Ok) return set_exit(code(s));
+            ShearBranches branches(o->out, c, opts.stop, opts.quiet);
+            opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
+            s = shear_run(o->out, false, opts);
+            const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
+            set_exit(s == RunStatus::Ok ? r.exit_code() : code(s));
         });
     }
 }

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
     cli::register_run(app);
     cli::register_analyze(app);
     cli::register_plot(app);
+    cli::register_branch(app);
     cli::register_info(app);
     cli::register_archive(app);
     try {

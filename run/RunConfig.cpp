@@ -74,6 +74,20 @@ struct Parser {
             else fail(sec + "." + key + " must be an array of numbers");
         }
     }
+    void get(const toml::table* t, const std::string& sec, const char* key,
+             std::vector<std::string>& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        auto a = n->as_array();
+        if (!a) fail(sec + "." + key + " must be an array of strings");
+        out.clear();
+        for (const auto& e : *a) {
+            auto v = e.as_string();
+            if (!v) fail(sec + "." + key + " must be an array of strings");
+            out.push_back(v->get());
+        }
+    }
     void check(bool ok, const std::string& key, double v, const std::string& allowed) const {
         if (ok) return;
         char buf[64];
@@ -109,11 +123,11 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
                std::string(e.description()));
     }
     const std::set<std::string> sections{"system", "material", "preparation", "shear",
-                                         "snapshots", "output"};
+                                         "snapshots", "branches", "output"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))
             p.fail("unknown section or key '" + std::string(k.str()) +
-                   "' (known: system, material, preparation, shear, snapshots, output)");
+                   "' (known: system, material, preparation, shear, snapshots, branches, output)");
     RunConfig c;
     const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
     p.get(sys, "system", "n", c.system.n);
@@ -161,6 +175,22 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(shr, "shear", "b_ref", sh.b_ref);
     const auto* snp = p.section(root, "snapshots", {"strains"});
     p.get(snp, "snapshots", "strains", c.snapshot_strains);
+    auto& br = c.branches;
+    const auto* brs = p.section(root, "branches",
+                                {"kinds", "amplitude", "period", "cycles", "fit_cycles",
+                                 "dt_oscillation", "relaxation_time", "relaxation_samples", "jobs",
+                                 "retries", "timeout_seconds"});
+    p.get(brs, "branches", "kinds", br.kinds);
+    p.get(brs, "branches", "amplitude", br.amplitude);
+    p.get(brs, "branches", "period", br.period);
+    p.get(brs, "branches", "cycles", br.cycles);
+    p.get(brs, "branches", "fit_cycles", br.fit_cycles);
+    p.get(brs, "branches", "dt_oscillation", br.dt_oscillation);
+    p.get(brs, "branches", "relaxation_time", br.relaxation_time);
+    p.get(brs, "branches", "relaxation_samples", br.relaxation_samples);
+    p.get(brs, "branches", "jobs", br.jobs);
+    p.get(brs, "branches", "retries", br.retries);
+    p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
     const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
@@ -217,6 +247,38 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
         p.check(nonneg(g) && g <= sh.gamma_max, key, g, "in [0, shear.gamma_max]");
         if (k > 0) p.check(g > c.snapshot_strains[k - 1], key, g, "greater than the previous strain");
     }
+    {
+        const std::set<std::string> known{"oscillatory-shear", "oscillatory-bulk",
+                                          "oscillatory-simple-shear", "relaxation"};
+        std::set<std::string> seen;
+        for (std::size_t k = 0; k < br.kinds.size(); ++k) {
+            const std::string key = "branches.kinds[" + std::to_string(k) + "]";
+            if (!known.count(br.kinds[k]))
+                p.fail(key + " = \"" + br.kinds[k] +
+                       "\": must be one of oscillatory-shear, oscillatory-bulk, "
+                       "oscillatory-simple-shear, relaxation");
+            if (!seen.insert(br.kinds[k]).second)
+                p.fail(key + " = \"" + br.kinds[k] + "\": listed twice");
+        }
+    }
+    p.check(pos(br.amplitude) && br.amplitude <= 0.1, "branches.amplitude", br.amplitude,
+            "in (0, 0.1]");
+    p.check(pos(br.period), "branches.period", br.period, "> 0");
+    p.check(br.cycles >= 1 && br.cycles <= 1000000, "branches.cycles",
+            static_cast<double>(br.cycles), "in [1, 1e6]");
+    p.check(br.fit_cycles >= 1 && br.fit_cycles <= br.cycles, "branches.fit_cycles",
+            static_cast<double>(br.fit_cycles), "in [1, branches.cycles]");
+    p.check(pos(br.dt_oscillation) && br.dt_oscillation <= br.period / 4, "branches.dt_oscillation",
+            br.dt_oscillation, "> 0 and <= period/4 (at least 4 steps per cycle)");
+    p.check(pos(br.relaxation_time), "branches.relaxation_time", br.relaxation_time, "> 0");
+    p.check(br.relaxation_samples >= 2 && br.relaxation_samples <= 1000000,
+            "branches.relaxation_samples", static_cast<double>(br.relaxation_samples),
+            "in [2, 1e6]");
+    p.check(br.jobs <= 4096, "branches.jobs", static_cast<double>(br.jobs),
+            "in [0, 4096] (0: the core count)");
+    p.check(br.retries <= 100, "branches.retries", static_cast<double>(br.retries), "in [0, 100]");
+    p.check(nonneg(br.timeout_seconds), "branches.timeout_seconds", br.timeout_seconds,
+            ">= 0 (0: no limit)");
     p.check(c.output.thermo_every >= 1, "output.thermo_every",
             static_cast<double>(c.output.thermo_every), ">= 1");
     return c;
@@ -248,7 +310,17 @@ std::string RunConfig::to_toml() const {
     o << "[snapshots]\nstrains = [";
     for (std::size_t k = 0; k < snapshot_strains.size(); ++k)
         o << (k ? ", " : "") << num(snapshot_strains[k]);
-    o << "]\n\n[output]\nthermo_every = " << output.thermo_every
+    o << "]\n\n";
+    const auto& b = branches;
+    o << "[branches]\nkinds = [";
+    for (std::size_t k = 0; k < b.kinds.size(); ++k) o << (k ? ", " : "") << '"' << b.kinds[k] << '"';
+    o << "]\namplitude = " << num(b.amplitude) << "\nperiod = " << num(b.period)
+      << "\ncycles = " << b.cycles << "\nfit_cycles = " << b.fit_cycles
+      << "\ndt_oscillation = " << num(b.dt_oscillation)
+      << "\nrelaxation_time = " << num(b.relaxation_time)
+      << "\nrelaxation_samples = " << b.relaxation_samples << "\njobs = " << b.jobs
+      << "\nretries = " << b.retries << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+    o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
     return o.str();
 }

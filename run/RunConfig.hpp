@@ -48,6 +48,24 @@ struct RunConfig {
         double b_ref = 1e-2;
     } shear;
     std::vector<double> snapshot_strains = default_snapshot_strains();
+    /// Tests forked from every snapshot (MODEL.md §7.6–7.7, docs/branches.md); paper values
+    /// by default.
+    struct Branches {
+        /// Which kinds run per snapshot: oscillatory-shear, oscillatory-bulk,
+        /// oscillatory-simple-shear, relaxation.
+        std::vector<std::string> kinds{"oscillatory-shear", "oscillatory-bulk",
+                                       "oscillatory-simple-shear", "relaxation"};
+        double amplitude = 2e-7;         ///< strain amplitude γ_A = ε_A of the oscillations
+        double period = 7.1e-4;          ///< oscillation period T_p [τ]
+        std::uint64_t cycles = 40;       ///< cycles per oscillatory test
+        std::uint64_t fit_cycles = 10;   ///< last cycles the moduli are estimated on
+        double dt_oscillation = 1.4e-5;  ///< Δt_p [τ]; relaxation keeps the shear Δt
+        double relaxation_time = 5.7e3;  ///< T_r [τ]
+        std::uint64_t relaxation_samples = 200;  ///< log-spaced record times in (0, T_r], plus t = 0
+        std::uint64_t jobs = 0;          ///< concurrent branch processes (0: the core count)
+        std::uint64_t retries = 1;       ///< re-runs of a crashed or timed-out job
+        double timeout_seconds = 0.0;    ///< wall-time limit per attempt (0: none)
+    } branches;
     struct Output {
         std::uint64_t thermo_every = 1000;
         std::uint64_t checkpoint_every = 0;  ///< steps between resume checkpoints (0: only at snapshots)

@@ -1,0 +1,307 @@
+#include "branches/BranchRunner.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+
+#include <nlohmann/json.hpp>
+
+#include "analysis/Oscillation.hpp"
+#include "branches/FaultHook.hpp"
+#include "engine/Error.hpp"
+#include "grainfork/BuildInfo.hpp"
+#include "io/Sha256.hpp"
+#include "io/TextFile.hpp"
+#include "snapshot/Snapshot.hpp"
+
+namespace grainfork {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+std::string g17(double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+}
+
+std::string utc_now() {
+    const std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    char buf[32];
+    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    return buf;
+}
+
+std::int64_t monotonic_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+/// A finite number, or JSON null (NaN from a fit that did not succeed).
+nlohmann::ordered_json number(double v) {
+    if (!std::isfinite(v)) return nullptr;
+    return v;
+}
+
+/// Notes the wall time at which the first step is about to run (the stage has started).
+struct FirstStepClock final : Observer {
+    Clock::time_point at{};
+    std::int64_t at_monotonic_ns = 0;
+    void on_event(const Event& e, Simulation&) override {
+        if (e.kind == Event::Kind::StageStarted) {
+            at = Clock::now();
+            at_monotonic_ns = monotonic_ns();
+        }
+    }
+};
+
+}  // namespace
+
+OscillationSummary summarize_oscillation(const std::vector<OscillationRow>& rows, BranchKind kind,
+                                         const OscillationParams& p) {
+    std::vector<double> t, strain, stress;
+    t.reserve(rows.size());
+    strain.reserve(rows.size());
+    stress.reserve(rows.size());
+    for (const auto& r : rows) {
+        t.push_back(r.time);
+        strain.push_back(r.strain);
+        stress.push_back(r.stress);
+    }
+    OscillationSummary s;
+    const analysis::SampleWindow w =
+        analysis::select_last_cycles(t, p.period, static_cast<double>(p.fit_cycles));
+    const std::span<const double> ts(t), es(strain), ss(stress);
+    const analysis::OscillationFit f =
+        analysis::fit_oscillation(w.slice(ts), w.slice(es), w.slice(ss), p.period);
+    s.fit_samples = w.size();
+    s.fit_status = analysis::to_string(f.status);
+    s.fit_reason = f.reason;
+    const double nan = std::nan("");
+    s.storage_modulus = f.ok() ? f.storage_modulus : nan;
+    s.loss_modulus = f.ok() ? f.loss_modulus : nan;
+    s.principal_axis_slope = f.ok() ? f.principal_axis_slope : nan;
+    s.strain_amplitude = f.ok() ? f.strain_amplitude : nan;
+    s.stress_amplitude = f.ok() ? f.stress_amplitude : nan;
+    // positive moduli (docs/branches.md): G = −E' for pure shear, K = −E' for the bulk test,
+    // G_s = +E' for simple shear
+    s.modulus = kind == BranchKind::OscillatorySimpleShear ? s.storage_modulus : -s.storage_modulus;
+    return s;
+}
+
+RelaxationSummary summarize_relaxation(const std::vector<RelaxationRow>& rows) {
+    RelaxationSummary s;
+    if (rows.empty()) return s;
+    s.p0 = rows.front().pressure;
+    s.tau0 = rows.front().tau;
+    const std::size_t n = rows.size();
+    s.tail_rows = std::max<std::size_t>(1, (n + 9) / 10);
+    double pc = 0.0, tc = 0.0;
+    for (std::size_t k = n - s.tail_rows; k < n; ++k) {
+        pc += rows[k].pressure;
+        tc += rows[k].tau;
+    }
+    s.pc = pc / static_cast<double>(s.tail_rows);
+    s.tauc = tc / static_cast<double>(s.tail_rows);
+    return s;
+}
+
+std::string oscillation_csv(const std::vector<OscillationRow>& rows) {
+    std::string out = "step,time,strain,stress,sxx,syy,sxy,P,tau,Z,ke\n";
+    out.reserve(rows.size() * 220);
+    for (const auto& r : rows) {
+        out += std::to_string(r.step);
+        for (double v : {r.time, r.strain, r.stress, r.sxx, r.syy, r.sxy, r.pressure, r.tau, r.z, r.ke}) {
+            out += ',';
+            out += g17(v);
+        }
+        out += '\n';
+    }
+    return out;
+}
+
+std::string relaxation_csv(const std::vector<RelaxationRow>& rows) {
+    std::string out = "step,time,P,tau,sxx,syy,sxy,Z,Z_nr,ke\n";
+    for (const auto& r : rows) {
+        out += std::to_string(r.step);
+        for (double v : {r.time, r.pressure, r.tau, r.sxx, r.syy, r.sxy, r.z, r.z_nr, r.ke}) {
+            out += ',';
+            out += g17(v);
+        }
+        out += '\n';
+    }
+    return out;
+}
+
+BranchOutput run_branch(const State& parent, const BranchSpec& spec, const SimulationOptions& options) {
+    spec.validate();
+    const auto t_start = Clock::now();
+    BranchOutput out;
+    Simulation sim(branch_start_state(parent, spec.kind), options);
+    Protocol protocol;
+    FirstStepClock clock;
+    std::unique_ptr<Observer> recorder;
+    OscillationRecorder* osc = nullptr;
+    RelaxationRecorder* rel = nullptr;
+    if (is_oscillatory(spec.kind)) {
+        auto st = std::make_unique<OscillationStage>();
+        st->kind = spec.kind;
+        st->params = spec.oscillation;
+        protocol.push_back(std::move(st));
+        auto r = std::make_unique<OscillationRecorder>(spec.kind);
+        osc = r.get();
+        recorder = std::move(r);
+    } else {
+        auto st = std::make_unique<RelaxationTestStage>();
+        st->params = spec.relaxation;
+        protocol.push_back(std::move(st));
+        auto r = std::make_unique<RelaxationRecorder>(spec.relaxation, sim.dynamics().dt);
+        rel = r.get();
+        recorder = std::move(r);
+    }
+    const RunOutcome outcome = run_protocol(protocol, sim, {recorder.get(), &clock});
+    out.setup_seconds = seconds(clock.at - t_start);
+    out.first_step_monotonic_ns = clock.at_monotonic_ns;
+    if (outcome.kind != RunOutcome::Kind::Finished) {
+        out.ok = false;
+        out.message = outcome.message;
+        return out;
+    }
+    out.final_state = sim.state();
+    nlohmann::ordered_json summary;
+    if (osc) {
+        out.oscillation_rows = osc->rows();
+        out.timeseries = oscillation_csv(out.oscillation_rows);
+        const OscillationSummary s =
+            summarize_oscillation(out.oscillation_rows, spec.kind, spec.oscillation);
+        summary["storage_modulus"] = number(s.storage_modulus);
+        summary["loss_modulus"] = number(s.loss_modulus);
+        summary["principal_axis_slope"] = number(s.principal_axis_slope);
+        summary["modulus"] = number(s.modulus);
+        summary["strain_amplitude"] = number(s.strain_amplitude);
+        summary["stress_amplitude"] = number(s.stress_amplitude);
+        summary["fit_status"] = s.fit_status;
+        summary["fit_reason"] = s.fit_reason;
+        summary["fit_cycles"] = spec.oscillation.fit_cycles;
+        summary["fit_samples"] = s.fit_samples;
+        summary["steps"] = spec.oscillation.steps();
+    } else {
+        out.relaxation_rows = rel->rows();
+        out.timeseries = relaxation_csv(out.relaxation_rows);
+        const RelaxationSummary s = summarize_relaxation(out.relaxation_rows);
+        summary["P_0"] = number(s.p0);
+        summary["P_c"] = number(s.pc);
+        summary["tau_0"] = number(s.tau0);
+        summary["tau_c"] = number(s.tauc);
+        summary["tail_rows"] = s.tail_rows;
+        summary["samples"] = out.relaxation_rows.size();
+        summary["steps"] = out.relaxation_rows.empty() ? 0 : out.relaxation_rows.back().step;
+        summary["dt"] = sim.dynamics().dt;
+    }
+    nlohmann::ordered_json j;
+    j["kind"] = to_string(spec.kind);
+    j["status"] = "ok";
+    j["parent_hash"] = spec.parent_hash;
+    j["spec_hash"] = spec.spec_hash();
+    j["final_state_hash"] = state_hash(out.final_state);
+    j["timeseries_sha256"] = sha256_hex(out.timeseries);
+    j["summary"] = summary;
+    out.result_json = j.dump(2) + "\n";
+    return out;
+}
+
+fs::path resolve_parent(const fs::path& job_dir, const BranchSpec& spec) {
+    const fs::path p(spec.parent_snapshot);
+    if (p.is_absolute()) return p;
+    for (fs::path d = fs::absolute(job_dir); !d.empty(); d = d.parent_path()) {
+        if (fs::exists(d / "manifest.json")) return d / p;
+        if (d == d.parent_path()) break;
+    }
+    throw Error(job_dir.string() + ": parent snapshot '" + spec.parent_snapshot +
+                "' is relative but no enclosing run directory (manifest.json) was found");
+}
+
+int exec_branch_job(const fs::path& spec_file, int attempt) {
+    const auto t0 = Clock::now();
+    const std::string started = utc_now();
+    const fs::path dir = spec_file.has_parent_path() ? spec_file.parent_path() : fs::path(".");
+    const BranchSpec spec = BranchSpec::from_json(read_text(spec_file), spec_file.string());
+    const std::string stem = fs::absolute(dir).lexically_normal().parent_path().filename().string();
+    apply_test_fault(spec.kind, stem, attempt);
+    const fs::path parent_file = resolve_parent(dir, spec);
+    Snapshot parent = load_snapshot(parent_file);
+    const auto t_loaded = Clock::now();
+    // The snapshot's stored hash was re-checked by the decoder; this ties it to the spec.
+    const std::string h = state_hash(parent.state);
+    if (h != spec.parent_hash)
+        throw Error(parent_file.string() + ": state hash " + h + " differs from the spec's parent_hash " +
+                    spec.parent_hash + " (the snapshot changed since the job was planned)");
+    const auto t_checked = Clock::now();
+    BranchOutput out = run_branch(parent.state, spec);
+    if (!out.ok) {
+        std::fprintf(stderr, "grainfork: branch %s from %s: %s\n", to_string(spec.kind).c_str(),
+                     parent_file.c_str(), out.message.c_str());
+        return 3;
+    }
+    write_text_atomic(dir / job_files::kTimeseries, out.timeseries);
+    nlohmann::ordered_json p;
+    p["grainfork_version"] = build::kVersion;
+    p["git_commit"] = build::kGitCommit;
+    p["compiler"] = build::kCompiler;
+    p["flags"] = std::string(build::kFlags) + " (" + build::kBuildType + ")";
+    char host[256] = {};
+    gethostname(host, sizeof host - 1);
+    p["host"] = host;
+    p["pid"] = static_cast<long>(getpid());
+    p["attempt"] = attempt;
+    p["threads"] = omp_get_max_threads();
+    p["parent_file"] = parent_file.string();
+    p["started_utc"] = started;
+    p["finished_utc"] = utc_now();
+    p["wall_seconds"] = seconds(Clock::now() - t0);
+    p["load_seconds"] = seconds(t_loaded - t0);
+    p["hash_check_seconds"] = seconds(t_checked - t_loaded);
+    p["setup_seconds"] = out.setup_seconds;
+    // launch overhead: from the spawn (its CLOCK_MONOTONIC time, passed by the local executor)
+    // to the first step
+    if (const char* ns = std::getenv("GRAINFORK_BRANCH_SPAWN_NS")) {
+        const long long spawn = std::atoll(ns);
+        if (spawn > 0) p["launch_seconds"] = static_cast<double>(out.first_step_monotonic_ns - spawn) * 1e-9;
+    }
+    write_text_atomic(dir / job_files::kProvenance, p.dump(2) + "\n");
+    write_text_atomic(dir / job_files::kResult, out.result_json);
+    return 0;
+}
+
+bool has_valid_result(const fs::path& job_dir, const BranchSpec& spec) {
+    std::error_code ec;
+    if (!fs::is_regular_file(job_dir / job_files::kResult, ec) ||
+        !fs::is_regular_file(job_dir / job_files::kTimeseries, ec))
+        return false;
+    try {
+        const nlohmann::json j = nlohmann::json::parse(read_text(job_dir / job_files::kResult));
+        if (j.at("status").get<std::string>() != "ok") return false;
+        if (j.at("kind").get<std::string>() != to_string(spec.kind)) return false;
+        if (j.at("parent_hash").get<std::string>() != spec.parent_hash) return false;
+        if (j.at("spec_hash").get<std::string>() != spec.spec_hash()) return false;
+        return j.at("timeseries_sha256").get<std::string>() ==
+               sha256_hex(read_text(job_dir / job_files::kTimeseries));
+    } catch (const std::exception&) {
+        return false;  // unreadable or malformed: damaged
+    }
+}
+
+}  // namespace grainfork

@@ -1,0 +1,58 @@
+#pragma once
+#include <sys/types.h>
+
+#include <chrono>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "branches/Executor.hpp"
+
+namespace grainfork {
+
+struct LocalPoolOptions {
+    /// The command that runs one attempt, before its arguments `SPEC --attempt N`: e.g.
+    /// {"/proc/self/exe" resolved, "branch-exec"}.
+    std::vector<std::string> command;
+    unsigned max_parallel = 1;     ///< processes at a time (>= 1)
+    unsigned threads_per_job = 1;  ///< OMP_NUM_THREADS of each process
+};
+
+/// Runs attempts as child processes on this machine, at most `max_parallel` at a time. Each
+/// child is started with posix_spawn in its own process group (so a terminal's Ctrl-C reaches
+/// only the scheduler, which then kills the groups), stdin from /dev/null, stdout and stderr to
+/// the job's log file, OMP_NUM_THREADS = threads_per_job and GRAINFORK_BRANCH_SPAWN_NS (the
+/// CLOCK_MONOTONIC time of the spawn, for the launch-overhead measurement). A timed-out child's
+/// process group gets SIGKILL. Not thread-safe: one thread drives it.
+class LocalPoolExecutor final : public Executor {
+public:
+    explicit LocalPoolExecutor(LocalPoolOptions options);
+    ~LocalPoolExecutor() override;  ///< kills what still runs
+    LocalPoolExecutor(const LocalPoolExecutor&) = delete;
+    LocalPoolExecutor& operator=(const LocalPoolExecutor&) = delete;
+
+    void submit(const ExecJob& job) override;
+    std::vector<ExecResult> poll(std::chrono::milliseconds timeout) override;
+    std::size_t active() const override { return queue_.size() + running_.size(); }
+    void cancel_all() override;
+
+private:
+    struct Running {
+        ExecJob job;
+        pid_t pid;
+        std::chrono::steady_clock::time_point start;
+        bool killed_for_timeout = false;
+    };
+    void start_queued(std::vector<ExecResult>& done);
+    void reap(std::vector<ExecResult>& done);
+    void enforce_timeouts();
+
+    LocalPoolOptions options_;
+    std::deque<ExecJob> queue_;
+    std::vector<Running> running_;
+};
+
+/// The path of the running executable (/proc/self/exe resolved), for LocalPoolOptions::command.
+std::string self_executable();
+
+}  // namespace grainfork

@@ -1,0 +1,29 @@
+#include "branches/RunBranches.hpp"
+
+#include "branches/LocalPoolExecutor.hpp"
+
+namespace grainfork {
+
+std::vector<std::string> self_branch_command() { return {self_executable(), "branch-exec"}; }
+
+ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& config,
+                             const std::atomic<bool>* stop, bool quiet,
+                             std::vector<std::string> command)
+    : run_dir_(std::move(run_dir)), config_(config), kinds_(parse_kinds(config.branches.kinds, "branches.kinds")) {
+    if (kinds_.empty()) return;
+    SchedulerOptions o;
+    o.retries = static_cast<unsigned>(config.branches.retries);
+    o.timeout_seconds = config.branches.timeout_seconds;
+    o.quiet = quiet;
+    o.stop = stop;
+    scheduler_ = make_local_scheduler(command.empty() ? self_branch_command() : command,
+                                      static_cast<unsigned>(config.branches.jobs), o);
+}
+
+void ShearBranches::add_snapshot(const SnapshotEntry& e) {
+    if (scheduler_) scheduler_->add(snapshot_jobs(run_dir_, e, kinds_, config_));
+}
+
+SchedulerReport ShearBranches::finish() { return scheduler_ ? scheduler_->finish() : SchedulerReport{}; }
+
+}  // namespace grainfork

@@ -1,0 +1,170 @@
+// grainfork branch: oscillatory and relaxation tests forked from snapshots, each in its own
+// process (docs/branches.md); branch-exec (hidden) is the body of one such process.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+
+#include "branches/AtStrain.hpp"
+#include "branches/BranchRunner.hpp"
+#include "branches/RunBranches.hpp"
+#include "cli/Command.hpp"
+#include "cli/Signals.hpp"
+#include "engine/Error.hpp"
+#include "snapshot/Snapshot.hpp"
+
+namespace grainfork::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct BranchOpts {
+    std::string input;
+    std::vector<std::string> kinds;
+    unsigned jobs = 0;
+    std::string out;
+    double at_strain = 0.0;
+    bool status = false;
+    int retries = -1;
+    double timeout = -1.0;
+    bool quiet = false;
+    double skin = 0.3;
+};
+
+bool is_run_dir(const fs::path& p) {
+    return fs::is_directory(p) && fs::exists(p / layout::kManifest);
+}
+
+/// The run directory holding a snapshot (…/RUN/snapshots/x.gfsnap or …/RUN/x.gfsnap).
+std::optional<fs::path> run_dir_of(const fs::path& snap) {
+    const fs::path a = fs::absolute(snap).lexically_normal();
+    for (const fs::path& d : {a.parent_path(), a.parent_path().parent_path()})
+        if (!d.empty() && fs::exists(d / layout::kConfig) && fs::exists(d / layout::kManifest))
+            return d;
+    return std::nullopt;
+}
+
+int print_status(const fs::path& dir, const std::vector<BranchKind>& kinds, const RunConfig& c) {
+    const auto rows = run_status(dir, kinds, c);
+    std::size_t width = 3;
+    for (const auto& r : rows) width = std::max(width, r.label.size());
+    std::size_t n[4] = {0, 0, 0, 0};
+    for (const auto& r : rows) {
+        ++n[static_cast<int>(r.state)];
+        std::printf("%-*s  %-7s%s%s\n", static_cast<int>(width), r.label.c_str(),
+                    to_string(r.state).c_str(), r.detail.empty() ? "" : "  ", r.detail.c_str());
+    }
+    std::printf("%zu jobs: %zu done, %zu running, %zu failed, %zu missing\n", rows.size(), n[0], n[1],
+                n[2], n[3]);
+    return n[0] == rows.size() ? kOk : kFailure;
+}
+
+void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
+    const fs::path input(o.input);
+    const bool at = cmd->count("--at-strain") > 0;
+    const bool dir_mode = is_run_dir(input);
+    if (!dir_mode && !fs::is_regular_file(input))
+        throw Error(o.input + ": neither a run directory (with manifest.json) nor a snapshot file");
+    std::optional<fs::path> run_dir = dir_mode ? std::optional<fs::path>(input) : run_dir_of(input);
+    RunConfig config = run_dir ? RunConfig::from_file(*run_dir / layout::kConfig)
+                               : RunConfig::from_string("", "(defaults)");
+    if (o.retries >= 0) config.branches.retries = static_cast<std::uint64_t>(o.retries);
+    if (o.timeout >= 0) config.branches.timeout_seconds = o.timeout;
+    const std::vector<BranchKind> kinds = o.kinds.empty()
+                                              ? parse_kinds(config.branches.kinds, "branches.kinds")
+                                              : parse_kinds(o.kinds, "--kinds");
+    if (kinds.empty()) throw Error("branch: no kinds selected (--kinds or [branches] kinds)");
+    if (o.status) {
+        if (!dir_mode) throw Error("branch --status: INPUT must be a run directory");
+        set_exit(print_status(input, kinds, config));
+        return;
+    }
+    std::vector<BranchJob> jobs;
+    if (dir_mode) {
+        if (!o.out.empty()) throw Error("branch: --out is for a single snapshot; a run directory's "
+                                        "branches go to DIR/branches/");
+        if (at) {
+            const AtStrainState s = state_at_strain(input, o.at_strain, o.skin);
+            if (!o.quiet)
+                std::fprintf(stderr, "grainfork: %s: step %llu, strain %.17g, state_hash %s (%s %s)\n",
+                             s.file.c_str(), static_cast<unsigned long long>(s.step), s.strain,
+                             s.state_hash.c_str(), s.reused ? "reused, made from" : "replayed from",
+                             s.source.c_str());
+            for (BranchKind k : kinds) jobs.push_back(run_job(input, s.file, s.state_hash, k, config, s.stem));
+        } else {
+            jobs = run_jobs(input, kinds, config);
+            if (jobs.empty()) throw Error(o.input + ": manifest.json lists no snapshots yet");
+        }
+    } else {
+        if (at) throw Error("branch --at-strain: INPUT must be a run directory");
+        if (o.out.empty()) throw Error("branch SNAP: --out OUTDIR is required");
+        const std::string hash = state_hash(load_snapshot(input).state);
+        const std::string parent = fs::absolute(input).lexically_normal().string();
+        for (BranchKind k : kinds) {
+            BranchJob j;
+            j.spec = make_spec(k, config, parent, hash);
+            j.dir = fs::path(o.out) / to_string(k);
+            j.label = snapshot_stem(o.input) + "/" + to_string(k);
+            jobs.push_back(j);
+        }
+    }
+    SchedulerOptions so;
+    so.retries = static_cast<unsigned>(config.branches.retries);
+    so.timeout_seconds = config.branches.timeout_seconds;
+    so.quiet = o.quiet;
+    so.stop = install_stop_handlers();
+    const unsigned n = cmd->count("--jobs") ? o.jobs : static_cast<unsigned>(config.branches.jobs);
+    auto scheduler = make_local_scheduler(self_branch_command(), n, so);
+    scheduler->add(jobs);
+    const SchedulerReport r = scheduler->finish();
+    std::fprintf(stderr, "grainfork: branches: %zu done, %zu already done, %zu failed%s\n",
+                 r.count(JobReport::Outcome::Done), r.count(JobReport::Outcome::Skipped),
+                 r.count(JobReport::Outcome::Failed) + r.count(JobReport::Outcome::Busy),
+                 r.interrupted ? ", interrupted" : "");
+    set_exit(r.exit_code());
+}
+
+}  // namespace
+
+void register_branch(CLI::App& app) {
+    {
+        auto o = std::make_shared<BranchOpts>();
+        CLI::App* cmd = app.add_subcommand(
+            "branch",
+            "oscillatory and relaxation tests forked from snapshots, each in its own process: all "
+            "snapshots of a run directory, one snapshot (--out), or any strain (--at-strain)");
+        cmd->add_option("INPUT", o->input, "run directory, or one snapshot file (with --out)")
+            ->required();
+        cmd->add_option("--kinds,--kind", o->kinds,
+                        "comma-separated kinds: oscillatory-shear, oscillatory-bulk, "
+                        "oscillatory-simple-shear, relaxation (default: [branches] kinds)")
+            ->delimiter(',');
+        cmd->add_option("--jobs", o->jobs, "processes at a time (default: [branches] jobs; 0: cores)");
+        cmd->add_option("--out", o->out, "with a snapshot file: write OUTDIR/<kind>/");
+        cmd->add_option("--at-strain", o->at_strain,
+                        "branch from the first shear step with strain >= G (replayed from the "
+                        "nearest earlier snapshot; saved as branches/at_gamma_<G>/state.gfsnap)");
+        cmd->add_flag("--status", o->status,
+                      "print done / running / failed / missing per job (exit 0 only if all done)");
+        cmd->add_option("--retries", o->retries, "re-runs of a crashed or timed-out job (default: [branches] retries)");
+        cmd->add_option("--timeout", o->timeout, "seconds per attempt, 0: none (default: [branches] timeout_seconds)");
+        cmd->add_flag("--quiet", o->quiet, "only failures on stderr");
+        cmd->add_option("--skin", o->skin, "neighbor-list skin of the --at-strain replay (performance only)");
+        cmd->callback([o, cmd] { run_branch_command(*o, cmd); });
+    }
+    {
+        struct ExecOpts {
+            std::string spec;
+            int attempt = 1;
+        };
+        auto o = std::make_shared<ExecOpts>();
+        CLI::App* cmd = app.add_subcommand("branch-exec", "run one branch job (internal)");
+        cmd->group("");  // hidden: the scheduler's entry point into a fresh process
+        cmd->add_option("SPEC", o->spec, "JOB/spec.json")->required();
+        cmd->add_option("--attempt", o->attempt, "attempt number (recorded in provenance.json)");
+        cmd->callback([o] { set_exit(exec_branch_job(o->spec, o->attempt)); });
+    }
+}
+
+}  // namespace grainfork::cli

@@ -1,0 +1,240 @@
+// Branch physics against analytic results: on a frictionless hexagonal crystal of equal Hertz
+// disks (every grain a centre of inversion, so the response to a homogeneous strain is exactly
+// affine), the oscillatory tests must recover the affine moduli computed here bond by bond; the
+// recorded strain is the imposed sine; a relaxation keeps the box frozen and continues the
+// parent's dynamics with its velocities.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "analysis/Oscillation.hpp"
+#include "branches/BranchRunner.hpp"
+#include "engine/Packing.hpp"
+#include "run/RunConfig.hpp"
+#include "snapshot/StateHash.hpp"
+
+using namespace grainfork;
+
+namespace {
+
+constexpr double kSpacing = 0.999;  // overlap δ = 1e-3 of unit disks
+
+ContactParams frictionless() {
+    ContactParams p;  // paper K_N and damping
+    p.kt = 0.0;
+    p.mu = 0.0;
+    return p;
+}
+
+/// An nx × ny crystal of unit disks, frictionless Hertz, optionally in a cell tilted by
+/// `tilt_sites` lattice spacings (the same infinite lattice: (m a, L_y) is a lattice vector
+/// because ny is even).
+State crystal(int tilt_sites = 0) {
+    State s = hexagonal_crystal(8, 8, 1.0, kSpacing);
+    s.box.xy = tilt_sites * kSpacing;
+    s.dynamics.law = ContactLawSpec{LawKind::Hertz, frictionless()};
+    s.dynamics.dt = 1.4e-3;
+    s.forces_valid = false;
+    return Simulation(std::move(s)).state();
+}
+
+struct Tensor {
+    double xx = 0, xy = 0, yx = 0, yy = 0;
+};
+
+/// First-order change of the virial stress (compressive positive) of a static packing of
+/// central Hertz contacts under the affine displacement gradient ε (x' = (I + ε) x). Per bond
+/// l = r n with force f n (f = K_N sqrt(R δ) δ, k = df/dδ = 3f/(2δ)):
+///   Δ(l_α F_β) = f r (ε n nᵀ + n nᵀ εᵀ)_αβ − (k r² + f r)(n·ε n) n_α n_β,
+/// and Δσ = (1/A) Σ Δ(l F) − σ tr ε (the area grows by tr ε).
+Tensor affine_response(const State& s, const Tensor& e) {
+    const Particles& p = s.particles;
+    const double kn = s.dynamics.law.params.kn;
+    Tensor d, sigma;
+    for (std::size_t i = 0; i < p.size(); ++i)
+        for (std::size_t j = i + 1; j < p.size(); ++j) {
+            double lx = p.x[i] - p.x[j], ly = p.y[i] - p.y[j];
+            s.box.minimum_image(lx, ly);
+            const double r = std::hypot(lx, ly), delta = p.radius[i] + p.radius[j] - r;
+            if (delta <= 0) continue;
+            const double reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+            const double f = kn * std::sqrt(reff * delta) * delta, k = 1.5 * f / delta;
+            const double nx = lx / r, ny = ly / r;
+            const double enx = e.xx * nx + e.xy * ny, eny = e.yx * nx + e.yy * ny;  // ε n
+            const double en = nx * enx + ny * eny;
+            const double a = f * r, b = k * r * r + f * r;
+            d.xx += a * 2 * enx * nx - b * en * nx * nx;
+            d.yy += a * 2 * eny * ny - b * en * ny * ny;
+            d.xy += a * (enx * ny + nx * eny) - b * en * nx * ny;
+            sigma.xx += a * nx * nx;
+            sigma.yy += a * ny * ny;
+            sigma.xy += a * nx * ny;
+        }
+    const double area = s.box.area(), tr = e.xx + e.yy;
+    return {d.xx / area - sigma.xx / area * tr, d.xy / area - sigma.xy / area * tr,
+            d.xy / area - sigma.xy / area * tr, d.yy / area - sigma.yy / area * tr};
+}
+
+struct Moduli {
+    double g, k, gs;
+};
+
+Moduli affine_moduli(const State& s) {
+    const Tensor ps = affine_response(s, {0.5, 0, 0, -0.5});  // γ = 1 pure shear
+    const Tensor bu = affine_response(s, {0.5, 0, 0, 0.5});   // ε = 1 biaxial
+    const Tensor ss = affine_response(s, {0, 1, 0, 0});       // γ = 1 simple shear
+    return {-0.5 * (ps.xx - ps.yy), -0.5 * (bu.xx + bu.yy), -ss.xy};
+}
+
+BranchSpec spec_for(BranchKind k, const State& parent) {
+    const RunConfig c = RunConfig::from_string("", "paper defaults");
+    return make_spec(k, c, "crystal", state_hash(parent));
+}
+
+}  // namespace
+
+TEST(BranchPhysics, AffineModuliOfTheCrystalMatchTheClosedForm) {
+    // Triangular lattice with bond stiffness k and bond force f at spacing r: G = √3k/4 − 3P/4 … in
+    // the per-bond form G = (3N/8A)k r² − (3/4)P, K = (3N/4A)k r² + P/2, G_s = G (isotropy).
+    const State s = crystal();
+    const Moduli m = affine_moduli(s);
+    const double delta = 1.0 - kSpacing, reff = 0.25, kn = s.dynamics.law.params.kn;
+    const double f = kn * std::sqrt(reff * delta) * delta, k = 1.5 * f / delta, r = kSpacing;
+    const double n_over_a = static_cast<double>(s.particles.size()) / s.box.area();
+    const double p = 1.5 * n_over_a * f * r;  // P = (1/2A) Σ f r, three bonds per grain
+    EXPECT_NEAR(m.g, 3.0 / 8.0 * n_over_a * k * r * r - 0.75 * p, 1e-12);
+    EXPECT_NEAR(m.k, 0.75 * n_over_a * k * r * r + 0.5 * p, 1e-12);
+    EXPECT_NEAR(m.gs, m.g, 1e-12);
+    EXPECT_NEAR(Simulation(s).observe().pressure, p, 1e-12);
+}
+
+TEST(BranchPhysics, OscillatoryTestsRecoverTheAffineModuli) {
+    for (int tilt : {0, 2}) {
+        SCOPED_TRACE("cell tilted by " + std::to_string(tilt) + " lattice spacings");
+        const State s = crystal(tilt);
+        const Moduli m = affine_moduli(s);
+        struct Case {
+            BranchKind kind;
+            double expected;
+        };
+        for (const Case& c : {Case{BranchKind::OscillatoryShear, m.g}, Case{BranchKind::OscillatoryBulk, m.k},
+                              Case{BranchKind::OscillatorySimpleShear, m.gs}}) {
+            SCOPED_TRACE(to_string(c.kind));
+            const BranchSpec spec = spec_for(c.kind, s);
+            const BranchOutput out = run_branch(s, spec);
+            ASSERT_TRUE(out.ok) << out.message;
+            const OscillationSummary sum =
+                summarize_oscillation(out.oscillation_rows, c.kind, spec.oscillation);
+            ASSERT_EQ(sum.fit_status, "ok") << sum.fit_reason;
+            // Stated tolerance 1e-6 relative (measured: 2e-10 … 8e-9). The response is affine by
+            // symmetry and the stress is paired with the strain of its own configuration, so
+            // what is left is the Hertz nonlinearity at γ_A/δ = 2e-4, second order in γ_A.
+            EXPECT_NEAR(sum.modulus, c.expected, 1e-6 * c.expected);
+            EXPECT_LT(std::abs(sum.loss_modulus), 1e-6 * c.expected);  // no non-affine motion
+            EXPECT_NEAR(std::abs(sum.principal_axis_slope), c.expected, 1e-6 * c.expected);
+            EXPECT_NEAR(sum.strain_amplitude, spec.oscillation.amplitude, 1e-9 * spec.oscillation.amplitude);
+            // 2029 steps + the start state; whole steps covering 40 periods
+            ASSERT_EQ(out.oscillation_rows.size(), spec.oscillation.steps() + 1);
+            EXPECT_GE(out.oscillation_rows.back().time, 40 * spec.oscillation.period);
+            if (c.kind != BranchKind::OscillatoryShear) continue;
+            // Pure shear of a tilted cell is diagonal: the tilt follows L_x, so σ_xy (which a
+            // spurious simple-shear component −ε_xx·xy0/L_y0 would drive at ~7% of the stress
+            // amplitude) stays flat.
+            std::vector<double> t, e, sxy;
+            for (const auto& r : out.oscillation_rows) {
+                t.push_back(r.time);
+                e.push_back(r.strain);
+                sxy.push_back(r.sxy);
+            }
+            const auto w = analysis::select_last_cycles(t, spec.oscillation.period, 10);
+            const std::span<const double> ts(t), es(e), ss(sxy);
+            const auto fit = analysis::fit_oscillation(w.slice(ts), w.slice(es), w.slice(ss),
+                                                       spec.oscillation.period);
+            EXPECT_LT(fit.stress_amplitude, 1e-6 * sum.stress_amplitude);
+        }
+    }
+}
+
+TEST(BranchPhysics, RecordedStrainIsTheImposedSine) {
+    const State s = crystal(1);
+    for (BranchKind k : {BranchKind::OscillatoryShear, BranchKind::OscillatoryBulk,
+                         BranchKind::OscillatorySimpleShear}) {
+        SCOPED_TRACE(to_string(k));
+        const BranchSpec spec = spec_for(k, s);
+        const BranchOutput out = run_branch(s, spec);
+        ASSERT_TRUE(out.ok) << out.message;
+        const auto& rows = out.oscillation_rows;
+        const double a = spec.oscillation.amplitude, tp = spec.oscillation.period;
+        EXPECT_EQ(rows[0].step, 0u);
+        EXPECT_EQ(rows[0].time, 0.0);
+        EXPECT_EQ(rows[0].strain, 0.0);
+        double worst = 0.0;
+        for (std::size_t i = 1; i < rows.size(); ++i) {
+            EXPECT_EQ(rows[i].step, i);
+            EXPECT_NEAR(rows[i].time, static_cast<double>(i) * spec.oscillation.dt, 1e-12);
+            // the box a stress was computed on was deformed at the end of the previous step
+            const double imposed = a * std::sin(2.0 * std::numbers::pi * rows[i - 1].time / tp);
+            worst = std::max(worst, std::abs(rows[i].strain - imposed));
+        }
+        EXPECT_LT(worst, 1e-8 * a);  // rounding of L/L0 ratios only (measured ~1e-9·γ_A)
+        // velocities and spins were zeroed at the start: the start state has no kinetic energy
+        EXPECT_EQ(rows[0].ke, 0.0);
+    }
+}
+
+TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
+    // A parent in mid-shear: tilt driven at a constant rate, grains moving.
+    State s = crystal();
+    s.dynamics.deformation.xy = AxisDrive::with_rate(1e-2);
+    for (std::size_t i = 0; i < s.particles.size(); ++i) {  // the crystal alone stays at rest
+        s.particles.vx[i] = 1e-4 * std::sin(1.0 + 3.0 * static_cast<double>(i));
+        s.particles.vy[i] = 1e-4 * std::cos(2.0 + 5.0 * static_cast<double>(i));
+    }
+    s.forces_valid = false;
+    Simulation shear(s);
+    ASSERT_TRUE(shear.run(50));
+    const State parent = shear.state();
+    double v2 = 0;
+    for (std::size_t i = 0; i < parent.particles.size(); ++i)
+        v2 += parent.particles.vx[i] * parent.particles.vx[i] + parent.particles.vy[i] * parent.particles.vy[i];
+    ASSERT_GT(v2, 0.0);
+
+    BranchSpec spec = spec_for(BranchKind::Relaxation, parent);
+    spec.relaxation.duration = 200.5 * parent.dynamics.dt;  // 200.5 steps: 201 whole steps
+    spec.relaxation.samples = 30;
+    const BranchOutput out = run_branch(parent, spec);
+    ASSERT_TRUE(out.ok) << out.message;
+    EXPECT_EQ(out.final_state.box, parent.box);  // bitwise: Box == compares the doubles
+    EXPECT_EQ(out.final_state.step - parent.step, 201u);
+    EXPECT_EQ(out.final_state.dynamics.dt, parent.dynamics.dt);
+    EXPECT_TRUE(out.final_state.dynamics.deformation.is_fixed());
+    ASSERT_FALSE(out.relaxation_rows.empty());
+    EXPECT_EQ(out.relaxation_rows.front().step, 0u);
+    EXPECT_EQ(out.relaxation_rows.back().step, 201u);
+
+    // The same steps taken directly, with the parent's velocities and a frozen box.
+    State direct = parent;
+    direct.dynamics.deformation = Deformation{};
+    direct.box_rate = Box{0.0, 0.0, 0.0};
+    Simulation sim(direct);
+    ASSERT_TRUE(sim.run(201));
+    EXPECT_EQ(sim.state().particles, out.final_state.particles);
+
+    // the t = 0 sample is the parent's own last force evaluation
+    const Observables o0 = Simulation(parent).observe();
+    EXPECT_EQ(out.relaxation_rows.front().pressure, o0.pressure);
+    EXPECT_EQ(out.relaxation_rows.front().tau, o0.tau);
+}
+
+TEST(BranchPhysics, SameBranchTwiceIsBitwiseIdentical) {
+    const State s = crystal(1);
+    for (BranchKind k : all_branch_kinds()) {
+        BranchSpec spec = spec_for(k, s);
+        spec.relaxation.duration = 100 * s.dynamics.dt;
+        const BranchOutput a = run_branch(s, spec), b = run_branch(s, spec);
+        EXPECT_EQ(a.timeseries, b.timeseries);
+        EXPECT_EQ(a.result_json, b.result_json);
+        EXPECT_EQ(state_hash(a.final_state), state_hash(b.final_state));
+    }
+}
