@@ -115,13 +115,18 @@ double json_number(const json& j, std::initializer_list<const char*> keys, doubl
     return fallback;
 }
 
-// T_p of an oscillatory branch from spec.json params (several spellings accepted).
-double branch_period(const fs::path& dir) {
+// T_p and the number of cycles to fit of an oscillatory branch, from spec.json params
+// (docs/branches.md: "period", "fit_cycles"; T_p also accepted as "T_p"), else the defaults.
+void branch_params(const fs::path& dir, double& period, double& cycles) {
+    period = kDefaultPeriod;
     std::string problem;
     const auto spec = read_json(dir / "spec.json", problem);
-    if (!spec || !spec->contains("params")) return kDefaultPeriod;
-    const double p = json_number((*spec)["params"], {"period", "T_p", "t_p", "Tp"}, kDefaultPeriod);
-    return p > 0.0 && std::isfinite(p) ? p : kDefaultPeriod;
+    if (!spec || !spec->contains("params")) return;
+    const json& p = (*spec)["params"];
+    const double t = json_number(p, {"period", "T_p", "t_p"}, kDefaultPeriod);
+    if (t > 0.0 && std::isfinite(t)) period = t;
+    const double c = json_number(p, {"fit_cycles"}, cycles);
+    if (c > 0.0 && std::isfinite(c)) cycles = c;
 }
 
 OscillationFit nan_oscillation() {
@@ -323,7 +328,8 @@ BranchModulus analyze_oscillatory_branch(const fs::path& dir, const std::string&
     json result;
     if (const auto problem = branch_problem(dir, result)) return modulus_no_fit(*problem);
     BranchModulus m = modulus_no_fit("");
-    m.period = branch_period(dir);
+    branch_params(dir, m.period, cycles);
+    m.cycles = cycles;
     if (result.contains("summary"))
         m.reported_modulus = json_number(result["summary"], {"modulus"}, kNaN);
     std::vector<double> t, strain, stress;

@@ -50,7 +50,8 @@ struct BranchModulus {
     /// The library fit, with strain and stress signed so that the modulus is positive
     /// (oscillatory-shear, oscillatory-bulk: stress negated; oscillatory-simple-shear: as is).
     OscillationFit fit;
-    double period = kMissing;            ///< T_p used (spec.json params, default 7.1e-4)
+    double period = kMissing;            ///< T_p used (spec.json params.period, default 7.1e-4)
+    double cycles = kMissing;  ///< last cycles fitted (spec.json params.fit_cycles, default 10)
     double reported_modulus = kMissing;  ///< result.json summary.modulus, for a cross-check
     double storage() const { return status == Status::ok ? fit.storage_modulus : kMissing; }
     double loss() const { return status == Status::ok ? fit.loss_modulus : kMissing; }
@@ -94,7 +95,7 @@ struct RunAnalysis {
     double stationary_pressure = kMissing;  ///< mean P over the stationary strain window
     /// I = γ̇·d̄·sqrt(ρ/P) with P the stationary mean pressure (MODEL.md §1); NaN without it.
     double inertial_number = kMissing;
-    double cycles_analyzed = 10.0;
+    double cycles_analyzed = 10.0;  ///< default; a branch's spec.json fit_cycles wins
 
     double G_0 = kMissing, K_0 = kMissing;  ///< storage moduli at target strain 0
     std::string G_0_reason, K_0_reason;  ///< why G_0 / K_0 is not available ("" if it is)
@@ -113,7 +114,8 @@ void write_run_analysis(const RunAnalysis& a, const std::filesystem::path& out);
 RunAnalysis analyze_run(const std::filesystem::path& dir);
 
 /// The moduli of one oscillatory branch directory `branch` of kind `kind` (docs/branches.md),
-/// fitted on its last `cycles` cycles. Never throws for bad data: no_fit with the reason.
+/// fitted on its last spec.json params.fit_cycles cycles (`cycles` if the spec does not say).
+/// Never throws for bad data: no_fit with the reason.
 BranchModulus analyze_oscillatory_branch(const std::filesystem::path& branch,
                                          const std::string& kind, double cycles = 10.0);
 

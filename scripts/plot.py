@@ -255,6 +255,28 @@ def status_note(ax, n_bad, what="snapshots without a fit (see the CSV)"):
 # --------------------------------------------------------------------------------------------
 # one run
 
+def empty_figure(outdir, name, made, title, message):
+    """A figure that says why there is nothing to draw (rather than no file at all)."""
+    fig, ax = plt.subplots(figsize=(8, 3))
+    ax.axis("off")
+    ax.text(0.5, 0.6, title, ha="center", va="center", fontsize=12, transform=ax.transAxes)
+    ax.text(0.5, 0.35, message, ha="center", va="center", fontsize=9.5, color="0.35",
+            transform=ax.transAxes, wrap=True)
+    save(fig, outdir, name, made)
+
+
+def first_reasons(table, cols, k=3):
+    """The distinct no-fit reasons of `cols` of a table, for an empty figure's message."""
+    seen = []
+    if table is not None:
+        for c in cols:
+            if table.has(c):
+                for r in table.s(c):
+                    if r and r not in seen:
+                        seen.append(r)
+    return "; ".join(seen[:k]) if seen else "no data"
+
+
 def shear_series(run):
     t = read_table(os.path.join(run, "thermo.csv"))
     if t is None or len(t) == 0:
@@ -267,7 +289,8 @@ def shear_series(run):
 def fig_shear_curves(run, summ, outdir, made):
     t = shear_series(run)
     if t is None:
-        return
+        return empty_figure(outdir, "shear_curves", made, "Simple shear curves",
+                            "no shear rows in thermo.csv: " + summ["shear"].get("reason", ""))
     rel = read_table(os.path.join(run, "analysis", "relaxation.csv"))
     g, syy = t["strain"], num(summ["condition"]["sigma_yy"])
     peak, stat = summ["shear"]["peak"], summ["shear"]["stationary"]
@@ -344,8 +367,9 @@ def broken(sx, gammas, *ys):
 
 def fig_moduli(run, outdir, made):
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
-    if m is None or len(m) == 0:
-        return
+    if m is None or len(m) == 0 or not np.any(np.isfinite(np.concatenate([m["G"], m["K"]]))):
+        return empty_figure(outdir, "moduli", made, "Elastic moduli",
+                            "no oscillatory fit: " + first_reasons(m, ["G_reason", "K_reason"]))
     sx = StrainAxis(m["target_strain"])
     fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
     for ax, q, name, color, sub in ((axes[0, 0], "K", "bulk modulus", "tab:red", "a"),
@@ -398,7 +422,9 @@ def gamma_colors(targets):
 def fig_relaxation_curves(run, summ, outdir, made):
     c = read_table(os.path.join(run, "analysis", "relaxation_curves.csv"))
     if c is None or len(c) == 0:
-        return
+        r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
+        return empty_figure(outdir, "relaxation_curves", made, "Relaxation curves",
+                            "no relaxation record: " + first_reasons(r, ["P_reason"]))
     idx, targets = c["index"].astype(int), c["target_strain"]
     tmap = {int(i): tg for i, tg in zip(idx, targets)}
     norm, cmap, color = gamma_colors(list(tmap.values()))
@@ -436,8 +462,9 @@ def fig_relaxation_curves(run, summ, outdir, made):
 
 def fig_relaxation_parameters(run, summ, outdir, made):
     r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
-    if r is None or len(r) == 0:
-        return
+    if r is None or len(r) == 0 or not any(st == "ok" for st in r.s("P_status") + r.s("tau_status")):
+        return empty_figure(outdir, "relaxation_parameters", made, "Relaxation fits",
+                            "no relaxation fit: " + first_reasons(r, ["P_reason", "tau_reason"]))
     syy = num(summ["condition"]["sigma_yy"])
     norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
     sx = StrainAxis(r["target_strain"])
@@ -492,7 +519,8 @@ def fig_residual_vs_damage(run, summ, outdir, made):
     r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
     if r is None or m is None or len(r) == 0:
-        return
+        return empty_figure(outdir, "residual_vs_damage", made, "Residual stresses vs damage",
+                            "no snapshots")
     syy = num(summ["condition"]["sigma_yy"])
     norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
     d = {int(i): (dk, dg) for i, dk, dg in zip(m["index"], m["d_K"], m["d_G"])}
@@ -547,7 +575,7 @@ def fig_loops(run, outdir, made):
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
     man = os.path.join(run, "manifest.json")
     if m is None or len(m) == 0 or not os.path.exists(man):
-        return
+        return empty_figure(outdir, "oscillation_loops", made, "Oscillation loops", "no snapshots")
     stems = {int(s["index"]): os.path.splitext(os.path.basename(s["file"]))[0]
              for s in read_json(man).get("snapshots", [])}
     index = list(m["index"].astype(int))
@@ -598,7 +626,8 @@ def fig_loops(run, outdir, made):
         ax.set_title(sub, loc="left")
     if not any_loop:
         plt.close(fig)
-        return
+        return empty_figure(outdir, "oscillation_loops", made, "Oscillation loops",
+                            "no oscillatory fit: " + first_reasons(m, ["G_reason", "K_reason"]))
     fig.suptitle("Stress–strain loops of the last 10 oscillation cycles (settling trend removed; "
                  "compressive stress positive, so the slopes are $-K$ and $-G$)", fontsize=10.5)
     fig.tight_layout()
@@ -659,7 +688,8 @@ def condition_legend(fig, info, extra=(),
 def fig_ensemble_shear(adir, info, outdir, made):
     t = read_table(os.path.join(adir, "shear_stats.csv"))
     if t is None or len(t) == 0:
-        return
+        return empty_figure(outdir, "ensemble_shear", made, "Simple shear, ensembles",
+                            "no run has shear rows in thermo.csv")
     same_syy = len(set(np.round(np.log10([c["syy"] for c in info.values()]), 9))) <= 1
     fst, ust = scale_of(t["tau_mean"], t["P_mean"])
     panels = [("mu", r"$\mu = \tau/\sigma_{yy}$", 1.0) if not same_syy
@@ -701,7 +731,7 @@ def fig_ensemble_shear(adir, info, outdir, made):
 def per_strain_panels(adir, info, table, panels, title, name, outdir, made, logy=(), extra=()):
     t = read_table(os.path.join(adir, table))
     if t is None or len(t) == 0:
-        return
+        return empty_figure(outdir, name, made, title, "no snapshots in " + table)
     sx = StrainAxis(t["target_strain"])
     cid = t.s("condition")
     rows = (len(panels) + 1) // 2
@@ -727,7 +757,8 @@ def fig_ensemble_residual_vs_damage(adir, info, outdir, made):
     m = read_table(os.path.join(adir, "moduli_stats.csv"))
     r = read_table(os.path.join(adir, "relaxation_stats.csv"))
     if m is None or r is None or len(m) == 0:
-        return
+        return empty_figure(outdir, "ensemble_residual_vs_damage", made,
+                            "Residual stresses vs damage", "no snapshots")
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4))
     for ax, dq, sq, lab in ((axes[0], "d_K", "P_c_over_syy", "P_c"), (axes[1], "d_G", "tau_c_over_syy", r"\tau_c")):
         for c, ci in info.items():
@@ -760,7 +791,7 @@ def fig_mu_of_i(adir, info, ens, outdir, made):
     runs = read_table(os.path.join(adir, "runs.csv"))
     conds = read_table(os.path.join(adir, "conditions.csv"))
     if runs is None or conds is None:
-        return
+        return empty_figure(outdir, "mu_of_I", made, "mu(I)", "no runs.csv / conditions.csv")
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
     ax.plot(runs["I"], runs["mu"], ".", color="0.5", ms=5, zorder=2)
     for k, cid in enumerate(conds.s("condition")):

@@ -57,8 +57,8 @@ double damage_curve(double gamma, double scale) {
 
 std::string spec_json(const std::string& kind, const std::string& parent, bool oscillatory) {
     std::string params = oscillatory
-                             ? R"({"amplitude": 2e-07, "period": 0.00071, "cycles": 40, "dt": 1.4e-05})"
-                             : R"({"duration": 5700, "dt": 0.0014})";
+                             ? R"({"amplitude": 2e-07, "period": 0.00071, "cycles": 40, "fit_cycles": 10, "dt": 1.4e-05})"
+                             : R"({"duration": 5700, "samples": 120})";
     return "{\"kind\": \"" + kind + "\", \"parent_snapshot\": \"" + parent +
            "\", \"parent_hash\": \"abc\", \"params\": " + params + ", \"spec_hash\": \"def\"}\n";
 }
