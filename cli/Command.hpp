@@ -24,5 +24,7 @@ void register_run(CLI::App& app);
 void register_analyze(CLI::App& app);
 void register_plot(CLI::App& app);
 void register_branch(CLI::App& app);
+void register_replay(CLI::App& app);
+void register_import(CLI::App& app);
 
 }  // namespace grainfork::cli

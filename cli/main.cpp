@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
     cli::register_analyze(app);
     cli::register_plot(app);
     cli::register_branch(app);
+    cli::register_replay(app);
+    cli::register_import(app);
     cli::register_info(app);
     cli::register_archive(app);
     try {
