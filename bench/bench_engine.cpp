@@ -10,9 +10,12 @@
 // same warmed-up state is run on 1 thread and on all threads; the two final states must be bitwise
 // identical (checked and reported).
 //
-//   grainfork_bench [--sizes 1000,10000,100000] [--steps 0] [--threads 0] [--json FILE]
+//   grainfork_bench [--sizes 1000,10000,100000] [--steps 0] [--threads 0] [--max-seconds 120]
+//                   [--json FILE]
 //
-// --steps 0 (default) picks about 2e7 particle-steps per measurement (200 … 20000 steps).
+// --steps 0 (default) picks about 2e7 particle-steps per measurement (200 … 20000 steps). The
+// all-threads run goes first and may stop early at --max-seconds; the 1-thread run then does
+// the same number of steps, so the two final states can be compared bit for bit.
 #include <omp.h>
 
 #include <CLI/CLI.hpp>
@@ -124,6 +127,7 @@ gf::Dynamics shear_dynamics(double sigma_yy) {
 
 struct Measurement {
     int threads = 0;
+    std::uint64_t steps = 0;
     double seconds = 0.0;
     double rate = 0.0;  // particle-steps per second
     std::uint64_t rebuilds = 0;
@@ -131,16 +135,23 @@ struct Measurement {
     gf::State state;
 };
 
-Measurement measure(const gf::State& start, std::uint64_t steps, int threads) {
+/// Runs up to `steps` steps, in chunks of 1% so that a wall-time cap can stop it early (a
+/// multi-thread run on an oversubscribed machine can be 10-50x slower than expected).
+Measurement measure(const gf::State& start, std::uint64_t steps, int threads, double max_seconds) {
     omp_set_num_threads(threads);
     Measurement m;
     m.threads = threads;
     gf::Simulation sim(start);  // forces valid: construction does not alter the state
     const std::uint64_t builds0 = sim.neighbor_builds();
+    const std::uint64_t chunk = std::max<std::uint64_t>(1, steps / 100);
     const auto t0 = Clock::now();
-    check(sim.run(steps), "shear");
+    while (m.steps < steps && (m.steps == 0 || seconds_since(t0) < max_seconds)) {
+        const std::uint64_t k = std::min(chunk, steps - m.steps);
+        check(sim.run(k), "shear");
+        m.steps += k;
+    }
     m.seconds = seconds_since(t0);
-    m.rate = static_cast<double>(sim.size()) * static_cast<double>(steps) / m.seconds;
+    m.rate = static_cast<double>(sim.size()) * static_cast<double>(m.steps) / m.seconds;
     m.rebuilds = sim.neighbor_builds() - builds0;
     m.end = sim.observe();
     m.state = sim.state();
@@ -170,12 +181,14 @@ int main(int argc, char** argv) {
     std::string sizes_text = "1000,10000,100000";
     std::uint64_t steps_flag = 0, warmup = 200, seed = 4928459;
     int max_threads = 0;
+    double max_seconds = 120.0;
     std::string json_path;
     app.add_option("--sizes", sizes_text, "comma-separated particle counts (1e5 style allowed)");
     app.add_option("--steps", steps_flag, "measured steps per run (0: ~2e7 particle-steps)");
     app.add_option("--warmup", warmup, "untimed shear steps before measuring");
     app.add_option("--threads", max_threads, "thread count of the parallel run (0: all cores)");
     app.add_option("--seed", seed, "packing seed");
+    app.add_option("--max-seconds", max_seconds, "wall-time cap of one measurement");
     app.add_option("--json", json_path, "write results as JSON to this file");
     CLI11_PARSE(app, argc, argv);
     std::vector<std::size_t> sizes;
@@ -242,11 +255,11 @@ int main(int argc, char** argv) {
                 : std::clamp<std::uint64_t>(
                       static_cast<std::uint64_t>(2e7 / static_cast<double>(n)), 200, 20000);
         const std::string load = read_first_line("/proc/loadavg");
-        const Measurement one = measure(start, steps, 1);
-        const Measurement par = measure(start, steps, all);
-        const bool identical = one.state == par.state;
+        const Measurement par = measure(start, steps, all, max_seconds);
+        const Measurement one = measure(start, par.steps, 1, max_seconds);
+        const bool identical = one.steps == par.steps && one.state == par.state;
         std::printf("%9zu %7llu %9.1f %7.4f %6.3f %9.3g | %12.4g %9llu | %12.4g %9llu %7.2f | %s\n",
-                    n, static_cast<unsigned long long>(steps), prep.seconds, o0.phi, o0.z,
+                    n, static_cast<unsigned long long>(one.steps), prep.seconds, o0.phi, o0.z,
                     o0.pressure, one.rate, static_cast<unsigned long long>(one.rebuilds), par.rate,
                     static_cast<unsigned long long>(par.rebuilds), par.rate / one.rate,
                     identical ? "yes" : "NO");
@@ -254,6 +267,7 @@ int main(int argc, char** argv) {
         nlohmann::json runs = nlohmann::json::array();
         for (const Measurement* m : {&one, &par})
             runs.push_back({{"threads", m->threads},
+                            {"steps", m->steps},
                             {"seconds", m->seconds},
                             {"particle_steps_per_second", m->rate},
                             {"neighbor_rebuilds", m->rebuilds},
@@ -263,7 +277,7 @@ int main(int argc, char** argv) {
                             {"end_z", m->end.z},
                             {"end_sliding_contacts", m->end.sliding}});
         report["results"].push_back({{"n", n},
-                                     {"steps", steps},
+                                     {"steps_requested", steps},
                                      {"prepare_seconds", prep.seconds},
                                      {"prepare_steps", prep.steps},
                                      {"start_phi", o0.phi},

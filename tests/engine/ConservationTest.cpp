@@ -4,6 +4,7 @@
 //  - frictional, undamped, isolated cluster: angular momentum (orbital + spin) balance.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -84,11 +85,11 @@ EnergyRecord run_energy(State s, std::uint64_t steps) {
 
 TEST(Conservation, EnergyBoundedFrictionlessUndamped) {
     // Δt = 0.02: the stiffest contact here has ω = sqrt(k_eff/m_eff) ≈ 1 (k_eff = 1.5 K_N h at
-    // δ ≈ 1e-2), so ωΔt ≈ 0.02 and Verlet's energy error is of order (ωΔt)²/8 ≈ 5e-5 of the
-    // energy in the stiffest contacts; contact opening/closing (h ∝ sqrt(δ) is not smooth at
-    // δ = 0) adds a little. Bound on the excursion: 2e-4 E (4x that estimate; measured 3e-5).
-    // A symplectic integrator has no secular drift: the mean over the last 10% must equal that
-    // over the first 10% within 2e-5 E (a drift of 1e-9 E per step, e.g. from a force not
+    // the largest overlaps, δ ≈ 5e-2), so ωΔt ≈ 0.02 and Verlet's energy error is of order (ωΔt)²/8
+    // ≈ 5e-5 of the energy in the stiffest contacts; contact opening/closing (h ∝ sqrt(δ) is not
+    // smooth at δ = 0) adds a little. Bound on the excursion: 2e-4 E (4x that estimate; measured
+    // 3e-5). A symplectic integrator has no secular drift: the mean over the last 10% must equal
+    // that over the first 10% within 2e-5 E (a drift of 1e-9 E per step, e.g. from a force not
     // derived from the energy or a mis-ordered half kick, gives 1e-4 over 1e5 steps).
     const double dt = 0.02;
     const EnergyRecord r = run_energy(conservative_packing(dt), 100000);
@@ -114,8 +115,9 @@ TEST(Conservation, EnergyErrorIsSecondOrderInDt) {
 TEST(Conservation, LinearMomentumFrictionalDamped) {
     // Pair forces are equal and opposite bitwise (j gets −F), so Σ m v changes only by the
     // rounding of the per-grain sums: after 2e4 steps of a thermalized, damped, frictional dense
-    // packing under no deformation it must be conserved to 1e-13 of Σ m|v| (rounding per step
-    // is ~1e-16 Δt Σ|F|, a random walk of 2e4 such terms stays far below).
+    // packing under no deformation it must be conserved to 1e-14 of the initial Σ m|v|
+    // (rounding per step is ~1e-16 Δt Σ|F|, and a random walk of 2e4 such terms stays far
+    // below; measured: 2e-16).
     test::PackingSpec spec;
     spec.n = 64;
     spec.seed = 12;
@@ -136,14 +138,17 @@ TEST(Conservation, LinearMomentumFrictionalDamped) {
     double px0, py0, scale0;
     momentum(px0, py0, scale0);
     std::uint64_t sliding = 0;
+    double worst = 0.0;
     for (int chunk = 0; chunk < 200; ++chunk) {
         ASSERT_TRUE(sim.run(100));
         double px, py, scale;
         momentum(px, py, scale);
-        EXPECT_NEAR(px, px0, 1e-13 * scale0);
-        EXPECT_NEAR(py, py0, 1e-13 * scale0);
+        EXPECT_NEAR(px, px0, 1e-14 * scale0);
+        EXPECT_NEAR(py, py0, 1e-14 * scale0);
+        worst = std::max({worst, std::abs(px - px0), std::abs(py - py0)});
         sliding += sim.observe().sliding;
     }
+    test::report("max_momentum_change_over_scale", worst / scale0);
     EXPECT_GT(sliding, 0u) << "friction should have been active";
 }
 

@@ -2,6 +2,7 @@
 // describing the same lattice by the flipped cell, changes no force.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -14,9 +15,9 @@ namespace {
 // Tolerance of the force comparisons. A lattice shift moves a coordinate by up to ~5 L ≈ 60 and
 // back (wrap), so a position can change by a few ulp of 60, ~1e-14. Forces respond with
 // |dF/dl| ≲ K_N·1.5·h ≈ 0.3 while the forces themselves are ~1e-3…1e-2, so the change is
-// ≲ 1e-11 of the largest force; 1e-9 leaves a factor 100 and still catches any wrong image
-// (which would change a force by O(1) of itself).
-constexpr double kTol = 1e-9;
+// ≲ 1e-11 of the largest force (measured: ≤ 1.4e-12). 1e-10 leaves a factor 10 over the
+// estimate and catches any wrong image (which would change a force by O(1) of itself).
+constexpr double kTol = 1e-10;
 
 State frictional_state(double strain, std::uint64_t seed) {
     test::PackingSpec spec;
@@ -51,8 +52,12 @@ void expect_forces_close(const State& a, const State& b, double tol) {
     ASSERT_GT(fscale, 0.0);
     ASSERT_GT(tscale, 0.0) << "no torques: the tangential part is not being tested";
     int bad = 0;
+    double worst = 0.0;
     for (std::size_t k = 0; k < pa.size() && bad < 10; ++k) {
         const std::size_t q = ib[pa.id[k]];
+        worst = std::max({worst, std::abs(pa.fx[k] - pb.fx[q]) / fscale,
+                          std::abs(pa.fy[k] - pb.fy[q]) / fscale,
+                          std::abs(pa.torque[k] - pb.torque[q]) / tscale});
         const bool ok = std::abs(pa.fx[k] - pb.fx[q]) <= tol * fscale &&
                         std::abs(pa.fy[k] - pb.fy[q]) <= tol * fscale &&
                         std::abs(pa.torque[k] - pb.torque[q]) <= tol * tscale;
@@ -63,6 +68,7 @@ void expect_forces_close(const State& a, const State& b, double tol) {
                           << pb.fy[q] << "), T = " << pb.torque[q];
         }
     }
+    test::report("max_force_change_over_max_force", worst);
     ASSERT_EQ(a.contacts.size(), b.contacts.size());
     for (std::size_t k = 0; k < a.contacts.size(); ++k) {
         EXPECT_EQ(a.contacts[k].lo, b.contacts[k].lo);

@@ -35,9 +35,9 @@ inline ContactParams frictionless_params() {
 
 /// What the test packings are made with: frictionless, and normal damping reduced to Γ_N = 10.
 /// With the paper's Γ_N = 99.8 overlaps relax viscously in m_eff Γ_N/K_N ≈ 18 τ, so a fast
-/// compression or shear leaves overlaps of 5–15% of a diameter; with Γ_N = 10 that time is
-/// ~2 τ, close to the elastic one, and the packings end with overlaps of ~1% as in a slow
-/// preparation.
+/// compression or shear leaves rate-driven overlaps (up to 15% of a diameter after shear_to);
+/// with Γ_N = 10 that time is ~2 τ, close to the elastic one, and the overlaps are set by
+/// φ − φ_J instead (at φ = 0.86: mean 2%, largest 5% of a diameter; 3% and 7% after shear_to).
 inline ContactParams preparation_params() {
     ContactParams p = frictionless_params();
     p.gamma_n = 10.0;

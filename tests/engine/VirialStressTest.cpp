@@ -7,6 +7,7 @@
 //   xy → xy + e L_y (x += e y)  gives σ_yx (= σ_xy for central forces)
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <ostream>
 #include <string>
@@ -45,10 +46,10 @@ double energy_after(const State& s, Mode mode, double e) {
     return Simulation(std::move(d)).normal_energy();
 }
 
-/// Central difference of U. Step e = 1e-6 against overlaps δ ≈ 1e-2: truncation
-/// ~(e/δ)² ≈ 1e-8 relative; rounding ~ε_mach U/(e ∂U/∂e) ≈ 1e-16 δ/e ≈ 1e-12; a pair whose
+/// Central difference of U. Step e = 1e-6 against overlaps δ ≈ 2e-2: truncation
+/// ~(e/δ)² ≈ 3e-9 relative; rounding ~ε_mach U/(e ∂U/∂e) ≈ 1e-16 δ/e ≈ 1e-12; a pair whose
 /// gap is below e·d̄ may touch inside the stencil, but its energy ∝ δ^(5/2) (Hertz) is ~1e-16
-/// of U. So 1e-6 of the pressure is a safe tolerance for every component.
+/// of U. Tolerance: 1e-8 of the pressure for every component (measured: ~1e-10).
 double minus_dU_over_A(const State& s, Mode mode) {
     const double e = 1e-6;
     const double up = energy_after(s, mode, e), um = energy_after(s, mode, -e);
@@ -79,10 +80,11 @@ TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
     const Observables o = sim.observe();
     ASSERT_GT(o.pressure, 0.0);
     ASSERT_GT(o.contacts, s.particles.size());  // a jammed, contact-rich packing
-    const double tol = 1e-6 * o.pressure;
-    EXPECT_NEAR(o.sxx, minus_dU_over_A(s, Mode::XX), tol);
-    EXPECT_NEAR(o.syy, minus_dU_over_A(s, Mode::YY), tol);
+    const double tol = 1e-8 * o.pressure;
+    const double s_xx = minus_dU_over_A(s, Mode::XX), s_yy = minus_dU_over_A(s, Mode::YY);
     const double s_tilt = minus_dU_over_A(s, Mode::Tilt);
+    EXPECT_NEAR(o.sxx, s_xx, tol);
+    EXPECT_NEAR(o.syy, s_yy, tol);
     EXPECT_NEAR(o.syx, s_tilt, tol);
     EXPECT_NEAR(o.sxy, s_tilt, tol);  // central forces: σ symmetric
     // the shear component must be resolved, not just zero on both sides
@@ -90,6 +92,10 @@ TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
         EXPECT_GT(std::abs(o.sxy), 100.0 * tol);
     }
     EXPECT_EQ(o.ke, 0.0);
+    const double worst = std::max({std::abs(o.sxx - s_xx), std::abs(o.syy - s_yy),
+                                   std::abs(o.syx - s_tilt), std::abs(o.sxy - s_tilt)});
+    test::report("max_abs_err_over_pressure", worst / o.pressure);
+    test::report("sxy_over_pressure", o.sxy / o.pressure);
 }
 
 INSTANTIATE_TEST_SUITE_P(Laws, VirialStress,
