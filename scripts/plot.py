@@ -247,7 +247,7 @@ def log_inset(ax, draw, xs, ys):
     return ins
 
 
-def status_note(ax, n_bad, what="snapshots without a fit (see the CSV)"):
+def status_note(ax, n_bad, what="without a fit (see the CSV)"):
     if n_bad:
         ax.set_title("%d %s" % (n_bad, what), loc="right", fontsize=7.5, color="0.4")
 
@@ -339,8 +339,10 @@ def fig_shear_curves(run, summ, outdir, made):
                 ins.plot([gp], [pk], "o", color="k", ms=3.5)
 
         log_inset(ax, draw, g, y)
-        if handles:
-            ax.legend(handles=handles, loc="lower left" if col == "tau" else "best", fontsize=8)
+        if handles:  # on the title line, clear of the data and of the inset
+            ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=len(handles),
+                      fontsize=7.5, frameon=False, borderaxespad=0.1, handlelength=1.6,
+                      columnspacing=1.0)
     c = dict(summ["condition"])
     c.update(n=summ["run"]["n"], seed=summ["run"]["seed"], I=stat["inertial_number"])
     fig.suptitle("Simple shear at constant $\\sigma_{yy}$ — " + condition_title(c)
@@ -450,9 +452,9 @@ def fig_relaxation_curves(run, summ, outdir, made):
                  label=r"fit $\sigma_c + (\sigma_0-\sigma_c)\,e^{-(t/\iota^*)^\beta}$")
     axes[0].legend(loc="lower left", fontsize=8)
     nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["P_fit"][idx == i])))
-    status_note(axes[0], nbad, "curves without a fit")
+    status_note(axes[0], nbad, "curve%s without a fit" % ("s" if nbad != 1 else ""))
     nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["tau_fit"][idx == i])))
-    status_note(axes[1], nbad, "curves without a fit")
+    status_note(axes[1], nbad, "curve%s without a fit" % ("s" if nbad != 1 else ""))
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02)
     cb.set_label(r"strain $\gamma$ of the snapshot (black: $\gamma = 0$)")
@@ -555,18 +557,23 @@ def fig_residual_vs_damage(run, summ, outdir, made):
 
 
 def detrended_loop(t, strain, stress, period, cycles=10):
-    """Last `cycles` periods, with the linear trend of a trend+sin+cos least-squares fit removed
-    from both signals (the settling drift is much larger than the oscillation)."""
-    m = t >= t[-1] - cycles * period * (1 + 1e-9)
-    t, e, s = t[m], strain[m], stress[m]
-    if len(t) < 8:
+    """The last `cycles` periods with the settling drift removed: each signal minus its running
+    mean over one period (which is zero for the sinusoid and follows a drift of any shape), so
+    the loop closes even where the drift is not linear. The fits use a linear trend instead
+    (analysis/Oscillation.hpp); this is only for the picture."""
+    dt = np.median(np.diff(t)) if len(t) > 1 else 0
+    if not dt > 0:
         return None
-    w = 2 * math.pi / period
-    u = (t - t.mean()) / max(np.ptp(t) / 2, 1e-300)
-    X = np.column_stack([np.ones_like(t), u, np.sin(w * t), np.cos(w * t)])
-    ce, *_ = np.linalg.lstsq(X, e, rcond=None)
-    cs, *_ = np.linalg.lstsq(X, s, rcond=None)
-    return e - X[:, :2] @ ce[:2], s - X[:, :2] @ cs[:2]
+    k = max(int(round(period / dt)), 1)
+    m = t >= t[-1] - cycles * period * (1 + 1e-9) - k * dt
+    t, e, s = t[m], strain[m], stress[m]
+    if len(t) < 2 * k + 8:
+        return None
+    kernel = np.ones(k) / k
+    keep = slice(k // 2, len(t) - (k - 1 - k // 2))  # samples with a full window
+    e_mean = np.convolve(e, kernel, mode="valid")
+    s_mean = np.convolve(s, kernel, mode="valid")
+    return e[keep] - e_mean, s[keep] - s_mean
 
 
 def fig_loops(run, outdir, made):
@@ -619,7 +626,7 @@ def fig_loops(run, outdir, made):
                     ", axis " + fmt(m[q + "_axis"][row]))
             any_loop = True
         ax.set_xlabel(unit_label(xl, ue, unit=None))
-        ax.set_ylabel(unit_label(yl + r" $-$ trend", us))
+        ax.set_ylabel(unit_label(yl + r" $-$ drift", us))
         if loops:
             ax.legend(loc="upper right", fontsize=7.5, title="dashed: principal axis of the loop",
                       title_fontsize=7.5)
@@ -628,8 +635,9 @@ def fig_loops(run, outdir, made):
         plt.close(fig)
         return empty_figure(outdir, "oscillation_loops", made, "Oscillation loops",
                             "no oscillatory fit: " + first_reasons(m, ["G_reason", "K_reason"]))
-    fig.suptitle("Stress–strain loops of the last 10 oscillation cycles (settling trend removed; "
-                 "compressive stress positive, so the slopes are $-K$ and $-G$)", fontsize=10.5)
+    fig.suptitle("Stress–strain loops of the last 10 oscillation cycles (drift removed by a one-period "
+                 "running mean; compressive stress\npositive, so the slopes are $-K$ and $-G$)",
+                 fontsize=10.5)
     fig.tight_layout()
     save(fig, outdir, "oscillation_loops", made)
 
