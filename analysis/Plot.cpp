@@ -4,11 +4,13 @@
 #include <sys/wait.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include "analysis/RunAnalysis.hpp"
 #include "engine/Error.hpp"
 
 extern char** environ;
@@ -34,7 +36,7 @@ fs::path plot_python() {
     return "/usr/bin/python3";
 }
 
-void plot(const fs::path& dir) {
+void plot(const fs::path& dir, bool quiet) {
     const fs::path script = plot_script();
     const fs::path python = plot_python();
     if (!fs::exists(python))
@@ -42,6 +44,7 @@ void plot(const fs::path& dir) {
                     " not found: the figures need Debian's python3 with python3-matplotlib "
                     "(apt-get install python3-matplotlib), or set GRAINFORK_PYTHON");
     std::vector<std::string> args = {python.string(), script.string(), dir.string()};
+    if (quiet) args.emplace_back("--quiet");
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -66,6 +69,25 @@ void plot(const fs::path& dir) {
                     std::to_string(WEXITSTATUS(status)) + " (its messages are above)");
     throw Error("plot script " + script.string() + " killed by signal " +
                 std::to_string(WTERMSIG(status)));
+}
+
+bool analyze_and_plot(const fs::path& dir, bool quiet) {
+    try {
+        analyze_run(dir);
+        if (!quiet) std::fprintf(stderr, "grainfork: tables in %s\n", (dir / "analysis").c_str());
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "grainfork: analysis of %s failed: %s\n", dir.c_str(), e.what());
+        return false;
+    }
+    try {
+        plot(dir, quiet);
+        if (!quiet)
+            std::fprintf(stderr, "grainfork: figures in %s\n", (dir / "analysis" / "figures").c_str());
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "grainfork: figures of %s not drawn: %s\n", dir.c_str(), e.what());
+        return false;
+    }
+    return true;
 }
 
 }  // namespace grainfork::analysis

@@ -15,7 +15,14 @@ std::filesystem::path plot_python();
 /// directory written by analyze_ensemble (into ADIR/figures/), PNG and PDF, by running
 /// `python3 scripts/plot.py DIR` with the Agg backend. The script reads only the CSV/JSON
 /// outputs. grainfork::Error (with the script's exit status; its messages go to stderr) if
-/// the interpreter or matplotlib is missing or the script fails.
-void plot(const std::filesystem::path& dir);
+/// the interpreter or matplotlib is missing or the script fails. The script lists the PNG
+/// files it wrote on stdout unless `quiet`.
+void plot(const std::filesystem::path& dir, bool quiet = false);
+
+/// The last stage of `grainfork run`: analyze_run(dir) (the tables), then plot(dir) (the
+/// figures). Never throws: a failure (unreadable directory, no matplotlib, ...) is printed on
+/// stderr and returned as false, since the run's results stand without their figures. Prints
+/// where the tables and figures are unless `quiet`.
+bool analyze_and_plot(const std::filesystem::path& dir, bool quiet = false);
 
 }  // namespace grainfork::analysis

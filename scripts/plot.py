@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """grainfork figures (docs/analysis.md), from the CSV/JSON outputs only.
 
-    /usr/bin/python3 scripts/plot.py DIR     # a run directory analysed by `grainfork analyze DIR`
-    /usr/bin/python3 scripts/plot.py ADIR    # an ensemble directory (`grainfork analyze ... --out ADIR`)
+    /usr/bin/python3 scripts/plot.py DIR [--quiet]   # a run directory analysed by `grainfork analyze DIR`
+    /usr/bin/python3 scripts/plot.py ADIR [--quiet]  # an ensemble (`grainfork analyze ... --out ADIR`)
+
+--quiet: do not list the PNG files written on stdout.
 
 Writes PNG and PDF into DIR/analysis/figures/ or ADIR/figures/. Needs Debian's python3 with
 python3-matplotlib and python3-numpy (the Agg backend: no display). Exit status 0 on success,
@@ -864,10 +866,12 @@ def plot_ensemble(adir):
 
 
 def main(argv):
-    if len(argv) != 2:
-        sys.stderr.write("usage: plot.py DIR|ADIR\n")
+    args = [a for a in argv[1:] if a != "--quiet"]
+    quiet = len(args) != len(argv) - 1
+    if len(args) != 1:
+        sys.stderr.write("usage: plot.py DIR|ADIR [--quiet]\n")
         return 2
-    d = argv[1]
+    d = args[0]
     if os.path.exists(os.path.join(d, "ensemble.json")):
         outdir, made = plot_ensemble(d)
     elif os.path.exists(os.path.join(d, "analysis", "summary.json")):
@@ -876,8 +880,9 @@ def main(argv):
         sys.stderr.write("grainfork plot: %s holds neither analysis/summary.json (a run: run "
                          "`grainfork analyze DIR` first) nor ensemble.json (an ensemble)\n" % d)
         return 2
-    for name in made:
-        print(os.path.join(outdir, name + ".png"))
+    if not quiet:
+        for name in made:
+            print(os.path.join(outdir, name + ".png"))
     return 0
 
 

@@ -75,6 +75,21 @@ TEST(Plot, RunAndEnsembleFigures) {
     if (!std::getenv("GRAINFORK_KEEP_FIGURES")) fs::remove_all(root);
 }
 
+// The hook of `grainfork run`: reports instead of throwing, so a run without matplotlib (or
+// with an unreadable directory) still finishes.
+TEST(Plot, AnalyzeAndPlotNeverThrows) {
+    const fs::path root = test::fresh_dir("analyze_and_plot");
+    EXPECT_FALSE(analyze_and_plot(root / "nonexistent", true));
+    test::FixtureSpec s;
+    s.degenerate = true;
+    test::write_run_fixture(root / "run", s);
+    fs::remove_all(root / "run" / "branches");  // a run whose branches never ran
+    EXPECT_EQ(analyze_and_plot(root / "run", true), have_matplotlib());
+    EXPECT_TRUE(fs::exists(root / "run" / "analysis" / "summary.json"));
+    if (have_matplotlib()) expect_figures(root / "run" / "analysis" / "figures", kRunFigures);
+    fs::remove_all(root);
+}
+
 TEST(Plot, NotAnAnalysedDirectoryFails) {
     if (!have_matplotlib()) GTEST_SKIP() << "no matplotlib";
     const fs::path d = test::fresh_dir("plot_empty");
