@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include "engine/Error.hpp"
@@ -13,74 +14,93 @@ namespace grainfork::analysis {
 
 namespace {
 
-// Splits one line into fields; false if a quoted field is not closed.
-bool split_record(std::string_view line, std::vector<std::string>& out) {
+// Splits one line into fields (views into `line`, or into `store` for a quoted field that
+// had to be unescaped); false if a quoted field is not closed.
+bool split_record(std::string_view line, std::vector<std::string_view>& out,
+                  std::deque<std::string>& store) {
     out.clear();
-    std::string field;
-    bool quoted = false, was_quoted = false;
-    for (std::size_t k = 0; k < line.size(); ++k) {
-        const char c = line[k];
-        if (quoted) {
-            if (c == '"') {
-                if (k + 1 < line.size() && line[k + 1] == '"') {
-                    field += '"';
+    std::size_t k = 0;
+    while (true) {
+        if (k < line.size() && line[k] == '"') {
+            std::string field;
+            ++k;
+            bool closed = false;
+            while (k < line.size()) {
+                if (line[k] == '"') {
+                    if (k + 1 < line.size() && line[k + 1] == '"') {
+                        field += '"';
+                        k += 2;
+                        continue;
+                    }
+                    closed = true;
                     ++k;
-                } else {
-                    quoted = false;
+                    break;
                 }
-            } else {
-                field += c;
+                field += line[k++];
             }
-        } else if (c == '"' && field.empty() && !was_quoted) {
-            quoted = was_quoted = true;
-        } else if (c == ',') {
-            out.push_back(std::move(field));
-            field.clear();
-            was_quoted = false;
+            if (!closed) return false;
+            // anything between the closing quote and the comma is kept, as a lenient reader would
+            const std::size_t comma = line.find(',', k);
+            const std::size_t end = comma == std::string_view::npos ? line.size() : comma;
+            field.append(line.substr(k, end - k));
+            store.push_back(std::move(field));
+            out.emplace_back(store.back());
+            if (comma == std::string_view::npos) return true;
+            k = comma + 1;
         } else {
-            field += c;
+            const std::size_t comma = line.find(',', k);
+            if (comma == std::string_view::npos) {
+                out.push_back(line.substr(k));
+                return true;
+            }
+            out.push_back(line.substr(k, comma - k));
+            k = comma + 1;
         }
     }
-    if (quoted) return false;
-    out.push_back(std::move(field));
-    return true;
 }
 
-bool parse_number(const std::string& s, double& v) {
+bool parse_number(std::string_view s, double& v) {
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
     if (s.empty()) {
         v = std::numeric_limits<double>::quiet_NaN();
         return true;
     }
-    // strtod accepts "nan", "inf", "-inf" (any case) as well as ordinary numbers.
-    const char* begin = s.c_str();
+    // strtod needs a terminated string; numbers are short, so a stack copy does.
+    char buf[64];
+    if (s.size() >= sizeof buf) return false;
+    std::memcpy(buf, s.data(), s.size());
+    buf[s.size()] = '\0';
+    // strtod accepts "nan", "inf", "-inf" (any case) as well as ordinary numbers; an overflow
+    // gives ±inf, which is kept, an underflow the (denormal or zero) value.
     char* end = nullptr;
-    errno = 0;
-    v = std::strtod(begin, &end);
-    while (end && (*end == ' ' || *end == '\t')) ++end;
-    // ERANGE on an underflow (a denormal like 1e-320) still gives the right value; only
-    // overflow is an error, and strtod then returns ±HUGE_VAL = ±inf, which we keep.
-    return end != begin && *end == '\0';
+    v = std::strtod(buf, &end);
+    return end != buf && *end == '\0';
 }
 
 }  // namespace
 
-CsvTable CsvTable::parse(std::string_view text, const std::string& name) {
+CsvTable CsvTable::parse(std::string text, const std::string& name) {
     CsvTable t;
     t.name_ = name;
+    t.text_ = std::make_shared<const std::string>(std::move(text));
+    t.unquoted_ = std::make_shared<std::deque<std::string>>();
+    const std::string_view all(*t.text_);
     std::size_t pos = 0, line_no = 0;
-    std::vector<std::string> fields;
-    while (pos < text.size()) {
-        std::size_t eol = text.find('\n', pos);
-        if (eol == std::string_view::npos) eol = text.size();
-        std::string_view line = text.substr(pos, eol - pos);
+    std::vector<std::string_view> fields;
+    bool have_header = false;
+    while (pos < all.size()) {
+        std::size_t eol = all.find('\n', pos);
+        if (eol == std::string_view::npos) eol = all.size();
+        std::string_view line = all.substr(pos, eol - pos);
         pos = eol + 1;
         ++line_no;
         if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
         if (line.find_first_not_of(" \t") == std::string_view::npos) continue;
-        if (!split_record(line, fields))
+        if (!split_record(line, fields, *t.unquoted_))
             throw Error(name + ": line " + std::to_string(line_no) + ": unterminated quoted field");
-        if (t.header_.empty()) {
-            t.header_ = fields;
+        if (!have_header) {
+            for (auto f : fields) t.header_.emplace_back(f);
+            have_header = true;
             continue;
         }
         if (fields.size() != t.header_.size())
@@ -88,9 +108,9 @@ CsvTable CsvTable::parse(std::string_view text, const std::string& name) {
                         std::to_string(fields.size()) + " fields, the header has " +
                         std::to_string(t.header_.size()) +
                         " (a truncated line of a file still being written?)");
-        t.rows_.push_back(fields);
+        t.cells_.insert(t.cells_.end(), fields.begin(), fields.end());
     }
-    if (t.header_.empty()) throw Error(name + ": empty CSV file (no header line)");
+    if (!have_header) throw Error(name + ": empty CSV file (no header line)");
     return t;
 }
 
@@ -111,19 +131,19 @@ std::size_t CsvTable::column(std::string_view name) const {
 }
 
 std::vector<double> CsvTable::numbers(std::string_view name) const {
-    return numbers(name, std::vector<bool>(rows_.size(), true));
+    return numbers(name, std::vector<bool>(rows(), true));
 }
 
 std::vector<double> CsvTable::numbers(std::string_view name, const std::vector<bool>& keep) const {
     const std::size_t c = column(name);
     std::vector<double> v;
-    v.reserve(rows_.size());
-    for (std::size_t r = 0; r < rows_.size(); ++r) {
+    v.reserve(rows());
+    for (std::size_t r = 0; r < rows(); ++r) {
         if (r < keep.size() && !keep[r]) continue;
         double x = 0.0;
-        if (!parse_number(rows_[r][c], x))
+        if (!parse_number(cell(r, c), x))
             throw Error(name_ + ": row " + std::to_string(r + 1) + ", column '" +
-                        std::string(name) + "': '" + rows_[r][c] + "' is not a number");
+                        std::string(name) + "': '" + std::string(cell(r, c)) + "' is not a number");
         v.push_back(x);
     }
     return v;
@@ -132,8 +152,8 @@ std::vector<double> CsvTable::numbers(std::string_view name, const std::vector<b
 std::vector<std::string> CsvTable::strings(std::string_view name) const {
     const std::size_t c = column(name);
     std::vector<std::string> v;
-    v.reserve(rows_.size());
-    for (const auto& r : rows_) v.push_back(r[c]);
+    v.reserve(rows());
+    for (std::size_t r = 0; r < rows(); ++r) v.emplace_back(cell(r, c));
     return v;
 }
 

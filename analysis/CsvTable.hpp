@@ -1,6 +1,8 @@
 #pragma once
 #include <cstddef>
+#include <deque>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -16,17 +18,18 @@ namespace grainfork::analysis {
 class CsvTable {
 public:
     /// Parses `text`; grainfork::Error naming `name` and the line on a malformed record.
-    static CsvTable parse(std::string_view text, const std::string& name);
+    static CsvTable parse(std::string text, const std::string& name);
     /// Reads and parses `file`; grainfork::Error if it cannot be read or is malformed.
     static CsvTable read(const std::filesystem::path& file);
 
     const std::vector<std::string>& header() const { return header_; }
-    std::size_t rows() const { return rows_.size(); }
+    std::size_t rows() const { return header_.empty() ? 0 : cells_.size() / header_.size(); }
     bool has(std::string_view column) const { return find(column).has_value(); }
     std::optional<std::size_t> find(std::string_view column) const;
 
-    const std::string& cell(std::size_t row, std::size_t column) const {
-        return rows_[row][column];
+    /// The field (unquoted) at `row`, `column`; valid as long as the table.
+    std::string_view cell(std::size_t row, std::size_t column) const {
+        return cells_[row * header_.size() + column];
     }
     /// Column `name` as numbers: "nan", "inf", "-inf" and an empty field are accepted (empty
     /// reads as NaN); grainfork::Error if the column is missing or a field is not a number.
@@ -36,9 +39,15 @@ public:
     std::vector<std::string> strings(std::string_view name) const;
 
 private:
+    // Compact for long tables (a paper-rate thermo.csv has ~1e6 rows): the fields are views into
+    // the file's text, or into `unquoted_` for the few quoted fields.
+    // Shared, so that copies and moves of the table keep the views valid (a moved short
+    // std::string would move its inline buffer).
     std::string name_;
+    std::shared_ptr<const std::string> text_;
+    std::shared_ptr<std::deque<std::string>> unquoted_;
     std::vector<std::string> header_;
-    std::vector<std::vector<std::string>> rows_;
+    std::vector<std::string_view> cells_;  ///< row-major, header_.size() per row
     std::size_t column(std::string_view name) const;
 };
 

@@ -23,10 +23,10 @@ using test::FixtureSpec;
 using test::FixtureTruth;
 
 double cell_number(const CsvTable& t, std::size_t row, const std::string& col) {
-    return std::strtod(t.cell(row, *t.find(col)).c_str(), nullptr);
+    return std::strtod(std::string(t.cell(row, *t.find(col))).c_str(), nullptr);
 }
 std::string cell(const CsvTable& t, std::size_t row, const std::string& col) {
-    return t.cell(row, *t.find(col));
+    return std::string(t.cell(row, *t.find(col)));
 }
 
 // Every "ok" entry has finite numbers, every "no_fit" entry has a reason (the issue's
@@ -61,6 +61,12 @@ TEST(CsvTable, QuotesNanAndTruncatedLines) {
     EXPECT_THROW(t.numbers("nope"), Error);
     EXPECT_THROW(CsvTable::parse("a,b\n1,2\n3\n", "mem"), Error);  // truncated last line
     EXPECT_EQ(csv_field("a, b\nc"), "\"a, b; c\"");
+    // copies and moves keep the fields valid, short (inline-buffer) texts included
+    CsvTable a = CsvTable::parse("x\n1\n", "short");
+    const CsvTable b = a;
+    { const CsvTable c = std::move(a); }
+    EXPECT_EQ(b.numbers("x")[0], 1.0);
+    EXPECT_EQ(b.cell(0, 0), "1");
     EXPECT_EQ(csv_number(NAN), "nan");
 }
 
