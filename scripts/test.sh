@@ -10,6 +10,11 @@ if [ "${1:-}" = "--sanitize" ]; then
   cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGRAINFORK_SANITIZE=ON >/dev/null
   cmake --build "$build" -j"$(nproc)"
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  # The unit tests; the end-to-end runs (whole pipelines through the binary) are left to the
+  # Release pass, they exercise the same code at 3-5x the cost under the sanitizers.
+  exclude="Quickstart|^cli\\.|Plot\\.|Protocol\\.Preparation"
+  ctest --test-dir "$build" --output-on-failure --timeout 1800 -E "$exclude"
+  exit
 else
   "$root/scripts/build.sh"
   build="$root/build"

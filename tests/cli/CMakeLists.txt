@@ -1,3 +1,5 @@
-# End-to-end tests through the grainfork binary (shell scripts).
+# End-to-end tests through the grainfork binary (shell scripts). One OpenMP thread unless the
+# script asks for more with --threads (results do not depend on the count).
 add_test(NAME cli.resume_replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_replay.sh $<TARGET_FILE:grainfork>)
-set_tests_properties(cli.resume_replay PROPERTIES LABELS "cli" TIMEOUT 600)
+set_tests_properties(cli.resume_replay PROPERTIES LABELS "cli;slow" TIMEOUT 1200
+                     ENVIRONMENT "OMP_NUM_THREADS=1")
