@@ -1,5 +1,6 @@
 #include "branches/BranchRunner.hpp"
 
+#include <malloc.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -146,11 +147,11 @@ std::string relaxation_csv(const std::vector<RelaxationRow>& rows) {
     return out;
 }
 
-BranchOutput run_branch(const State& parent, const BranchSpec& spec, const SimulationOptions& options) {
+BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOptions& options) {
     spec.validate();
     const auto t_start = Clock::now();
     BranchOutput out;
-    Simulation sim(branch_start_state(parent, spec.kind), options);
+    Simulation sim(branch_start_state(std::move(parent), spec.kind), options);
     Protocol protocol;
     FirstStepClock clock;
     std::unique_ptr<Observer> recorder;
@@ -236,6 +237,12 @@ fs::path resolve_parent(const fs::path& job_dir, const BranchSpec& spec) {
 
 int exec_branch_job(const fs::path& spec_file, int attempt) {
     const auto t0 = Clock::now();
+    // A branch process allocates its arrays once and frees little: keep freed memory in the
+    // heap instead of returning it to the kernel, so later allocations (decode buffers, then the
+    // simulation's arrays) reuse pages that are already mapped. First-touch page faults are
+    // most of the launch cost on virtual machines.
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
     const std::string started = utc_now();
     const fs::path dir = spec_file.has_parent_path() ? spec_file.parent_path() : fs::path(".");
     const BranchSpec spec = BranchSpec::from_json(read_text(spec_file), spec_file.string());
@@ -250,7 +257,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
         throw Error(parent_file.string() + ": state hash " + h + " differs from the spec's parent_hash " +
                     spec.parent_hash + " (the snapshot changed since the job was planned)");
     const auto t_checked = Clock::now();
-    BranchOutput out = run_branch(parent.state, spec);
+    BranchOutput out = run_branch(std::move(parent.state), spec);
     if (!out.ok) {
         std::fprintf(stderr, "grainfork: branch %s from %s: %s\n", to_string(spec.kind).c_str(),
                      parent_file.c_str(), out.message.c_str());

@@ -50,9 +50,9 @@ struct BranchOutput {
 };
 
 /// Runs one branch of `spec` from `parent` in this process (pure computation; the caller
-/// writes the files). `parent` must have the hash spec.parent_hash (not re-checked here).
-BranchOutput run_branch(const State& parent, const BranchSpec& spec,
-                        const SimulationOptions& options = {});
+/// writes the files). `parent` must have the hash spec.parent_hash (not re-checked here); pass
+/// it by move when it is not needed afterwards (a branch process saves a copy of the state).
+BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOptions& options = {});
 
 /// The parent snapshot of a job: an absolute spec.parent_snapshot as is, a relative one from
 /// the run directory that holds the job directory (the nearest ancestor with manifest.json).

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -66,13 +67,6 @@ std::string ExecResult::describe() const {
     return buf;
 }
 
-std::string self_executable() {
-    char buf[4096];
-    const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-    if (n <= 0) throw Error(std::string("/proc/self/exe: cannot resolve: ") + std::strerror(errno));
-    return std::string(buf, static_cast<std::size_t>(n));
-}
-
 LocalPoolExecutor::LocalPoolExecutor(LocalPoolOptions options) : options_(std::move(options)) {
     if (options_.command.empty()) throw Error("LocalPoolExecutor: empty command");
     if (options_.max_parallel < 1) options_.max_parallel = 1;
@@ -108,6 +102,10 @@ void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
             if (fd <= 3) fd = moved = ::fcntl(job.inherit_fd, F_DUPFD_CLOEXEC, 10);
             if (fd >= 0) posix_spawn_file_actions_adddup2(&fa, fd, 3);
         }
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 34))
+        // nothing else of the scheduler's (thermo.csv, other jobs' locks) leaks into the child
+        posix_spawn_file_actions_addclosefrom_np(&fa, job.inherit_fd >= 0 ? 4 : 3);
+#endif
         posix_spawnattr_t at;
         posix_spawnattr_init(&at);
         sigset_t none, defaults;
@@ -133,6 +131,7 @@ void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
             done.push_back(r);
             continue;
         }
+        if (options_.nice > 0) ::setpriority(PRIO_PROCESS, static_cast<id_t>(pid), options_.nice);
         running_.push_back({job, pid, start, false});
     }
 }

@@ -12,18 +12,24 @@ namespace grainfork {
 
 struct LocalPoolOptions {
     /// The command that runs one attempt, before its arguments `SPEC --attempt N`: e.g.
-    /// {"/proc/self/exe" resolved, "branch-exec"}.
+    /// {"/proc/self/exe", "branch-exec"} (the kernel resolves /proc/self/exe in the spawned
+    /// child before its exec, so it is this very binary even if the file was rebuilt since).
     std::vector<std::string> command;
     unsigned max_parallel = 1;     ///< processes at a time (>= 1)
     unsigned threads_per_job = 1;  ///< OMP_NUM_THREADS of each process
+    /// Scheduling niceness added to each process (0: as ours). `grainfork run` uses 10 so the
+    /// shear, whose OpenMP threads wait for each other at every step, keeps its cores while
+    /// the branches fill what is left.
+    int nice = 0;
 };
 
 /// Runs attempts as child processes on this machine, at most `max_parallel` at a time. Each
 /// child is started with posix_spawn in its own process group (so a terminal's Ctrl-C reaches
 /// only the scheduler, which then kills the groups), stdin from /dev/null, stdout and stderr to
-/// the job's log file, OMP_NUM_THREADS = threads_per_job and GRAINFORK_BRANCH_SPAWN_NS (the
-/// CLOCK_MONOTONIC time of the spawn, for the launch-overhead measurement). A timed-out child's
-/// process group gets SIGKILL. Not thread-safe: one thread drives it.
+/// the job's log file, the job's inherit_fd as fd 3 and no other descriptor of ours,
+/// OMP_NUM_THREADS = threads_per_job and GRAINFORK_BRANCH_SPAWN_NS (the CLOCK_MONOTONIC time of
+/// the spawn, for the launch-overhead measurement). A timed-out child's process group gets
+/// SIGKILL. Not thread-safe: one thread drives it.
 class LocalPoolExecutor final : public Executor {
 public:
     explicit LocalPoolExecutor(LocalPoolOptions options);
@@ -51,8 +57,5 @@ private:
     std::deque<ExecJob> queue_;
     std::vector<Running> running_;
 };
-
-/// The path of the running executable (/proc/self/exe resolved), for LocalPoolOptions::command.
-std::string self_executable();
 
 }  // namespace grainfork

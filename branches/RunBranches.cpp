@@ -4,7 +4,10 @@
 
 namespace grainfork {
 
-std::vector<std::string> self_branch_command() { return {self_executable(), "branch-exec"}; }
+std::vector<std::string> self_branch_command() {
+    // resolved by the kernel in the spawned child, before its exec: this very binary
+    return {"/proc/self/exe", "branch-exec"};
+}
 
 ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& config,
                              const std::atomic<bool>* stop, bool quiet,
@@ -16,8 +19,9 @@ ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& con
     o.timeout_seconds = config.branches.timeout_seconds;
     o.quiet = quiet;
     o.stop = stop;
+    // nice 10: the shear runs alongside and its OpenMP threads wait for each other every step
     scheduler_ = make_local_scheduler(command.empty() ? self_branch_command() : command,
-                                      static_cast<unsigned>(config.branches.jobs), o);
+                                      static_cast<unsigned>(config.branches.jobs), o, 10);
 }
 
 void ShearBranches::add_snapshot(const SnapshotEntry& e) {

@@ -30,7 +30,7 @@ private:
     std::unique_ptr<Scheduler> scheduler_;
 };
 
-/// {self_executable(), "branch-exec"}: how the CLI runs an attempt of itself.
+/// {"/proc/self/exe", "branch-exec"}: how the CLI runs an attempt of itself.
 std::vector<std::string> self_branch_command();
 
 }  // namespace grainfork

@@ -263,8 +263,9 @@ void Scheduler::loop() {
 }
 
 std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command, unsigned jobs,
-                                                const SchedulerOptions& options) {
+                                                const SchedulerOptions& options, int nice) {
     LocalPoolOptions lp;
+    lp.nice = nice;
     lp.command = command;
     lp.max_parallel = jobs > 0 ? jobs : std::max(1u, std::thread::hardware_concurrency());
     lp.threads_per_job = 1;

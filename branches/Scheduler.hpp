@@ -97,9 +97,9 @@ private:
     std::thread worker_;
 };
 
-/// A Scheduler on a LocalPoolExecutor that runs `command` (e.g. {self_executable(),
-/// "branch-exec"}): `jobs` processes at a time (0: the core count), settings of `[branches]`.
+/// A Scheduler on a LocalPoolExecutor that runs `command` (e.g. {"/proc/self/exe",
+/// "branch-exec"}): `jobs` processes at a time (0: the core count), each with niceness `nice`.
 std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command, unsigned jobs,
-                                                const SchedulerOptions& options);
+                                                const SchedulerOptions& options, int nice = 0);
 
 }  // namespace grainfork

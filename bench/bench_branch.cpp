@@ -1,0 +1,221 @@
+// grainfork_bench_branch: branch launch overhead — process start + snapshot load until the first
+// step — for a dense sheared packing of N grains (target: < 20 ms at N = 1e4).
+//
+// Prepares a packing (quick frictionless compression to P ≈ 1e-4, then a short frictional shear
+// so the snapshot carries tangential history), saves it, and launches `grainfork branch-exec` on
+// an oscillatory-shear job of one 8-step cycle through the real LocalPoolExecutor, one at a time. Each
+// child reports in provenance.json the time from its spawn (CLOCK_MONOTONIC, taken by the
+// executor just before posix_spawn) to the moment its first step begins, with the parts: exec +
+// dynamic loading + CLI up to the job body, snapshot load (read, zstd, Cap'n Proto, hash
+// re-check), the parent-hash check and the setup (start state, neighbor list, forces at rest).
+// The same loop on `grainfork --version` gives the bare process start, and on /bin/true the
+// platform's floor (process creation, exec and exit with nothing to load), for comparison.
+//
+//   grainfork_bench_branch [--n 10000] [--repeats 20] [--binary PATH] [--json FILE] [--keep]
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "branches/BranchRunner.hpp"
+#include "branches/LocalPoolExecutor.hpp"
+#include "engine/Packing.hpp"
+#include "engine/Simulation.hpp"
+#include "io/TextFile.hpp"
+#include "snapshot/Snapshot.hpp"
+
+namespace gf = grainfork;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+void check(const gf::StepStatus& st, const char* what) {
+    if (!st) {
+        std::fprintf(stderr, "grainfork_bench_branch: %s: %s\n", what, st.message.c_str());
+        std::exit(3);
+    }
+}
+
+/// Dense packing near P = 1e-4 with tangential history (fidelity irrelevant for a launch test).
+gf::State prepare(std::size_t n) {
+    gf::State s = gf::random_gas(n, 0.40, 7);
+    gf::ContactParams frictionless;
+    frictionless.kt = 0.0;
+    frictionless.mu = 0.0;
+    s.dynamics.law = gf::ContactLawSpec{gf::LawKind::Hertz, frictionless};
+    s.dynamics.dt = 0.02;
+    auto compress = [](gf::Dynamics d, double rate) {
+        d.deformation = gf::Deformation{};
+        d.deformation.x = gf::AxisDrive::with_rate(-rate);
+        d.deformation.y = gf::AxisDrive::with_rate(-rate);
+        return d;
+    };
+    s.dynamics = compress(s.dynamics, 0.02);
+    const auto nfast = static_cast<std::uint64_t>(
+        std::ceil(std::log(0.80 / 0.40) / (-2.0 * std::log1p(-0.02 * s.dynamics.dt))));
+    gf::Simulation sim(std::move(s));
+    check(sim.run(nfast), "compression");
+    sim.set_dynamics(compress(sim.state().dynamics, 0.002));
+    for (int k = 0; k < 300 && sim.stress_sample().pressure() < 1e-4; ++k) check(sim.run(10), "compression");
+    gf::Dynamics d = sim.state().dynamics;
+    d.deformation = gf::Deformation{};
+    sim.set_dynamics(d);
+    check(sim.run(200), "relaxation");
+    // frictional simple shear at σ_yy control, paper law and Δt: the snapshot a branch starts from
+    d.law = gf::ContactLawSpec{gf::LawKind::Hertz, gf::ContactParams{}};
+    d.dt = 1.4e-3;
+    d.deformation = gf::Deformation{};
+    d.deformation.y = gf::AxisDrive::stress(1e-4, gf::StressComponent::YY, 1.0, 1e-2);
+    d.deformation.xy = gf::AxisDrive::with_rate(2.625e-5);
+    sim.set_dynamics(d);
+    check(sim.run(300), "shear");
+    return sim.state();
+}
+
+struct Stats {
+    double min = 0, median = 0, p90 = 0, max = 0;
+};
+
+Stats stats(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    if (v.empty()) return {};
+    auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))]; };
+    return {v.front(), at(0.5), at(0.9), v.back()};
+}
+
+nlohmann::json to_json(const Stats& s) {
+    return {{"min_ms", 1e3 * s.min}, {"median_ms", 1e3 * s.median}, {"p90_ms", 1e3 * s.p90}, {"max_ms", 1e3 * s.max}};
+}
+
+/// Runs `exec` jobs one at a time and returns their wall times measured by the executor.
+std::vector<double> run_serial(gf::LocalPoolExecutor& exec, const std::vector<gf::ExecJob>& jobs) {
+    std::vector<double> wall;
+    for (const auto& j : jobs) {
+        exec.submit(j);
+        for (;;) {
+            auto done = exec.poll(std::chrono::milliseconds(1000));
+            if (done.empty()) continue;
+            if (!done[0].ok() && done[0].kind != gf::ExecResult::Kind::Exited) {
+                std::fprintf(stderr, "grainfork_bench_branch: job failed: %s\n", done[0].describe().c_str());
+                std::exit(1);
+            }
+            wall.push_back(done[0].wall_seconds);
+            break;
+        }
+    }
+    return wall;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"branch launch overhead: process start + snapshot load until the first step"};
+    std::size_t n = 10000;
+    int repeats = 20;
+    std::string binary = std::string(GRAINFORK_BINARY_DIR) + "/cli/grainfork", json_out;
+    app.add_option("--n", n, "grains");
+    app.add_option("--repeats", repeats, "launches measured");
+    app.add_option("--binary", binary, "the grainfork executable");
+    app.add_option("--json", json_out, "also write the results as JSON");
+    bool keep = false;
+    app.add_flag("--keep", keep, "keep the temporary directory (snapshot and job directories)");
+    CLI11_PARSE(app, argc, argv);
+
+    const fs::path dir = fs::temp_directory_path() / ("grainfork-bench-branch-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    std::fprintf(stderr, "preparing N = %zu ...\n", n);
+    const auto t0 = Clock::now();
+    const gf::State state = prepare(n);
+    const double prep_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const fs::path snap = dir / "parent.gfsnap";
+    gf::Provenance prov = gf::current_provenance();
+    gf::save_snapshot(snap, state, prov);
+    const std::string hash = gf::state_hash(state);
+    std::fprintf(stderr, "prepared in %.1f s: %zu contacts, snapshot %.2f MB\n", prep_s,
+                 state.contacts.size(), static_cast<double>(fs::file_size(snap)) / 1e6);
+
+    // in-process parts, for reference
+    const auto l0 = Clock::now();
+    const gf::Snapshot loaded = gf::load_snapshot(snap);
+    const auto l1 = Clock::now();
+    const std::string h2 = gf::state_hash(loaded.state);
+    const auto l2 = Clock::now();
+    (void)h2;
+
+    gf::BranchSpec spec;
+    spec.kind = gf::BranchKind::OscillatoryShear;
+    spec.parent_snapshot = snap.string();
+    spec.parent_hash = hash;
+    spec.oscillation.cycles = 1;  // one short cycle: only the launch matters here
+    spec.oscillation.fit_cycles = 1;
+    spec.oscillation.period = 8 * spec.oscillation.dt;
+    std::vector<gf::ExecJob> jobs;
+    for (int k = 0; k < repeats + 1; ++k) {  // the first launch warms the page cache; not counted
+        const fs::path jd = dir / ("job" + std::to_string(k));
+        fs::create_directories(jd);
+        gf::write_text_atomic(jd / "spec.json", spec.to_json());
+        gf::ExecJob j;
+        j.id = static_cast<std::uint64_t>(k);
+        j.spec_file = jd / "spec.json";
+        j.log_file = jd / "stderr.log";
+        jobs.push_back(j);
+    }
+    gf::LocalPoolExecutor exec(gf::LocalPoolOptions{{binary, "branch-exec"}, 1, 1});
+    run_serial(exec, jobs);
+    std::vector<double> launch, startup, load, hash_check, setup;
+    for (int k = 1; k <= repeats; ++k) {
+        const fs::path jd = dir / ("job" + std::to_string(k));
+        const auto p = nlohmann::json::parse(gf::read_text(jd / "provenance.json"));
+        launch.push_back(p.at("launch_seconds").get<double>());
+        load.push_back(p.at("load_seconds").get<double>());
+        hash_check.push_back(p.at("hash_check_seconds").get<double>());
+        setup.push_back(p.at("setup_seconds").get<double>());
+        startup.push_back(launch.back() - load.back() - hash_check.back() - setup.back());
+    }
+    // bare process start: `grainfork --version`, spawn to exit
+    gf::LocalPoolExecutor bare(gf::LocalPoolOptions{{binary, "--version"}, 1, 1});
+    std::vector<gf::ExecJob> vjobs;
+    for (int k = 0; k < repeats + 1; ++k) {
+        gf::ExecJob j;
+        j.id = static_cast<std::uint64_t>(k);
+        j.spec_file = "--version";  // ignored by --version; CLI11 sees extra args after the flag
+        j.log_file = dir / "version.log";
+        vjobs.push_back(j);
+    }
+    std::vector<double> version = run_serial(bare, vjobs);
+    version.erase(version.begin());
+    // the platform's floor: spawn to exit of /bin/true through the same executor
+    gf::LocalPoolExecutor floor_exec(gf::LocalPoolOptions{{"/bin/true"}, 1, 1});
+    std::vector<double> floor = run_serial(floor_exec, vjobs);
+    floor.erase(floor.begin());
+
+    const Stats ls = stats(launch);
+    nlohmann::json out{{"n", n},
+                       {"contacts", state.contacts.size()},
+                       {"snapshot_bytes", fs::file_size(snap)},
+                       {"repeats", repeats},
+                       {"launch_to_first_step", to_json(ls)},
+                       {"process_start_to_job_body", to_json(stats(startup))},
+                       {"snapshot_load", to_json(stats(load))},
+                       {"parent_hash_check", to_json(stats(hash_check))},
+                       {"setup_until_first_step", to_json(stats(setup))},
+                       {"bare_process_version_flag", to_json(stats(version))},
+                       {"bin_true_spawn_to_exit", to_json(stats(floor))},
+                       {"in_process_load_ms", 1e3 * std::chrono::duration<double>(l1 - l0).count()},
+                       {"in_process_state_hash_ms", 1e3 * std::chrono::duration<double>(l2 - l1).count()},
+                       {"target_ms", 20.0}};
+    std::printf("%s\n", out.dump(2).c_str());
+    std::fprintf(stderr, "launch overhead (spawn -> first step), N = %zu: median %.1f ms, min %.1f ms, p90 %.1f ms (target < 20 ms)\n",
+                 n, 1e3 * ls.median, 1e3 * ls.min, 1e3 * ls.p90);
+    if (!json_out.empty()) gf::write_text_atomic(json_out, out.dump(2) + "\n");
+    std::error_code ec;
+    if (keep) std::fprintf(stderr, "kept %s\n", dir.c_str());
+    else fs::remove_all(dir, ec);
+    return 0;
+}
