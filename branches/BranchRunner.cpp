@@ -1,6 +1,7 @@
 #include "branches/BranchRunner.hpp"
 
 #include <malloc.h>
+#include <sys/mman.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -55,6 +56,25 @@ std::int64_t monotonic_ns() {
 nlohmann::ordered_json number(double v) {
     if (!std::isfinite(v)) return nullptr;
     return v;
+}
+
+/// Maps and populates `bytes` of heap in one call and leaves them free in the heap (with the
+/// trim threshold raised), so the allocations that follow reuse resident pages instead of taking
+/// one page fault per 4 KiB. On a virtual machine each fault is an exit to the hypervisor, and
+/// first-touch faults were most of a branch's launch time. Best effort: without
+/// MADV_POPULATE_WRITE (Linux < 5.14) the pages fault in on first use as usual.
+void prefault_heap(std::size_t bytes) {
+#ifdef MADV_POPULATE_WRITE
+    void* p = std::malloc(bytes);
+    if (!p) return;
+    const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+    const auto a = reinterpret_cast<std::uintptr_t>(p);
+    const std::uintptr_t b = (a + page - 1) & ~(page - 1), e = (a + bytes) & ~(page - 1);
+    if (e > b) ::madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);
+    std::free(p);
+#else
+    (void)bytes;
+#endif
 }
 
 /// Notes the wall time at which the first step is about to run (the stage has started).
@@ -249,6 +269,11 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     const std::string stem = fs::absolute(dir).lexically_normal().parent_path().filename().string();
     apply_test_fault(spec.kind, stem, attempt);
     const fs::path parent_file = resolve_parent(dir, spec);
+    // the decoded state and the simulation's arrays take about ten times the file (measured at
+    // N = 1e4: 0.8 MB file, ~8 MB touched before the first step)
+    std::error_code ec;
+    const auto file_bytes = fs::file_size(parent_file, ec);
+    if (!ec) prefault_heap(std::min<std::uintmax_t>(12 * file_bytes, std::uintmax_t{1} << 30));
     Snapshot parent = load_snapshot(parent_file);
     const auto t_loaded = Clock::now();
     // The snapshot's stored hash was re-checked by the decoder; this ties it to the spec.
