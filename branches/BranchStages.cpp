@@ -35,7 +35,7 @@ State branch_start_state(State parent, BranchKind kind) {
 }
 
 void OscillationStage::begin(Simulation& sim) const {
-    require(is_oscillatory(kind), "OscillationStage kind", 0.0, "an oscillatory kind");
+    if (!is_oscillatory(kind)) throw Error("OscillationStage: kind relaxation is not an oscillation");
     sim.zero_velocities();
     const Box b0 = sim.box();
     const double t0 = sim.time();
