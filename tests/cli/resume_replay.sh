@@ -29,6 +29,8 @@ strains = [0.0, 0.002, 0.004, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06]
 [output]
 thermo_every = 200
 checkpoint_every = 3000
+[branches]
+kinds = []
 CFG
 fail() { echo "FAIL: $*" >&2; exit 1; }
 snap_hashes() { /usr/bin/python3 -c "import json,sys; m=json.load(open(sys.argv[1]+'/manifest.json')); print(' '.join(s['state_hash'] for s in m['snapshots']), m['final_hash'], m['shear_status'])" "$1"; }
