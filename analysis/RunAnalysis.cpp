@@ -1,6 +1,7 @@
 #include "analysis/RunAnalysis.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <exception>
 #include <nlohmann/json.hpp>
@@ -184,11 +185,25 @@ void analyze_relaxation_branch(const fs::path& dir, RelaxationRow& row) {
         row.t.clear(), row.P_series.clear(), row.tau_series.clear(), row.Z_series.clear();
         return;
     }
+    const double record = row.t.empty() ? kNaN : row.t.back();
     auto fit = [&](const std::vector<double>& s) {
         RelaxationFit f = fit_relaxation(row.t, s);
         // σ_0 is the first sample whatever the fit's outcome (the library leaves it unset when
         // it rejects the data before reading it).
-        f.sigma_0 = s.empty() ? kNaN : s.front();
+        const double sigma_0 = s.empty() ? kNaN : s.front();
+        // ι* inside the record is not enough for a very stretched fit (β ≪ 1): t*, the mean
+        // relaxation time, can still lie far beyond the record, and σ_c is then an
+        // extrapolation (the paper requires t* ≪ T_r).
+        if (f.ok() && !(f.t_star <= record)) {
+            char buf[200];
+            std::snprintf(buf, sizeof buf,
+                          "t* = %.4g beyond the record duration %.4g (beta = %.3g, iota* = %.4g): "
+                          "the relaxation is not resolved",
+                          f.t_star, record, f.beta, f.iota);
+            f = nan_relaxation(buf);
+            f.samples = s.size();
+        }
+        f.sigma_0 = sigma_0;
         return f;
     };
     row.P = fit(row.P_series);

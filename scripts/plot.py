@@ -681,7 +681,10 @@ def cond_info(adir):
 def band(ax, x, mean, std, color, label=None, marker=None, ls="-"):
     m = np.isfinite(x) & np.isfinite(mean)
     s = np.where(np.isfinite(std), std, 0.0)
-    ax.fill_between(x[m], (mean - s)[m], (mean + s)[m], color=color, alpha=0.2, lw=0)
+    # `where` (not indexing) so that a gap (no value, or the γ = 0 axis break) breaks the band
+    xf = np.where(m, x, 0.0)
+    ax.fill_between(xf, np.where(m, mean - s, 0.0), np.where(m, mean + s, 0.0), where=m,
+                    color=color, alpha=0.2, lw=0)
     return ax.plot(x, np.where(m, mean, np.nan), color=color, label=label, marker=marker, ms=3.5, ls=ls,
                    mfc="none" if ls != "-" else color)[0]
 
@@ -793,7 +796,7 @@ def fig_ensemble_residual_vs_damage(adir, info, outdir, made):
     fig.suptitle(r"Residual stresses against damage, one point per saved strain (mean $\pm$ std)",
                  fontsize=11)
     fig.tight_layout()
-    condition_legend(fig, info)
+    condition_legend(fig, info, title=r"loading conditions (error bars: mean $\pm$ std over the seeds)")
     save(fig, outdir, "ensemble_residual_vs_damage", made)
 
 

@@ -288,6 +288,35 @@ TEST(RunAnalysis, CrossCheckFlagsAResultJsonThatDisagrees) {
     fs::remove_all(d.parent_path());
 }
 
+// A very stretched relaxation (β = 0.15): ι* = 20 is inside the record, but t* ≈ 5e4 is far
+// beyond it, so σ_c would be an extrapolation: no_fit, while the P fit of the same branch stays.
+TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsNoFit) {
+    const fs::path d = test::fresh_dir("stretched") / "run";
+    test::write_run_fixture(d);
+    char stem[64];
+    std::snprintf(stem, sizeof stem, "08_gamma_%.4e", test::fixture_strains()[8]);
+    const fs::path ts = d / "branches" / stem / "relaxation" / "timeseries.csv";
+    const CsvTable old = CsvTable::read(ts);
+    const auto t = old.numbers("time");
+    const auto P = old.numbers("P");
+    std::string csv = "step,time,P,tau,sxx,syy,sxy,Z,Z_nr,ke\n";
+    for (std::size_t k = 0; k < t.size(); ++k) {
+        const double tau = 1e-6 + 3e-5 * std::exp(-std::pow(t[k] / 20.0, 0.15));
+        char row[256];
+        std::snprintf(row, sizeof row, "%zu,%.17g,%.17g,%.17g,0,0,0,3,3,0\n", k, t[k], P[k], tau);
+        csv += row;
+    }
+    grainfork::write_text_atomic(ts, csv);
+    const RunAnalysis a = compute_run_analysis(d);
+    const RelaxationRow& r = a.relaxation[8];
+    EXPECT_TRUE(r.P.ok()) << r.P.reason;
+    EXPECT_EQ(r.tau.status, Status::no_fit);
+    EXPECT_NE(r.tau.reason.find("beyond the record duration"), std::string::npos) << r.tau.reason;
+    EXPECT_TRUE(std::isnan(r.tau.sigma_c));
+    EXPECT_DOUBLE_EQ(r.tau.sigma_0, 1e-6 + 3e-5);
+    fs::remove_all(d.parent_path());
+}
+
 // μ(I) = μ_1 + (μ_2 − μ_1)/(I_0/I + 1) over 4 conditions × 3 seeds.
 TEST(Ensemble, StatisticsPerStrainAndMuOfI) {
     const fs::path root = test::fresh_dir("ensemble");
