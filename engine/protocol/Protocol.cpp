@@ -50,6 +50,10 @@ RunOutcome run_protocol(const Protocol& protocol, Simulation& sim,
                 if (o->every() > 0 && step % o->every() == 0)
                     o->on_event({Event::Kind::Every, st.name()}, sim);
             fire_strain_events(st, sim, observers);
+            // A stop requested during this step leaves the stage unfinished even if its end
+            // condition now holds: the state is then exactly the one its observers saw (replay
+            // relies on this at a stage's last step), and a resume finishes the stage.
+            if (stop && stop->load()) return {RunOutcome::Kind::Interrupted, "interrupted"};
         }
         emit(observers, {Event::Kind::StageFinished, st.name()}, sim);
         ProtocolState& ps = sim.protocol();
