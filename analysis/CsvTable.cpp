@@ -90,13 +90,19 @@ CsvTable CsvTable::parse(std::string text, const std::string& name) {
     bool have_header = false;
     while (pos < all.size()) {
         std::size_t eol = all.find('\n', pos);
-        if (eol == std::string_view::npos) eol = all.size();
+        const bool terminated = eol != std::string_view::npos;
+        if (!terminated) eol = all.size();
         std::string_view line = all.substr(pos, eol - pos);
         pos = eol + 1;
         ++line_no;
         if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
         if (line.find_first_not_of(" \t") == std::string_view::npos) continue;
-        if (!split_record(line, fields, *t.unquoted_))
+        const bool ok = split_record(line, fields, *t.unquoted_);
+        if (have_header && !terminated && (!ok || fields.size() != t.header_.size())) {
+            t.truncated_ = true;  // the writer has not finished this line
+            break;
+        }
+        if (!ok)
             throw Error(name + ": line " + std::to_string(line_no) + ": unterminated quoted field");
         if (!have_header) {
             for (auto f : fields) t.header_.emplace_back(f);
@@ -106,8 +112,7 @@ CsvTable CsvTable::parse(std::string text, const std::string& name) {
         if (fields.size() != t.header_.size())
             throw Error(name + ": line " + std::to_string(line_no) + ": " +
                         std::to_string(fields.size()) + " fields, the header has " +
-                        std::to_string(t.header_.size()) +
-                        " (a truncated line of a file still being written?)");
+                        std::to_string(t.header_.size()) + ": malformed record");
         t.cells_.insert(t.cells_.end(), fields.begin(), fields.end());
     }
     if (!have_header) throw Error(name + ": empty CSV file (no header line)");

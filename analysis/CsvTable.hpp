@@ -14,9 +14,10 @@ namespace grainfork::analysis {
 /// tables): a header line of column names, then one record per line. Fields may be quoted
 /// (RFC 4180: "a, b" and "" for a literal quote); no field spans lines. Blank lines are
 /// skipped. A record with more or fewer fields than the header is an error that names the line,
-/// so a truncated last line (a file still being written) is reported, not misread.
+/// except for a last line without its line break (a file still being written, or its writer
+/// killed mid-line): that one is dropped and truncated_last_line() says so.
 class CsvTable {
-public:
+  public:
     /// Parses `text`; grainfork::Error naming `name` and the line on a malformed record.
     static CsvTable parse(std::string text, const std::string& name);
     /// Reads and parses `file`; grainfork::Error if it cannot be read or is malformed.
@@ -24,6 +25,8 @@ public:
 
     const std::vector<std::string>& header() const { return header_; }
     std::size_t rows() const { return header_.empty() ? 0 : cells_.size() / header_.size(); }
+    /// True if an unterminated last line with the wrong number of fields was dropped.
+    bool truncated_last_line() const { return truncated_; }
     bool has(std::string_view column) const { return find(column).has_value(); }
     std::optional<std::size_t> find(std::string_view column) const;
 
@@ -38,7 +41,7 @@ public:
     std::vector<double> numbers(std::string_view name, const std::vector<bool>& keep) const;
     std::vector<std::string> strings(std::string_view name) const;
 
-private:
+  private:
     // Compact for long tables (a paper-rate thermo.csv has ~1e6 rows): the fields are views into
     // the file's text, or into `unquoted_` for the few quoted fields.
     // Shared, so that copies and moves of the table keep the views valid (a moved short
@@ -48,6 +51,7 @@ private:
     std::shared_ptr<std::deque<std::string>> unquoted_;
     std::vector<std::string> header_;
     std::vector<std::string_view> cells_;  ///< row-major, header_.size() per row
+    bool truncated_ = false;
     std::size_t column(std::string_view name) const;
 };
 

@@ -23,8 +23,12 @@ namespace {
 constexpr double kNaN = kMissing;
 constexpr std::size_t kMaxCurvePoints = 2000;
 
-std::string n(double v) { return csv_number(v); }
-json jnum(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+std::string n(double v) {
+    return csv_number(v);
+}
+json jnum(double v) {
+    return std::isfinite(v) ? json(v) : json(nullptr);
+}
 
 template <class Row>
 struct Quantity {
@@ -131,7 +135,9 @@ SortedCurve sorted_curve(const ShearSeries& s) {
                      [&](std::size_t a, std::size_t b) { return s.strain[a] < s.strain[b]; });
     SortedCurve c;
     c.y.resize(5);
-    auto at = [](const std::vector<double>& v, std::size_t k) { return k < v.size() ? v[k] : kNaN; };
+    auto at = [](const std::vector<double>& v, std::size_t k) {
+        return k < v.size() ? v[k] : kNaN;
+    };
     for (std::size_t k : order) {
         if (!std::isfinite(s.strain[k])) continue;
         const double vals[5] = {s.tau[k], s.P[k], at(s.Z, k), at(s.phi, k), s.tau[k] / s.syy[k]};
@@ -150,9 +156,9 @@ std::string stats_cells(const EnsembleStats& s) {
 }
 
 template <class Row>
-std::string per_strain_stats(const EnsembleAnalysis& e,
-                             const std::vector<Quantity<Row>>& quantities,
-                             const std::function<const std::vector<Row>&(const RunAnalysis&)>& rows) {
+std::string per_strain_stats(
+    const EnsembleAnalysis& e, const std::vector<Quantity<Row>>& quantities,
+    const std::function<const std::vector<Row>&(const RunAnalysis&)>& rows) {
     std::string s = "condition,target_strain,runs";
     for (const auto& q : quantities)
         s += std::string(",") + q.name + "_mean," + q.name + "_std," + q.name + "_n";
@@ -280,8 +286,8 @@ json ensemble_json(const EnsembleAnalysis& e) {
                     {"r2", jnum(f.ok() ? f.r_squared : kNaN)},
                     {"rms", jnum(f.ok() ? f.rms : kNaN)}};
     j["notes"] = e.notes;
-    j["files"] = {"ensemble.json",      "runs.csv",         "conditions.csv",
-                  "moduli_stats.csv",   "relaxation_stats.csv", "shear_stats.csv"};
+    j["files"] = {"ensemble.json",        "runs.csv",       "conditions.csv", "moduli_stats.csv",
+                  "relaxation_stats.csv", "shear_stats.csv"};
     return j;
 }
 
@@ -352,16 +358,14 @@ void write_ensemble_analysis(const EnsembleAnalysis& e, const fs::path& out) {
     if (ec) throw Error(out.string() + ": cannot create directory: " + ec.message());
     write_text_atomic(out / "runs.csv", runs_csv(e));
     write_text_atomic(out / "conditions.csv", conditions_csv(e));
-    write_text_atomic(out / "moduli_stats.csv",
-                      per_strain_stats<ModuliRow>(e, moduli_quantities(),
-                                                  [](const RunAnalysis& a) -> const auto& {
-                                                      return a.moduli;
-                                                  }));
+    write_text_atomic(
+        out / "moduli_stats.csv",
+        per_strain_stats<ModuliRow>(
+            e, moduli_quantities(), [](const RunAnalysis& a) -> const auto& { return a.moduli; }));
     write_text_atomic(out / "relaxation_stats.csv",
-                      per_strain_stats<RelaxationRow>(e, relaxation_quantities(),
-                                                      [](const RunAnalysis& a) -> const auto& {
-                                                          return a.relaxation;
-                                                      }));
+                      per_strain_stats<RelaxationRow>(
+                          e, relaxation_quantities(),
+                          [](const RunAnalysis& a) -> const auto& { return a.relaxation; }));
     write_text_atomic(out / "shear_stats.csv", shear_stats_csv(e));
     write_text_atomic(out / "ensemble.json", ensemble_json(e).dump(2) + "\n");
 }

@@ -82,7 +82,8 @@ bool analyze_and_plot(const fs::path& dir, bool quiet) {
     try {
         plot(dir, quiet);
         if (!quiet)
-            std::fprintf(stderr, "grainfork: figures in %s\n", (dir / "analysis" / "figures").c_str());
+            std::fprintf(stderr, "grainfork: figures in %s\n",
+                         (dir / "analysis" / "figures").c_str());
     } catch (const std::exception& e) {
         std::fprintf(stderr, "grainfork: figures of %s not drawn: %s\n", dir.c_str(), e.what());
         return false;

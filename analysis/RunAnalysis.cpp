@@ -1,13 +1,14 @@
 #include "analysis/RunAnalysis.hpp"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "analysis/CsvTable.hpp"
 #include "engine/Error.hpp"
@@ -74,7 +75,8 @@ std::string failure_detail(const json& j) {
     for (const char* k : {"stderr_tail", "stderr", "tail"}) {
         auto it = j.find(k);
         if (it == j.end()) continue;
-        if (it->is_string()) tail = last_line(it->get<std::string>());
+        if (it->is_string())
+            tail = last_line(it->get<std::string>());
         else if (it->is_array() && !it->empty() && it->back().is_string())
             tail = it->back().get<std::string>();
         if (!tail.empty()) break;
@@ -248,6 +250,9 @@ void read_shear(const fs::path& dir, RunAnalysis& a) {
     }
     try {
         const CsvTable t = CsvTable::read(file);
+        if (t.truncated_last_line())
+            a.notes.push_back(
+                "thermo.csv: an incomplete last line (still being written?) was ignored");
         std::vector<bool> keep(t.rows(), true);
         if (const auto stage = t.find("stage"))
             for (std::size_t r = 0; r < t.rows(); ++r) keep[r] = t.cell(r, *stage) == "shear";
@@ -266,8 +271,8 @@ void read_shear(const fs::path& dir, RunAnalysis& a) {
 
 void shear_features(RunAnalysis& a) {
     const ShearSeries& s = a.shear;
-    a.features = shear_curve_features(
-        ShearCurve{s.strain, s.tau, s.P, s.syy, s.Z, s.phi}, a.shear_options);
+    a.features =
+        shear_curve_features(ShearCurve{s.strain, s.tau, s.P, s.syy, s.Z, s.phi}, a.shear_options);
     if (!a.thermo_problem.empty()) {
         a.features.reason = a.thermo_problem;
         a.features.stationary_reason = a.thermo_problem;
@@ -299,15 +304,15 @@ void damage(RunAnalysis& a) {
         if (ref->G.status == Status::ok && ref->G.fit.storage_modulus > 0.0)
             a.G_0 = ref->G.fit.storage_modulus;
         else
-            a.G_0_reason = "G at strain 0: " + (ref->G.status == Status::ok
-                                                    ? std::string("not positive")
-                                                    : ref->G.reason);
+            a.G_0_reason =
+                "G at strain 0: " +
+                (ref->G.status == Status::ok ? std::string("not positive") : ref->G.reason);
         if (ref->K.status == Status::ok && ref->K.fit.storage_modulus > 0.0)
             a.K_0 = ref->K.fit.storage_modulus;
         else
-            a.K_0_reason = "K at strain 0: " + (ref->K.status == Status::ok
-                                                    ? std::string("not positive")
-                                                    : ref->K.reason);
+            a.K_0_reason =
+                "K at strain 0: " +
+                (ref->K.status == Status::ok ? std::string("not positive") : ref->K.reason);
     }
     for (auto& r : a.moduli) {
         const double g = r.G.storage(), k = r.K.storage();
@@ -428,8 +433,9 @@ RunAnalysis compute_run_analysis(const fs::path& dir) {
     }
     std::stable_sort(a.moduli.begin(), a.moduli.end(),
                      [](const ModuliRow& x, const ModuliRow& y) { return x.index < y.index; });
-    std::stable_sort(a.relaxation.begin(), a.relaxation.end(),
-                     [](const RelaxationRow& x, const RelaxationRow& y) { return x.index < y.index; });
+    std::stable_sort(
+        a.relaxation.begin(), a.relaxation.end(),
+        [](const RelaxationRow& x, const RelaxationRow& y) { return x.index < y.index; });
     damage(a);
     cross_check(a);
     return a;
@@ -440,7 +446,9 @@ RunAnalysis compute_run_analysis(const fs::path& dir) {
 
 namespace {
 
-std::string n(double v) { return csv_number(v); }
+std::string n(double v) {
+    return csv_number(v);
+}
 
 json jnum(double v) {
     return std::isfinite(v) ? json(v) : json(nullptr);  // JSON has no NaN: null
@@ -460,11 +468,11 @@ std::string moduli_csv(const RunAnalysis& a) {
         const bool ok = m.status == Status::ok;
         const OscillationFit& f = m.fit;
         auto v = [&](double x) { return n(ok ? x : kNaN); };
-        return v(f.storage_modulus) + "," + v(f.storage_modulus_stderr) + "," +
-               v(f.loss_modulus) + "," + v(f.loss_modulus_stderr) + "," +
-               v(f.principal_axis_slope) + "," + v(f.phase_lag) + "," + v(f.strain_amplitude) +
-               "," + v(f.stress_amplitude) + "," + std::to_string(ok ? f.samples : 0) + "," +
-               to_string(m.status) + "," + csv_field(m.reason) + ",";
+        return v(f.storage_modulus) + "," + v(f.storage_modulus_stderr) + "," + v(f.loss_modulus) +
+               "," + v(f.loss_modulus_stderr) + "," + v(f.principal_axis_slope) + "," +
+               v(f.phase_lag) + "," + v(f.strain_amplitude) + "," + v(f.stress_amplitude) + "," +
+               std::to_string(ok ? f.samples : 0) + "," + to_string(m.status) + "," +
+               csv_field(m.reason) + ",";
     };
     for (const auto& r : a.moduli)
         s += std::to_string(r.index) + "," + n(r.target_strain) + "," + n(r.strain) + "," +
@@ -475,9 +483,9 @@ std::string moduli_csv(const RunAnalysis& a) {
 std::string relaxation_csv(const RunAnalysis& a) {
     std::string s = "index,target_strain,strain";
     for (const char* q : {"P", "tau"})
-        for (const char* c : {"sigma_0", "sigma_c", "sigma_c_err", "beta", "beta_err", "iota",
-                              "iota_err", "t_star", "t_star_err", "r2", "rms", "samples",
-                              "status", "reason"})
+        for (const char* c :
+             {"sigma_0", "sigma_c", "sigma_c_err", "beta", "beta_err", "iota", "iota_err", "t_star",
+              "t_star_err", "r2", "rms", "samples", "status", "reason"})
             s += std::string(",") + q + "_" + c;
     s += ",Z_0,Z_end\n";
     auto fit = [](const RelaxationFit& f) {
@@ -521,32 +529,31 @@ json summary_json(const RunAnalysis& a) {
                       {"shear_rate", jnum(c.shear_rate)},
                       {"sigma_yy", jnum(c.sigma_yy)},
                       {"inertial_number_nominal", jnum(c.inertial_number_nominal)}};
-    j["shear"] = {
-        {"status", to_string(f.status)},
-        {"reason", f.reason},
-        {"samples", a.shear.strain.size()},
-        {"peak",
-         {{"tau", jnum(f.peak_tau)},
-          {"strain", jnum(f.peak_strain)},
-          {"P", jnum(f.peak_pressure)},
-          {"Z", jnum(f.peak_z)},
-          {"phi", jnum(f.peak_phi)}}},
-        {"end",
-         {{"strain", jnum(f.end_strain)},
-          {"tau", jnum(f.end_tau)},
-          {"P", jnum(f.end_pressure)},
-          {"Z", jnum(f.end_z)},
-          {"phi", jnum(f.end_phi)}}},
-        {"stationary",
-         {{"status", to_string(f.stationary_status)},
-          {"reason", f.stationary_reason},
-          {"strain_begin", a.shear_options.stationary_begin},
-          {"strain_end", a.shear_options.stationary_end},
-          {"samples", f.stationary_count},
-          {"mu", jnum(f.stationary_mu)},
-          {"mu_std", jnum(f.stationary_mu_std)},
-          {"P", jnum(a.stationary_pressure)},
-          {"inertial_number", jnum(a.inertial_number)}}}};
+    j["shear"] = {{"status", to_string(f.status)},
+                  {"reason", f.reason},
+                  {"samples", a.shear.strain.size()},
+                  {"peak",
+                   {{"tau", jnum(f.peak_tau)},
+                    {"strain", jnum(f.peak_strain)},
+                    {"P", jnum(f.peak_pressure)},
+                    {"Z", jnum(f.peak_z)},
+                    {"phi", jnum(f.peak_phi)}}},
+                  {"end",
+                   {{"strain", jnum(f.end_strain)},
+                    {"tau", jnum(f.end_tau)},
+                    {"P", jnum(f.end_pressure)},
+                    {"Z", jnum(f.end_z)},
+                    {"phi", jnum(f.end_phi)}}},
+                  {"stationary",
+                   {{"status", to_string(f.stationary_status)},
+                    {"reason", f.stationary_reason},
+                    {"strain_begin", a.shear_options.stationary_begin},
+                    {"strain_end", a.shear_options.stationary_end},
+                    {"samples", f.stationary_count},
+                    {"mu", jnum(f.stationary_mu)},
+                    {"mu_std", jnum(f.stationary_mu_std)},
+                    {"P", jnum(a.stationary_pressure)},
+                    {"inertial_number", jnum(a.inertial_number)}}}};
     auto count = [&](auto get) {
         std::size_t ok = 0;
         for (const auto& r : a.moduli) ok += get(r) ? 1 : 0;

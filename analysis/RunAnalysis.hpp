@@ -50,7 +50,7 @@ struct BranchModulus {
     /// The library fit, with strain and stress signed so that the modulus is positive
     /// (oscillatory-shear, oscillatory-bulk: stress negated; oscillatory-simple-shear: as is).
     OscillationFit fit;
-    double period = kMissing;            ///< T_p used (spec.json params.period, default 7.1e-4)
+    double period = kMissing;  ///< T_p used (spec.json params.period, default 7.1e-4)
     double cycles = kMissing;  ///< last cycles fitted (spec.json params.fit_cycles, default 10)
     double reported_modulus = kMissing;  ///< result.json summary.modulus, for a cross-check
     double storage() const { return status == Status::ok ? fit.storage_modulus : kMissing; }
@@ -87,7 +87,7 @@ struct ShearSeries {
 struct RunAnalysis {
     std::filesystem::path dir;
     RunConditions conditions;
-    std::string shear_status;  ///< manifest.json shear_status
+    std::string shear_status;    ///< manifest.json shear_status
     std::string thermo_problem;  ///< why there is no shear curve, if there is none
     ShearSeries shear;
     ShearCurveOptions shear_options;
@@ -98,7 +98,7 @@ struct RunAnalysis {
     double cycles_analyzed = 10.0;  ///< default; a branch's spec.json fit_cycles wins
 
     double G_0 = kMissing, K_0 = kMissing;  ///< storage moduli at target strain 0
-    std::string G_0_reason, K_0_reason;  ///< why G_0 / K_0 is not available ("" if it is)
+    std::string G_0_reason, K_0_reason;     ///< why G_0 / K_0 is not available ("" if it is)
     std::vector<ModuliRow> moduli;
     std::vector<RelaxationRow> relaxation;
     std::vector<std::string> notes;  ///< warnings, e.g. a cross-check mismatch

@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 // One line per run on stdout: what was fitted and what was not.
 void report(const analysis::RunAnalysis& a) {
     std::size_t g = 0, k = 0, p = 0, t = 0;
-    for (const auto& r : a.moduli) g += r.G.status == analysis::Status::ok, k += r.K.status == analysis::Status::ok;
+    for (const auto& r : a.moduli)
+        g += r.G.status == analysis::Status::ok, k += r.K.status == analysis::Status::ok;
     for (const auto& r : a.relaxation) p += r.P.ok(), t += r.tau.ok();
     const auto& f = a.features;
     std::printf("%s: %zu snapshots; fits G %zu, K %zu, relaxation P %zu, tau %zu; ",
@@ -57,7 +58,8 @@ void register_analyze(CLI::App& app) {
         if (o->out.empty()) {
             const analysis::RunAnalysis a = analysis::analyze_run(o->dirs.front());
             report(a);
-            std::printf("tables in %s\n", (fs::path(o->dirs.front()) / "analysis").string().c_str());
+            std::printf("tables in %s\n",
+                        (fs::path(o->dirs.front()) / "analysis").string().c_str());
             if (o->plot) analysis::plot(o->dirs.front());
         } else {
             std::vector<fs::path> dirs(o->dirs.begin(), o->dirs.end());

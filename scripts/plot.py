@@ -71,7 +71,8 @@ class Table:
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
         self.header = rows[0] if rows else []
-        self.rows = [r for r in rows[1:] if r]
+        # a record of the wrong length (a last line still being written) is left out
+        self.rows = [r for r in rows[1:] if len(r) == len(self.header)]
 
     def __len__(self):
         return len(self.rows)

@@ -23,9 +23,9 @@ bool have_matplotlib() {
     return std::system(cmd.c_str()) == 0;
 }
 
-const std::vector<std::string> kRunFigures = {"shear_curves", "moduli", "relaxation_curves",
-                                              "relaxation_parameters", "residual_vs_damage",
-                                              "oscillation_loops"};
+const std::vector<std::string> kRunFigures = {"shear_curves",       "moduli",
+                                              "relaxation_curves",  "relaxation_parameters",
+                                              "residual_vs_damage", "oscillation_loops"};
 const std::vector<std::string> kEnsembleFigures = {"ensemble_shear", "ensemble_moduli",
                                                    "ensemble_relaxation",
                                                    "ensemble_residual_vs_damage", "mu_of_I"};

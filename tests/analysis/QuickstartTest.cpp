@@ -3,7 +3,6 @@
 // succeeded. Slow (minutes): label "slow". Set GRAINFORK_QUICKSTART_DIR to an existing run
 // directory of the quickstart to skip the simulation and only test the analysis of it.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 

@@ -59,7 +59,15 @@ TEST(CsvTable, QuotesNanAndTruncatedLines) {
     EXPECT_EQ(t.numbers("a")[1], -INFINITY);
     EXPECT_THROW(t.numbers("b"), Error);
     EXPECT_THROW(t.numbers("nope"), Error);
-    EXPECT_THROW(CsvTable::parse("a,b\n1,2\n3\n", "mem"), Error);  // truncated last line
+    EXPECT_THROW(CsvTable::parse("a,b\n1,2\n3\n4,5\n", "mem"), Error);  // malformed record
+    EXPECT_THROW(CsvTable::parse("a,b\n1,2\n3\n", "mem"), Error);       // complete line, 1 field
+    // a last line cut by its writer (no line break): dropped and reported
+    const CsvTable cut = CsvTable::parse("a,b\n1,2\n3,4", "mem");
+    EXPECT_EQ(cut.rows(), 2u);
+    EXPECT_FALSE(cut.truncated_last_line());
+    const CsvTable cut2 = CsvTable::parse("a,b\n1,2\n3", "mem");
+    EXPECT_EQ(cut2.rows(), 1u);
+    EXPECT_TRUE(cut2.truncated_last_line());
     EXPECT_EQ(csv_field("a, b\nc"), "\"a, b; c\"");
     // copies and moves keep the fields valid, short (inline-buffer) texts included
     CsvTable a = CsvTable::parse("x\n1\n", "short");
@@ -71,7 +79,7 @@ TEST(CsvTable, QuotesNanAndTruncatedLines) {
 }
 
 class SyntheticRun : public ::testing::Test {
-protected:
+  protected:
     static void SetUpTestSuite() {
         dir_ = new fs::path(test::fresh_dir("synthetic_run") / "run");
         FixtureSpec spec;
@@ -98,8 +106,8 @@ TEST_F(SyntheticRun, WritesEveryTable) {
     const CsvTable r = CsvTable::read(*dir_ / "analysis" / "relaxation.csv");
     EXPECT_EQ(m.rows(), truth_->target.size());
     EXPECT_EQ(r.rows(), truth_->target.size());
-    const std::vector<std::string> mod = {"", "_err", "_loss", "_loss_err", "_axis", "_phase",
-                                          "_strain_amp", "_stress_amp"};
+    const std::vector<std::string> mod = {"",      "_err",   "_loss",       "_loss_err",
+                                          "_axis", "_phase", "_strain_amp", "_stress_amp"};
     for (const char* q : {"G", "K", "G_s"}) {
         std::vector<std::string> cols;
         for (const auto& c : mod) cols.push_back(c);
@@ -115,8 +123,9 @@ TEST_F(SyntheticRun, WritesEveryTable) {
             }
         }
     }
-    expect_status_consistent(r, "P_", {"sigma_c", "beta", "iota", "t_star", "r2", "rms",
-                                       "sigma_c_err", "beta_err", "iota_err", "t_star_err"});
+    expect_status_consistent(r, "P_",
+                             {"sigma_c", "beta", "iota", "t_star", "r2", "rms", "sigma_c_err",
+                              "beta_err", "iota_err", "t_star_err"});
     expect_status_consistent(r, "tau_", {"sigma_c", "beta", "iota", "t_star", "r2", "rms"});
 }
 
@@ -152,7 +161,8 @@ TEST_F(SyntheticRun, DegenerateBranchesAreNoFitWithAReason) {
     auto starts = [](const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; };
     // failed branch: the failure.json detail is passed on
     EXPECT_EQ(m[test::kFailedShear].G.status, Status::no_fit);
-    EXPECT_TRUE(starts(m[test::kFailedShear].G.reason, "branch failed")) << m[test::kFailedShear].G.reason;
+    EXPECT_TRUE(starts(m[test::kFailedShear].G.reason, "branch failed"))
+        << m[test::kFailedShear].G.reason;
     EXPECT_NE(m[test::kFailedShear].G.reason.find("blow-up"), std::string::npos);
     EXPECT_TRUE(std::isnan(m[test::kFailedShear].d_G));
     // missing branches
@@ -165,7 +175,8 @@ TEST_F(SyntheticRun, DegenerateBranchesAreNoFitWithAReason) {
     EXPECT_EQ(m[test::kFlat].K.status, Status::no_fit);
     EXPECT_NE(m[test::kFlat].K.reason.find("flat"), std::string::npos) << m[test::kFlat].K.reason;
     EXPECT_EQ(r[test::kFlat].tau.reason, "flat signal");
-    EXPECT_NE(r[test::kFlat].P.reason.find("no relaxation"), std::string::npos) << r[test::kFlat].P.reason;
+    EXPECT_NE(r[test::kFlat].P.reason.find("no relaxation"), std::string::npos)
+        << r[test::kFlat].P.reason;
     // too few points, NaN
     EXPECT_NE(m[test::kTooShort].G.reason.find("too few samples"), std::string::npos)
         << m[test::kTooShort].G.reason;
@@ -360,8 +371,8 @@ TEST(Ensemble, StatisticsPerStrainAndMuOfI) {
     EXPECT_EQ(cell(m, 1, "condition"), "c1");
     const double g0 = G_by_run[0][1], g1 = G_by_run[1][1], g2 = G_by_run[2][1];
     const double mean = (g0 + g1 + g2) / 3;
-    const double sd = std::sqrt(((g0 - mean) * (g0 - mean) + (g1 - mean) * (g1 - mean) +
-                                 (g2 - mean) * (g2 - mean)) / 2);
+    const double sd = std::sqrt(
+        ((g0 - mean) * (g0 - mean) + (g1 - mean) * (g1 - mean) + (g2 - mean) * (g2 - mean)) / 2);
     EXPECT_NEAR(cell_number(m, 1, "G_mean"), mean, 3e-3 * mean);
     EXPECT_NEAR(cell_number(m, 1, "G_std"), sd, 3e-3 * mean);
     EXPECT_EQ(cell_number(m, 1, "G_n"), 3);

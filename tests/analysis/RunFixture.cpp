@@ -48,17 +48,22 @@ double mu_curve(double gamma, double mu_s) {
 double p_curve(double gamma, double syy) {
     return syy * (1.02 + 0.08 * std::exp(-gamma / 0.01) * (1.0 - std::exp(-gamma / 3e-4)));
 }
-double z_curve(double gamma) { return 2.7 + 1.1 * std::exp(-gamma / 0.004); }
-double phi_curve(double gamma) { return 0.842 - 0.012 * gamma / 0.3 - 0.002 * (1 - std::exp(-gamma / 0.01)); }
+double z_curve(double gamma) {
+    return 2.7 + 1.1 * std::exp(-gamma / 0.004);
+}
+double phi_curve(double gamma) {
+    return 0.842 - 0.012 * gamma / 0.3 - 0.002 * (1 - std::exp(-gamma / 0.01));
+}
 // Damage: fast fall then ~log γ (the paper's FIG. ela_prop, qualitatively).
 double damage_curve(double gamma, double scale) {
     return scale * (0.25 * (1.0 - std::exp(-gamma / 2e-3)) + 0.04 * std::log10(1.0 + gamma / 1e-3));
 }
 
 std::string spec_json(const std::string& kind, const std::string& parent, bool oscillatory) {
-    std::string params = oscillatory
-                             ? R"({"amplitude": 2e-07, "period": 0.00071, "cycles": 40, "fit_cycles": 10, "dt": 1.4e-05})"
-                             : R"({"duration": 5700, "samples": 120})";
+    std::string params =
+        oscillatory
+            ? R"({"amplitude": 2e-07, "period": 0.00071, "cycles": 40, "fit_cycles": 10, "dt": 1.4e-05})"
+            : R"({"duration": 5700, "samples": 120})";
     return "{\"kind\": \"" + kind + "\", \"parent_snapshot\": \"" + parent +
            "\", \"parent_hash\": \"abc\", \"params\": " + params + ", \"spec_hash\": \"def\"}\n";
 }
@@ -67,7 +72,8 @@ std::string result_json(const std::string& kind, const std::string& status,
                         const std::string& summary) {
     return "{\"kind\": \"" + kind + "\", \"status\": \"" + status +
            "\", \"parent_hash\": \"abc\", \"spec_hash\": \"def\", \"final_state_hash\": \"123\", "
-           "\"summary\": " + summary + "}\n";
+           "\"summary\": " +
+           summary + "}\n";
 }
 
 // oscillatory-shear / -bulk / -simple-shear record: strain γ(t) = A sin ωt, stress with the
@@ -121,7 +127,8 @@ void write_relaxation(const fs::path& dir, const std::string& parent, const Rela
     std::string s = "step,time,P,tau,sxx,syy,sxy,Z,Z_nr,ke\n";
     const int n = 120;
     for (int k = 0; k <= n; ++k) {
-        const double t = k == 0 ? 0.0 : 0.1 * std::pow(kRelaxDuration / 0.1, (k - 1) / double(n - 1));
+        const double t =
+            k == 0 ? 0.0 : 0.1 * std::pow(kRelaxDuration / 0.1, (k - 1) / double(n - 1));
         const double ep = std::exp(-std::pow(t / r.Piota, r.Pbeta));
         const double et = std::exp(-std::pow(t / r.tauiota, r.taubeta));
         double P = r.Pc + (r.P0 - r.Pc) * ep;
@@ -155,8 +162,8 @@ std::vector<double> fixture_strains() {
 }
 
 fs::path fresh_dir(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() /
-                       ("grainfork_test_" + std::to_string(::getpid()) + "_" + name);
+    const fs::path d =
+        fs::temp_directory_path() / ("grainfork_test_" + std::to_string(::getpid()) + "_" + name);
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
@@ -210,7 +217,8 @@ FixtureTruth write_run_fixture(const fs::path& dir, const FixtureSpec& spec) {
         const std::string file = "snapshots/" + st + ".gfsnap";
         if (i) snaps += ",\n";
         snaps += "    {\"index\": " + std::to_string(i) + ", \"target_strain\": " + g(gamma) +
-                 ", \"strain\": " + g(gamma * (1 + 1e-6)) + ", \"step\": " + std::to_string(i * 100) +
+                 ", \"strain\": " + g(gamma * (1 + 1e-6)) +
+                 ", \"step\": " + std::to_string(i * 100) +
                  ", \"time\": " + g(gamma / spec.shear_rate) + ", \"file\": \"" + file +
                  "\", \"state_hash\": \"h" + std::to_string(i) + "\", \"bytes\": 1000}";
         const fs::path b = dir / "branches" / st;
@@ -223,7 +231,8 @@ FixtureTruth write_run_fixture(const fs::path& dir, const FixtureSpec& spec) {
         const bool deg = spec.degenerate;
 
         if (deg && i == kFailedShear) {
-            write(b / "oscillatory-shear" / "spec.json", spec_json("oscillatory-shear", file, true));
+            write(b / "oscillatory-shear" / "spec.json",
+                  spec_json("oscillatory-shear", file, true));
             write(b / "oscillatory-shear" / "result.json",
                   result_json("oscillatory-shear", "failed", "{}"));
             write(b / "oscillatory-shear" / "failure.json",
@@ -234,8 +243,8 @@ FixtureTruth write_run_fixture(const fs::path& dir, const FixtureSpec& spec) {
                               rng, deg && i == kTooShort ? 5 : 0);
         }
         if (!(deg && i == kMissingBranches))
-            write_oscillation(b / "oscillatory-bulk", "oscillatory-bulk", file, K, 0.02 * K, p0, rng,
-                              0, deg && i == kFlat);
+            write_oscillation(b / "oscillatory-bulk", "oscillatory-bulk", file, K, 0.02 * K, p0,
+                              rng, 0, deg && i == kFlat);
 
         // Relaxation: residual stresses vanish with damage, compressed exponentials.
         RelaxSpec r;
@@ -257,12 +266,13 @@ FixtureTruth write_run_fixture(const fs::path& dir, const FixtureSpec& spec) {
         truth.tau_iota.push_back(r.tauiota);
         if (!(deg && i == kMissingBranches)) write_relaxation(b / "relaxation", file, r, rng);
     }
-    write(dir / "manifest.json",
-          "{\n  \"format\": \"grainfork-run\",\n  \"format_version\": 1,\n  \"config_hash\": \"x\",\n"
-          "  \"prepared_file\": \"prepared.gfsnap\",\n  \"prepared_hash\": \"p\",\n"
-          "  \"prepared_step\": 0,\n  \"shear_status\": \"complete\",\n  \"checkpoint_hash\": \"\",\n"
-          "  \"checkpoint_step\": 0,\n  \"final_hash\": \"f\",\n  \"snapshots\": [\n" +
-              snaps + "\n  ]\n}\n");
+    write(
+        dir / "manifest.json",
+        "{\n  \"format\": \"grainfork-run\",\n  \"format_version\": 1,\n  \"config_hash\": \"x\",\n"
+        "  \"prepared_file\": \"prepared.gfsnap\",\n  \"prepared_hash\": \"p\",\n"
+        "  \"prepared_step\": 0,\n  \"shear_status\": \"complete\",\n  \"checkpoint_hash\": \"\",\n"
+        "  \"checkpoint_step\": 0,\n  \"final_hash\": \"f\",\n  \"snapshots\": [\n" +
+            snaps + "\n  ]\n}\n");
     return truth;
 }
 
