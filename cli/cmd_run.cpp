@@ -4,6 +4,7 @@
 
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
+#include "analysis/Plot.hpp"
 #include "branches/RunBranches.hpp"
 #include "cli/Signals.hpp"
 #include "run/Pipeline.hpp"
@@ -90,6 +91,8 @@ void register_run(CLI::App& app) {
             opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
             s = shear_run(o->out, false, opts);
             const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
+            // tables and figures; a failure here is reported and does not change the exit code
+            if (s == RunStatus::Ok) analysis::analyze_and_plot(o->out, opts.quiet);
             set_exit(s == RunStatus::Ok ? r.exit_code() : code(s));
         });
     }
