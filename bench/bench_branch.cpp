@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
         gf::write_text_atomic(jd / "spec.json", spec.to_json());
         gf::ExecJob j;
         j.id = static_cast<std::uint64_t>(k);
-        j.spec_file = jd / "spec.json";
+        j.args = {(jd / "spec.json").string()};
         j.log_file = jd / "stderr.log";
         jobs.push_back(j);
     }
@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
     for (int k = 0; k < repeats + 1; ++k) {
         gf::ExecJob j;
         j.id = static_cast<std::uint64_t>(k);
-        j.spec_file = "--version";  // ignored by --version; CLI11 sees extra args after the flag
+        j.args = {"--version"};
         j.log_file = dir / "version.log";
         vjobs.push_back(j);
     }

@@ -266,8 +266,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     const std::string started = utc_now();
     const fs::path dir = spec_file.has_parent_path() ? spec_file.parent_path() : fs::path(".");
     const BranchSpec spec = BranchSpec::from_json(read_text(spec_file), spec_file.string());
-    const std::string stem = fs::absolute(dir).lexically_normal().parent_path().filename().string();
-    apply_test_fault(spec.kind, stem, attempt);
+    apply_test_fault(spec.kind, fs::absolute(dir).lexically_normal().string(), attempt);
     const fs::path parent_file = resolve_parent(dir, spec);
     // the decoded state and the simulation's arrays take about ten times the file (measured at
     // N = 1e4: 0.8 MB file, ~8 MB touched before the first step)

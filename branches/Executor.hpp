@@ -7,11 +7,12 @@
 
 namespace grainfork {
 
-/// One attempt of one branch job, as an executor sees it: run `grainfork branch-exec SPEC
-/// --attempt N` somewhere, with its stdout and stderr going to `log_file`.
+/// One attempt of one job, as an executor sees it: run the executor's command followed by
+/// `args` (for a branch job: `grainfork branch-exec SPEC --attempt N`) somewhere, with its
+/// stdout and stderr going to `log_file`.
 struct ExecJob {
-    std::uint64_t id = 0;             ///< the caller's handle, returned in ExecResult
-    std::filesystem::path spec_file;  ///< JOB/spec.json (results are written next to it)
+    std::uint64_t id = 0;           ///< the caller's handle, returned in ExecResult
+    std::vector<std::string> args;  ///< appended to the executor's command
     std::filesystem::path log_file;   ///< JOB/stderr.log, truncated per attempt
     int attempt = 1;
     double timeout_seconds = 0.0;     ///< wall-time limit of the attempt (0: none)

@@ -17,7 +17,7 @@ std::string field(const std::string& rule, const std::string& what) {
 
 }  // namespace
 
-Fault fault_for(const std::string& rules, BranchKind kind, const std::string& stem, int attempt) {
+Fault fault_for(const std::string& rules, BranchKind kind, const std::string& job_dir, int attempt) {
     std::size_t pos = 0;
     while (pos < rules.size()) {
         const std::size_t end = std::min(rules.find(',', pos), rules.size());
@@ -49,17 +49,17 @@ Fault fault_for(const std::string& rules, BranchKind kind, const std::string& st
         else throw Error(field(rule, "MODE must be crash, hang or fail"));
         if (kind_name != "*" && branch_kind_from_string(kind_name, field(rule, "KIND")) != kind)
             continue;
-        if (!stem_part.empty() && stem.find(stem_part) == std::string::npos) continue;
+        if (!stem_part.empty() && job_dir.find(stem_part) == std::string::npos) continue;
         if (max_attempt > 0 && attempt > max_attempt) continue;
         return f;
     }
     return Fault::None;
 }
 
-void apply_test_fault(BranchKind kind, const std::string& stem, int attempt) {
+void apply_test_fault(BranchKind kind, const std::string& job_dir, int attempt) {
     const char* v = std::getenv("GRAINFORK_TEST_BRANCH_FAULT");
     if (!v || !*v) return;
-    switch (fault_for(v, kind, stem, attempt)) {
+    switch (fault_for(v, kind, job_dir, attempt)) {
         case Fault::None: return;
         case Fault::Crash:
             std::fprintf(stderr, "grainfork: test hook: crashing %s (attempt %d)\n",

@@ -82,9 +82,7 @@ void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
         ExecJob job = queue_.front();
         queue_.pop_front();
         std::vector<std::string> args = options_.command;
-        args.push_back(job.spec_file.string());
-        args.push_back("--attempt");
-        args.push_back(std::to_string(job.attempt));
+        args.insert(args.end(), job.args.begin(), job.args.end());
         std::vector<std::string> env = child_environment(options_.threads_per_job);
         env.push_back("GRAINFORK_BRANCH_SPAWN_NS=" + monotonic_ns_text());
         auto argv = pointers(args);

@@ -11,7 +11,7 @@
 namespace grainfork {
 
 struct LocalPoolOptions {
-    /// The command that runs one attempt, before its arguments `SPEC --attempt N`: e.g.
+    /// The command that runs one attempt, before the job's arguments (`SPEC --attempt N`): e.g.
     /// {"/proc/self/exe", "branch-exec"} (the kernel resolves /proc/self/exe in the spawned
     /// child before its exec, so it is this very binary even if the file was rebuilt since).
     std::vector<std::string> command;

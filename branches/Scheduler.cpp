@@ -17,6 +17,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// `SPEC --attempt N`: the arguments of `grainfork branch-exec`.
+std::vector<std::string> exec_args(const BranchJob& job, int attempt) {
+    return {(job.dir / job_files::kSpec).string(), "--attempt", std::to_string(attempt)};
+}
+
 /// The last `max_lines` lines (at most `max_bytes`) of a log file.
 std::string tail_of(const fs::path& file, std::size_t max_bytes = 4000, std::size_t max_lines = 40) {
     std::ifstream in(file, std::ios::binary);
@@ -153,9 +158,9 @@ void Scheduler::start(std::size_t index) {
     e.report.attempts = 1;
     ExecJob x;
     x.id = index;
-    x.spec_file = job.dir / job_files::kSpec;
-    x.log_file = job.dir / job_files::kStderr;
     x.attempt = 1;
+    x.args = exec_args(job, x.attempt);
+    x.log_file = job.dir / job_files::kStderr;
     x.timeout_seconds = options_.timeout_seconds;
     x.inherit_fd = e.lock_fd;
     executor_->submit(x);
@@ -184,9 +189,9 @@ void Scheduler::handle(const ExecResult& r) {
         log_line("grainfork: branch %s: %s; retrying\n", job.label, why);
         ExecJob x;
         x.id = r.id;
-        x.spec_file = job.dir / job_files::kSpec;
-        x.log_file = job.dir / job_files::kStderr;
         x.attempt = ++e.report.attempts;
+        x.args = exec_args(job, x.attempt);
+        x.log_file = job.dir / job_files::kStderr;
         x.timeout_seconds = options_.timeout_seconds;
         x.inherit_fd = e.lock_fd;
         executor_->submit(x);

@@ -26,5 +26,6 @@ void register_plot(CLI::App& app);
 void register_branch(CLI::App& app);
 void register_replay(CLI::App& app);
 void register_import(CLI::App& app);
+void register_campaign(CLI::App& app);
 
 }  // namespace grainfork::cli

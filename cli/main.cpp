@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
     cli::register_import(app);
     cli::register_info(app);
     cli::register_archive(app);
+    cli::register_campaign(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

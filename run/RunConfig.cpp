@@ -5,96 +5,13 @@
 #include <set>
 #include <sstream>
 
-#include <toml++/toml.h>
-
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
+#include "run/TomlReader.hpp"
 
 namespace grainfork {
 
 namespace {
-
-struct Parser {
-    std::string file;
-
-    [[noreturn]] void fail(const std::string& msg) const { throw Error(file + ": " + msg); }
-
-    const toml::table* section(const toml::table& root, const std::string& name,
-                               const std::set<std::string>& known) const {
-        const toml::node* n = root.get(name);
-        if (!n) return nullptr;
-        const toml::table* t = n->as_table();
-        if (!t) fail("[" + name + "] must be a table");
-        for (const auto& [k, v] : *t)
-            if (!known.count(std::string(k.str()))) {
-                std::string list;
-                for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
-                fail("unknown key '" + name + "." + std::string(k.str()) + "' (known keys of [" +
-                     name + "]: " + list + ")");
-            }
-        return t;
-    }
-
-    void get(const toml::table* t, const std::string& sec, const char* key, double& out) const {
-        if (!t) return;
-        const toml::node* n = t->get(key);
-        if (!n) return;
-        if (auto v = n->as_floating_point()) out = v->get();
-        else if (auto i = n->as_integer()) out = static_cast<double>(i->get());
-        else fail(sec + "." + key + " must be a number");
-    }
-    void get(const toml::table* t, const std::string& sec, const char* key, std::uint64_t& out) const {
-        if (!t) return;
-        const toml::node* n = t->get(key);
-        if (!n) return;
-        auto i = n->as_integer();
-        if (!i) fail(sec + "." + key + " must be an integer");
-        if (i->get() < 0) fail(sec + "." + key + " = " + std::to_string(i->get()) + ": must be >= 0");
-        out = static_cast<std::uint64_t>(i->get());
-    }
-    void get(const toml::table* t, const std::string& sec, const char* key, std::string& out) const {
-        if (!t) return;
-        const toml::node* n = t->get(key);
-        if (!n) return;
-        auto s = n->as_string();
-        if (!s) fail(sec + "." + key + " must be a string");
-        out = s->get();
-    }
-    void get(const toml::table* t, const std::string& sec, const char* key,
-             std::vector<double>& out) const {
-        if (!t) return;
-        const toml::node* n = t->get(key);
-        if (!n) return;
-        auto a = n->as_array();
-        if (!a) fail(sec + "." + key + " must be an array of numbers");
-        out.clear();
-        for (const auto& e : *a) {
-            if (auto v = e.as_floating_point()) out.push_back(v->get());
-            else if (auto i = e.as_integer()) out.push_back(static_cast<double>(i->get()));
-            else fail(sec + "." + key + " must be an array of numbers");
-        }
-    }
-    void get(const toml::table* t, const std::string& sec, const char* key,
-             std::vector<std::string>& out) const {
-        if (!t) return;
-        const toml::node* n = t->get(key);
-        if (!n) return;
-        auto a = n->as_array();
-        if (!a) fail(sec + "." + key + " must be an array of strings");
-        out.clear();
-        for (const auto& e : *a) {
-            auto v = e.as_string();
-            if (!v) fail(sec + "." + key + " must be an array of strings");
-            out.push_back(v->get());
-        }
-    }
-    void check(bool ok, const std::string& key, double v, const std::string& allowed) const {
-        if (ok) return;
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%.17g", v);
-        fail(key + " = " + buf + ": must be " + allowed);
-    }
-};
 
 bool pos(double v) { return std::isfinite(v) && v > 0.0; }
 bool nonneg(double v) { return std::isfinite(v) && v >= 0.0; }
@@ -114,14 +31,8 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 }
 
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
-    Parser p{name};
-    toml::table root;
-    try {
-        root = toml::parse(text, name);
-    } catch (const toml::parse_error& e) {
-        p.fail("line " + std::to_string(e.source().begin.line) + ": TOML syntax error: " +
-               std::string(e.description()));
-    }
+    const TomlReader p{name};
+    const toml::table root = p.parse(text);
     const std::set<std::string> sections{"system", "material", "preparation", "shear",
                                          "snapshots", "branches", "output"};
     for (const auto& [k, v] : root)

@@ -65,14 +65,15 @@ public:
 
 private:
     ExecResult finish(const ExecJob& job) {
-        const fs::path dir = job.spec_file.parent_path();
+        const fs::path spec_file = job.args.at(0);
+        const fs::path dir = spec_file.parent_path();
         const std::string label = dir.parent_path().filename().string() + "/" + dir.filename().string();
         std::ofstream(job.log_file) << "line 1\nattempt " << job.attempt << " of " << label << "\n";
         ExecResult r;
         r.id = job.id;
         switch (script_(label, job.attempt)) {
             case Act::Ok: {
-                const BranchSpec s = BranchSpec::from_json(slurp(job.spec_file), "spec");
+                const BranchSpec s = BranchSpec::from_json(slurp(spec_file), "spec");
                 const std::string csv = "step,time\n0,0\n";
                 nlohmann::json j{{"kind", to_string(s.kind)}, {"status", "ok"},
                                  {"parent_hash", s.parent_hash}, {"spec_hash", s.spec_hash()},

@@ -1,0 +1,78 @@
+#pragma once
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "campaign/Campaign.hpp"
+
+namespace grainfork {
+
+/// Some items of one unit handed to a backend together: one process each on the local pool,
+/// one (array) job on Slurm.
+struct Submission {
+    std::string unit;
+    std::vector<std::size_t> items;
+    std::string handle;              ///< the backend's id (a Slurm job id)
+    int attempt = 1;
+    std::vector<std::string> after;  ///< handles it waits for (Slurm --dependency=afterok)
+};
+
+/// An item of a submission that is no longer queued or running.
+struct EndedItem {
+    std::string handle;
+    std::size_t item = 0;
+    std::string how;  ///< "exit status 1", "CANCELLED (exit 0:15)", ...
+};
+
+/// Where campaign tasks run. The driver owns the task graph, retries and the verdicts (read
+/// from the files); a backend only starts `grainfork campaign-task DIR UNIT --index I`
+/// processes and says when they have ended.
+class CampaignBackend {
+public:
+    virtual ~CampaignBackend() = default;
+    virtual std::string name() const = 0;
+    /// True if submit() accepts dependencies on submissions still running (the backend holds
+    /// the items until those succeed); otherwise the driver submits only ready items.
+    virtual bool holds_dependencies() const = 0;
+    /// Starts or queues the items; returns the submission's handle.
+    virtual std::string submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
+                               const std::vector<std::string>& after, int attempt) = 0;
+    /// Waits up to `wait`, then returns the items of `alive` that have ended.
+    virtual std::vector<EndedItem> poll(const std::vector<Submission>& alive,
+                                        std::chrono::milliseconds wait) = 0;
+    /// Withdraws queued items (their dependency failed, so they would never start).
+    virtual void cancel(const Submission& s, const std::vector<std::size_t>& items) = 0;
+    /// The driver is stopping (SIGINT/SIGTERM): the local pool kills its processes; Slurm
+    /// jobs stay queued and a later run of the driver picks them up.
+    virtual void stop() = 0;
+};
+
+struct DriverOptions {
+    bool wait = true;  ///< false: submit what can be submitted and return (Slurm)
+    bool quiet = false;
+    unsigned retries = 1;  ///< re-submissions of an item that ended without a result
+    const std::atomic<bool>* stop = nullptr;
+    std::chrono::milliseconds poll_interval{1000};
+    std::FILE* log = stderr;
+};
+
+/// Runs the campaign in `dir` (plan.json written) to its end on `backend`: items with a valid
+/// result are skipped (so a rerun resumes), the rest submitted in dependency order; an item
+/// that ends without a result (killed, cancelled, preempted, node failure) is resubmitted up
+/// to `retries` times, one with a recorded failure is final. Writes results.json at the end.
+/// Returns 0 if every item is done, 1 if some failed, 4 if stopped.
+int drive_campaign(const std::filesystem::path& dir, CampaignBackend& backend,
+                   const DriverOptions& options);
+
+/// `grainfork campaign --status`: per unit, how many items are done, running or queued (from
+/// the driver's last record), failed or missing, and the failures; 0 if all are done.
+int print_campaign_status(const std::filesystem::path& dir, std::FILE* out);
+
+/// The digests of every done item and of the whole campaign (over all items, in plan order),
+/// written to DIR/results.json; returns the campaign digest ("" unless every item is done).
+std::string write_campaign_results(const std::filesystem::path& dir);
+
+}  // namespace grainfork
