@@ -211,7 +211,7 @@ std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, 
     std::string ids;
     for (const auto& s : alive) ids += (ids.empty() ? "" : ",") + s.handle;
     // squeue knows queued and running jobs; "Invalid job id" means none of them is left
-    const CommandResult q = run_slurm({"squeue", "-h", "-r", "-o", "%A|%a|%T", "-j", ids},
+    const CommandResult q = run_slurm({"squeue", "-h", "-r", "-o", "%F|%K|%T", "-j", ids},
                                       [](const CommandResult& r) {
                                           return r.err.find("Invalid job id") != std::string::npos;
                                       });

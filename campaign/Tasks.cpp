@@ -137,8 +137,8 @@ int run_analysis(const fs::path& dir, const CampaignPlan& plan, const TaskUnit& 
     std::fprintf(stderr, "grainfork: %s: %zu runs; mu(I) %s%s\n", unit.id.c_str(), e.runs.size(),
                  analysis::to_string(e.mu_of_i.status),
                  e.mu_of_i.ok() ? "" : (" (" + e.mu_of_i.reason + ")").c_str());
-    if (unit.kind == TaskKind::Ensemble)
-        for (const auto& r : present) analysis::plot(r, true);
+    // the ensemble's figures; a run's own figures are drawn on demand (`grainfork plot RUN`):
+    // at a few seconds of matplotlib each, they would cost more than a small run itself
     analysis::plot(out, true);
     write_text_atomic(out / kInputs, json{{"inputs", inputs}}.dump(2) + "\n");
     return 0;

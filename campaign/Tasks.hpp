@@ -33,7 +33,8 @@ std::vector<TaskVerdict> task_verdicts(const std::filesystem::path& dir, const C
 ///    resumable) and shears it, resuming from the latest checkpoint or snapshot;
 ///  - branches/RUN item i: the i-th branch job of the run (snapshot by snapshot, kind by kind),
 ///    through the branch scheduler (content addressing, job lock, retries of crashes);
-///  - ensemble/C: the ensemble analysis and figures of condition C's runs;
+///  - ensemble/C: the ensemble analysis and figures of condition C's runs (each run's own
+///    tables too; its figures on demand with `grainfork plot RUN`);
 ///  - mu-of-i: the analysis over all runs, with the μ(I) fit and figure.
 int run_task(const std::filesystem::path& dir, const std::string& unit_id, std::size_t item,
              const std::atomic<bool>* stop);
