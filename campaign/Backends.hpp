@@ -19,6 +19,7 @@ public:
     LocalBackend(std::filesystem::path dir, std::vector<std::string> command, unsigned jobs);
     std::string name() const override { return "local"; }
     bool holds_dependencies() const override { return false; }
+    bool jobs_outlive_driver() const override { return false; }
     std::string submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
                        const std::vector<std::string>& after, int attempt) override;
     std::vector<EndedItem> poll(const std::vector<Submission>& alive,
@@ -44,6 +45,7 @@ public:
                  std::string campaign_name);
     std::string name() const override { return "slurm"; }
     bool holds_dependencies() const override { return true; }
+    bool jobs_outlive_driver() const override { return true; }
     std::string submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
                        const std::vector<std::string>& after, int attempt) override;
     std::vector<EndedItem> poll(const std::vector<Submission>& alive,

@@ -30,6 +30,7 @@ struct Ledger {
     std::map<std::string, std::size_t> index;  ///< unit id → position
     std::vector<std::vector<Item>> items;      ///< per unit
     std::vector<Submission> subs;
+    std::string written;  ///< the submissions.json last written
 };
 
 std::vector<Submission> read_submissions(const fs::path& dir, const std::string& backend) {
@@ -50,8 +51,9 @@ std::vector<Submission> read_submissions(const fs::path& dir, const std::string&
     return v;
 }
 
-/// Records the submissions that still have items alive, so a later driver adopts them.
-void write_submissions(const fs::path& dir, const std::string& backend, const Ledger& l) {
+/// Records the submissions that still have items alive, so a later driver adopts them (and
+/// --status can show them); rewritten only when that changes.
+void write_submissions(const fs::path& dir, const std::string& backend, Ledger& l) {
     json subs = json::array();
     for (std::size_t s = 0; s < l.subs.size(); ++s) {
         const Submission& sub = l.subs[s];
@@ -63,8 +65,10 @@ void write_submissions(const fs::path& dir, const std::string& backend, const Le
         subs.push_back({{"unit", sub.unit}, {"items", alive}, {"handle", sub.handle},
                         {"attempt", sub.attempt}, {"after", sub.after}});
     }
-    write_text_atomic(dir / campaign_layout::kState,
-                      json{{"backend", backend}, {"submissions", subs}}.dump(2) + "\n");
+    const std::string text = json{{"backend", backend}, {"submissions", subs}}.dump(2) + "\n";
+    if (text == l.written) return;
+    write_text_atomic(dir / campaign_layout::kState, text);
+    l.written = text;
 }
 
 bool ended(Item::State s) {
@@ -130,7 +134,9 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
     }
     // submissions of an earlier driver that are still queued or running
     {
-        const std::vector<Submission> old = read_submissions(dir, backend.name());
+        const std::vector<Submission> old = backend.jobs_outlive_driver()
+                                                ? read_submissions(dir, backend.name())
+                                                : std::vector<Submission>{};
         std::vector<Submission> candidates;
         for (const auto& s : old) {
             const auto it = l.index.find(s.unit);

@@ -37,6 +37,9 @@ public:
     /// True if submit() accepts dependencies on submissions still running (the backend holds
     /// the items until those succeed); otherwise the driver submits only ready items.
     virtual bool holds_dependencies() const = 0;
+    /// True if submissions outlive the driver (Slurm jobs), so a later driver adopts the ones
+    /// recorded in submissions.json; local processes end with their driver.
+    virtual bool jobs_outlive_driver() const = 0;
     /// Starts or queues the items; returns the submission's handle.
     virtual std::string submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
                                const std::vector<std::string>& after, int attempt) = 0;

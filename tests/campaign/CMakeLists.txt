@@ -1,0 +1,11 @@
+# tests of campaign/: the campaign file, its expansion into runs and tasks, the Slurm helpers
+# (grainfork_add_test), and the end-to-end campaign scripts through the grainfork binary: on the
+# local pool, and on a real single-node Slurm started by scripts/slurm-local.sh (skipped, with a
+# message, when Slurm is not installed or we are not root).
+grainfork_add_test(NAME test_campaign SOURCES CampaignTest.cpp LIBS grainfork_campaign LABELS campaign)
+
+add_test(NAME campaign.local COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/campaign_local.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(campaign.local PROPERTIES LABELS "campaign;slow" TIMEOUT 1200)
+add_test(NAME campaign.slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/campaign_slurm.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(campaign.slurm PROPERTIES LABELS "campaign;slurm;slow" TIMEOUT 1800
+                     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
