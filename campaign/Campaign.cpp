@@ -115,7 +115,7 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         const std::string key = "loading[" + std::to_string(k) + "]";
         const toml::table* t = (*rows)[k].as_table();
         if (!t) p.fail(key + " must be a table ([[loading]])");
-        p.only_known_keys(*t, key + ".", {"id", "sigma_yy", "rate", "inertial_number"});
+        p.only_known_keys(*t, key + ".", {"id", "sigma_yy", "rate", "inertial_number", "pressure"});
         Loading l;
         l.id = "c" + std::to_string(k + 1);
         p.get(t, key, "id", l.id);
@@ -127,6 +127,9 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         if (has_rate == has_i) p.fail(key + ": give exactly one of rate and inertial_number");
         p.get(t, key, "rate", l.rate);
         p.get(t, key, "inertial_number", l.inertial_number);
+        l.pressure = l.sigma_yy;
+        p.get(t, key, "pressure", l.pressure);
+        p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
         p.check(std::isfinite(l.sigma_yy) && l.sigma_yy > 0, key + ".sigma_yy", l.sigma_yy, "> 0");
         if (has_rate) p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
         else p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0, key + ".inertial_number",
@@ -185,6 +188,7 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             shear.insert_or_assign("sigma_yy", l.sigma_yy);
             if (l.rate > 0) shear.insert_or_assign("rate", l.rate);
             else shear.insert_or_assign("inertial_number", l.inertial_number);
+            subtable(t, "preparation").insert_or_assign("pressure", l.pressure);
             subtable(t, "system").insert_or_assign("seed", static_cast<std::int64_t>(seed));
             if (spec.kinds_given) {
                 toml::array kinds;
@@ -219,7 +223,7 @@ std::string CampaignPlan::to_json() const {
     j["conditions"] = json::array();
     for (const auto& c : conditions)
         j["conditions"].push_back({{"id", c.id}, {"sigma_yy", c.sigma_yy}, {"rate", c.rate},
-                                   {"inertial_number", c.inertial_number}});
+                                   {"inertial_number", c.inertial_number}, {"pressure", c.pressure}});
     j["runs"] = json::array();
     for (const auto& r : runs)
         j["runs"].push_back({{"id", r.id}, {"condition", r.condition}, {"seed", r.seed}, {"config", r.config_toml}});
@@ -239,7 +243,8 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
             p.conditions.push_back({c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
-                                    c.at("rate").get<double>(), c.at("inertial_number").get<double>()});
+                                    c.at("rate").get<double>(), c.at("inertial_number").get<double>(),
+                                    c.at("pressure").get<double>()});
         for (const auto& r : j.at("runs"))
             p.runs.push_back({r.at("id").get<std::string>(), r.at("condition").get<std::string>(),
                               r.at("seed").get<std::uint64_t>(), r.at("config").get<std::string>()});

@@ -18,6 +18,7 @@ struct CampaignSpec {
         double sigma_yy = 0.0;
         double rate = 0.0;             ///< γ̇, or 0 if inertial_number is given
         double inertial_number = 0.0;  ///< I, or 0 if rate is given
+        double pressure = 0.0;  ///< preparation pressure P (default: sigma_yy, as in the paper)
     };
     std::vector<Loading> loading;
     std::vector<std::uint64_t> seeds;

@@ -123,11 +123,15 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                          what.c_str());
         std::fflush(o.log);
     };
-    // what the files already hold
+    // what the files already hold; a unit waiting on items that run again (failed or missing
+    // ones) runs again too: an analysis must be made from its inputs' final results
     for (std::size_t u = 0; u < l.units.size(); ++u) {
+        bool inputs_rerun = false;
+        for (const auto& d : l.units[u].deps)
+            for (const Item& it : l.items[l.index.at(d)]) inputs_rerun |= it.state != Item::State::Done;
         const auto vs = task_verdicts(dir, plan, l.units[u]);
         for (std::size_t i = 0; i < vs.size(); ++i)
-            if (vs[i].state == TaskVerdict::State::Done) {
+            if (vs[i].state == TaskVerdict::State::Done && !inputs_rerun) {
                 l.items[u][i].state = Item::State::Done;
                 ++done;
             }
@@ -143,6 +147,7 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             if (it == l.index.end()) continue;
             Submission keep = s;
             keep.items.clear();
+            keep.tainted = true;  // which of its items failed earlier is not known: wait per item
             for (std::size_t i : s.items)
                 if (i < l.items[it->second].size() && l.items[it->second][i].state == Item::State::Pending)
                     keep.items.push_back(i);
@@ -203,14 +208,19 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             if (ready.empty()) continue;
             bool ok = true;
             std::set<std::string> after;
-            for (const auto& d : unit.deps)
-                for (const Item& it : l.items[l.index.at(d)]) {
+            for (const auto& d : unit.deps) {
+                const auto& dep_items = l.items[l.index.at(d)];
+                for (std::size_t i = 0; i < dep_items.size(); ++i) {
+                    const Item& it = dep_items[i];
                     if (ended(it.state)) continue;
-                    if (it.state == Item::State::Alive && backend.holds_dependencies())
-                        after.insert(l.subs[static_cast<std::size_t>(it.sub)].handle);
-                    else
+                    if (it.state != Item::State::Alive || !backend.holds_dependencies()) {
                         ok = false;
+                        continue;
+                    }
+                    const Submission& dep = l.subs[static_cast<std::size_t>(it.sub)];
+                    after.insert(dep.tainted ? dep.handle + "_" + std::to_string(i) : dep.handle);
                 }
+            }
             if (!ok) continue;
             int attempt = 0;
             for (std::size_t i : ready) attempt = std::max(attempt, l.items[u][i].attempts + 1);
@@ -274,7 +284,10 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                 say(label, "done");
                 continue;
             }
+            // whoever waits on the whole array, or on this item, must be withdrawn
+            l.subs[static_cast<std::size_t>(s)].tainted = true;
             failed_handles.insert(g.handle);
+            failed_handles.insert(g.handle + "_" + std::to_string(g.item));
             if (v.state == TaskVerdict::State::Failed) {
                 it.state = Item::State::Failed;
                 it.detail = v.detail;
@@ -290,8 +303,10 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                 say(label, "FAILED: " + it.detail);
             }
         }
-        // 5. queued items waiting on an attempt that failed would never start: withdraw them
-        if (!failed_handles.empty() && backend.holds_dependencies())
+        // 5. queued items waiting on an attempt that failed would never start: withdraw them,
+        //    and, in turn, whatever waits on what was withdrawn
+        for (bool again = !failed_handles.empty() && backend.holds_dependencies(); again;) {
+            again = false;
             for (std::size_t s = 0; s < l.subs.size(); ++s) {
                 const Submission& sub = l.subs[s];
                 if (std::none_of(sub.after.begin(), sub.after.end(),
@@ -308,9 +323,13 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                     items[i].state = Item::State::Pending;
                     items[i].sub = -1;
                     --items[i].attempts;  // it never ran
+                    failed_handles.insert(sub.handle + "_" + std::to_string(i));
                 }
+                failed_handles.insert(sub.handle);
+                again = true;
                 say(sub.unit, "withdrawn from the queue (" + sub.handle + "): a task it waits for is resubmitted");
             }
+        }
     }
     write_submissions(dir, backend.name(), l);
     const std::string digest = write_campaign_results(dir);

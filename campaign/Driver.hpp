@@ -17,7 +17,11 @@ struct Submission {
     std::vector<std::size_t> items;
     std::string handle;              ///< the backend's id (a Slurm job id)
     int attempt = 1;
-    std::vector<std::string> after;  ///< handles it waits for (Slurm --dependency=afterok)
+    /// What it waits for (Slurm --dependency=afterok): submissions' handles, or single items
+    /// of an array as "<handle>_<item>" once another item of that array has failed (an
+    /// afterok on the whole array could then never be satisfied).
+    std::vector<std::string> after;
+    bool tainted = false;  ///< driver-side: an item of it ended without a result
 };
 
 /// An item of a submission that is no longer queued or running.

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstring>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -147,7 +148,8 @@ std::string SlurmBackend::batch_script(const std::string& exe, const fs::path& d
            "  wait \"$child\"; rc=$?\n"
            "  kill -0 \"$child\" 2>/dev/null || break\n"
            "done\n"
-           "if [ \"$rc\" -eq 4 ] && [ \"$warned\" -eq 1 ]; then\n"
+           "# 4: checkpointed; 143: killed by the TERM before it could install its handler\n"
+           "if [ \"$warned\" -eq 1 ] && { [ \"$rc\" -eq 4 ] || [ \"$rc\" -eq 143 ]; }; then\n"
            "  echo \"grainfork: checkpointed before the time limit; requeueing job $SLURM_JOB_ID\" >&2\n"
            "  scontrol requeue \"$SLURM_JOB_ID\"\n"
            "fi\n"
@@ -210,18 +212,25 @@ std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, 
     if (alive.empty()) return out;
     std::string ids;
     for (const auto& s : alive) ids += (ids.empty() ? "" : ",") + s.handle;
-    // squeue knows queued and running jobs; "Invalid job id" means none of them is left
-    const CommandResult q = run_slurm({"squeue", "-h", "-r", "-o", "%F|%K|%T", "-j", ids},
+    // squeue -t all lists queued, running and recently ended jobs with their state; a job in a
+    // state other than a final one (PENDING, RUNNING, REQUEUED, PREEMPTED on its way back, ...)
+    // is alive; one squeue no longer knows has ended. "Invalid job id": none of them is left.
+    const CommandResult q = run_slurm({"squeue", "-h", "-r", "-t", "all", "-o", "%F|%K|%T", "-j", ids},
                                       [](const CommandResult& r) {
                                           return r.err.find("Invalid job id") != std::string::npos;
                                       });
+    static const std::set<std::string> final_states{"COMPLETED", "FAILED",    "CANCELLED",
+                                                    "TIMEOUT",   "NODE_FAIL", "OUT_OF_MEMORY",
+                                                    "BOOT_FAIL", "DEADLINE"};
     std::map<std::string, std::map<std::string, std::string>> live;  // job id → task id → state
     std::istringstream lines(q.out);
     std::string line;
     while (std::getline(lines, line)) {
         const auto a = line.find('|'), b = line.rfind('|');
         if (a == std::string::npos || a == b) continue;
-        live[line.substr(0, a)][line.substr(a + 1, b - a - 1)] = line.substr(b + 1);
+        const std::string state = line.substr(b + 1);
+        if (final_states.count(state)) continue;
+        live[line.substr(0, a)][line.substr(a + 1, b - a - 1)] = state;
     }
     for (const auto& s : alive) {
         const bool array = s.items.size() > 1 || live[s.handle].count("N/A") == 0;

@@ -61,6 +61,7 @@ TEST_F(CampaignFile, ExpandsConditionsTimesSeedsIntoResolvedConfigs) {
     EXPECT_EQ(c0.system.n, 100u);  // from the base
     EXPECT_EQ(c0.shear.rate, 2e-4);
     EXPECT_EQ(c0.shear.sigma_yy, 1e-4);
+    EXPECT_EQ(c0.preparation.pressure, 1e-4);  // prepared at P = σ_yy unless `pressure` is given
     const gf::RunConfig c3 = gf::RunConfig::from_string(p.runs[3].config_toml, "run3");
     EXPECT_EQ(c3.system.seed, 2u);
     EXPECT_EQ(c3.shear.sigma_yy, 2e-4);
