@@ -291,6 +291,12 @@ def validate(lmp, gf, n, work, json_path, shear_rate, shear_steps):
         d["tau_lammps"] = -last[2]
         d["tau_grainfork"] = -gt[max(gt)][2]
         d["pressure"] = 0.5 * (last[0] + last[1])
+        d["pressure_grainfork"] = 0.5 * (gt[max(gt)][0] + gt[max(gt)][1])
+        # τ/P and P at every sample, both codes (docs/validation.md quotes them)
+        d["series"] = [{"step": s, "tau_over_p_lammps": -lt[s][2] / (0.5 * (lt[s][0] + lt[s][1])),
+                        "tau_over_p_grainfork": -gt[s][2] / (0.5 * (gt[s][0] + gt[s][1])),
+                        "p_lammps": 0.5 * (lt[s][0] + lt[s][1]),
+                        "p_grainfork": 0.5 * (gt[s][0] + gt[s][1])} for s in sorted(set(lt) & set(gt))]
         results["cases"][tag] = d
         return d
 
@@ -314,13 +320,14 @@ def validate(lmp, gf, n, work, json_path, shear_rate, shear_steps):
         check(tag, "stress (rel. P)", d["stress"], tol["stress"])
         print("  %-8s %d steps, strain %.3g, tau/P = %.6g (LAMMPS) %.6g (grainfork)"
               % (tag, steps, d["strain"], d["tau_lammps"] / d["pressure"],
-                 d["tau_grainfork"] / d["pressure"]))
+                 d["tau_grainfork"] / d["pressure_grainfork"]))
     d = case("consistent", shear_steps, shear_rate, "consistent")
     print("  consistent kinematics vs LAMMPS on the shear case (measured, not a check):")
     print("           position %.3e d, velocity %.3e, spin %.3e, force %.3e (rel. max), stress %.3e P"
           % (d["pos"], d["vel"], d["spin"], d["force"], d["stress"]))
-    print("           tau/P = %.6g (consistent) vs %.6g (LAMMPS)"
-          % (d["tau_grainfork"] / d["pressure"], d["tau_lammps"] / d["pressure"]))
+    print("           at the end: tau/P = %.4g, P = %.4g (consistent) vs tau/P = %.4g, P = %.4g (LAMMPS)"
+          % (d["tau_grainfork"] / d["pressure_grainfork"], d["pressure_grainfork"],
+             d["tau_lammps"] / d["pressure"], d["pressure"]))
     if json_path:
         with open(json_path, "w") as f:
             json.dump(results, f, indent=2)
