@@ -47,13 +47,15 @@ void write_dump(const std::string& file, const State& s) {
     const Particles& p = s.particles;
     std::vector<std::size_t> order(p.size());
     std::iota(order.begin(), order.end(), std::size_t{0});
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
     std::FILE* f = std::fopen(file.c_str(), "w");
     if (!f) throw Error(file + ": cannot write dump file");
-    std::fprintf(f, "# grainfork md dump: step %llu time %.17g strain %.17g lx %.17g ly %.17g xy %.17g\n"
-                    "# id x y vx vy omega fx fy torque\n",
-                 static_cast<unsigned long long>(s.step), s.time, s.strain, s.box.lx, s.box.ly,
-                 s.box.xy);
+    std::fprintf(
+        f,
+        "# grainfork md dump: step %llu time %.17g strain %.17g lx %.17g ly %.17g xy %.17g\n"
+        "# id x y vx vy omega fx fy torque\n",
+        static_cast<unsigned long long>(s.step), s.time, s.strain, s.box.lx, s.box.ly, s.box.xy);
     for (std::size_t i : order)
         std::fprintf(f, "%llu %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n",
                      static_cast<unsigned long long>(p.id[i]), p.x[i], p.y[i], p.vx[i], p.vy[i],
@@ -72,7 +74,8 @@ void run_md(const MdOptions& o) {
         require(o.sigma_yy > 0.0, "--sigma-yy", o.sigma_yy, "> 0 (or 0: L_y fixed)");
         require(o.t_p > 0.0, "--t-p", o.t_p, "> 0");
         require(o.b_ref > 0.0, "--b-ref", o.b_ref, "> 0");
-        s.dynamics.deformation.y = AxisDrive::stress(o.sigma_yy, StressComponent::YY, o.t_p, o.b_ref);
+        s.dynamics.deformation.y =
+            AxisDrive::stress(o.sigma_yy, StressComponent::YY, o.t_p, o.b_ref);
     }
     if (o.every == 0) throw Error("--every = 0: must be >= 1");
     Simulation sim(std::move(s), SimulationOptions{o.skin});
@@ -90,7 +93,8 @@ void run_md(const MdOptions& o) {
         const std::uint64_t chunk = std::min(o.every, o.steps - done);
         const auto t0 = std::chrono::steady_clock::now();
         const StepStatus st = sim.run(chunk);
-        loop_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        loop_seconds +=
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (!st) throw BlowUp(st.message);
         done += chunk;
         sample();
@@ -131,21 +135,25 @@ void register_md(CLI::App& app) {
     cmd->add_option("--dt", o->dt, "time step Δt [τ] (default 1.4e-3)");
     add_threads_flag(cmd, o->threads);
     o->material.add_to(cmd);
-    cmd->add_option("--shear-rate", o->shear_rate,
-                    "simple shear rate γ̇ [1/τ]: the tilt grows by γ̇·L_y·Δt per step (default 0: fixed box)");
+    cmd->add_option(
+        "--shear-rate", o->shear_rate,
+        "simple shear rate γ̇ [1/τ]: the tilt grows by γ̇·L_y·Δt per step (default 0: fixed box)");
     cmd->add_option("--sigma-yy", o->sigma_yy,
-                    "hold σ_yy at this value by stress control of L_y: L_y ← L_y·(1 − (Δt/t_p)(σ_t − σ_yy)/b_ref) "
-                    "each step (default 0: L_y fixed)");
+                    "hold σ_yy at S by stress control of L_y, each step "
+                    "L_y ← L_y·(1 − (Δt/t_p)(S − σ_yy)/b_ref) (default 0: L_y fixed)");
     cmd->add_option("--t-p", o->t_p, "time constant t_p of the σ_yy controller [τ] (default 2)");
-    cmd->add_option("--b-ref", o->b_ref, "reference modulus b_ref of the σ_yy controller (default 1e-2)");
+    cmd->add_option("--b-ref", o->b_ref,
+                    "reference modulus b_ref of the σ_yy controller (default 1e-2)");
     cmd->add_option("--thermo", o->thermo,
                     "thermo CSV file: step,time,strain,P,tau,sxx,syy,sxy,Z,phi,ke,...");
-    cmd->add_option("--every", o->every, "thermo (and XYZ) sampling interval in steps (default 100)");
+    cmd->add_option("--every", o->every,
+                    "thermo (and XYZ) sampling interval in steps (default 100)");
     cmd->add_option("--write-data", o->write_data, "write the final state as a LAMMPS data file");
     cmd->add_option("--xyz", o->xyz, "write extended-XYZ frames (OVITO) at every sample");
-    cmd->add_option("--dump", o->dump,
-                    "write the final per-particle state (id x y vx vy omega fx fy torque, id order, "
-                    "17 digits)");
+    cmd->add_option(
+        "--dump", o->dump,
+        "write the final per-particle state (id x y vx vy omega fx fy torque, id order, "
+        "17 digits)");
     cmd->add_flag("--hash", o->hash, "print the final state hash (bitwise comparison of runs)");
     cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only; default 0.3)");
     cmd->callback([o] { run_md(*o); });
