@@ -1,7 +1,23 @@
 #pragma once
 #include <cmath>
+#include <cstdint>
 
 namespace grainfork {
+
+/// std::round (halves away from zero, sign of zero kept), bit for bit, without the libm call:
+/// the baseline x86-64 target has no SSE4.1 `roundsd`, so std::round is an out-of-line call
+/// that cost ~12% of a step inside minimum_image. Truncation through int64 is exact for
+/// |v| < 2^52; v − t is then exact too, so the half-way test is exact. Larger |v| are already
+/// integral; infinities and NaN come back as std::round returns them.
+inline double round_half_away(double v) {
+    if (!(std::abs(v) < 4503599627370496.0))  // 2^52
+        return std::isfinite(v) ? v : v + v;      // v + v quiets a NaN, as glibc's round does
+    double t = static_cast<double>(static_cast<std::int64_t>(v));
+    const double frac = v - t;
+    if (frac >= 0.5) t += 1.0;
+    else if (frac <= -0.5) t -= 1.0;
+    return std::copysign(t, v);  // round(-0.3) is -0.0
+}
 
 /// Triclinic periodic cell in 2D with its origin at (0, 0): edge vectors a = (lx, 0) and
 /// b = (xy, ly). Lengths in mean grain diameters d̄. Every displacement between grains goes
@@ -24,11 +40,18 @@ struct Box {
     /// Reduces a displacement (dx, dy) to its minimum image. Exact for any displacement whose
     /// shortest image has |dx| < lx/2 and |dy| < ly/2, which holds for contact distances in any
     /// cell wider than twice the interaction range and |xy| <= lx/2 (kept so by flip()).
+    ///
+    /// Written as dy −= round(dy/ly)·ly etc. The common case |d| < L/4 skips the division: there
+    /// round(d/L) is ±0 with the sign of d, which is what the fast path uses, so the subtractions
+    /// that follow see the very same operands (signed zeros included) and give the same bits.
     void minimum_image(double& dx, double& dy) const {
-        const double ny = std::round(dy / ly);
+        const double ny =
+            std::abs(dy) < 0.25 * ly ? std::copysign(0.0, dy) : round_half_away(dy / ly);
         dy -= ny * ly;
         dx -= ny * xy;
-        dx -= std::round(dx / lx) * lx;
+        const double nx =
+            std::abs(dx) < 0.25 * lx ? std::copysign(0.0, dx) : round_half_away(dx / lx);
+        dx -= nx * lx;
     }
 
     /// Brings a position into the primary cell, s in [0, 1)^2.

@@ -77,7 +77,9 @@ struct HistoryLaw {
             sx += ux * dt;
             sy += uy * dt;
         }
-        const double smag = std::sqrt(sx * sx + sy * sy);
+        // |s|² before the projection: the Coulomb branch only asks whether |s| = 0, and
+        // sqrt(a) != 0 exactly when a != 0, so the square root is not taken.
+        const double smag2 = sx * sx + sy * sy;
         if (advance) {  // keep the spring in the tangent plane of the current normal
             const double proj = (sx * g.lx + sy * g.ly) * rsqinv;
             sx -= proj * g.lx;
@@ -91,7 +93,7 @@ struct HistoryLaw {
         bool sliding = false;
         if (ft > fn) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
             sliding = true;
-            if (smag != 0.0) {
+            if (smag2 != 0.0) {
                 const double scale = fn / ft;
                 // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
                 // divide by zero here).

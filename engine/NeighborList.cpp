@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 namespace grainfork {
 
@@ -13,36 +14,75 @@ bool within(const Particles& p, const Box& box, std::uint32_t a, std::uint32_t b
     const double rc = p.radius[a] + p.radius[b] + skin;
     return dx * dx + dy * dy < rc * rc;
 }
+
+double max_radius(const Particles& p) {
+    double r = 0.0;
+    for (double v : p.radius) r = std::max(r, v);
+    return r;
+}
 }  // namespace
+
+std::uint32_t NeighborList::Grid::cell(const Box& box, double x, double y) const {
+    const double sy = y / box.ly;
+    const double sx = (x - box.xy * sy) / box.lx;
+    int cx = static_cast<int>(std::floor(sx * ncx)) % ncx;
+    int cy = static_cast<int>(std::floor(sy * ncy)) % ncy;
+    if (cx < 0) cx += ncx;
+    if (cy < 0) cy += ncy;
+    return static_cast<std::uint32_t>(cy * ncx + cx);
+}
+
+bool NeighborList::cells_usable(const Box& box, double rmax, Grid& g) const {
+    const double rlist = 2.0 * rmax + skin_;
+    if (!(box.width_x() / rlist >= 3.0 && box.width_y() / rlist >= 3.0)) return false;
+    g.ncx = static_cast<int>(box.width_x() / rlist);
+    g.ncy = static_cast<int>(box.width_y() / rlist);
+    return true;
+}
+
+std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const Box& box) const {
+    const std::size_t n = p.size();
+    std::vector<std::size_t> perm(n);
+    std::iota(perm.begin(), perm.end(), std::size_t{0});
+    Grid g;
+    if (!cells_usable(box, max_radius(p), g)) return perm;
+    const std::size_t ncell = static_cast<std::size_t>(g.ncx) * g.ncy;
+    std::vector<std::uint32_t> start(ncell + 1, 0), cell(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        cell[i] = g.cell(box, p.x[i], p.y[i]);
+        ++start[cell[i] + 1];
+    }
+    for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) perm[fill[cell[i]]++] = i;
+    for (std::size_t c = 0; c < ncell; ++c)  // a few grains per cell
+        std::sort(perm.begin() + start[c], perm.begin() + start[c + 1],
+                  [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+    return perm;
+}
 
 void NeighborList::build(const Particles& p, const Box& box,
                          const std::vector<std::uint32_t>& order_by_id) {
     const std::size_t n = p.size();
-    rmax_ = 0.0;
-    for (double r : p.radius) rmax_ = std::max(rmax_, r);
-    rank_.resize(n);
-    for (std::size_t k = 0; k < n; ++k) rank_[order_by_id[k]] = static_cast<std::uint32_t>(k);
+    rmax_ = max_radius(p);
     partners_.resize(n);
     for (auto& v : partners_) v.clear();
 
-    const double rlist = 2.0 * rmax_ + skin_;
-    const bool cells_ok = box.width_x() / rlist >= 3.0 && box.width_y() / rlist >= 3.0;
-    if (search_ == NeighborSearch::Cells && cells_ok)
-        find_cells(p, box, order_by_id, rmax_);
+    Grid g;
+    if (search_ == NeighborSearch::Cells && cells_usable(box, rmax_, g))
+        find_cells(p, box, g);
     else
-        find_brute(p, box, order_by_id);
+        find_brute(p, box);
 
-    // partners_[i] holds higher-id partners of i; emit pairs in (id_i, id_j) order.
+    // pairs in storage order of their first member, oriented by id
     pairs_.clear();
-    for (std::size_t k = 0; k < n; ++k) {
-        const std::uint32_t i = order_by_id[k];
-        auto& list = partners_[i];
-        std::sort(list.begin(), list.end(),
-                  [&](std::uint32_t a, std::uint32_t b) { return rank_[a] < rank_[b]; });
-        for (std::uint32_t j : list) pairs_.push_back({i, j});
+    for (std::uint32_t a = 0; a < n; ++a) {
+        auto& list = partners_[a];
+        std::sort(list.begin(), list.end());
+        for (std::uint32_t b : list)
+            pairs_.push_back(p.id[a] < p.id[b] ? Pair{a, b} : Pair{b, a});
     }
-    // adjacency: appending pairs in key order gives every grain its pairs sorted by partner id
-    // (partners with lower id come from earlier pairs (k, p), higher ones from pairs (p, j)).
+    // adjacency, each grain's entries sorted by partner id
     adj_start_.assign(n + 1, 0);
     for (const Pair& pr : pairs_) {
         ++adj_start_[pr.i + 1];
@@ -52,91 +92,86 @@ void NeighborList::build(const Particles& p, const Box& box,
     adj_.resize(2 * pairs_.size());
     std::vector<std::uint32_t> fill(adj_start_.begin(), adj_start_.end() - 1);
     for (std::uint32_t k = 0; k < pairs_.size(); ++k) {
-        adj_[fill[pairs_[k].i]++] = k;
-        adj_[fill[pairs_[k].j]++] = k;
+        adj_[fill[pairs_[k].i]++] = k << 1;
+        adj_[fill[pairs_[k].j]++] = (k << 1) | 1u;
     }
+    auto partner_id = [&](std::uint32_t e) {
+        const Pair& pr = pairs_[e >> 1];
+        return p.id[(e & 1u) ? pr.i : pr.j];
+    };
+    for (std::size_t q = 0; q < n; ++q)
+        std::sort(adj_.begin() + adj_start_[q], adj_.begin() + adj_start_[q + 1],
+                  [&](std::uint32_t a, std::uint32_t b) { return partner_id(a) < partner_id(b); });
+    // (id_i, id_j) order: grains by id, then each grain's pairs with higher-id partners, which
+    // its adjacency already lists by partner id
+    key_order_.clear();
+    key_order_.reserve(pairs_.size());
+    for (std::uint32_t q : order_by_id)
+        for (std::uint32_t e = adj_start_[q]; e < adj_start_[q + 1]; ++e)
+            if (!(adj_[e] & 1u)) key_order_.push_back(adj_[e] >> 1);
     xb_ = p.x;
     yb_ = p.y;
     box_b_ = box;
     ++builds_;
 }
 
-void NeighborList::find_brute(const Particles& p, const Box& box,
-                              const std::vector<std::uint32_t>& order) {
+void NeighborList::find_brute(const Particles& p, const Box& box) {
     const std::size_t n = p.size();
-    for (std::size_t a = 0; a < n; ++a)
-        for (std::size_t b = a + 1; b < n; ++b) {
-            const std::uint32_t i = order[a], j = order[b];
-            if (within(p, box, i, j, skin_)) partners_[i].push_back(j);
-        }
+    for (std::uint32_t a = 0; a < n; ++a)
+        for (std::uint32_t b = a + 1; b < n; ++b)
+            if (within(p, box, a, b, skin_)) partners_[a].push_back(b);
 }
 
-void NeighborList::find_cells(const Particles& p, const Box& box,
-                              const std::vector<std::uint32_t>& order, double rmax) {
+void NeighborList::find_cells(const Particles& p, const Box& box, const Grid& g) {
     const std::size_t n = p.size();
-    const double rlist = 2.0 * rmax + skin_;
-    const int ncx = static_cast<int>(box.width_x() / rlist);
-    const int ncy = static_cast<int>(box.width_y() / rlist);
+    const int ncx = g.ncx, ncy = g.ncy;
     const std::size_t ncell = static_cast<std::size_t>(ncx) * ncy;
-    auto cell_of = [&](std::size_t i) {
-        const double sy = p.y[i] / box.ly;
-        const double sx = (p.x[i] - box.xy * sy) / box.lx;
-        int cx = static_cast<int>(std::floor(sx * ncx)) % ncx;
-        int cy = static_cast<int>(std::floor(sy * ncy)) % ncy;
-        if (cx < 0) cx += ncx;
-        if (cy < 0) cy += ncy;
-        return static_cast<std::uint32_t>(cy * ncx + cx);
-    };
     cell_start_.assign(ncell + 1, 0);
-    std::vector<std::uint32_t> cell(n);
+    cell_of_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-        cell[i] = cell_of(i);
-        ++cell_start_[cell[i] + 1];
+        cell_of_[i] = g.cell(box, p.x[i], p.y[i]);
+        ++cell_start_[cell_of_[i] + 1];
     }
     for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
     cell_items_.resize(n);
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t k = 0; k < n; ++k) {  // id order within each cell (not needed, but tidy)
-        const std::uint32_t i = order[k];
-        cell_items_[fill[cell[i]]++] = i;
-    }
+    for (std::uint32_t i = 0; i < n; ++i) cell_items_[fill[cell_of_[i]]++] = i;
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-        const int cx = static_cast<int>(cell[i] % ncx), cy = static_cast<int>(cell[i] / ncx);
+        const int cx = static_cast<int>(cell_of_[i] % ncx), cy = static_cast<int>(cell_of_[i] / ncx);
         for (int oy = -1; oy <= 1; ++oy)
             for (int ox = -1; ox <= 1; ++ox) {
                 const int c = ((cy + oy + ncy) % ncy) * ncx + (cx + ox + ncx) % ncx;
                 for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
                     const std::uint32_t j = cell_items_[k];
-                    if (rank_[j] > rank_[i] && within(p, box, static_cast<std::uint32_t>(i), j, skin_))
+                    if (j > i && within(p, box, static_cast<std::uint32_t>(i), j, skin_))
                         partners_[i].push_back(j);
                 }
             }
     }
 }
 
+NeighborList::Validity NeighborList::validity(const Box& box) const {
+    Validity v;
+    v.f00 = box.lx / box_b_.lx;
+    v.f01 = (box.xy - v.f00 * box_b_.xy) / box_b_.ly;
+    v.f11 = box.ly / box_b_.ly;
+    const double e00 = v.f00 - 1.0, e11 = v.f11 - 1.0;
+    const double eps = std::sqrt(e00 * e00 + v.f01 * v.f01 + e11 * e11);
+    const double budget = skin_ - eps * (2.0 * rmax_ + skin_);
+    v.possible = budget > 0.0;
+    const double dlim = 0.5 * budget;
+    v.dlim2 = dlim * dlim;
+    return v;
+}
+
 bool NeighborList::still_valid(const Particles& p, const Box& box) const {
     if (p.size() != xb_.size()) return false;
-    // F = H H_b^{-1} with H = [[lx, xy], [0, ly]]
-    const double f00 = box.lx / box_b_.lx;
-    const double f01 = (box.xy - f00 * box_b_.xy) / box_b_.ly;
-    const double f11 = box.ly / box_b_.ly;
-    const double e00 = f00 - 1.0, e11 = f11 - 1.0;
-    const double eps = std::sqrt(e00 * e00 + f01 * f01 + e11 * e11);
-    const double budget = skin_ - eps * (2.0 * rmax_ + skin_);
-    if (budget <= 0.0) return false;
-    const double dlim = 0.5 * budget;
-    const double dlim2 = dlim * dlim;
-    const std::size_t n = p.size();
-    int ok = 1;
-#pragma omp parallel for schedule(static) reduction(min : ok)
-    for (std::size_t i = 0; i < n; ++i) {
-        double dx = p.x[i] - (f00 * xb_[i] + f01 * yb_[i]);
-        double dy = p.y[i] - f11 * yb_[i];
-        box.minimum_image(dx, dy);
-        if (!(dx * dx + dy * dy < dlim2)) ok = 0;
-    }
-    return ok == 1;
+    const Validity v = validity(box);
+    if (!v.possible) return false;
+    for (std::size_t i = 0; i < p.size(); ++i)
+        if (!valid(v, box, i, p.x[i], p.y[i])) return false;
+    return true;
 }
 
 }  // namespace grainfork

@@ -1,7 +1,10 @@
 #include "engine/Simulation.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <numbers>
 #include <numeric>
 
@@ -11,7 +14,14 @@ namespace grainfork {
 
 namespace {
 constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+constexpr double kSign[2] = {1.0, -1.0};
+
+/// Slots for every thread a parallel region opened now can have (resized outside regions only).
+void size_slots(auto& slots) {
+    const std::size_t t = static_cast<std::size_t>(std::max(1, omp_get_max_threads()));
+    if (slots.size() < t) slots.resize(t);
 }
+}  // namespace
 
 Simulation::Simulation(State state, SimulationOptions options)
     : state_(std::move(state)),
@@ -20,20 +30,21 @@ Simulation::Simulation(State state, SimulationOptions options)
       list_(options.skin, options.search) {
     require(std::isfinite(options_.skin) && options_.skin > 0.0, "skin", options_.skin, "> 0");
     state_.dynamics.validate();
+    for (double r : state_.particles.radius) rmax_ = std::max(rmax_, r);
     validate_state();
     const std::size_t n = state_.particles.size();
-    order_by_id_.resize(n);
-    std::iota(order_by_id_.begin(), order_by_id_.end(), 0u);
-    const auto& id = state_.particles.id;
+    for (std::size_t i = 0; i < n; ++i) state_.box.wrap(state_.particles.x[i], state_.particles.y[i]);
+    work_ = state_.particles;
+    orig_.resize(n);
+    std::iota(orig_.begin(), orig_.end(), 0u);
+    order_by_id_ = orig_;
+    const auto& id = work_.id;
     std::sort(order_by_id_.begin(), order_by_id_.end(),
               [&](std::uint32_t a, std::uint32_t b) { return id[a] < id[b]; });
     for (std::size_t k = 1; k < n; ++k)
         if (id[order_by_id_[k]] == id[order_by_id_[k - 1]])
             throw Error("particle id " + std::to_string(id[order_by_id_[k]]) + " appears twice");
-    for (std::size_t i = 0; i < n; ++i) state_.box.wrap(state_.particles.x[i], state_.particles.y[i]);
-    const ContactHistory h = state_.contacts;
-    list_.build(state_.particles, state_.box, order_by_id_);
-    import_history(h);
+    rebuild_with(state_.contacts);
     eval_box_ = state_.box;
     eval_strain_ = state_.strain;
     if (!state_.forces_valid) {
@@ -43,22 +54,31 @@ Simulation::Simulation(State state, SimulationOptions options)
         // Forces come from the state; recompute the pair arrays for observe() without touching
         // the forces or the history (the run-start evaluation leaves a valid state unchanged
         // unless a contact is sliding, so it is not used here).
-        const auto f = state_.particles;
-        const auto psx = psx_, psy = psy_;
+        const auto fx = work_.fx, fy = work_.fy, tq = work_.torque;
+        std::vector<double> sx(pair_.size()), sy(pair_.size());
+        for (std::size_t k = 0; k < pair_.size(); ++k) {
+            sx[k] = pstate_[k].sx;
+            sy[k] = pstate_[k].sy;
+        }
         evaluate_forces(false);
-        psx_ = psx;
-        psy_ = psy;
-        state_.particles.fx = f.fx;
-        state_.particles.fy = f.fy;
-        state_.particles.torque = f.torque;
+        for (std::size_t k = 0; k < pair_.size(); ++k)
+            if (ptouch_[k]) {  // a pair not touching keeps s = 0 (the force loop relies on it)
+                pstate_[k].sx = sx[k];
+                pstate_[k].sy = sy[k];
+            }
+        work_.fx = fx;
+        work_.fy = fy;
+        work_.torque = tq;
     }
     history_dirty_ = true;
+    particles_dirty_ = true;
 }
 
 void Simulation::validate_state() const {
     const Particles& p = state_.particles;
     const std::size_t n = p.size();
     if (n < 2) throw Error("state: needs at least 2 particles, has " + std::to_string(n));
+    if (n > 0x7fffffffu) throw Error("state: more than 2^31 - 1 particles");
     for (auto* v : {&p.radius, &p.mass, &p.inertia, &p.x, &p.y, &p.vx, &p.vy, &p.omega, &p.fx,
                     &p.fy, &p.torque})
         if (v->size() != n) throw Error("state: particle arrays have inconsistent lengths");
@@ -79,13 +99,40 @@ void Simulation::check_box() const {
     require(std::isfinite(b.ly) && b.ly > 0.0, "box.ly", b.ly, "> 0");
     require(std::isfinite(b.xy) && std::abs(b.xy) <= 0.5 * b.lx * (1.0 + 1e-12), "box.xy", b.xy,
             "|xy| <= lx/2");
-    double rmax = 0.0;
-    for (double r : state_.particles.radius) rmax = std::max(rmax, r);
     const double w = std::min(b.width_x(), b.width_y());
-    require(w > 4.0 * rmax, "box width", w, "more than two contact diameters (4 r_max)");
+    require(w > 4.0 * rmax_, "box width", w, "more than two contact diameters (4 r_max)");
+}
+
+void Simulation::sync_particles() const {
+    if (!particles_dirty_) return;
+    Particles& out = state_.particles;
+    const Particles& w = work_;
+    const std::size_t n = w.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::uint32_t o = orig_[k];
+        out.id[o] = w.id[k];
+        out.radius[o] = w.radius[k];
+        out.mass[o] = w.mass[k];
+        out.inertia[o] = w.inertia[k];
+        out.x[o] = w.x[k];
+        out.y[o] = w.y[k];
+        out.vx[o] = w.vx[k];
+        out.vy[o] = w.vy[k];
+        out.omega[o] = w.omega[k];
+        out.fx[o] = w.fx[k];
+        out.fy[o] = w.fy[k];
+        out.torque[o] = w.torque[k];
+    }
+    particles_dirty_ = false;
+}
+
+const Particles& Simulation::particles() const {
+    sync_particles();
+    return state_.particles;
 }
 
 const State& Simulation::state() {
+    sync_particles();
     if (history_dirty_) {
         state_.contacts = export_history();
         history_dirty_ = false;
@@ -95,45 +142,79 @@ const State& Simulation::state() {
 
 ContactHistory Simulation::export_history() const {
     ContactHistory h;
-    const auto& pairs = list_.pairs();
-    const auto& id = state_.particles.id;
-    for (std::size_t k = 0; k < pairs.size(); ++k)
-        if (ptouch_[k]) h.push_back({id[pairs[k].i], id[pairs[k].j], psx_[k], psy_[k]});
-    return h;  // pairs are in (lo, hi) order already
+    const auto& id = work_.id;
+    for (std::uint32_t k : list_.key_order())
+        if (ptouch_[k]) h.push_back({id[pair_[k].i], id[pair_[k].j], pstate_[k].sx, pstate_[k].sy});
+    return h;  // (lo, hi) order
 }
 
 void Simulation::import_history(const ContactHistory& h) {
-    const std::size_t m = list_.size();
-    for (auto* v : {&pfx_, &pfy_, &ptq_, &plx_, &ply_, &psx_, &psy_}) v->assign(m, 0.0);
-    ptouch_.assign(m, 0);
-    pslide_.assign(m, 0);
-    const auto& pairs = list_.pairs();
-    const auto& id = state_.particles.id;
-    std::size_t k = 0;
+    const auto& key = list_.key_order();
+    const std::size_t m = key.size();
+    const auto& id = work_.id;
+    std::size_t t = 0;
     for (const ContactRecord& c : h) {  // merge two lists sorted by (lo, hi)
         auto key_less = [&](std::size_t q) {
-            return id[pairs[q].i] < c.lo || (id[pairs[q].i] == c.lo && id[pairs[q].j] < c.hi);
+            const PairData& d = pair_[key[q]];
+            return id[d.i] < c.lo || (id[d.i] == c.lo && id[d.j] < c.hi);
         };
-        while (k < m && key_less(k)) ++k;
-        if (k < m && id[pairs[k].i] == c.lo && id[pairs[k].j] == c.hi) {
-            psx_[k] = c.sx;
-            psy_[k] = c.sy;
-            ptouch_[k] = 1;
+        while (t < m && key_less(t)) ++t;
+        if (t < m && id[pair_[key[t]].i] == c.lo && id[pair_[key[t]].j] == c.hi) {
+            pstate_[key[t]].sx = c.sx;
+            pstate_[key[t]].sy = c.sy;
+            ptouch_[key[t]] = 1;
         }
         // A record whose pair is not within list range is not touching any more: the next
         // evaluation would delete it anyway.
     }
 }
 
-void Simulation::rebuild() {
-    const ContactHistory h = export_history();
-    list_.build(state_.particles, state_.box, order_by_id_);
+void Simulation::rebuild() { rebuild_with(export_history()); }
+
+/// Re-sorts the grains spatially, rebuilds the list and carries the contact history `h` over.
+/// The pair forces are cleared: a force evaluation follows before anything reads them.
+void Simulation::rebuild_with(const ContactHistory& h) {
+    const std::vector<std::size_t> perm = list_.spatial_order(work_, state_.box);
+    work_.permute(perm);
+    const std::size_t n = perm.size();
+    std::vector<std::uint32_t> new_index(n), orig(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        new_index[perm[k]] = static_cast<std::uint32_t>(k);
+        orig[k] = orig_[perm[k]];
+    }
+    orig_.swap(orig);
+    for (std::uint32_t& q : order_by_id_) q = new_index[q];
+    list_.build(work_, state_.box, order_by_id_);
+
+    const auto& pairs = list_.pairs();
+    const std::size_t m = pairs.size();
+    const Particles& p = work_;
+    pair_.resize(m);
+    pstate_.resize(m);
+    touch_scratch_.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+        const std::uint32_t i = pairs[k].i, j = pairs[k].j;
+        pair_[k] = PairData{i, j, p.radius[i] + p.radius[j]};
+        pstate_[k] = PairState{p.radius[i], p.radius[j],
+                               p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
+    }
+    pforce_.assign(m, PairForce{0.0, 0.0, 0.0, 0.0, 0.0});
+    ptouch_.assign(m, 0);
+    pslide_.assign(m, 0);
     import_history(h);
+    touching_stale_ = true;
 }
 
+// Orphaned worksharing: called by every thread of a team (or serially outside a region). Returns
+// the lowest index of a blown-up pair over all threads (the same value on every thread).
 template <class Law>
-void Simulation::compute_pairs(const Law& law, bool advance) {
-    const Particles& p = state_.particles;
+std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
+    const Particles& p = work_;
+    const double* const x = p.x.data();
+    const double* const y = p.y.data();
+    const double* const vx = p.vx.data();
+    const double* const vy = p.vy.data();
+    const double* const om = p.omega.data();
     const Box box = state_.box;
     const double dt = state_.dynamics.dt;
     const double frac = state_.dynamics.max_overlap_fraction;
@@ -143,92 +224,159 @@ void Simulation::compute_pairs(const Law& law, bool advance) {
     const double g00 = hr.lx / box.lx;
     const double g01 = (hr.xy - g00 * box.xy) / box.ly;
     const double g11 = hr.ly / box.ly;
-    const auto& pairs = list_.pairs();
-    const std::size_t m = pairs.size();
+    // Two passes over this thread's share of the pairs (a fixed split, the same for both). The
+    // distance pass lists the touching pairs without a branch: which pairs touch looks random
+    // from one pair to the next (about a third do), so branching on it would be mispredicted
+    // at every other pair. The force pass then runs the contact law on that list only.
+    const std::size_t m = pair_.size();
+    const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
+    const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t begin = m * tid / nth, end = m * (tid + 1) / nth;
+    Touch* const touch = touch_scratch_.data();
+    std::size_t nt = begin;
     std::size_t bad = kNone;
-#pragma omp parallel for schedule(static) reduction(min : bad)
-    for (std::size_t k = 0; k < m; ++k) {
-        const std::uint32_t i = pairs[k].i, j = pairs[k].j;
-        double lx = p.x[i] - p.x[j];
-        double ly = p.y[i] - p.y[j];
+    bool changed = false;
+    for (std::size_t k = begin; k < end; ++k) {
+        const PairData& d = pair_[k];
+        double lx = x[d.i] - x[d.j];
+        double ly = y[d.i] - y[d.j];
         box.minimum_image(lx, ly);
         const double rsq = lx * lx + ly * ly;
-        const double rad = p.radius[i] + p.radius[j];
-        if (rsq >= rad * rad) {  // not touching: the spring is deleted
+        const bool touching = rsq < d.rad * d.rad;
+        touch[nt] = Touch{static_cast<std::uint32_t>(k), lx, ly};
+        nt += touching ? 1 : 0;
+        // It stopped touching: the spring is deleted (a pair that was not touching holds zeros
+        // already). `&`, not `&&`: one branch on a rarely true value, instead of a branch on
+        // `touching` first.
+        if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching)) {
+            changed = true;
+            pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
             ptouch_[k] = 0;
             pslide_[k] = 0;
-            psx_[k] = 0.0;
-            psy_[k] = 0.0;
-            continue;
+            pstate_[k].sx = 0.0;
+            pstate_[k].sy = 0.0;
         }
+    }
+    for (std::size_t u = begin; u < nt; ++u) {
+        const std::uint32_t k = touch[u].k;
+        const std::uint32_t i = pair_[k].i, j = pair_[k].j;
+        PairState& st = pstate_[k];
+        const double lx = touch[u].lx, ly = touch[u].ly;
+        const double rsq = lx * lx + ly * ly;
+        const double rad = pair_[k].rad;
         ContactGeometry g;
         g.lx = lx;
         g.ly = ly;
         g.rsq = rsq;
-        g.ri = p.radius[i];
-        g.rj = p.radius[j];
-        g.meff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
-        g.vrx = p.vx[i] - p.vx[j];
-        g.vry = p.vy[i] - p.vy[j];
+        g.ri = st.ri;
+        g.rj = st.rj;
+        g.meff = st.meff;
+        g.vrx = vx[i] - vx[j];
+        g.vry = vy[i] - vy[j];
         if (consistent) {
             g.vrx += g00 * lx + g01 * ly;
             g.vry += g11 * ly;
         }
-        g.wsum = p.radius[i] * p.omega[i] + p.radius[j] * p.omega[j];
-        const ContactForce f = law.force(g, psx_[k], psy_[k], advance, dt);
-        pfx_[k] = f.fx;
-        pfy_[k] = f.fy;
-        ptq_[k] = f.tq;
-        plx_[k] = lx;
-        ply_[k] = ly;
-        psx_[k] = f.sx;
-        psy_[k] = f.sy;
+        g.wsum = st.ri * om[i] + st.rj * om[j];
+        const ContactForce f = law.force(g, st.sx, st.sy, advance, dt);
+        pforce_[k] = PairForce{f.fx, f.fy, f.tq, lx, ly};
+        st.sx = f.sx;
+        st.sy = f.sy;
+        changed = changed || !ptouch_[k];
         ptouch_[k] = 1;
         pslide_[k] = f.sliding ? 1 : 0;
         const double delta = rad - std::sqrt(rsq);
         if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(f.fx + f.fy + f.tq))
-            bad = std::min(bad, k);
+            bad = std::min<std::size_t>(bad, k);
     }
-    bad_pair_ = bad;
+    ThreadSlot& mine = slots_[static_cast<std::size_t>(omp_get_thread_num())];
+    mine.bad_pair = bad;
+    mine.touch_changed = changed;
+#pragma omp barrier
+    std::size_t all = kNone;
+    for (int t = 0; t < omp_get_num_threads(); ++t) {
+        all = std::min(all, slots_[static_cast<std::size_t>(t)].bad_pair);
+        changed = changed || slots_[static_cast<std::size_t>(t)].touch_changed;
+    }
+    if (changed) {  // the same value is written by every thread
+#pragma omp master
+        touching_stale_ = true;
+    }
+    return all;
 }
 
-void Simulation::gather() {
-    Particles& p = state_.particles;
-    const auto& pairs = list_.pairs();
+std::size_t Simulation::compute_pairs_any(bool advance) {
+    return std::visit([&](const auto& law) { return compute_pairs(law, advance); }, law_);
+}
+
+// Orphaned worksharing (ends with the loop's barrier). Each grain sums its pairs in partner-id
+// order; with `kick`, the second half kick of velocity Verlet follows at once.
+void Simulation::gather(bool kick) {
+    Particles& p = work_;
     const std::size_t n = p.size();
-#pragma omp parallel for schedule(static)
+    const double dt = state_.dynamics.dt;
+    const PairForce* const pf = pforce_.data();
+#pragma omp for schedule(static)
     for (std::size_t q = 0; q < n; ++q) {
         double fx = 0.0, fy = 0.0, tq = 0.0;
         const double rq = p.radius[q];
         for (std::uint32_t e = list_.adj_begin(q); e < list_.adj_end(q); ++e) {
-            const std::uint32_t k = list_.adj(e);
-            if (!ptouch_[k]) continue;
-            if (pairs[k].i == q) {
-                fx += pfx_[k];
-                fy += pfy_[k];
-            } else {
-                fx -= pfx_[k];
-                fy -= pfy_[k];
-            }
-            tq += rq * ptq_[k];
+            const std::uint32_t a = list_.adj(e);
+            const PairForce& f = pf[a >> 1];
+            // q is the pair's j: subtract. x − y is x + (−y) in IEEE arithmetic, so the signed
+            // add is the same bits as the subtraction; the sign comes from a table, not a branch
+            // (which the mixed i/j pattern would mispredict).
+            const double sg = kSign[a & 1u];
+            fx += sg * f.fx;
+            fy += sg * f.fy;
+            tq += rq * f.tq;
         }
         p.fx[q] = fx;
         p.fy[q] = fy;
         p.torque[q] = tq;
+        if (kick) {
+            const double dtfm = 0.5 * dt / p.mass[q];
+            p.vx[q] += dtfm * fx;
+            p.vy[q] += dtfm * fy;
+            p.omega[q] += 0.5 * dt / p.inertia[q] * tq;
+        }
     }
 }
 
 void Simulation::evaluate_forces(bool advance) {
-    std::visit([&](const auto& law) { compute_pairs(law, advance); }, law_);
-    gather();
+    size_slots(slots_);
+    std::size_t bad = kNone;
+#pragma omp parallel
+    {
+        const std::size_t b = compute_pairs_any(advance);
+        gather(false);
+#pragma omp master
+        bad = b;
+    }
+    bad_pair_ = bad;
     eval_box_ = state_.box;
     eval_strain_ = state_.strain;
     history_dirty_ = true;
+    particles_dirty_ = true;
+}
+
+std::size_t Simulation::first_bad_pair_by_key() const {
+    // the force loop's test, replayed on its stored results in (id_i, id_j) order
+    const double frac = state_.dynamics.max_overlap_fraction;
+    for (std::uint32_t k : list_.key_order()) {
+        if (!ptouch_[k]) continue;
+        const PairForce& f = pforce_[k];
+        const double delta = pair_[k].rad - std::sqrt(f.lx * f.lx + f.ly * f.ly);
+        if (!(delta <= frac * std::min(pstate_[k].ri, pstate_[k].rj)) ||
+            !std::isfinite(f.fx + f.fy + f.tq))
+            return k;
+    }
+    return kNone;
 }
 
 std::string Simulation::blowup_message(std::size_t k) const {
-    const auto& pr = list_.pairs()[k];
-    const Particles& p = state_.particles;
+    const PairData& pr = pair_[k];
+    const Particles& p = work_;
     double lx = p.x[pr.i] - p.x[pr.j], ly = p.y[pr.i] - p.y[pr.j];
     state_.box.minimum_image(lx, ly);
     const double delta = p.radius[pr.i] + p.radius[pr.j] - std::sqrt(lx * lx + ly * ly);
@@ -243,108 +391,183 @@ std::string Simulation::blowup_message(std::size_t k) const {
     return buf;
 }
 
-StepStatus Simulation::step() {
-    Particles& p = state_.particles;
+StepStatus Simulation::step() { return run(1); }
+
+// One OpenMP team for all the steps. Per step: (A) half kick, drift, wrap and the list validity
+// test per grain, fused with (F) of the previous step; [rebuild]; (C) pair forces; (D) gather
+// and second half kick; (E) serial: stress for the controller, new box; (F) affine remap. Every
+// thread takes the same branches: decisions come from values all threads read after a barrier.
+// Per grain and per pair the arithmetic is exactly that of the plain loops, in the same order.
+StepStatus Simulation::run(std::uint64_t nsteps) {
+    if (nsteps == 0) return {};
+    size_slots(slots_);
+    Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
-    const Box box = state_.box;
+    const Deformation& def = state_.dynamics.deformation;
+    // shared between the threads; written in `single` blocks, read after their barrier
     std::size_t bad_particle = kNone;
-    // half kick + drift + wrap
-#pragma omp parallel for schedule(static) reduction(min : bad_particle)
-    for (std::size_t i = 0; i < n; ++i) {
-        const double dtfm = 0.5 * dt / p.mass[i];
-        p.vx[i] += dtfm * p.fx[i];
-        p.vy[i] += dtfm * p.fy[i];
-        p.omega[i] += 0.5 * dt / p.inertia[i] * p.torque[i];
-        p.x[i] += dt * p.vx[i];
-        p.y[i] += dt * p.vy[i];
-        if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {
-            bad_particle = std::min<std::size_t>(bad_particle, i);
-            continue;
+    std::string message;
+    std::exception_ptr error;
+    Box remap_from, remap_to, flip_to;
+    bool remap = false, flipped = false, stop = false;
+#pragma omp parallel
+    {
+        const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+        const int nthreads = omp_get_num_threads();
+        for (std::uint64_t s = 0; s < nsteps; ++s) {
+            // (A) half kick + drift + wrap + list validity
+            const Box box = state_.box;
+            const NeighborList::Validity v = list_.validity(box);
+            std::size_t bad = kNone;
+            bool ok = v.possible;
+#pragma omp for schedule(static) nowait
+            for (std::size_t i = 0; i < n; ++i) {
+                const double dtfm = 0.5 * dt / p.mass[i];
+                p.vx[i] += dtfm * p.fx[i];
+                p.vy[i] += dtfm * p.fy[i];
+                p.omega[i] += 0.5 * dt / p.inertia[i] * p.torque[i];
+                p.x[i] += dt * p.vx[i];
+                p.y[i] += dt * p.vy[i];
+                if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {
+                    bad = std::min<std::size_t>(bad, orig_[i]);
+                    continue;
+                }
+                box.wrap(p.x[i], p.y[i]);
+                if (ok && !list_.valid(v, box, i, p.x[i], p.y[i])) ok = false;
+            }
+            slots_[tid].bad_particle = bad;
+            slots_[tid].list_ok = ok;
+#pragma omp barrier
+            bool list_ok = !options_.rebuild_every_step;
+            for (int t = 0; t < nthreads; ++t) {
+                bad = std::min(bad, slots_[static_cast<std::size_t>(t)].bad_particle);
+                list_ok = list_ok && slots_[static_cast<std::size_t>(t)].list_ok;
+            }
+            if (bad != kNone) {
+#pragma omp master
+                bad_particle = bad;
+                break;
+            }
+            if (!list_ok) {
+#pragma omp single
+                rebuild();
+            }
+            // (C) pair forces
+            const std::size_t bad_pair = compute_pairs_any(true);
+            // (D) gather + second half kick
+            gather(true);
+            // (E) serial: the box of the next step
+#pragma omp single
+            {
+                eval_box_ = state_.box;
+                eval_strain_ = state_.strain;
+                history_dirty_ = true;
+                bad_pair_ = bad_pair;
+                if (bad_pair != kNone) {
+                    message = blowup_message(first_bad_pair_by_key());
+                    stop = true;
+                }
+                remap = flipped = false;
+                try {
+                    if (def.is_fixed()) {
+                        state_.box_rate = Box{0.0, 0.0, 0.0};
+                    } else {
+                        const StressSample sigma =
+                            def.any_stress() ? stress_sample() : StressSample{};
+                        const Box old = state_.box;
+                        const Box nb = deform(old, def, sigma, dt, state_.time + dt);
+                        state_.strain += (nb.xy - old.xy) / old.ly;
+                        state_.box_rate = Box{(nb.lx - old.lx) / dt, (nb.ly - old.ly) / dt,
+                                              (nb.xy - old.xy) / dt};
+                        state_.box = nb;
+                        remap = true;
+                        remap_from = old;
+                        remap_to = nb;
+                        if (nb.needs_flip()) {
+                            // The list is kept: its validity test (F = H H_b^{-1} includes the
+                            // flip) asks for a rebuild at the next step, and until then the pair
+                            // arrays still describe the evaluated configuration for observe().
+                            flip_to = nb.flipped();
+                            AxisDrive& xy = state_.dynamics.deformation.xy;
+                            if (xy.mode == AxisDrive::Mode::Oscillate) xy.ref += flip_to.xy - nb.xy;
+                            state_.box = flip_to;
+                            flipped = true;
+                        }
+                        check_box();
+                    }
+                } catch (...) {
+                    error = std::current_exception();
+                    stop = true;
+                }
+                state_.step += 1;
+                state_.time += dt;
+            }
+            // (F) affine remap with the cell (and into the flipped cell). The next (A) treats the
+            // same grains on the same thread (same static schedule), so no barrier is needed.
+            if (remap) {
+#pragma omp for schedule(static) nowait
+                for (std::size_t i = 0; i < n; ++i) {
+                    remap_from.remap(remap_to, p.x[i], p.y[i]);
+                    if (flipped) flip_to.wrap(p.x[i], p.y[i]);
+                }
+            }
+            if (stop) break;
         }
-        box.wrap(p.x[i], p.y[i]);
     }
+    particles_dirty_ = true;
+    if (error) std::rethrow_exception(error);
     if (bad_particle != kNone)
         return {false, "numerical blow-up at step " + std::to_string(state_.step) +
-                           ": particle " + std::to_string(p.id[bad_particle]) +
+                           ": particle " + std::to_string(state_.particles.id[bad_particle]) +
                            " has a non-finite position"};
-    if (options_.rebuild_every_step || !list_.still_valid(p, state_.box)) rebuild();
-    evaluate_forces(true);
-    // second half kick
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-        const double dtfm = 0.5 * dt / p.mass[i];
-        p.vx[i] += dtfm * p.fx[i];
-        p.vy[i] += dtfm * p.fy[i];
-        p.omega[i] += 0.5 * dt / p.inertia[i] * p.torque[i];
-    }
-    StepStatus status;
-    if (bad_pair_ != kNone) status = {false, blowup_message(bad_pair_)};
-    deform_box();
-    state_.step += 1;
-    state_.time += dt;
-    return status;
-}
-
-StepStatus Simulation::run(std::uint64_t nsteps) {
-    for (std::uint64_t s = 0; s < nsteps; ++s) {
-        StepStatus st = step();
-        if (!st) return st;
-    }
+    if (!message.empty()) return {false, message};
     return {};
 }
 
-void Simulation::deform_box() {
-    const Deformation& d = state_.dynamics.deformation;
-    const double dt = state_.dynamics.dt;
-    if (d.is_fixed()) {
-        state_.box_rate = Box{0.0, 0.0, 0.0};
-        return;
-    }
-    const StressSample sigma = d.any_stress() ? stress_sample() : StressSample{};
-    const Box old = state_.box;
-    Box nb = deform(old, d, sigma, dt, state_.time + dt);
-    Particles& p = state_.particles;
-    const std::size_t n = p.size();
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) old.remap(nb, p.x[i], p.y[i]);
-    state_.strain += (nb.xy - old.xy) / old.ly;
-    state_.box_rate = Box{(nb.lx - old.lx) / dt, (nb.ly - old.ly) / dt, (nb.xy - old.xy) / dt};
-    state_.box = nb;
-    if (nb.needs_flip()) {
-        const Box fb = nb.flipped();
-        AxisDrive& xy = state_.dynamics.deformation.xy;
-        if (xy.mode == AxisDrive::Mode::Oscillate) xy.ref += fb.xy - nb.xy;
-        state_.box = fb;
-#pragma omp parallel for schedule(static)
-        for (std::size_t i = 0; i < n; ++i) fb.wrap(p.x[i], p.y[i]);
-        rebuild();
-    }
-    check_box();
-}
-
 StressSample Simulation::stress_sample() const {
-    // The same sums in the same order as observe(), restricted to what the controllers need.
-    const Particles& p = state_.particles;
-    const auto& pairs = list_.pairs();
-    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
-    for (std::uint32_t q : order_by_id_) {
-        for (std::uint32_t e = list_.adj_begin(q); e < list_.adj_end(q); ++e) {
-            const std::uint32_t k = list_.adj(e);
-            if (!ptouch_[k] || pairs[k].i != q) continue;
-            wxx += plx_[k] * pfx_[k];
-            wyy += ply_[k] * pfy_[k];
+    // The same sums in the same order as observe(), restricted to what the controllers need:
+    // touching pairs in (id_i, id_j) order, grains in id order.
+    const Particles& p = work_;
+    if (touching_stale_) {
+        const auto& key = list_.key_order();
+        touching_by_key_.resize(key.size());
+        std::size_t c = 0;
+        for (std::uint32_t k : key) {  // branch-free compaction
+            touching_by_key_[c] = k;
+            c += ptouch_[k];
         }
+        touching_by_key_.resize(c);
+        touching_stale_ = false;
+    }
+    // Each sum is a chain of dependent additions (their order is fixed), so the step waits on
+    // add latency, not throughput: walking the contact and the grain sums in one loop lets the
+    // core run the chains side by side.
+    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    const std::size_t nc = touching_by_key_.size(), n = order_by_id_.size();
+    auto contact = [&](std::size_t t) {
+        const PairForce& f = pforce_[touching_by_key_[t]];
+        wxx += f.lx * f.fx;
+        wyy += f.ly * f.fy;
+    };
+    auto grain = [&](std::size_t t) {
+        const std::uint32_t q = order_by_id_[t];
         kxx += p.mass[q] * p.vx[q] * p.vx[q];
         kyy += p.mass[q] * p.vy[q] * p.vy[q];
+    };
+    std::size_t t = 0;
+    for (; t < std::min(nc, n); ++t) {
+        contact(t);
+        grain(t);
     }
+    for (std::size_t u = t; u < nc; ++u) contact(u);
+    for (std::size_t u = t; u < n; ++u) grain(u);
     const double area = eval_box_.area();
     return {(kxx + wxx) / area, (kyy + wyy) / area};
 }
 
 Observables Simulation::observe() const {
-    const Particles& p = state_.particles;
-    const auto& pairs = list_.pairs();
+    const Particles& p = work_;
     const std::size_t n = p.size();
     Observables o;
     o.step = state_.step;
@@ -355,14 +578,16 @@ Observables Simulation::observe() const {
     std::vector<std::uint32_t> deg(n, 0);
     for (std::uint32_t q : order_by_id_) {  // fixed (id) order for every global sum
         for (std::uint32_t e = list_.adj_begin(q); e < list_.adj_end(q); ++e) {
-            const std::uint32_t k = list_.adj(e);
+            const std::uint32_t a = list_.adj(e);
+            const std::uint32_t k = a >> 1;
             if (!ptouch_[k]) continue;
             ++deg[q];
-            if (pairs[k].i != q) continue;
-            wxx += plx_[k] * pfx_[k];
-            wyy += ply_[k] * pfy_[k];
-            wxy += plx_[k] * pfy_[k];
-            wyx += ply_[k] * pfx_[k];
+            if (a & 1u) continue;  // counted from the pair's i
+            const PairForce& f = pforce_[k];
+            wxx += f.lx * f.fx;
+            wyy += f.ly * f.fy;
+            wxy += f.lx * f.fy;
+            wyx += f.ly * f.fx;
             ++nc;
             ns += pslide_[k];
         }
@@ -399,11 +624,12 @@ Observables Simulation::observe() const {
             removed[q] = 1;
             stack.push_back(q);
         }
+    const auto& pairs = list_.pairs();
     while (!stack.empty()) {
         const std::uint32_t q = stack.back();
         stack.pop_back();
         for (std::uint32_t e = list_.adj_begin(q); e < list_.adj_end(q); ++e) {
-            const std::uint32_t k = list_.adj(e);
+            const std::uint32_t k = list_.adj(e) >> 1;
             if (!ptouch_[k]) continue;
             const std::uint32_t other = pairs[k].i == q ? pairs[k].j : pairs[k].i;
             if (removed[other]) continue;
@@ -425,18 +651,15 @@ Observables Simulation::observe() const {
 }
 
 double Simulation::normal_energy() const {
-    const Particles& p = state_.particles;
-    const auto& pairs = list_.pairs();
+    const Particles& p = work_;
     double u = 0.0;
-    for (std::uint32_t q : order_by_id_)
-        for (std::uint32_t e = list_.adj_begin(q); e < list_.adj_end(q); ++e) {
-            const std::uint32_t k = list_.adj(e);
-            if (!ptouch_[k] || pairs[k].i != q) continue;
-            const std::uint32_t j = pairs[k].j;
-            const double delta = p.radius[q] + p.radius[j] -
-                                 std::sqrt(plx_[k] * plx_[k] + ply_[k] * ply_[k]);
-            u += std::visit([&](const auto& law) { return law.normal_energy(delta, p.radius[q], p.radius[j]); }, law_);
-        }
+    for (std::uint32_t k : list_.key_order()) {  // (id_i, id_j) order
+        if (!ptouch_[k]) continue;
+        const std::uint32_t i = pair_[k].i, j = pair_[k].j;
+        const PairForce& f = pforce_[k];
+        const double delta = p.radius[i] + p.radius[j] - std::sqrt(f.lx * f.lx + f.ly * f.ly);
+        u += std::visit([&](const auto& law) { return law.normal_energy(delta, p.radius[i], p.radius[j]); }, law_);
+    }
     return u;
 }
 
@@ -449,10 +672,11 @@ void Simulation::set_dynamics(const Dynamics& d) {
 }
 
 void Simulation::zero_velocities() {
-    Particles& p = state_.particles;
+    Particles& p = work_;
     std::fill(p.vx.begin(), p.vx.end(), 0.0);
     std::fill(p.vy.begin(), p.vy.end(), 0.0);
     std::fill(p.omega.begin(), p.omega.end(), 0.0);
+    particles_dirty_ = true;
 }
 
 }  // namespace grainfork

@@ -29,6 +29,11 @@ struct SimulationOptions {
 /// computes every pair once into a pair array, then each grain gathers its pairs in partner-id
 /// order: no atomics, and results are bitwise independent of thread count, storage order and
 /// neighbor-list rebuild schedule. Global sums (stress, energy) run in id order.
+///
+/// Internally grains are stored in spatial order (re-sorted at every neighbor-list rebuild) so
+/// that the pair loop reads nearby memory; state() and particles() present them in the storage
+/// order of the State the simulation was constructed from. run() keeps one OpenMP team for all
+/// its steps (a handful of barriers per step, no fork/join).
 class Simulation {
 public:
     explicit Simulation(State state, SimulationOptions options = {});
@@ -40,7 +45,8 @@ public:
     double time() const { return state_.time; }
     double strain() const { return state_.strain; }
     const Box& box() const { return state_.box; }
-    const Particles& particles() const { return state_.particles; }
+    /// The grains in the storage order of the constructing State (synchronised on demand, O(N)).
+    const Particles& particles() const;
     const Dynamics& dynamics() const { return state_.dynamics; }
     /// Advances one step.
     StepStatus step();
@@ -68,26 +74,77 @@ public:
     double normal_energy() const;
 
 private:
+    /// A neighbor-list pair, in the list's order, as the distance pass of the force loop reads
+    /// it (16 bytes: most pairs are not touching and need nothing else).
+    struct PairData {
+        std::uint32_t i, j;  ///< storage indices, id[i] < id[j]
+        double rad;          ///< r_i + r_j
+    };
+    /// The rest of a pair for the contact law. The constants are computed at rebuild with the
+    /// very expressions the force loop used to evaluate (so the same bits).
+    struct PairState {
+        double ri, rj;
+        double meff;    ///< m_i m_j / (m_i + m_j)
+        double sx, sy;  ///< tangential spring (ContactRecord convention)
+    };
+    /// A touching pair found by the distance pass, for the force pass.
+    struct Touch {
+        std::uint32_t k;
+        double lx, ly;
+    };
+    /// What the force loop leaves per pair for the gather and the observables. Pairs not
+    /// touching hold exact zeros in fx, fy, tq: adding them to a sum that starts at +0.0 changes
+    /// no bit (the running sum is never −0.0), so the gather needs no branch. lx, ly are only
+    /// meaningful for touching pairs.
+    struct PairForce {
+        double fx, fy;  ///< force on i
+        double tq;      ///< torque factor: torque on i is r_i tq, on j r_j tq
+        double lx, ly;  ///< branch vector x_i − x_j
+    };
+    /// Per-thread results combined after a barrier (every thread reads all slots and reaches
+    /// the same decision). One cache line each: no false sharing. One field per phase, so a fast
+    /// thread writing the next phase's field never races a slow one still reading.
+    struct alignas(64) ThreadSlot {
+        std::size_t bad_particle;  ///< drift: lowest storage index with a non-finite position
+        bool list_ok;              ///< drift: no grain moved beyond the skin budget
+        std::size_t bad_pair;      ///< force loop: lowest pair index with a blow-up
+        bool touch_changed;        ///< force loop: some pair started or stopped touching
+    };
+
     void validate_state() const;
+    void sync_particles() const;
     void rebuild();
+    void rebuild_with(const ContactHistory& h);
     void import_history(const ContactHistory& h);
     ContactHistory export_history() const;
     void evaluate_forces(bool advance);
     template <class Law>
-    void compute_pairs(const Law& law, bool advance);
-    void gather();
-    void deform_box();
+    std::size_t compute_pairs(const Law& law, bool advance);
+    std::size_t compute_pairs_any(bool advance);
+    void gather(bool kick);
+    std::size_t first_bad_pair_by_key() const;
     void check_box() const;
 
-    State state_;
+    mutable State state_;  // particles: export copy, refreshed by sync_particles()
+    mutable bool particles_dirty_ = false;
     SimulationOptions options_;
     ContactLaw law_;
     NeighborList list_;
-    std::vector<std::uint32_t> order_by_id_;
+    Particles work_;                   // grains in working (spatial) order
+    std::vector<std::uint32_t> orig_;  // working index -> storage index in state_.particles
+    std::vector<std::uint32_t> order_by_id_;  // k-th smallest id -> working index
     bool history_dirty_ = false;
-    // per pair, aligned with list_.pairs()
-    std::vector<double> pfx_, pfy_, ptq_, plx_, ply_, psx_, psy_;
+    std::vector<PairData> pair_;
+    std::vector<PairState> pstate_;
+    std::vector<Touch> touch_scratch_;  // per-thread ranges, force loop only
+    std::vector<PairForce> pforce_;
     std::vector<std::uint8_t> ptouch_, pslide_;
+    // touching pairs in (id_i, id_j) order, for the controller's stress sum: contacts form and
+    // break rarely, so this is refreshed only when the touching set changed
+    mutable std::vector<std::uint32_t> touching_by_key_;
+    mutable bool touching_stale_ = true;
+    std::vector<ThreadSlot> slots_;
+    double rmax_ = 0.0;
     // configuration of the last force evaluation
     Box eval_box_;
     double eval_strain_ = 0.0;

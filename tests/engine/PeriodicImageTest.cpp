@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
+#include <limits>
+#include <vector>
 #include <cmath>
 #include <string>
 
@@ -173,6 +176,73 @@ TEST(Flip, RunThroughFlipMatchesRunWithoutFlip) {
     }
     expect_forces_close(ra, rb, kTol);
     EXPECT_GT(ra.contacts.size(), ra.particles.size());
+}
+
+}  // namespace
+}  // namespace grainfork
+
+namespace grainfork {
+namespace {
+
+// Box::minimum_image rounds with round_half_away instead of the libm call; it must be std::round
+// bit for bit (sign of zero, halves, huge values, NaN), or results would change.
+TEST(RoundHalfAway, BitwiseEqualsStdRound) {
+    std::vector<double> v = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994,
+                             -0.49999999999999994, 4503599627370495.5, -4503599627370495.5,
+                             4503599627370496.0, 9007199254740993.0, 1e300, -1e300, 5e-324,
+                             -5e-324, -0.3, 0.3, std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity()};
+    std::uint64_t s = 88172645463325252ull;  // xorshift64: raw bit patterns of every magnitude
+    for (int k = 0; k < 200000; ++k) {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        v.push_back(std::bit_cast<double>(s));
+        v.push_back(static_cast<double>(static_cast<std::int64_t>(s % 4001) - 2000) * 0.25);
+    }
+    for (double x : v)
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(round_half_away(x)),
+                  std::bit_cast<std::uint64_t>(std::round(x)))
+            << x;
+    EXPECT_TRUE(std::isnan(round_half_away(std::numeric_limits<double>::quiet_NaN())));
+}
+
+// Box::minimum_image skips the divisions when |d| < L/4; it must give the bits of the plain
+// formula d −= round(d/L)·L everywhere, signed zeros and the L/4 and L/2 borders included.
+TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
+    auto plain = [](const Box& b, double& dx, double& dy) {
+        const double ny = std::round(dy / b.ly);
+        dy -= ny * b.ly;
+        dx -= ny * b.xy;
+        dx -= std::round(dx / b.lx) * b.lx;
+    };
+    std::uint64_t s = 0x9E3779B97F4A7C15ull;
+    auto uniform = [&]() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return static_cast<double>(s >> 11) * 0x1.0p-53;
+    };
+    for (const Box b : {Box{12.0, 9.5, 0.0}, Box{12.0, 9.5, -6.0}, Box{7.25, 30.0, 3.1}}) {
+        std::vector<double> special = {0.0, -0.0, 0.25, -0.25, 0.5, -0.5, 1e-300, -1e-300};
+        for (int k = 0; k < 400000; ++k) {
+            double dx, dy;
+            if (k < 64) {  // borders and signed zeros, in units of the cell lengths
+                dx = special[k % 8] * b.lx;
+                dy = special[(k / 8) % 8] * b.ly;
+                if (k % 3 == 0) dx = std::nextafter(dx, 1e9);
+                if (k % 5 == 0) dy = std::nextafter(dy, -1e9);
+            } else {
+                dx = (uniform() - 0.5) * 2.2 * b.lx;
+                dy = (uniform() - 0.5) * 2.2 * b.ly;
+            }
+            double ax = dx, ay = dy, px = dx, py = dy;
+            b.minimum_image(ax, ay);
+            plain(b, px, py);
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ax), std::bit_cast<std::uint64_t>(px)) << dx << " " << dy;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ay), std::bit_cast<std::uint64_t>(py)) << dx << " " << dy;
+        }
+    }
 }
 
 }  // namespace
