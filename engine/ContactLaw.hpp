@@ -3,6 +3,8 @@
 #include <string>
 #include <variant>
 
+#include "engine/Lanes.hpp"
+
 namespace grainfork {
 
 /// Parameters of the frictional contact laws (MODEL.md §3), in reduced units.
@@ -18,25 +20,32 @@ struct ContactParams {
     void validate() const;
 };
 
-/// Geometry and kinematics of one touching pair (i = lower id, j = higher id).
-struct ContactGeometry {
-    double lx, ly;    ///< branch vector l = x_i − x_j (minimum image)
-    double rsq;       ///< |l|², strictly below (r_i + r_j)²
-    double ri, rj;    ///< radii
-    double meff;      ///< m_i m_j / (m_i + m_j)
-    double vrx, vry;  ///< relative velocity v_i − v_j (plus the affine part in "consistent" mode)
-    double wsum;      ///< r_i ω_i + r_j ω_j
+/// Geometry and kinematics of one touching pair (i = lower id, j = higher id). `V` is double, or
+/// lanes::D2 for two pairs at once.
+template <class V>
+struct ContactGeometryT {
+    V lx, ly;    ///< branch vector l = x_i − x_j (minimum image)
+    V rsq;       ///< |l|², strictly below (r_i + r_j)²
+    V ri, rj;    ///< radii
+    V meff;      ///< m_i m_j / (m_i + m_j)
+    V vrx, vry;  ///< relative velocity v_i − v_j (plus the affine part in "consistent" mode)
+    V wsum;      ///< r_i ω_i + r_j ω_j
 };
+using ContactGeometry = ContactGeometryT<double>;
 
 /// What a law returns for one pair: the force on i (j gets the opposite), the torque factor
-/// (torque on i is r_i·tq and on j is r_j·tq, same sign), the updated spring, and whether the
-/// Coulomb limit was hit.
-struct ContactForce {
-    double fx, fy;
-    double tq;
-    double sx, sy;
-    bool sliding;
+/// (torque on i is r_i·tq and on j is r_j·tq, same sign), the updated spring, whether the
+/// Coulomb limit was hit, and the overlap δ = r_i + r_j − r it computed (for the caller's
+/// blow-up test, which would otherwise take the square root again).
+template <class V>
+struct ContactForceT {
+    V fx, fy;
+    V tq;
+    V sx, sy;
+    lanes::Mask<V> sliding;
+    V delta;
 };
+using ContactForce = ContactForceT<double>;
 
 /// The history law of MODEL.md §3 (LAMMPS gran/*/history, dampflag 1), parameterised by the
 /// normal shape factor h(δ): Hertz h = sqrt(δ r_i r_j/(r_i + r_j)), Hooke h = 1.
@@ -59,79 +68,91 @@ struct HistoryLaw {
 
     ContactForce force(const ContactGeometry& g, double sx, double sy, bool advance,
                        double dt) const {
-        const double r = std::sqrt(g.rsq);
-        const double rinv = 1.0 / r;
-        const double rsqinv = 1.0 / g.rsq;
-        const double delta = (g.ri + g.rj) - r;
+        return force_lanes<double>(g, sx, sy, advance, dt);
+    }
+
+    /// force() for one pair (V = double) or two side by side (V = lanes::D2), with the same
+    /// operations in the same order per pair, so the lanes agree with the scalar bit for bit.
+    /// The Coulomb branch is a per-lane select; selecting between the results of identical
+    /// operations gives the bits the branch would.
+    template <class V>
+    ContactForceT<V> force_lanes(const ContactGeometryT<V>& g, V sx, V sy, bool advance,
+                                 double dt) const {
+        using namespace lanes;
+        using M = Mask<V>;
+        const V r = sqrt(g.rsq);
+        const V rinv = V(1.0) / r;
+        const V rsqinv = V(1.0) / g.rsq;
+        const V delta = (g.ri + g.rj) - r;
         // normal: F_n = h (K_N δ/r − m_eff Γ_N (v_r·l)/r²) l
-        const double vnnr = g.vrx * g.lx + g.vry * g.ly;
-        const double vtx = g.vrx - g.lx * vnnr * rsqinv;
-        const double vty = g.vry - g.ly * vnnr * rsqinv;
-        const double h = Shape::h(delta, g.ri, g.rj);
-        const double ccel = h * (p.kn * delta * rinv - g.meff * p.gamma_n * vnnr * rsqinv);
+        const V vnnr = g.vrx * g.lx + g.vry * g.ly;
+        const V vtx = g.vrx - g.lx * vnnr * rsqinv;
+        const V vty = g.vry - g.ly * vnnr * rsqinv;
+        const V h = Shape::h(delta, g.ri, g.rj);
+        const V ccel = h * (V(p.kn) * delta * rinv - g.meff * V(p.gamma_n) * vnnr * rsqinv);
         // sliding velocity of the contact point: u = v_t − w (ẑ × l), w = (r_i ω_i + r_j ω_j)/r
-        const double w = g.wsum * rinv;
-        const double ux = vtx + g.ly * w;
-        const double uy = vty - g.lx * w;
+        const V w = g.wsum * rinv;
+        const V ux = vtx + g.ly * w;
+        const V uy = vty - g.lx * w;
         if (advance) {
-            sx += ux * dt;
-            sy += uy * dt;
+            sx = sx + ux * V(dt);
+            sy = sy + uy * V(dt);
         }
         // |s|² before the projection: the Coulomb branch only asks whether |s| = 0, and
         // sqrt(a) != 0 exactly when a != 0, so the square root is not taken.
-        const double smag2 = sx * sx + sy * sy;
+        const V smag2 = sx * sx + sy * sy;
         if (advance) {  // keep the spring in the tangent plane of the current normal
-            const double proj = (sx * g.lx + sy * g.ly) * rsqinv;
-            sx -= proj * g.lx;
-            sy -= proj * g.ly;
+            const V proj = (sx * g.lx + sy * g.ly) * rsqinv;
+            sx = sx - proj * g.lx;
+            sy = sy - proj * g.ly;
         }
-        const double mg = g.meff * p.gamma_t;
-        double ftx = -h * (p.kt * sx + mg * ux);
-        double fty = -h * (p.kt * sy + mg * uy);
-        const double ft = std::sqrt(ftx * ftx + fty * fty);
-        const double fn = p.mu * std::abs(ccel * r);
-        bool sliding = false;
-        if (ft > fn) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
-            sliding = true;
-            if (smag2 != 0.0) {
-                const double scale = fn / ft;
-                // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
-                // divide by zero here).
-                if (p.kt > 0.0) {
-                    const double dx = g.meff * gt_over_kt * ux;
-                    const double dy = g.meff * gt_over_kt * uy;
-                    sx = scale * (sx + dx) - dx;
-                    sy = scale * (sy + dy) - dy;
-                }
-                ftx *= scale;
-                fty *= scale;
-            } else {
-                ftx = 0.0;
-                fty = 0.0;
+        const V mg = g.meff * V(p.gamma_t);
+        V ftx = -h * (V(p.kt) * sx + mg * ux);
+        V fty = -h * (V(p.kt) * sy + mg * uy);
+        const V ft = sqrt(ftx * ftx + fty * fty);
+        const V fn = V(p.mu) * abs(ccel * r);
+        const M sliding = ft > fn;
+        if (any(sliding)) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
+            const M scaled = sliding & (smag2 != V(0.0));  // |s| = 0: F_t = 0 instead
+            const V scale = fn / ft;
+            // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
+            // divide by zero here).
+            if (p.kt > 0.0) {
+                const V dx = g.meff * V(gt_over_kt) * ux;
+                const V dy = g.meff * V(gt_over_kt) * uy;
+                sx = select(scaled, scale * (sx + dx) - dx, sx);
+                sy = select(scaled, scale * (sy + dy) - dy, sy);
             }
+            ftx = select(scaled, ftx * scale, select(sliding, V(0.0), ftx));
+            fty = select(scaled, fty * scale, select(sliding, V(0.0), fty));
         }
         if (p.kt == 0.0) {
             // No tangential spring (K_T = 0: the preparation's "tangential force off"), so no
             // memory either. Otherwise the sliding distance accumulated while the spring carried
             // no force (~0.2 d̄ after a compaction) would load nearly every contact to the
             // Coulomb limit the moment friction is switched on, in a packing at rest.
-            sx = 0.0;
-            sy = 0.0;
+            sx = V(0.0);
+            sy = V(0.0);
         }
         return {g.lx * ccel + ftx, g.ly * ccel + fty, -(g.lx * fty - g.ly * ftx) * rinv, sx, sy,
-                sliding};
+                sliding, delta};
     }
 };
 
 struct HertzShape {
-    static double h(double delta, double ri, double rj) { return std::sqrt(delta * ri * rj / (ri + rj)); }
+    template <class V>
+    static V h(V delta, V ri, V rj) {
+        using lanes::sqrt;
+        return sqrt(delta * ri * rj / (ri + rj));
+    }
     /// ∫ K_N sqrt(R) δ^{3/2} dδ = (2/5) K_N sqrt(R) δ^{5/2}, R = r_i r_j/(r_i + r_j)
     static double energy(double kn, double delta, double ri, double rj) {
         return 0.4 * kn * std::sqrt(ri * rj / (ri + rj)) * delta * delta * std::sqrt(delta);
     }
 };
 struct HookeShape {
-    static double h(double, double, double) { return 1.0; }
+    template <class V>
+    static V h(V, V, V) { return V(1.0); }
     static double energy(double kn, double delta, double, double) { return 0.5 * kn * delta * delta; }
 };
 

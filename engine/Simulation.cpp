@@ -184,6 +184,7 @@ void Simulation::rebuild_with(const ContactHistory& h) {
     }
     orig_.swap(orig);
     for (std::uint32_t& q : order_by_id_) q = new_index[q];
+    update_kick_factors();  // in the new order
     list_.build(work_, state_.box, order_by_id_);
 
     const auto& pairs = list_.pairs();
@@ -257,37 +258,67 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
             pstate_[k].sy = 0.0;
         }
     }
-    for (std::size_t u = begin; u < nt; ++u) {
-        const std::uint32_t k = touch[u].k;
-        const std::uint32_t i = pair_[k].i, j = pair_[k].j;
-        PairState& st = pstate_[k];
-        const double lx = touch[u].lx, ly = touch[u].ly;
-        const double rsq = lx * lx + ly * ly;
-        const double rad = pair_[k].rad;
+    auto geometry = [&](const Touch& t) {
+        const std::uint32_t i = pair_[t.k].i, j = pair_[t.k].j;
+        const PairState& st = pstate_[t.k];
         ContactGeometry g;
-        g.lx = lx;
-        g.ly = ly;
-        g.rsq = rsq;
+        g.lx = t.lx;
+        g.ly = t.ly;
+        g.rsq = t.lx * t.lx + t.ly * t.ly;
         g.ri = st.ri;
         g.rj = st.rj;
         g.meff = st.meff;
         g.vrx = vx[i] - vx[j];
         g.vry = vy[i] - vy[j];
         if (consistent) {
-            g.vrx += g00 * lx + g01 * ly;
-            g.vry += g11 * ly;
+            g.vrx += g00 * t.lx + g01 * t.ly;
+            g.vry += g11 * t.ly;
         }
         g.wsum = st.ri * om[i] + st.rj * om[j];
-        const ContactForce f = law.force(g, st.sx, st.sy, advance, dt);
-        pforce_[k] = PairForce{f.fx, f.fy, f.tq, lx, ly};
-        st.sx = f.sx;
-        st.sy = f.sy;
+        return g;
+    };
+    auto finish = [&](std::uint32_t k, const ContactGeometry& g, const ContactForce& f) {
+        pforce_[k] = PairForce{f.fx, f.fy, f.tq, g.lx, g.ly};
+        pstate_[k].sx = f.sx;
+        pstate_[k].sy = f.sy;
         changed = changed || !ptouch_[k];
         ptouch_[k] = 1;
         pslide_[k] = f.sliding ? 1 : 0;
-        const double delta = rad - std::sqrt(rsq);
-        if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(f.fx + f.fy + f.tq))
+        // f.delta is (r_i + r_j) − sqrt(rsq), the very value rad − sqrt(rsq) (rad = r_i + r_j)
+        if (!(f.delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(f.fx + f.fy + f.tq))
             bad = std::min<std::size_t>(bad, k);
+    };
+    // The contact law on two pairs at a time (SSE2 lanes: same bits as one at a time, about
+    // twice the division and square-root throughput), the odd one out alone.
+    std::size_t u = begin;
+    for (; u + 1 < nt; u += 2) {
+        const Touch ta = touch[u], tb = touch[u + 1];
+        const ContactGeometry a = geometry(ta), b = geometry(tb);
+        using lanes::D2;
+        ContactGeometryT<D2> g2;
+        g2.lx = D2::of(a.lx, b.lx);
+        g2.ly = D2::of(a.ly, b.ly);
+        g2.rsq = D2::of(a.rsq, b.rsq);
+        g2.ri = D2::of(a.ri, b.ri);
+        g2.rj = D2::of(a.rj, b.rj);
+        g2.meff = D2::of(a.meff, b.meff);
+        g2.vrx = D2::of(a.vrx, b.vrx);
+        g2.vry = D2::of(a.vry, b.vry);
+        g2.wsum = D2::of(a.wsum, b.wsum);
+        const PairState &sa = pstate_[ta.k], &sb = pstate_[tb.k];
+        const ContactForceT<D2> f = law.template force_lanes<D2>(
+            g2, D2::of(sa.sx, sb.sx), D2::of(sa.sy, sb.sy), advance, dt);
+        finish(ta.k, a,
+               ContactForce{f.fx.lane0(), f.fy.lane0(), f.tq.lane0(), f.sx.lane0(), f.sy.lane0(),
+                            lanes::lane0(f.sliding), f.delta.lane0()});
+        finish(tb.k, b,
+               ContactForce{f.fx.lane1(), f.fy.lane1(), f.tq.lane1(), f.sx.lane1(), f.sy.lane1(),
+                            lanes::lane1(f.sliding), f.delta.lane1()});
+    }
+    if (u < nt) {
+        const ContactGeometry g = geometry(touch[u]);
+        finish(touch[u].k, g,
+               law.force(g, pstate_[touch[u].k].sx, pstate_[touch[u].k].sy, advance, dt));
     }
     ThreadSlot& mine = slots_[static_cast<std::size_t>(omp_get_thread_num())];
     mine.bad_pair = bad;
@@ -334,11 +365,10 @@ void Simulation::gather(bool kick) {
         p.fx[q] = fx;
         p.fy[q] = fy;
         p.torque[q] = tq;
-        if (kick) {
-            const double dtfm = 0.5 * dt / p.mass[q];
-            p.vx[q] += dtfm * fx;
-            p.vy[q] += dtfm * fy;
-            p.omega[q] += 0.5 * dt / p.inertia[q] * tq;
+        if (kick) {  // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
+            p.vx[q] += kick_v_[q] * fx;
+            p.vy[q] += kick_v_[q] * fy;
+            p.omega[q] += kick_w_[q] * tq;
         }
     }
 }
@@ -398,9 +428,22 @@ StepStatus Simulation::step() { return run(1); }
 // and second half kick; (E) serial: stress for the controller, new box; (F) affine remap. Every
 // thread takes the same branches: decisions come from values all threads read after a barrier.
 // Per grain and per pair the arithmetic is exactly that of the plain loops, in the same order.
+void Simulation::update_kick_factors() {
+    const double dt = state_.dynamics.dt;
+    const std::size_t n = work_.size();
+    kick_v_.resize(n);
+    kick_w_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        kick_v_[i] = 0.5 * dt / work_.mass[i];
+        kick_w_[i] = 0.5 * dt / work_.inertia[i];
+    }
+    kick_dt_ = dt;
+}
+
 StepStatus Simulation::run(std::uint64_t nsteps) {
     if (nsteps == 0) return {};
     size_slots(slots_);
+    if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
@@ -423,10 +466,9 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             bool ok = v.possible;
 #pragma omp for schedule(static) nowait
             for (std::size_t i = 0; i < n; ++i) {
-                const double dtfm = 0.5 * dt / p.mass[i];
-                p.vx[i] += dtfm * p.fx[i];
-                p.vy[i] += dtfm * p.fy[i];
-                p.omega[i] += 0.5 * dt / p.inertia[i] * p.torque[i];
+                p.vx[i] += kick_v_[i] * p.fx[i];  // kick_v_[i] = 0.5 * dt / mass[i]
+                p.vy[i] += kick_v_[i] * p.fy[i];
+                p.omega[i] += kick_w_[i] * p.torque[i];  // kick_w_[i] = 0.5 * dt / inertia[i]
                 p.x[i] += dt * p.vx[i];
                 p.y[i] += dt * p.vy[i];
                 if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {

@@ -145,6 +145,11 @@ private:
     mutable bool touching_stale_ = true;
     std::vector<ThreadSlot> slots_;
     double rmax_ = 0.0;
+    // half-kick factors 0.5 Δt/m and 0.5 Δt/J per grain (working order) for Δt = kick_dt_:
+    // the very values the kicks used to divide out every step, without the divisions
+    std::vector<double> kick_v_, kick_w_;
+    double kick_dt_ = 0.0;
+    void update_kick_factors();
     // configuration of the last force evaluation
     Box eval_box_;
     double eval_strain_ = 0.0;

@@ -3,7 +3,9 @@
 // Expected values are recomputed here from the formulas of MODEL.md, written out independently.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include "TestPackings.hpp"
 #include "engine/ContactLaw.hpp"
@@ -330,6 +332,87 @@ TEST(Coulomb, HookeAndHertzDifferOnlyByShapeFactor) {
     EXPECT_NEAR(a.tq, h * b.tq, kRel * std::abs(a.tq));
     EXPECT_EQ(a.sx, b.sx);
     EXPECT_EQ(a.sy, b.sy);
+}
+
+}  // namespace
+}  // namespace grainfork
+
+namespace grainfork {
+namespace {
+
+std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+
+// The force loop evaluates the law on two pairs at a time (HistoryLaw::force_lanes<lanes::D2>);
+// each lane must be force() bit for bit: sticking and sliding contacts, |s| = 0 while sliding,
+// no advance, K_T = 0, both shapes, lanes that disagree on the Coulomb branch.
+TEST(ContactLanes, TwoLanesBitwiseEqualScalar) {
+    std::uint64_t state = 0x2545F4914F6CDD1Dull;
+    auto uniform = [&](double lo, double hi) {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        return lo + (hi - lo) * static_cast<double>(state >> 11) * 0x1.0p-53;
+    };
+    ContactParams frictionless = test::frictionless_params();
+    ContactParams slippery = test::paper_params();
+    slippery.mu = 0.05;
+    int sliding = 0, sticking = 0;
+    for (const ContactParams& prm : {test::paper_params(), slippery, frictionless}) {
+        const HertzHistory hz(prm);
+        const HookeHistory hk(prm);
+        for (int k = 0; k < 20000; ++k) {
+            ContactGeometry g[2];
+            double sx[2], sy[2];
+            for (int l = 0; l < 2; ++l) {
+                g[l].ri = uniform(0.4, 0.6);
+                g[l].rj = uniform(0.4, 0.6);
+                const double dist = (g[l].ri + g[l].rj) * uniform(0.85, 0.9999);
+                const double th = uniform(-3.2, 3.2);
+                g[l].lx = dist * std::cos(th);
+                g[l].ly = dist * std::sin(th);
+                g[l].rsq = g[l].lx * g[l].lx + g[l].ly * g[l].ly;
+                g[l].meff = uniform(0.1, 0.5);
+                g[l].vrx = uniform(-1e-2, 1e-2);
+                g[l].vry = uniform(-1e-2, 1e-2);
+                g[l].wsum = uniform(-1e-2, 1e-2);
+                const bool zero_spring = (k + l) % 7 == 0;
+                sx[l] = zero_spring ? 0.0 : uniform(-0.05, 0.05);
+                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : uniform(-0.05, 0.05);
+            }
+            const bool advance = k % 3 != 0;
+            using lanes::D2;
+            ContactGeometryT<D2> g2;
+            g2.lx = D2::of(g[0].lx, g[1].lx);
+            g2.ly = D2::of(g[0].ly, g[1].ly);
+            g2.rsq = D2::of(g[0].rsq, g[1].rsq);
+            g2.ri = D2::of(g[0].ri, g[1].ri);
+            g2.rj = D2::of(g[0].rj, g[1].rj);
+            g2.meff = D2::of(g[0].meff, g[1].meff);
+            g2.vrx = D2::of(g[0].vrx, g[1].vrx);
+            g2.vry = D2::of(g[0].vry, g[1].vry);
+            g2.wsum = D2::of(g[0].wsum, g[1].wsum);
+            auto check = [&](const auto& law) {
+                const auto f2 = law.template force_lanes<D2>(g2, D2::of(sx[0], sx[1]),
+                                                             D2::of(sy[0], sy[1]), advance, 1e-3);
+                for (int l = 0; l < 2; ++l) {
+                    const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
+                    auto lane = [&](const D2& v) { return l == 0 ? v.lane0() : v.lane1(); };
+                    ASSERT_EQ(bits(f.fx), bits(lane(f2.fx)));
+                    ASSERT_EQ(bits(f.fy), bits(lane(f2.fy)));
+                    ASSERT_EQ(bits(f.tq), bits(lane(f2.tq)));
+                    ASSERT_EQ(bits(f.sx), bits(lane(f2.sx)));
+                    ASSERT_EQ(bits(f.sy), bits(lane(f2.sy)));
+                    ASSERT_EQ(bits(f.delta), bits(lane(f2.delta)));
+                    ASSERT_EQ(f.sliding, l == 0 ? lanes::lane0(f2.sliding) : lanes::lane1(f2.sliding));
+                    (f.sliding ? sliding : sticking) += 1;
+                }
+            };
+            check(hz);
+            check(hk);
+        }
+    }
+    EXPECT_GT(sliding, 10000);
+    EXPECT_GT(sticking, 10000);
 }
 
 }  // namespace
