@@ -200,6 +200,8 @@ void Simulation::rebuild_with(const ContactHistory& h) {
                                p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
     }
     pforce_.assign(m, PairForce{0.0, 0.0, 0.0, 0.0, 0.0});
+    vir_.resize(m);
+    kin_.resize(n);
     ptouch_.assign(m, 0);
     pslide_.assign(m, 0);
     import_history(h);
@@ -234,6 +236,7 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
     const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t begin = m * tid / nth, end = m * (tid + 1) / nth;
     Touch* const touch = touch_scratch_.data();
+    const bool tally = tally_;
     std::size_t nt = begin;
     std::size_t bad = kNone;
     bool changed = false;
@@ -279,6 +282,7 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
     };
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, const ContactForce& f) {
         pforce_[k] = PairForce{f.fx, f.fy, f.tq, g.lx, g.ly};
+        if (tally) vir_[k] = Tally{g.lx * f.fx, g.ly * f.fy};
         pstate_[k].sx = f.sx;
         pstate_[k].sy = f.sy;
         changed = changed || !ptouch_[k];
@@ -347,6 +351,7 @@ void Simulation::gather(bool kick) {
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
     const PairForce* const pf = pforce_.data();
+    const bool tally = tally_ && kick;
 #pragma omp for schedule(static)
     for (std::size_t q = 0; q < n; ++q) {
         double fx = 0.0, fy = 0.0, tq = 0.0;
@@ -369,6 +374,7 @@ void Simulation::gather(bool kick) {
             p.vx[q] += kick_v_[q] * fx;
             p.vy[q] += kick_v_[q] * fy;
             p.omega[q] += kick_w_[q] * tq;
+            if (tally) kin_[q] = Tally{p.mass[q] * p.vx[q] * p.vx[q], p.mass[q] * p.vy[q] * p.vy[q]};
         }
     }
 }
@@ -444,6 +450,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     if (nsteps == 0) return {};
     size_slots(slots_);
     if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
+    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.is_fixed();
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
@@ -515,8 +522,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     if (def.is_fixed()) {
                         state_.box_rate = Box{0.0, 0.0, 0.0};
                     } else {
-                        const StressSample sigma =
-                            def.any_stress() ? stress_sample() : StressSample{};
+                        const StressSample sigma = tally_ ? stress_tally() : StressSample{};
                         const Box old = state_.box;
                         const Box nb = deform(old, def, sigma, dt, state_.time + dt);
                         state_.strain += (nb.xy - old.xy) / old.ly;
@@ -558,6 +564,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
         }
     }
     particles_dirty_ = true;
+    tally_ = false;
     if (error) std::rethrow_exception(error);
     if (bad_particle != kNone)
         return {false, "numerical blow-up at step " + std::to_string(state_.step) +
@@ -567,36 +574,25 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     return {};
 }
 
-StressSample Simulation::stress_sample() const {
-    // The same sums in the same order as observe(), restricted to what the controllers need:
-    // touching pairs in (id_i, id_j) order, grains in id order.
-    const Particles& p = work_;
-    if (touching_stale_) {
-        const auto& key = list_.key_order();
-        touching_by_key_.resize(key.size());
-        std::size_t c = 0;
-        for (std::uint32_t k : key) {  // branch-free compaction
-            touching_by_key_[c] = k;
-            c += ptouch_[k];
-        }
-        touching_by_key_.resize(c);
-        touching_stale_ = false;
+void Simulation::refresh_touching() const {
+    if (!touching_stale_) return;
+    const auto& key = list_.key_order();
+    touching_by_key_.resize(key.size());
+    std::size_t c = 0;
+    for (std::uint32_t k : key) {  // branch-free compaction
+        touching_by_key_[c] = k;
+        c += ptouch_[k];
     }
-    // Each sum is a chain of dependent additions (their order is fixed), so the step waits on
-    // add latency, not throughput: walking the contact and the grain sums in one loop lets the
-    // core run the chains side by side.
-    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
-    const std::size_t nc = touching_by_key_.size(), n = order_by_id_.size();
-    auto contact = [&](std::size_t t) {
-        const PairForce& f = pforce_[touching_by_key_[t]];
-        wxx += f.lx * f.fx;
-        wyy += f.ly * f.fy;
-    };
-    auto grain = [&](std::size_t t) {
-        const std::uint32_t q = order_by_id_[t];
-        kxx += p.mass[q] * p.vx[q] * p.vx[q];
-        kyy += p.mass[q] * p.vy[q] * p.vy[q];
-    };
+    touching_by_key_.resize(c);
+    touching_stale_ = false;
+}
+
+namespace {
+/// Σ contact(t) over t < nc and Σ grain(t) over t < n, each in index order. Each sum is a chain
+/// of dependent additions (their order is fixed), so it runs at add latency: walking both in
+/// one loop lets the core run the chains side by side.
+template <class Contact, class Grain>
+void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain) {
     std::size_t t = 0;
     for (; t < std::min(nc, n); ++t) {
         contact(t);
@@ -604,6 +600,48 @@ StressSample Simulation::stress_sample() const {
     }
     for (std::size_t u = t; u < nc; ++u) contact(u);
     for (std::size_t u = t; u < n; ++u) grain(u);
+}
+}  // namespace
+
+StressSample Simulation::stress_sample() const {
+    // The same sums in the same order as observe(), restricted to what the controllers need:
+    // touching pairs in (id_i, id_j) order, grains in id order.
+    const Particles& p = work_;
+    refresh_touching();
+    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    interleaved(
+        touching_by_key_.size(), order_by_id_.size(),
+        [&](std::size_t t) {
+            const PairForce& f = pforce_[touching_by_key_[t]];
+            wxx += f.lx * f.fx;
+            wyy += f.ly * f.fy;
+        },
+        [&](std::size_t t) {
+            const std::uint32_t q = order_by_id_[t];
+            kxx += p.mass[q] * p.vx[q] * p.vx[q];
+            kyy += p.mass[q] * p.vy[q] * p.vy[q];
+        });
+    const double area = eval_box_.area();
+    return {(kxx + wxx) / area, (kyy + wyy) / area};
+}
+
+StressSample Simulation::stress_tally() const {
+    // stress_sample() from the products the force loop and the gather of this step stored
+    // (the same products, so the same bits)
+    refresh_touching();
+    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    interleaved(
+        touching_by_key_.size(), order_by_id_.size(),
+        [&](std::size_t t) {
+            const Tally& v = vir_[touching_by_key_[t]];
+            wxx += v.xx;
+            wyy += v.yy;
+        },
+        [&](std::size_t t) {
+            const Tally& v = kin_[order_by_id_[t]];
+            kxx += v.xx;
+            kyy += v.yy;
+        });
     const double area = eval_box_.area();
     return {(kxx + wxx) / area, (kyy + wyy) / area};
 }

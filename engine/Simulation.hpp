@@ -45,7 +45,8 @@ public:
     double time() const { return state_.time; }
     double strain() const { return state_.strain; }
     const Box& box() const { return state_.box; }
-    /// The grains in the storage order of the constructing State (synchronised on demand, O(N)).
+    /// The grains in the storage order of the constructing State (synchronised on demand, O(N);
+    /// like state(), it refreshes a cache, so do not call it concurrently from several threads).
     const Particles& particles() const;
     const Dynamics& dynamics() const { return state_.dynamics; }
     /// Advances one step.
@@ -143,6 +144,19 @@ private:
     // break rarely, so this is refreshed only when the touching set changed
     mutable std::vector<std::uint32_t> touching_by_key_;
     mutable bool touching_stale_ = true;
+    // The controller's stress inside run(): with `tally_`, the force loop and the gather also
+    // write each contact's l_x F_x, l_y F_y and each grain's m v_x², m v_y² (the products the
+    // sums add) into these compact arrays, in the writer's own (thread-contiguous) order. The
+    // serial sums then read 16 bytes per term instead of pulling the pair records and the
+    // velocities into one core's cache, which would make the other core's next writes to them
+    // miss (measured: it cost more than the sums themselves on 2 threads).
+    struct Tally {
+        double xx, yy;
+    };
+    std::vector<Tally> vir_, kin_;
+    bool tally_ = false;
+    void refresh_touching() const;
+    StressSample stress_tally() const;
     std::vector<ThreadSlot> slots_;
     double rmax_ = 0.0;
     // half-kick factors 0.5 Δt/m and 0.5 Δt/J per grain (working order) for Δt = kick_dt_:
