@@ -11,11 +11,13 @@ namespace grainfork {
 /// integral; infinities and NaN come back as std::round returns them.
 inline double round_half_away(double v) {
     if (!(std::abs(v) < 4503599627370496.0))  // 2^52
-        return std::isfinite(v) ? v : v + v;      // v + v quiets a NaN, as glibc's round does
+        return std::isfinite(v) ? v : v + v;  // v + v quiets a NaN, as glibc's round does
     double t = static_cast<double>(static_cast<std::int64_t>(v));
     const double frac = v - t;
-    if (frac >= 0.5) t += 1.0;
-    else if (frac <= -0.5) t -= 1.0;
+    if (frac >= 0.5)
+        t += 1.0;
+    else if (frac <= -0.5)
+        t -= 1.0;
     return std::copysign(t, v);  // round(-0.3) is -0.0
 }
 

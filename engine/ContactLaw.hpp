@@ -134,8 +134,13 @@ struct HistoryLaw {
             sx = V(0.0);
             sy = V(0.0);
         }
-        return {g.lx * ccel + ftx, g.ly * ccel + fty, -(g.lx * fty - g.ly * ftx) * rinv, sx, sy,
-                sliding, delta};
+        return {g.lx * ccel + ftx,
+                g.ly * ccel + fty,
+                -(g.lx * fty - g.ly * ftx) * rinv,
+                sx,
+                sy,
+                sliding,
+                delta};
     }
 };
 
@@ -152,8 +157,12 @@ struct HertzShape {
 };
 struct HookeShape {
     template <class V>
-    static V h(V, V, V) { return V(1.0); }
-    static double energy(double kn, double delta, double, double) { return 0.5 * kn * delta * delta; }
+    static V h(V, V, V) {
+        return V(1.0);
+    }
+    static double energy(double kn, double delta, double, double) {
+        return 0.5 * kn * delta * delta;
+    }
 };
 
 using HertzHistory = HistoryLaw<HertzShape>;
@@ -176,8 +185,10 @@ using ContactLaw = std::variant<HertzHistory, HookeHistory>;
 inline ContactLaw make_law(const ContactLawSpec& spec) {
     spec.params.validate();
     switch (spec.kind) {
-        case LawKind::Hooke: return HookeHistory(spec.params);
-        case LawKind::Hertz: break;
+        case LawKind::Hooke:
+            return HookeHistory(spec.params);
+        case LawKind::Hertz:
+            break;
     }
     return HertzHistory(spec.params);
 }

@@ -79,8 +79,7 @@ void NeighborList::build(const Particles& p, const Box& box,
     for (std::uint32_t a = 0; a < n; ++a) {
         auto& list = partners_[a];
         std::sort(list.begin(), list.end());
-        for (std::uint32_t b : list)
-            pairs_.push_back(p.id[a] < p.id[b] ? Pair{a, b} : Pair{b, a});
+        for (std::uint32_t b : list) pairs_.push_back(p.id[a] < p.id[b] ? Pair{a, b} : Pair{b, a});
     }
     // adjacency, each grain's entries sorted by partner id
     adj_start_.assign(n + 1, 0);
@@ -138,7 +137,8 @@ void NeighborList::find_cells(const Particles& p, const Box& box, const Grid& g)
     for (std::uint32_t i = 0; i < n; ++i) cell_items_[fill[cell_of_[i]]++] = i;
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-        const int cx = static_cast<int>(cell_of_[i] % ncx), cy = static_cast<int>(cell_of_[i] / ncx);
+        const int cx = static_cast<int>(cell_of_[i] % ncx),
+                  cy = static_cast<int>(cell_of_[i] / ncx);
         for (int oy = -1; oy <= 1; ++oy)
             for (int ox = -1; ox <= 1; ++ox) {
                 const int c = ((cy + oy + ncy) % ncy) * ncx + (cx + ox + ncx) % ncx;

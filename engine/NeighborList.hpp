@@ -21,7 +21,7 @@ enum class NeighborSearch { Cells, BruteForce };
 /// - `adjacency(p)` lists the pairs of grain p sorted by partner id (the per-grain force sum);
 /// - `key_order()` lists all pairs sorted by (id_i, id_j) (global sums, the contact history).
 class NeighborList {
-public:
+  public:
     struct Pair {
         std::uint32_t i, j;
     };
@@ -40,9 +40,9 @@ public:
     /// grain's non-affine displacement d since the build, with the affine stretch ε = ‖F − I‖ of
     /// the cell since then, satisfies 2 d + ε (2 r_max + skin) < skin.
     struct Validity {
-        bool possible = false;         ///< false if the cell alone has used up the skin
+        bool possible = false;             ///< false if the cell alone has used up the skin
         double f00 = 1, f01 = 0, f11 = 1;  ///< F = H H_b^{-1}, H = [[lx, xy], [0, ly]]
-        double dlim2 = 0;              ///< (largest allowed d)²
+        double dlim2 = 0;                  ///< (largest allowed d)²
     };
     Validity validity(const Box& box) const;
     /// True if grain `k` (at x, y in cell `box`) has not moved too far since the build.
@@ -66,7 +66,7 @@ public:
     std::uint64_t builds() const { return builds_; }
     double skin() const { return skin_; }
 
-private:
+  private:
     struct Grid {
         int ncx = 0, ncy = 0;
         std::uint32_t cell(const Box& box, double x, double y) const;

@@ -33,7 +33,8 @@ Simulation::Simulation(State state, SimulationOptions options)
     for (double r : state_.particles.radius) rmax_ = std::max(rmax_, r);
     validate_state();
     const std::size_t n = state_.particles.size();
-    for (std::size_t i = 0; i < n; ++i) state_.box.wrap(state_.particles.x[i], state_.particles.y[i]);
+    for (std::size_t i = 0; i < n; ++i)
+        state_.box.wrap(state_.particles.x[i], state_.particles.y[i]);
     work_ = state_.particles;
     orig_.resize(n);
     std::iota(orig_.begin(), orig_.end(), 0u);
@@ -84,9 +85,11 @@ void Simulation::validate_state() const {
         if (v->size() != n) throw Error("state: particle arrays have inconsistent lengths");
     for (std::size_t i = 0; i < n; ++i) {
         const std::string who = "particle id " + std::to_string(p.id[i]);
-        require(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, who + " radius", p.radius[i], "> 0");
+        require(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, who + " radius", p.radius[i],
+                "> 0");
         require(std::isfinite(p.mass[i]) && p.mass[i] > 0.0, who + " mass", p.mass[i], "> 0");
-        require(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, who + " inertia", p.inertia[i], "> 0");
+        require(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, who + " inertia", p.inertia[i],
+                "> 0");
         for (double v : {p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i]})
             require(std::isfinite(v), who + " position/velocity", v, "finite");
     }
@@ -169,7 +172,9 @@ void Simulation::import_history(const ContactHistory& h) {
     }
 }
 
-void Simulation::rebuild() { rebuild_with(export_history()); }
+void Simulation::rebuild() {
+    rebuild_with(export_history());
+}
 
 /// Re-sorts the grains spatially, rebuilds the list and carries the contact history `h` over.
 /// The pair forces are cleared: a force evaluation follows before anything reads them.
@@ -310,8 +315,8 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
         g2.vry = D2::of(a.vry, b.vry);
         g2.wsum = D2::of(a.wsum, b.wsum);
         const PairState &sa = pstate_[ta.k], &sb = pstate_[tb.k];
-        const ContactForceT<D2> f = law.template force_lanes<D2>(
-            g2, D2::of(sa.sx, sb.sx), D2::of(sa.sy, sb.sy), advance, dt);
+        const ContactForceT<D2> f = law.template force_lanes<D2>(g2, D2::of(sa.sx, sb.sx),
+                                                                 D2::of(sa.sy, sb.sy), advance, dt);
         finish(ta.k, a,
                ContactForce{f.fx.lane0(), f.fy.lane0(), f.tq.lane0(), f.sx.lane0(), f.sy.lane0(),
                             lanes::lane0(f.sliding), f.delta.lane0()});
@@ -374,7 +379,8 @@ void Simulation::gather(bool kick) {
             p.vx[q] += kick_v_[q] * fx;
             p.vy[q] += kick_v_[q] * fy;
             p.omega[q] += kick_w_[q] * tq;
-            if (tally) kin_[q] = Tally{p.mass[q] * p.vx[q] * p.vx[q], p.mass[q] * p.vy[q] * p.vy[q]};
+            if (tally)
+                kin_[q] = Tally{p.mass[q] * p.vx[q] * p.vx[q], p.mass[q] * p.vy[q] * p.vy[q]};
         }
     }
 }
@@ -427,7 +433,9 @@ std::string Simulation::blowup_message(std::size_t k) const {
     return buf;
 }
 
-StepStatus Simulation::step() { return run(1); }
+StepStatus Simulation::step() {
+    return run(1);
+}
 
 // One OpenMP team for all the steps. Per step: (A) half kick, drift, wrap and the list validity
 // test per grain, fused with (F) of the previous step; [rebuild]; (C) pair forces; (D) gather
@@ -567,8 +575,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     tally_ = false;
     if (error) std::rethrow_exception(error);
     if (bad_particle != kNone)
-        return {false, "numerical blow-up at step " + std::to_string(state_.step) +
-                           ": particle " + std::to_string(state_.particles.id[bad_particle]) +
+        return {false, "numerical blow-up at step " + std::to_string(state_.step) + ": particle " +
+                           std::to_string(state_.particles.id[bad_particle]) +
                            " has a non-finite position"};
     if (!message.empty()) return {false, message};
     return {};
@@ -738,7 +746,9 @@ double Simulation::normal_energy() const {
         const std::uint32_t i = pair_[k].i, j = pair_[k].j;
         const PairForce& f = pforce_[k];
         const double delta = p.radius[i] + p.radius[j] - std::sqrt(f.lx * f.lx + f.ly * f.ly);
-        u += std::visit([&](const auto& law) { return law.normal_energy(delta, p.radius[i], p.radius[j]); }, law_);
+        u += std::visit(
+            [&](const auto& law) { return law.normal_energy(delta, p.radius[i], p.radius[j]); },
+            law_);
     }
     return u;
 }

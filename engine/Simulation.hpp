@@ -35,7 +35,7 @@ struct SimulationOptions {
 /// order of the State the simulation was constructed from. run() keeps one OpenMP team for all
 /// its steps (a handful of barriers per step, no fork/join).
 class Simulation {
-public:
+  public:
     explicit Simulation(State state, SimulationOptions options = {});
 
     /// The full state, contact history included (synchronised from the pair list on demand,
@@ -74,7 +74,7 @@ public:
     /// Elastic energy stored in normal springs (for conservation checks).
     double normal_energy() const;
 
-private:
+  private:
     /// A neighbor-list pair, in the list's order, as the distance pass of the force loop reads
     /// it (16 bytes: most pairs are not touching and need nothing else).
     struct PairData {
@@ -131,8 +131,8 @@ private:
     SimulationOptions options_;
     ContactLaw law_;
     NeighborList list_;
-    Particles work_;                   // grains in working (spatial) order
-    std::vector<std::uint32_t> orig_;  // working index -> storage index in state_.particles
+    Particles work_;                          // grains in working (spatial) order
+    std::vector<std::uint32_t> orig_;         // working index -> storage index in state_.particles
     std::vector<std::uint32_t> order_by_id_;  // k-th smallest id -> working index
     bool history_dirty_ = false;
     std::vector<PairData> pair_;

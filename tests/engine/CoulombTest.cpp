@@ -340,7 +340,9 @@ TEST(Coulomb, HookeAndHertzDifferOnlyByShapeFactor) {
 namespace grainfork {
 namespace {
 
-std::uint64_t bits(double v) { return std::bit_cast<std::uint64_t>(v); }
+std::uint64_t bits(double v) {
+    return std::bit_cast<std::uint64_t>(v);
+}
 
 // The force loop evaluates the law on two pairs at a time (HistoryLaw::force_lanes<lanes::D2>);
 // each lane must be force() bit for bit: sticking and sliding contacts, |s| = 0 while sliding,
@@ -403,7 +405,8 @@ TEST(ContactLanes, TwoLanesBitwiseEqualScalar) {
                     ASSERT_EQ(bits(f.sx), bits(lane(f2.sx)));
                     ASSERT_EQ(bits(f.sy), bits(lane(f2.sy)));
                     ASSERT_EQ(bits(f.delta), bits(lane(f2.delta)));
-                    ASSERT_EQ(f.sliding, l == 0 ? lanes::lane0(f2.sliding) : lanes::lane1(f2.sliding));
+                    ASSERT_EQ(f.sliding,
+                              l == 0 ? lanes::lane0(f2.sliding) : lanes::lane1(f2.sliding));
                     (f.sliding ? sliding : sticking) += 1;
                 }
             };

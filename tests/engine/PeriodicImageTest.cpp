@@ -4,10 +4,10 @@
 
 #include <algorithm>
 #include <bit>
-#include <limits>
-#include <vector>
 #include <cmath>
+#include <limits>
 #include <string>
+#include <vector>
 
 #include "TestPackings.hpp"
 #include "engine/Simulation.hpp"
@@ -187,10 +187,27 @@ namespace {
 // Box::minimum_image rounds with round_half_away instead of the libm call; it must be std::round
 // bit for bit (sign of zero, halves, huge values, NaN), or results would change.
 TEST(RoundHalfAway, BitwiseEqualsStdRound) {
-    std::vector<double> v = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994,
-                             -0.49999999999999994, 4503599627370495.5, -4503599627370495.5,
-                             4503599627370496.0, 9007199254740993.0, 1e300, -1e300, 5e-324,
-                             -5e-324, -0.3, 0.3, std::numeric_limits<double>::infinity(),
+    std::vector<double> v = {0.0,
+                             -0.0,
+                             0.5,
+                             -0.5,
+                             1.5,
+                             -1.5,
+                             2.5,
+                             -2.5,
+                             0.49999999999999994,
+                             -0.49999999999999994,
+                             4503599627370495.5,
+                             -4503599627370495.5,
+                             4503599627370496.0,
+                             9007199254740993.0,
+                             1e300,
+                             -1e300,
+                             5e-324,
+                             -5e-324,
+                             -0.3,
+                             0.3,
+                             std::numeric_limits<double>::infinity(),
                              -std::numeric_limits<double>::infinity()};
     std::uint64_t s = 88172645463325252ull;  // xorshift64: raw bit patterns of every magnitude
     for (int k = 0; k < 200000; ++k) {
@@ -239,8 +256,10 @@ TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
             double ax = dx, ay = dy, px = dx, py = dy;
             b.minimum_image(ax, ay);
             plain(b, px, py);
-            ASSERT_EQ(std::bit_cast<std::uint64_t>(ax), std::bit_cast<std::uint64_t>(px)) << dx << " " << dy;
-            ASSERT_EQ(std::bit_cast<std::uint64_t>(ay), std::bit_cast<std::uint64_t>(py)) << dx << " " << dy;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ax), std::bit_cast<std::uint64_t>(px))
+                << dx << " " << dy;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ay), std::bit_cast<std::uint64_t>(py))
+                << dx << " " << dy;
         }
     }
 }
