@@ -129,11 +129,11 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         p.get(t, key, "inertial_number", l.inertial_number);
         l.pressure = l.sigma_yy;
         p.get(t, key, "pressure", l.pressure);
-        p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
         p.check(std::isfinite(l.sigma_yy) && l.sigma_yy > 0, key + ".sigma_yy", l.sigma_yy, "> 0");
         if (has_rate) p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
         else p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0, key + ".inertial_number",
                      l.inertial_number, "> 0");
+        p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
         c.loading.push_back(l);
     }
 

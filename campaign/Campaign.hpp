@@ -64,6 +64,16 @@ struct TaskUnit {
     std::vector<std::string> deps;  ///< units that must have ended first
     /// Branch units need their shear to have succeeded; analysis runs on whatever ended.
     bool needs_deps_ok = false;
+
+    /// Submitted as an array (item = array index): a run's branch jobs, whatever their number.
+    bool is_array() const { return kind == TaskKind::Branch; }
+    /// The id as a file name ("shear_c1_s1"), for logs and job names.
+    std::string file_stem() const {
+        std::string s = id;
+        for (char& c : s)
+            if (c == '/') c = '_';
+        return s;
+    }
 };
 
 /// The campaign expanded: runs, conditions and the task graph. Written to DIR/plan.json when a

@@ -146,6 +146,7 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             const auto it = l.index.find(s.unit);
             if (it == l.index.end()) continue;
             Submission keep = s;
+            keep.array = l.units[it->second].is_array();
             keep.items.clear();
             keep.tainted = true;  // which of its items failed earlier is not known: wait per item
             for (std::size_t i : s.items)
@@ -224,7 +225,7 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             if (!ok) continue;
             int attempt = 0;
             for (std::size_t i : ready) attempt = std::max(attempt, l.items[u][i].attempts + 1);
-            Submission s{unit.id, ready, "", attempt, {after.begin(), after.end()}};
+            Submission s{unit.id, ready, "", attempt, {after.begin(), after.end()}, unit.is_array()};
             s.handle = backend.submit(unit, ready, s.after, attempt);
             l.subs.push_back(s);
             for (std::size_t i : ready) {

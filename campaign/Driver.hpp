@@ -21,6 +21,7 @@ struct Submission {
     /// of an array as "<handle>_<item>" once another item of that array has failed (an
     /// afterok on the whole array could then never be satisfied).
     std::vector<std::string> after;
+    bool array = false;    ///< an array job (TaskUnit::is_array)
     bool tainted = false;  ///< driver-side: an item of it ended without a result
 };
 

@@ -25,16 +25,13 @@ std::string LocalBackend::submit(const TaskUnit& unit, const std::vector<std::si
                                  const std::vector<std::string>& after, int attempt) {
     if (!after.empty()) throw Error("local backend: dependencies on running tasks are not supported");
     const std::string handle = "local-" + std::to_string(next_);
-    std::string stem = unit.id;
-    for (char& c : stem)
-        if (c == '/') c = '_';
     for (std::size_t i : items) {
         ExecJob j;
         j.id = next_++;
         j.args = {unit.id, "--index", std::to_string(i)};
         j.attempt = attempt;
         j.log_file = dir_ / campaign_layout::kLogs /
-                     (stem + (unit.items > 1 || unit.kind == TaskKind::Branch ? "_" + std::to_string(i) : "") + ".log");
+                     (unit.file_stem() + (unit.is_array() ? "_" + std::to_string(i) : "") + ".log");
         jobs_[j.id] = {handle, i};
         pool_.submit(j);
     }

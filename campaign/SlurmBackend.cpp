@@ -170,10 +170,8 @@ SlurmBackend::SlurmBackend(fs::path dir, std::string exe, CampaignSpec::Slurm se
 
 std::string SlurmBackend::submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
                                  const std::vector<std::string>& after, int attempt) {
-    std::string stem = unit.id;
-    for (char& c : stem)
-        if (c == '/') c = '_';
-    const bool array = unit.items > 1 || unit.kind == TaskKind::Branch;
+    const std::string stem = unit.file_stem();
+    const bool array = unit.is_array();
     std::vector<std::string> argv{"sbatch", "--parsable", "--job-name=gf-" + name_ + "-" + stem,
                                   "--chdir=" + dir_.string(), "--open-mode=append",
                                   "--cpus-per-task=" + std::to_string(settings_.cpus_per_task)};
@@ -233,7 +231,7 @@ std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, 
         live[line.substr(0, a)][line.substr(a + 1, b - a - 1)] = state;
     }
     for (const auto& s : alive) {
-        const bool array = s.items.size() > 1 || live[s.handle].count("N/A") == 0;
+        const bool array = s.array;
         std::vector<std::size_t> gone;
         for (std::size_t i : s.items) {
             const auto& tasks = live[s.handle];
@@ -260,8 +258,7 @@ std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, 
 
 void SlurmBackend::cancel(const Submission& s, const std::vector<std::size_t>& items) {
     std::vector<std::string> argv{"scancel"};
-    const bool array = s.items.size() > 1 || s.unit.rfind("branches/", 0) == 0;
-    if (array)
+    if (s.array)
         for (std::size_t i : items) argv.push_back(s.handle + "_" + std::to_string(i));
     else
         argv.push_back(s.handle);

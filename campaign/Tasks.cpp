@@ -156,8 +156,7 @@ fs::path analysis_dir(const fs::path& dir, const TaskUnit& unit) {
 }
 
 std::string item_label(const TaskUnit& unit, std::size_t item) {
-    return unit.items > 1 || unit.kind == TaskKind::Branch ? unit.id + "[" + std::to_string(item) + "]"
-                                                           : unit.id;
+    return unit.is_array() ? unit.id + "[" + std::to_string(item) + "]" : unit.id;
 }
 
 std::vector<TaskVerdict> task_verdicts(const fs::path& dir, const CampaignPlan& plan,

@@ -8,6 +8,8 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libarchive-dev
   libssl-dev python3 python3-matplotlib python3-numpy
 )
+# --extra PKG...: more packages (CI: clang for the fuzzer, lammps for the validation test,
+# slurmctld slurmd slurm-client munge for the campaign test on a real local Slurm)
 if [ "${1:-}" = "--extra" ]; then shift; packages+=("$@"); fi
 missing=()
 for p in "${packages[@]}"; do
@@ -18,5 +20,13 @@ echo "install-deps: installing ${missing[*]}" >&2
 SUDO=""
 if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
 export DEBIAN_FRONTEND=noninteractive
+# Without an init system (containers, CI), packages with daemons (munge, slurmd, ...) would try
+# to start them: a temporary policy-rc.d forbids that; the project starts what it needs itself.
+policy=/usr/sbin/policy-rc.d
+own_policy=0
+if [ ! -e "$policy" ] && [ "$(cat /proc/1/comm 2>/dev/null)" != systemd ]; then
+  printf '#!/bin/sh\nexit 101\n' | $SUDO tee "$policy" >/dev/null && $SUDO chmod +x "$policy" && own_policy=1
+fi
+trap '[ "$own_policy" = 1 ] && $SUDO rm -f "$policy"' EXIT
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null

@@ -12,7 +12,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # The unit tests; the end-to-end runs (whole pipelines through the binary) are left to the
   # Release pass, they exercise the same code at 3-5x the cost under the sanitizers.
-  exclude="Quickstart|^cli\\.|Plot\\.|Protocol\\.Preparation"
+  exclude="Quickstart|^cli\\.|^campaign\\.|^lammps\\.|Plot\\.|Protocol\\.Preparation"
   ctest --test-dir "$build" --output-on-failure --timeout 1800 -E "$exclude"
   exit
 else

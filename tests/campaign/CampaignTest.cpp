@@ -141,6 +141,8 @@ TEST_F(CampaignFile, BadInputIsNamed) {
                 HasSubstr("loading[0]: give exactly one of rate and inertial_number"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = -1e-4\nrate = 1e-4\n"),
                 HasSubstr("loading[0].sigma_yy = -0.0001: must be > 0"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\npressure = 0\n"),
+                HasSubstr("loading[0].pressure = 0: must be > 0"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrat = 1e-4\n"),
                 HasSubstr("unknown key 'loading[0].rat'"));
     EXPECT_THAT(error_of(head + "[[loading]]\nid = \"x\"\nsigma_yy = 1e-4\nrate = 1\n"
@@ -167,7 +169,7 @@ TEST(SlurmHelpers, BatchScriptForwardsSignalsAndRequeuesOnlyAfterTheWarning) {
     const std::string s = gf::SlurmBackend::batch_script("/opt/gf/grainfork", "/data/camp");
     EXPECT_THAT(s, HasSubstr("'/opt/gf/grainfork' campaign-task '/data/camp' \"$1\" --index \"${SLURM_ARRAY_TASK_ID:-0}\""));
     EXPECT_THAT(s, HasSubstr("trap 'warned=1;"));
-    EXPECT_THAT(s, HasSubstr("[ \"$rc\" -eq 4 ] && [ \"$warned\" -eq 1 ]"));
+    EXPECT_THAT(s, HasSubstr("[ \"$warned\" -eq 1 ] && { [ \"$rc\" -eq 4 ] || [ \"$rc\" -eq 143 ]; }"));
     EXPECT_THAT(s, HasSubstr("scontrol requeue \"$SLURM_JOB_ID\""));
     EXPECT_THAT(s, HasSubstr("OMP_NUM_THREADS=\"${SLURM_CPUS_PER_TASK:-1}\""));
 }
