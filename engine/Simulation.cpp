@@ -354,7 +354,6 @@ std::size_t Simulation::compute_pairs_any(bool advance) {
 void Simulation::gather(bool kick) {
     Particles& p = work_;
     const std::size_t n = p.size();
-    const double dt = state_.dynamics.dt;
     const PairForce* const pf = pforce_.data();
     const bool tally = tally_ && kick;
 #pragma omp for schedule(static)
