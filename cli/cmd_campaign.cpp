@@ -54,6 +54,9 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
         return;
     }
     if (o.file.empty()) throw Error("campaign: FILE is required (except with --status)");
+    if (o.executor != "local" && o.executor != "slurm")
+        throw Error("--executor " + o.executor + ": must be local or slurm");
+    if (o.no_wait && o.executor == "local") throw Error("campaign --no-wait: only with --executor slurm");
     CampaignSpec spec = CampaignSpec::from_file(o.file);
     const CampaignPlan plan = CampaignPlan::expand(spec);
     create_or_check(plan, o.file, dir);
@@ -66,12 +69,11 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
     std::unique_ptr<CampaignBackend> backend;
     const std::string exe = self_executable();
     if (o.executor == "local") {
-        if (o.no_wait) throw Error("campaign --no-wait: only with --executor slurm");
         unsigned jobs = cmd->count("--jobs") ? o.jobs : static_cast<unsigned>(spec.local.jobs);
         if (jobs == 0) jobs = std::max(1u, std::thread::hardware_concurrency());
         backend = std::make_unique<LocalBackend>(dir, std::vector<std::string>{exe, "campaign-task", dir.string()}, jobs);
         d.poll_interval = std::chrono::milliseconds(200);
-    } else if (o.executor == "slurm") {
+    } else {
         auto& s = spec.slurm;
         if (!o.partition.empty()) s.partition = o.partition;
         if (!o.account.empty()) s.account = o.account;
@@ -80,8 +82,6 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
         s.extra.insert(s.extra.end(), o.sbatch_options.begin(), o.sbatch_options.end());
         backend = std::make_unique<SlurmBackend>(dir, exe, s, plan.name);
         d.poll_interval = std::chrono::milliseconds(1000);
-    } else {
-        throw Error("--executor " + o.executor + ": must be local or slurm");
     }
     set_exit(drive_campaign(dir, *backend, d));
 }
