@@ -40,7 +40,8 @@ started_shear() {  # started_shear [EXCEPT]: a RUNNING shear job whose process h
         local j name
         while read -r j name; do
             [ "$j" = "${1:-}" ] && continue
-            grep -qs "preparing\|shearing" "$out/logs/${name#gf-quickstart-}.log" && { echo "$j"; return 0; }
+            # its grainfork process runs (a log line could be an earlier attempt's)
+            pgrep -f "campaign-task $out shear/${name#gf-quickstart-shear_} " > /dev/null && { echo "$j"; return 0; }
         done < <(squeue -h -t RUNNING -o "%i %j" | grep " gf-quickstart-shear_" || true)
         sleep 0.1
     done
@@ -71,6 +72,8 @@ export GRAINFORK_TEST_BRANCH_FAULT="fail:relaxation@fast_s2/branches/01_"
 "$gf" campaign "$campaign" --out "$out" --executor slurm 2> "$work/2.log" &
 pid=$!
 warned="$(started_shear)" || fail "no shear job started"
+cancelled="$(started_shear "$warned")" || fail "no second shear job started"  # 2 run at once
+scancel "$cancelled"
 scancel --signal=USR1 --batch "$warned"
 for _ in $(seq 200); do  # the requeued job waits for its BeginTime (2 min): release it now
     case "$(squeue -h -j "$warned" -o "%T %r" 2>/dev/null || true)" in
@@ -78,8 +81,6 @@ for _ in $(seq 200); do  # the requeued job waits for its BeginTime (2 min): rel
     esac
     sleep 0.1
 done
-cancelled="$(started_shear "$warned")" || fail "no second shear job started"
-scancel "$cancelled"
 rc=0; wait $pid || rc=$?
 [ "$rc" = 1 ] || { tail -30 "$work/2.log"; fail "campaign with a failing task exited $rc, not 1"; }
 grep -q "requeueing job $warned" "$out"/logs/shear_*.log || fail "the warned shear job $warned did not requeue itself"
