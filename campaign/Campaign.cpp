@@ -1,5 +1,6 @@
 #include "campaign/Campaign.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
