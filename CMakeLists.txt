@@ -13,6 +13,16 @@ endif()
 option(GRAINFORK_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GRAINFORK_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(GRAINFORK_TESTS "Build the unit tests" ON)
+option(GRAINFORK_WERROR "Treat compiler warnings as errors (CI)" OFF)
+option(GRAINFORK_BENCH "Build the benchmarks (bench/)" ON)
+
+# ccache, when installed, makes rebuilds (other build trees, other worktrees) cheap; it changes
+# no compiler flag, so no bit of the results.
+find_program(GRAINFORK_CCACHE ccache)
+if(GRAINFORK_CCACHE)
+  set(CMAKE_C_COMPILER_LAUNCHER ${GRAINFORK_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GRAINFORK_CCACHE})
+endif()
 
 # Determinism: no FMA contraction, no fast-math, no -march=native. The same binary flags are
 # recorded in every snapshot's provenance.
@@ -20,6 +30,15 @@ set(GRAINFORK_DETERMINISM_FLAGS -ffp-contract=off -fno-fast-math)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 add_compile_options(${GRAINFORK_DETERMINISM_FLAGS} -Wall -Wextra)
+# GCC 12's -Wrestrict reports impossible overlaps inside libstdc++ for `"text" + std::string`
+# (GCC bug 105329, fixed in GCC 13); where it fires depends on inlining, so it is turned off
+# there rather than worked around call by call.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
+if(GRAINFORK_WERROR)
+  add_compile_options(-Werror)
+endif()
 if(GRAINFORK_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -58,7 +77,9 @@ add_subdirectory(analysis)
 add_subdirectory(branches)
 add_subdirectory(campaign)
 add_subdirectory(cli)
-add_subdirectory(bench)
+if(GRAINFORK_BENCH)
+  add_subdirectory(bench)
+endif()
 if(GRAINFORK_FUZZ)
   add_subdirectory(fuzz)
 endif()

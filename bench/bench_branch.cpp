@@ -3,8 +3,8 @@
 //
 // Prepares a packing (quick frictionless compression to P ≈ 1e-4, then a short frictional shear
 // so the snapshot carries tangential history), saves it, and launches `grainfork branch-exec` on
-// an oscillatory-shear job of one 8-step cycle through the real LocalPoolExecutor, one at a time. Each
-// child reports in provenance.json the time from its spawn (CLOCK_MONOTONIC, taken by the
+// an oscillatory-shear job of one 8-step cycle through the real LocalPoolExecutor, one at a time.
+// Each child reports in provenance.json the time from its spawn (CLOCK_MONOTONIC, taken by the
 // executor just before posix_spawn) to the moment its first step begins, with the parts: exec +
 // dynamic loading + CLI up to the job body, snapshot load (read, zstd, Cap'n Proto, hash
 // re-check), the parent-hash check and the setup (start state, neighbor list, forces at rest).
@@ -62,7 +62,8 @@ gf::State prepare(std::size_t n) {
     gf::Simulation sim(std::move(s));
     check(sim.run(nfast), "compression");
     sim.set_dynamics(compress(sim.state().dynamics, 0.002));
-    for (int k = 0; k < 300 && sim.stress_sample().pressure() < 1e-4; ++k) check(sim.run(10), "compression");
+    for (int k = 0; k < 300 && sim.stress_sample().pressure() < 1e-4; ++k)
+        check(sim.run(10), "compression");
     gf::Dynamics d = sim.state().dynamics;
     d.deformation = gf::Deformation{};
     sim.set_dynamics(d);
@@ -85,12 +86,17 @@ struct Stats {
 Stats stats(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     if (v.empty()) return {};
-    auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))]; };
+    auto at = [&](double q) {
+        return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
+    };
     return {v.front(), at(0.5), at(0.9), v.back()};
 }
 
 nlohmann::json to_json(const Stats& s) {
-    return {{"min_ms", 1e3 * s.min}, {"median_ms", 1e3 * s.median}, {"p90_ms", 1e3 * s.p90}, {"max_ms", 1e3 * s.max}};
+    return {{"min_ms", 1e3 * s.min},
+            {"median_ms", 1e3 * s.median},
+            {"p90_ms", 1e3 * s.p90},
+            {"max_ms", 1e3 * s.max}};
 }
 
 /// Runs `exec` jobs one at a time and returns their wall times measured by the executor.
@@ -102,7 +108,8 @@ std::vector<double> run_serial(gf::LocalPoolExecutor& exec, const std::vector<gf
             auto done = exec.poll(std::chrono::milliseconds(1000));
             if (done.empty()) continue;
             if (!done[0].ok() && done[0].kind != gf::ExecResult::Kind::Exited) {
-                std::fprintf(stderr, "grainfork_bench_branch: job failed: %s\n", done[0].describe().c_str());
+                std::fprintf(stderr, "grainfork_bench_branch: job failed: %s\n",
+                             done[0].describe().c_str());
                 std::exit(1);
             }
             wall.push_back(done[0].wall_seconds);
@@ -127,7 +134,8 @@ int main(int argc, char** argv) {
     app.add_flag("--keep", keep, "keep the temporary directory (snapshot and job directories)");
     CLI11_PARSE(app, argc, argv);
 
-    const fs::path dir = fs::temp_directory_path() / ("grainfork-bench-branch-" + std::to_string(::getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("grainfork-bench-branch-" + std::to_string(::getpid()));
     fs::create_directories(dir);
     std::fprintf(stderr, "preparing N = %zu ...\n", n);
     const auto t0 = Clock::now();
@@ -196,26 +204,31 @@ int main(int argc, char** argv) {
     floor.erase(floor.begin());
 
     const Stats ls = stats(launch);
-    nlohmann::json out{{"n", n},
-                       {"contacts", state.contacts.size()},
-                       {"snapshot_bytes", fs::file_size(snap)},
-                       {"repeats", repeats},
-                       {"launch_to_first_step", to_json(ls)},
-                       {"process_start_to_job_body", to_json(stats(startup))},
-                       {"snapshot_load", to_json(stats(load))},
-                       {"parent_hash_check", to_json(stats(hash_check))},
-                       {"setup_until_first_step", to_json(stats(setup))},
-                       {"bare_process_version_flag", to_json(stats(version))},
-                       {"bin_true_spawn_to_exit", to_json(stats(floor))},
-                       {"in_process_load_ms", 1e3 * std::chrono::duration<double>(l1 - l0).count()},
-                       {"in_process_state_hash_ms", 1e3 * std::chrono::duration<double>(l2 - l1).count()},
-                       {"target_ms", 20.0}};
+    nlohmann::json out{
+        {"n", n},
+        {"contacts", state.contacts.size()},
+        {"snapshot_bytes", fs::file_size(snap)},
+        {"repeats", repeats},
+        {"launch_to_first_step", to_json(ls)},
+        {"process_start_to_job_body", to_json(stats(startup))},
+        {"snapshot_load", to_json(stats(load))},
+        {"parent_hash_check", to_json(stats(hash_check))},
+        {"setup_until_first_step", to_json(stats(setup))},
+        {"bare_process_version_flag", to_json(stats(version))},
+        {"bin_true_spawn_to_exit", to_json(stats(floor))},
+        {"in_process_load_ms", 1e3 * std::chrono::duration<double>(l1 - l0).count()},
+        {"in_process_state_hash_ms", 1e3 * std::chrono::duration<double>(l2 - l1).count()},
+        {"target_ms", 20.0}};
     std::printf("%s\n", out.dump(2).c_str());
-    std::fprintf(stderr, "launch overhead (spawn -> first step), N = %zu: median %.1f ms, min %.1f ms, p90 %.1f ms (target < 20 ms)\n",
+    std::fprintf(stderr,
+                 "launch overhead (spawn -> first step), N = %zu: median %.1f ms, min %.1f ms, p90 "
+                 "%.1f ms (target < 20 ms)\n",
                  n, 1e3 * ls.median, 1e3 * ls.min, 1e3 * ls.p90);
     if (!json_out.empty()) gf::write_text_atomic(json_out, out.dump(2) + "\n");
     std::error_code ec;
-    if (keep) std::fprintf(stderr, "kept %s\n", dir.c_str());
-    else fs::remove_all(dir, ec);
+    if (keep)
+        std::fprintf(stderr, "kept %s\n", dir.c_str());
+    else
+        fs::remove_all(dir, ec);
     return 0;
 }

@@ -4,9 +4,8 @@
 #include <sys/file.h>
 #include <unistd.h>
 
-#include <set>
-
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "branches/BranchRunner.hpp"
 #include "engine/Error.hpp"
@@ -36,7 +35,8 @@ BranchJob run_job(const fs::path& run_dir, const std::string& parent_file,
 }
 
 std::vector<BranchJob> snapshot_jobs(const fs::path& run_dir, const SnapshotEntry& e,
-                                     const std::vector<BranchKind>& kinds, const RunConfig& config) {
+                                     const std::vector<BranchKind>& kinds,
+                                     const RunConfig& config) {
     std::vector<BranchJob> out;
     for (BranchKind k : kinds) out.push_back(run_job(run_dir, e.file, e.state_hash, k, config));
     return out;
@@ -73,10 +73,14 @@ bool job_locked(const fs::path& dir) {
 
 std::string to_string(JobState s) {
     switch (s) {
-        case JobState::Done: return "done";
-        case JobState::Running: return "running";
-        case JobState::Failed: return "failed";
-        case JobState::Missing: break;
+        case JobState::Done:
+            return "done";
+        case JobState::Running:
+            return "running";
+        case JobState::Failed:
+            return "failed";
+        case JobState::Missing:
+            break;
     }
     return "missing";
 }
@@ -139,7 +143,8 @@ std::vector<JobStatus> run_status(const fs::path& run_dir, const std::vector<Bra
         j.dir = d;
         j.label = d.parent_path().filename().string() + "/" + d.filename().string();
         try {
-            j.spec = BranchSpec::from_json(read_text(d / job_files::kSpec), (d / job_files::kSpec).string());
+            j.spec = BranchSpec::from_json(read_text(d / job_files::kSpec),
+                                           (d / job_files::kSpec).string());
             out.push_back(job_status(j));
         } catch (const Error& e) {
             out.push_back({j.label, JobState::Missing, std::string("bad spec.json: ") + e.what()});

@@ -1,8 +1,8 @@
 #include "branches/BranchRunner.hpp"
 
 #include <malloc.h>
-#include <sys/mman.h>
 #include <omp.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
-
 #include <nlohmann/json.hpp>
 
 #include "analysis/Oscillation.hpp"
@@ -29,7 +28,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+double seconds(Clock::duration d) {
+    return std::chrono::duration<double>(d).count();
+}
 
 std::string g17(double v) {
     char buf[40];
@@ -145,7 +146,8 @@ std::string oscillation_csv(const std::vector<OscillationRow>& rows) {
     out.reserve(rows.size() * 220);
     for (const auto& r : rows) {
         out += std::to_string(r.step);
-        for (double v : {r.time, r.strain, r.stress, r.sxx, r.syy, r.sxy, r.pressure, r.tau, r.z, r.ke}) {
+        for (double v :
+             {r.time, r.strain, r.stress, r.sxx, r.syy, r.sxy, r.pressure, r.tau, r.z, r.ke}) {
             out += ',';
             out += g17(v);
         }
@@ -278,8 +280,9 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     // The snapshot's stored hash was re-checked by the decoder; this ties it to the spec.
     const std::string h = state_hash(parent.state);
     if (h != spec.parent_hash)
-        throw Error(parent_file.string() + ": state hash " + h + " differs from the spec's parent_hash " +
-                    spec.parent_hash + " (the snapshot changed since the job was planned)");
+        throw Error(parent_file.string() + ": state hash " + h +
+                    " differs from the spec's parent_hash " + spec.parent_hash +
+                    " (the snapshot changed since the job was planned)");
     const auto t_checked = Clock::now();
     BranchOutput out = run_branch(std::move(parent.state), spec);
     if (!out.ok) {
@@ -310,7 +313,8 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     // to the first step
     if (const char* ns = std::getenv("GRAINFORK_BRANCH_SPAWN_NS")) {
         const long long spawn = std::atoll(ns);
-        if (spawn > 0) p["launch_seconds"] = static_cast<double>(out.first_step_monotonic_ns - spawn) * 1e-9;
+        if (spawn > 0)
+            p["launch_seconds"] = static_cast<double>(out.first_step_monotonic_ns - spawn) * 1e-9;
     }
     write_text_atomic(dir / job_files::kProvenance, p.dump(2) + "\n");
     write_text_atomic(dir / job_files::kResult, out.result_json);

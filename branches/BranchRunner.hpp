@@ -38,7 +38,7 @@ std::string relaxation_csv(const std::vector<RelaxationRow>& rows);
 
 /// What one branch produced, before anything is written.
 struct BranchOutput {
-    bool ok = true;           ///< false after a numerical blow-up (`message` says where)
+    bool ok = true;  ///< false after a numerical blow-up (`message` says where)
     std::string message;
     State final_state;
     std::string timeseries;   ///< timeseries.csv
@@ -52,7 +52,8 @@ struct BranchOutput {
 /// Runs one branch of `spec` from `parent` in this process (pure computation; the caller
 /// writes the files). `parent` must have the hash spec.parent_hash (not re-checked here); pass
 /// it by move when it is not needed afterwards (a branch process saves a copy of the state).
-BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOptions& options = {});
+BranchOutput run_branch(State parent, const BranchSpec& spec,
+                        const SimulationOptions& options = {});
 
 /// The parent snapshot of a job: an absolute spec.parent_snapshot as is, a relative one from
 /// the run directory that holds the job directory (the nearest ancestor with manifest.json).

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <nlohmann/json.hpp>
 
 #include "engine/Error.hpp"
@@ -18,8 +17,11 @@ constexpr const char* kSpecTag = "grainfork.branch.v1\n";
 nlohmann::json params_json(const BranchSpec& s) {
     if (is_oscillatory(s.kind)) {
         const auto& o = s.oscillation;
-        return {{"amplitude", o.amplitude}, {"period", o.period}, {"cycles", o.cycles},
-                {"fit_cycles", o.fit_cycles}, {"dt", o.dt}};
+        return {{"amplitude", o.amplitude},
+                {"period", o.period},
+                {"cycles", o.cycles},
+                {"fit_cycles", o.fit_cycles},
+                {"dt", o.dt}};
     }
     return {{"duration", s.relaxation.duration}, {"samples", s.relaxation.samples}};
 }
@@ -28,10 +30,14 @@ nlohmann::json params_json(const BranchSpec& s) {
 
 std::string to_string(BranchKind k) {
     switch (k) {
-        case BranchKind::OscillatoryShear: return "oscillatory-shear";
-        case BranchKind::OscillatoryBulk: return "oscillatory-bulk";
-        case BranchKind::OscillatorySimpleShear: return "oscillatory-simple-shear";
-        case BranchKind::Relaxation: break;
+        case BranchKind::OscillatoryShear:
+            return "oscillatory-shear";
+        case BranchKind::OscillatoryBulk:
+            return "oscillatory-bulk";
+        case BranchKind::OscillatorySimpleShear:
+            return "oscillatory-simple-shear";
+        case BranchKind::Relaxation:
+            break;
     }
     return "relaxation";
 }
@@ -45,14 +51,15 @@ BranchKind branch_kind_from_string(const std::string& name, const std::string& f
 }
 
 const std::vector<BranchKind>& all_branch_kinds() {
-    static const std::vector<BranchKind> all{BranchKind::OscillatoryShear,
-                                             BranchKind::OscillatoryBulk,
-                                             BranchKind::OscillatorySimpleShear,
-                                             BranchKind::Relaxation};
+    static const std::vector<BranchKind> all{
+        BranchKind::OscillatoryShear, BranchKind::OscillatoryBulk,
+        BranchKind::OscillatorySimpleShear, BranchKind::Relaxation};
     return all;
 }
 
-bool is_oscillatory(BranchKind k) { return k != BranchKind::Relaxation; }
+bool is_oscillatory(BranchKind k) {
+    return k != BranchKind::Relaxation;
+}
 
 std::uint64_t whole_steps(double duration, double dt) {
     const double x = duration / dt;
@@ -121,8 +128,8 @@ void BranchSpec::validate() const {
         require(std::isfinite(o.dt) && o.dt > 0.0 && o.dt <= o.period / 4, "branch dt", o.dt,
                 "> 0 and <= period/4");
     } else {
-        require(std::isfinite(relaxation.duration) && relaxation.duration > 0.0,
-                "branch duration", relaxation.duration, "> 0");
+        require(std::isfinite(relaxation.duration) && relaxation.duration > 0.0, "branch duration",
+                relaxation.duration, "> 0");
         require(relaxation.samples >= 2 && relaxation.samples <= 1000000, "branch samples",
                 static_cast<double>(relaxation.samples), "in [2, 1e6]");
     }
@@ -149,7 +156,8 @@ BranchSpec make_spec(BranchKind kind, const RunConfig& c, const std::string& par
     return s;
 }
 
-std::vector<BranchKind> parse_kinds(const std::vector<std::string>& names, const std::string& field) {
+std::vector<BranchKind> parse_kinds(const std::vector<std::string>& names,
+                                    const std::string& field) {
     std::vector<BranchKind> out;
     for (const std::string& list : names) {
         std::size_t pos = 0;

@@ -51,7 +51,7 @@ struct BranchSpec {
     BranchKind kind = BranchKind::Relaxation;
     /// Parent snapshot: relative to the run directory, or absolute for a snapshot outside one.
     std::string parent_snapshot;
-    std::string parent_hash;  ///< state hash of the parent
+    std::string parent_hash;        ///< state hash of the parent
     OscillationParams oscillation;  ///< used by the oscillatory kinds
     RelaxationParams relaxation;    ///< used by `relaxation`
 
@@ -76,6 +76,7 @@ BranchSpec make_spec(BranchKind kind, const RunConfig& c, const std::string& par
                      const std::string& parent_hash);
 
 /// Parses a comma-separated or repeated list of kind names (for --kinds).
-std::vector<BranchKind> parse_kinds(const std::vector<std::string>& names, const std::string& field);
+std::vector<BranchKind> parse_kinds(const std::vector<std::string>& names,
+                                    const std::string& field);
 
 }  // namespace grainfork

@@ -35,7 +35,8 @@ State branch_start_state(State parent, BranchKind kind) {
 }
 
 void OscillationStage::begin(Simulation& sim) const {
-    if (!is_oscillatory(kind)) throw Error("OscillationStage: kind relaxation is not an oscillation");
+    if (!is_oscillatory(kind))
+        throw Error("OscillationStage: kind relaxation is not an oscillation");
     sim.zero_velocities();
     const Box b0 = sim.box();
     const double t0 = sim.time();
@@ -55,7 +56,8 @@ void OscillationStage::begin(Simulation& sim) const {
         case BranchKind::OscillatorySimpleShear:
             d.xy = AxisDrive::oscillate(b0.xy, a, tp, t0);
             break;
-        case BranchKind::Relaxation: break;
+        case BranchKind::Relaxation:
+            break;
     }
     Dynamics dyn = sim.dynamics();
     dyn.dt = params.dt;
@@ -137,7 +139,8 @@ void OscillationRecorder::record(const Simulation& sim) {
             r.strain = tilt_change(o.xy, xy0_, o.lx) / ly0_;
             r.stress = o.tau;
             break;
-        case BranchKind::Relaxation: break;
+        case BranchKind::Relaxation:
+            break;
     }
     r.sxx = o.sxx;
     r.syy = o.syy;
@@ -163,8 +166,8 @@ void RelaxationRecorder::on_event(const Event& e, Simulation& sim) {
     if (next_ >= steps_.size() || k != steps_[next_]) return;
     ++next_;
     const Observables o = sim.observe();
-    rows_.push_back({k, o.time - t0_, o.pressure, o.tau, o.sxx, o.syy, o.sxy, o.z,
-                     o.z_nonrattler, o.ke});
+    rows_.push_back(
+        {k, o.time - t0_, o.pressure, o.tau, o.sxx, o.syy, o.sxy, o.z, o.z_nonrattler, o.ke});
 }
 
 }  // namespace grainfork

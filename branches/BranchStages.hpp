@@ -70,13 +70,13 @@ struct RelaxationRow {
 /// Records every force evaluation of an OscillationStage: the start state when the stage
 /// starts, then one row per step. Strain and stress use the signs of docs/branches.md.
 class OscillationRecorder final : public Observer {
-public:
+  public:
     explicit OscillationRecorder(BranchKind kind) : kind_(kind) {}
     std::uint64_t every() const override { return 1; }
     void on_event(const Event& e, Simulation& sim) override;
     const std::vector<OscillationRow>& rows() const { return rows_; }
 
-private:
+  private:
     void record(const Simulation& sim);
     BranchKind kind_;
     double lx0_ = 0.0, ly0_ = 0.0, xy0_ = 0.0, t0_ = 0.0;
@@ -86,14 +86,14 @@ private:
 
 /// Records a RelaxationTestStage at relaxation_sample_steps().
 class RelaxationRecorder final : public Observer {
-public:
+  public:
     RelaxationRecorder(const RelaxationParams& p, double dt)
         : steps_(relaxation_sample_steps(p, dt)) {}
     std::uint64_t every() const override { return 1; }
     void on_event(const Event& e, Simulation& sim) override;
     const std::vector<RelaxationRow>& rows() const { return rows_; }
 
-private:
+  private:
     std::vector<std::uint64_t> steps_;
     std::size_t next_ = 0;
     double t0_ = 0.0;

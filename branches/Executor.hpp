@@ -11,11 +11,11 @@ namespace grainfork {
 /// `args` (for a branch job: `grainfork branch-exec SPEC --attempt N`) somewhere, with its
 /// stdout and stderr going to `log_file`.
 struct ExecJob {
-    std::uint64_t id = 0;           ///< the caller's handle, returned in ExecResult
-    std::vector<std::string> args;  ///< appended to the executor's command
-    std::filesystem::path log_file;   ///< JOB/stderr.log, truncated per attempt
+    std::uint64_t id = 0;            ///< the caller's handle, returned in ExecResult
+    std::vector<std::string> args;   ///< appended to the executor's command
+    std::filesystem::path log_file;  ///< JOB/stderr.log, truncated per attempt
     int attempt = 1;
-    double timeout_seconds = 0.0;     ///< wall-time limit of the attempt (0: none)
+    double timeout_seconds = 0.0;  ///< wall-time limit of the attempt (0: none)
     /// A descriptor the process inherits as fd 3 (the job lock, so the lock outlives a killed
     /// scheduler while the job still runs); -1: none. Executors that run elsewhere ignore it.
     int inherit_fd = -1;
@@ -40,7 +40,7 @@ struct ExecResult {
 /// provides LocalPoolExecutor; a cluster-scheduler executor (sbatch/squeue or similar)
 /// implements the same four calls.
 class Executor {
-public:
+  public:
     virtual ~Executor() = default;
     /// Accepts an attempt; never waits for it to run (it may be queued behind others).
     virtual void submit(const ExecJob& job) = 0;

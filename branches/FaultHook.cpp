@@ -17,7 +17,8 @@ std::string field(const std::string& rule, const std::string& what) {
 
 }  // namespace
 
-Fault fault_for(const std::string& rules, BranchKind kind, const std::string& job_dir, int attempt) {
+Fault fault_for(const std::string& rules, BranchKind kind, const std::string& job_dir,
+                int attempt) {
     std::size_t pos = 0;
     while (pos < rules.size()) {
         const std::size_t end = std::min(rules.find(',', pos), rules.size());
@@ -33,7 +34,8 @@ Fault fault_for(const std::string& rules, BranchKind kind, const std::string& jo
             const std::string n = target.substr(c2 + 1);
             char* e = nullptr;
             const long v = std::strtol(n.c_str(), &e, 10);
-            if (n.empty() || *e != '\0' || v < 1) throw Error(field(rule, "N must be an integer >= 1"));
+            if (n.empty() || *e != '\0' || v < 1)
+                throw Error(field(rule, "N must be an integer >= 1"));
             max_attempt = static_cast<int>(v);
             target = target.substr(0, c2);
         }
@@ -43,10 +45,14 @@ Fault fault_for(const std::string& rules, BranchKind kind, const std::string& jo
             stem_part = target.substr(at + 1);
         }
         Fault f;
-        if (mode == "crash") f = Fault::Crash;
-        else if (mode == "hang") f = Fault::Hang;
-        else if (mode == "fail") f = Fault::Fail;
-        else throw Error(field(rule, "MODE must be crash, hang or fail"));
+        if (mode == "crash")
+            f = Fault::Crash;
+        else if (mode == "hang")
+            f = Fault::Hang;
+        else if (mode == "fail")
+            f = Fault::Fail;
+        else
+            throw Error(field(rule, "MODE must be crash, hang or fail"));
         if (kind_name != "*" && branch_kind_from_string(kind_name, field(rule, "KIND")) != kind)
             continue;
         if (!stem_part.empty() && job_dir.find(stem_part) == std::string::npos) continue;
@@ -60,7 +66,8 @@ void apply_test_fault(BranchKind kind, const std::string& job_dir, int attempt) 
     const char* v = std::getenv("GRAINFORK_TEST_BRANCH_FAULT");
     if (!v || !*v) return;
     switch (fault_for(v, kind, job_dir, attempt)) {
-        case Fault::None: return;
+        case Fault::None:
+            return;
         case Fault::Crash:
             std::fprintf(stderr, "grainfork: test hook: crashing %s (attempt %d)\n",
                          to_string(kind).c_str(), attempt);

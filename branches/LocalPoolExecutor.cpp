@@ -54,7 +54,9 @@ std::vector<char*> pointers(std::vector<std::string>& v) {
 std::string ExecResult::describe() const {
     char buf[256];
     switch (kind) {
-        case Kind::Exited: std::snprintf(buf, sizeof buf, "exit status %d", exit_code); break;
+        case Kind::Exited:
+            std::snprintf(buf, sizeof buf, "exit status %d", exit_code);
+            break;
         case Kind::Signaled:
             std::snprintf(buf, sizeof buf, "killed by signal %d (%s)", signal, strsignal(signal));
             break;
@@ -62,7 +64,8 @@ std::string ExecResult::describe() const {
             std::snprintf(buf, sizeof buf, "timed out after %.3g s (killed with signal %d)",
                           wall_seconds, signal);
             break;
-        case Kind::SpawnFailed: return "could not be started: " + message;
+        case Kind::SpawnFailed:
+            return "could not be started: " + message;
     }
     return buf;
 }
@@ -73,9 +76,13 @@ LocalPoolExecutor::LocalPoolExecutor(LocalPoolOptions options) : options_(std::m
     if (options_.threads_per_job < 1) options_.threads_per_job = 1;
 }
 
-LocalPoolExecutor::~LocalPoolExecutor() { cancel_all(); }
+LocalPoolExecutor::~LocalPoolExecutor() {
+    cancel_all();
+}
 
-void LocalPoolExecutor::submit(const ExecJob& job) { queue_.push_back(job); }
+void LocalPoolExecutor::submit(const ExecJob& job) {
+    queue_.push_back(job);
+}
 
 void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
     while (!queue_.empty() && running_.size() < options_.max_parallel) {
@@ -91,8 +98,8 @@ void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
         posix_spawn_file_actions_t fa;
         posix_spawn_file_actions_init(&fa);
         posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-        posix_spawn_file_actions_addopen(&fa, 1, job.log_file.c_str(),
-                                         O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        posix_spawn_file_actions_addopen(&fa, 1, job.log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                         0644);
         posix_spawn_file_actions_adddup2(&fa, 1, 2);
         int moved = -1;
         if (job.inherit_fd >= 0) {
@@ -113,8 +120,8 @@ void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {
         posix_spawnattr_setsigmask(&at, &none);
         posix_spawnattr_setsigdefault(&at, &defaults);
         posix_spawnattr_setpgroup(&at, 0);
-        posix_spawnattr_setflags(&at, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK |
-                                          POSIX_SPAWN_SETSIGDEF);
+        posix_spawnattr_setflags(
+            &at, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
         pid_t pid = -1;
         const auto start = Clock::now();
         const int rc = posix_spawn(&pid, argv[0], &fa, &at, argv.data(), envp.data());
@@ -153,7 +160,8 @@ void LocalPoolExecutor::reap(std::vector<ExecResult>& done) {
             res.kind = ExecResult::Kind::Exited;
             res.exit_code = WEXITSTATUS(st);
         } else {
-            res.kind = r.killed_for_timeout ? ExecResult::Kind::TimedOut : ExecResult::Kind::Signaled;
+            res.kind =
+                r.killed_for_timeout ? ExecResult::Kind::TimedOut : ExecResult::Kind::Signaled;
             res.signal = WIFSIGNALED(st) ? WTERMSIG(st) : 0;
         }
         if (r.killed_for_timeout && res.kind == ExecResult::Kind::Exited) {

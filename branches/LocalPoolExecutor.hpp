@@ -31,7 +31,7 @@ struct LocalPoolOptions {
 /// the spawn, for the launch-overhead measurement). A timed-out child's process group gets
 /// SIGKILL. Not thread-safe: one thread drives it.
 class LocalPoolExecutor final : public Executor {
-public:
+  public:
     explicit LocalPoolExecutor(LocalPoolOptions options);
     ~LocalPoolExecutor() override;  ///< kills what still runs
     LocalPoolExecutor(const LocalPoolExecutor&) = delete;
@@ -42,7 +42,7 @@ public:
     std::size_t active() const override { return queue_.size() + running_.size(); }
     void cancel_all() override;
 
-private:
+  private:
     struct Running {
         ExecJob job;
         pid_t pid;

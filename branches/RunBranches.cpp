@@ -12,7 +12,9 @@ std::vector<std::string> self_branch_command() {
 ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& config,
                              const std::atomic<bool>* stop, bool quiet,
                              std::vector<std::string> command)
-    : run_dir_(std::move(run_dir)), config_(config), kinds_(parse_kinds(config.branches.kinds, "branches.kinds")) {
+    : run_dir_(std::move(run_dir)),
+      config_(config),
+      kinds_(parse_kinds(config.branches.kinds, "branches.kinds")) {
     if (kinds_.empty()) return;
     SchedulerOptions o;
     o.retries = static_cast<unsigned>(config.branches.retries);
@@ -28,6 +30,8 @@ void ShearBranches::add_snapshot(const SnapshotEntry& e) {
     if (scheduler_) scheduler_->add(snapshot_jobs(run_dir_, e, kinds_, config_));
 }
 
-SchedulerReport ShearBranches::finish() { return scheduler_ ? scheduler_->finish() : SchedulerReport{}; }
+SchedulerReport ShearBranches::finish() {
+    return scheduler_ ? scheduler_->finish() : SchedulerReport{};
+}
 
 }  // namespace grainfork

@@ -13,7 +13,7 @@ namespace grainfork {
 /// of `[branches]`) on a local process pool while the shear continues. Construct before the
 /// shear, hook add_snapshot() into RunOptions::on_snapshot, call finish() after it.
 class ShearBranches {
-public:
+  public:
     /// `command` runs one attempt (default: this executable's hidden `branch-exec`).
     ShearBranches(std::filesystem::path run_dir, const RunConfig& config,
                   const std::atomic<bool>* stop, bool quiet, std::vector<std::string> command = {});
@@ -23,7 +23,7 @@ public:
     SchedulerReport finish();
     bool enabled() const { return !kinds_.empty(); }
 
-private:
+  private:
     std::filesystem::path run_dir_;
     RunConfig config_;
     std::vector<BranchKind> kinds_;

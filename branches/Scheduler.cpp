@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "branches/BranchRunner.hpp"
@@ -23,7 +22,8 @@ std::vector<std::string> exec_args(const BranchJob& job, int attempt) {
 }
 
 /// The last `max_lines` lines (at most `max_bytes`) of a log file.
-std::string tail_of(const fs::path& file, std::size_t max_bytes = 4000, std::size_t max_lines = 40) {
+std::string tail_of(const fs::path& file, std::size_t max_bytes = 4000,
+                    std::size_t max_lines = 40) {
     std::ifstream in(file, std::ios::binary);
     if (!in) return "";
     in.seekg(0, std::ios::end);
@@ -48,9 +48,12 @@ std::string tail_of(const fs::path& file, std::size_t max_bytes = 4000, std::siz
 bool retryable(const ExecResult& r) {
     switch (r.kind) {
         case ExecResult::Kind::Signaled:
-        case ExecResult::Kind::TimedOut: return true;
-        case ExecResult::Kind::SpawnFailed: return false;
-        case ExecResult::Kind::Exited: break;
+        case ExecResult::Kind::TimedOut:
+            return true;
+        case ExecResult::Kind::SpawnFailed:
+            return false;
+        case ExecResult::Kind::Exited:
+            break;
     }
     return r.exit_code != 2 && r.exit_code != 3;  // bad input and blow-ups are deterministic
 }
@@ -267,8 +270,9 @@ void Scheduler::loop() {
     }
 }
 
-std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command, unsigned jobs,
-                                                const SchedulerOptions& options, int nice) {
+std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command,
+                                                unsigned jobs, const SchedulerOptions& options,
+                                                int nice) {
     LocalPoolOptions lp;
     lp.nice = nice;
     lp.command = command;

@@ -61,7 +61,7 @@ struct SchedulerReport {
 ///    then failure.json (exit status, signal, the tail of stderr) and a result.json with
 ///    status "failed" are written. Other jobs' results are never touched.
 class Scheduler {
-public:
+  public:
     Scheduler(std::unique_ptr<Executor> executor, SchedulerOptions options);
     ~Scheduler();  ///< stops the worker and kills running attempts
     Scheduler(const Scheduler&) = delete;
@@ -73,7 +73,7 @@ public:
     /// No more jobs: waits until every job has ended and returns the report.
     SchedulerReport finish();
 
-private:
+  private:
     struct Entry {
         BranchJob job;
         JobReport report;
@@ -93,13 +93,14 @@ private:
     std::deque<BranchJob> incoming_;  // guarded by mutex_
     bool closed_ = false;             // guarded by mutex_
     std::atomic<bool> interrupted_{false};
-    std::vector<Entry> entries_;      // worker thread only (until finish() joins)
+    std::vector<Entry> entries_;  // worker thread only (until finish() joins)
     std::thread worker_;
 };
 
 /// A Scheduler on a LocalPoolExecutor that runs `command` (e.g. {"/proc/self/exe",
 /// "branch-exec"}): `jobs` processes at a time (0: the core count), each with niceness `nice`.
-std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command, unsigned jobs,
-                                                const SchedulerOptions& options, int nice = 0);
+std::unique_ptr<Scheduler> make_local_scheduler(const std::vector<std::string>& command,
+                                                unsigned jobs, const SchedulerOptions& options,
+                                                int nice = 0);
 
 }  // namespace grainfork

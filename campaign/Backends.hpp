@@ -14,7 +14,7 @@ namespace grainfork {
 /// `--executor local`: each item is a child process on this machine (the branch engine's
 /// LocalPoolExecutor), `jobs` at a time, one OpenMP thread each.
 class LocalBackend final : public CampaignBackend {
-public:
+  public:
     /// `command`: how to run a task, before `UNIT --index I` (e.g. {exe, "campaign-task", DIR}).
     LocalBackend(std::filesystem::path dir, std::vector<std::string> command, unsigned jobs);
     std::string name() const override { return "local"; }
@@ -27,11 +27,12 @@ public:
     void cancel(const Submission& s, const std::vector<std::size_t>& items) override;
     void stop() override { pool_.cancel_all(); }
 
-private:
+  private:
     std::filesystem::path dir_;
     LocalPoolExecutor pool_;
     std::uint64_t next_ = 0;
-    std::map<std::uint64_t, std::pair<std::string, std::size_t>> jobs_;  ///< exec id → (handle, item)
+    std::map<std::uint64_t, std::pair<std::string, std::size_t>>
+        jobs_;  ///< exec id → (handle, item)
 };
 
 /// `--executor slurm`: each submission is one sbatch job (an array for a run's branch jobs),
@@ -40,7 +41,7 @@ private:
 /// `--requeue --signal=B:USR1@S`: warned before their time limit, they checkpoint and requeue
 /// themselves, and the requeued job resumes from the checkpoint.
 class SlurmBackend final : public CampaignBackend {
-public:
+  public:
     SlurmBackend(std::filesystem::path dir, std::string exe, CampaignSpec::Slurm settings,
                  std::string campaign_name);
     std::string name() const override { return "slurm"; }
@@ -56,7 +57,7 @@ public:
     /// The batch script every task runs (written to DIR/slurm/task.sh).
     static std::string batch_script(const std::string& exe, const std::filesystem::path& dir);
 
-private:
+  private:
     std::filesystem::path dir_;
     std::string exe_;
     CampaignSpec::Slurm settings_;

@@ -48,10 +48,14 @@ toml::table& subtable(toml::table& root, const char* name) {
 
 std::string to_string(TaskKind k) {
     switch (k) {
-        case TaskKind::Shear: return "shear";
-        case TaskKind::Branch: return "branches";
-        case TaskKind::Ensemble: return "ensemble";
-        case TaskKind::MuOfI: return "mu-of-i";
+        case TaskKind::Shear:
+            return "shear";
+        case TaskKind::Branch:
+            return "branches";
+        case TaskKind::Ensemble:
+            return "ensemble";
+        case TaskKind::MuOfI:
+            return "mu-of-i";
     }
     return "?";
 }
@@ -64,7 +68,8 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     const auto* cam = p.section(root, "campaign", {"name", "base", "seeds", "kinds", "retries"});
     if (!cam) p.fail("missing [campaign] (name, base, seeds)");
     p.get(cam, "campaign", "name", c.name);
-    if (!valid_id(c.name)) p.fail("campaign.name = \"" + c.name + "\": must be 1-64 characters of A-Z a-z 0-9 _ - .");
+    if (!valid_id(c.name))
+        p.fail("campaign.name = \"" + c.name + "\": must be 1-64 characters of A-Z a-z 0-9 _ - .");
     std::string base;
     p.get(cam, "campaign", "base", base);
     if (base.empty()) p.fail("campaign.base: missing (the base run config, relative to this file)");
@@ -85,7 +90,8 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         std::uint64_t first = 1, count = 0;
         p.get(t, "campaign.seeds", "first", first);
         p.get(t, "campaign.seeds", "count", count);
-        p.check(count >= 1 && count <= 100000, "campaign.seeds.count", static_cast<double>(count), "in [1, 1e5]");
+        p.check(count >= 1 && count <= 100000, "campaign.seeds.count", static_cast<double>(count),
+                "in [1, 1e5]");
         for (std::uint64_t k = 0; k < count; ++k) c.seeds.push_back(first + k);
     } else {
         p.fail("campaign.seeds must be a list of integers or {first = 1, count = 30}");
@@ -93,7 +99,8 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     if (c.seeds.empty()) p.fail("campaign.seeds: empty");
     std::set<std::uint64_t> seen_seeds;
     for (auto s : c.seeds)
-        if (!seen_seeds.insert(s).second) p.fail("campaign.seeds: " + std::to_string(s) + " listed twice");
+        if (!seen_seeds.insert(s).second)
+            p.fail("campaign.seeds: " + std::to_string(s) + " listed twice");
     c.kinds_given = cam->get("kinds") != nullptr;
     p.get(cam, "campaign", "kinds", c.kinds);
     p.get(cam, "campaign", "retries", c.retries);
@@ -110,7 +117,9 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     const toml::node* ld = root.get("loading");
     const toml::array* rows = ld ? ld->as_array() : nullptr;
     if (!rows || rows->empty())
-        p.fail("missing [[loading]] entries (one per condition: sigma_yy and rate or inertial_number)");
+        p.fail(
+            "missing [[loading]] entries (one per condition: sigma_yy and rate or "
+            "inertial_number)");
     std::set<std::string> ids;
     for (std::size_t k = 0; k < rows->size(); ++k) {
         const std::string key = "loading[" + std::to_string(k) + "]";
@@ -120,27 +129,32 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         Loading l;
         l.id = "c" + std::to_string(k + 1);
         p.get(t, key, "id", l.id);
-        if (!valid_id(l.id)) p.fail(key + ".id = \"" + l.id + "\": must be 1-64 characters of A-Z a-z 0-9 _ - .");
+        if (!valid_id(l.id))
+            p.fail(key + ".id = \"" + l.id + "\": must be 1-64 characters of A-Z a-z 0-9 _ - .");
         if (!ids.insert(l.id).second) p.fail(key + ".id = \"" + l.id + "\": used twice");
         if (!t->get("sigma_yy")) p.fail(key + ".sigma_yy: missing");
         p.get(t, key, "sigma_yy", l.sigma_yy);
-        const bool has_rate = t->get("rate") != nullptr, has_i = t->get("inertial_number") != nullptr;
+        const bool has_rate = t->get("rate") != nullptr,
+                   has_i = t->get("inertial_number") != nullptr;
         if (has_rate == has_i) p.fail(key + ": give exactly one of rate and inertial_number");
         p.get(t, key, "rate", l.rate);
         p.get(t, key, "inertial_number", l.inertial_number);
         l.pressure = l.sigma_yy;
         p.get(t, key, "pressure", l.pressure);
         p.check(std::isfinite(l.sigma_yy) && l.sigma_yy > 0, key + ".sigma_yy", l.sigma_yy, "> 0");
-        if (has_rate) p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
-        else p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0, key + ".inertial_number",
-                     l.inertial_number, "> 0");
+        if (has_rate)
+            p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
+        else
+            p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0,
+                    key + ".inertial_number", l.inertial_number, "> 0");
         p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
         c.loading.push_back(l);
     }
 
     const auto* an = p.section(root, "analysis", {"ensembles", "mu_of_i"});
     if (an) {
-        for (auto [key, out] : {std::pair{"ensembles", &c.ensembles}, std::pair{"mu_of_i", &c.mu_of_i}})
+        for (auto [key, out] :
+             {std::pair{"ensembles", &c.ensembles}, std::pair{"mu_of_i", &c.mu_of_i}})
             if (const toml::node* n = an->get(key)) {
                 auto b = n->as_boolean();
                 if (!b) p.fail(std::string("analysis.") + key + " must be true or false");
@@ -149,9 +163,11 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     }
     const auto* lo = p.section(root, "local", {"jobs"});
     p.get(lo, "local", "jobs", c.local.jobs);
-    p.check(c.local.jobs <= 4096, "local.jobs", static_cast<double>(c.local.jobs), "in [0, 4096] (0: the core count)");
-    const auto* sl = p.section(root, "slurm", {"partition", "account", "time_limit", "shear_time_limit",
-                                               "cpus_per_task", "signal_seconds", "extra"});
+    p.check(c.local.jobs <= 4096, "local.jobs", static_cast<double>(c.local.jobs),
+            "in [0, 4096] (0: the core count)");
+    const auto* sl = p.section(root, "slurm",
+                               {"partition", "account", "time_limit", "shear_time_limit",
+                                "cpus_per_task", "signal_seconds", "extra"});
     p.get(sl, "slurm", "partition", c.slurm.partition);
     p.get(sl, "slurm", "account", c.slurm.account);
     p.get(sl, "slurm", "time_limit", c.slurm.time_limit);
@@ -161,7 +177,8 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     p.get(sl, "slurm", "extra", c.slurm.extra);
     p.check(c.slurm.cpus_per_task >= 1 && c.slurm.cpus_per_task <= 1024, "slurm.cpus_per_task",
             static_cast<double>(c.slurm.cpus_per_task), "in [1, 1024]");
-    if (c.slurm.time_limit.empty()) p.fail("slurm.time_limit: empty (sbatch --time format, e.g. \"02:00:00\")");
+    if (c.slurm.time_limit.empty())
+        p.fail("slurm.time_limit: empty (sbatch --time format, e.g. \"02:00:00\")");
     return c;
 }
 
@@ -187,8 +204,10 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             shear.erase("rate");
             shear.erase("inertial_number");
             shear.insert_or_assign("sigma_yy", l.sigma_yy);
-            if (l.rate > 0) shear.insert_or_assign("rate", l.rate);
-            else shear.insert_or_assign("inertial_number", l.inertial_number);
+            if (l.rate > 0)
+                shear.insert_or_assign("rate", l.rate);
+            else
+                shear.insert_or_assign("inertial_number", l.inertial_number);
             subtable(t, "preparation").insert_or_assign("pressure", l.pressure);
             subtable(t, "system").insert_or_assign("seed", static_cast<std::int64_t>(seed));
             if (spec.kinds_given) {
@@ -199,8 +218,8 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             std::ostringstream text;
             text << t;
             const RunConfig c = RunConfig::from_string(
-                text.str(), spec.base.string() + " with [overrides] and loading '" + l.id + "', seed " +
-                                std::to_string(seed));
+                text.str(), spec.base.string() + " with [overrides] and loading '" + l.id +
+                                "', seed " + std::to_string(seed));
             if (first) {
                 plan.kinds = c.branches.kinds;
                 plan.snapshots_per_run = c.snapshot_strains.size();
@@ -223,11 +242,17 @@ std::string CampaignPlan::to_json() const {
     j["mu_of_i"] = mu_of_i;
     j["conditions"] = json::array();
     for (const auto& c : conditions)
-        j["conditions"].push_back({{"id", c.id}, {"sigma_yy", c.sigma_yy}, {"rate", c.rate},
-                                   {"inertial_number", c.inertial_number}, {"pressure", c.pressure}});
+        j["conditions"].push_back({{"id", c.id},
+                                   {"sigma_yy", c.sigma_yy},
+                                   {"rate", c.rate},
+                                   {"inertial_number", c.inertial_number},
+                                   {"pressure", c.pressure}});
     j["runs"] = json::array();
     for (const auto& r : runs)
-        j["runs"].push_back({{"id", r.id}, {"condition", r.condition}, {"seed", r.seed}, {"config", r.config_toml}});
+        j["runs"].push_back({{"id", r.id},
+                             {"condition", r.condition},
+                             {"seed", r.seed},
+                             {"config", r.config_toml}});
     return j.dump(2) + "\n";
 }
 
@@ -244,11 +269,13 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
             p.conditions.push_back({c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
-                                    c.at("rate").get<double>(), c.at("inertial_number").get<double>(),
+                                    c.at("rate").get<double>(),
+                                    c.at("inertial_number").get<double>(),
                                     c.at("pressure").get<double>()});
         for (const auto& r : j.at("runs"))
             p.runs.push_back({r.at("id").get<std::string>(), r.at("condition").get<std::string>(),
-                              r.at("seed").get<std::uint64_t>(), r.at("config").get<std::string>()});
+                              r.at("seed").get<std::uint64_t>(),
+                              r.at("config").get<std::string>()});
         return p;
     } catch (const nlohmann::json::exception& e) {
         throw Error(name + ": damaged campaign plan: " + e.what());
@@ -257,7 +284,9 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
 
 CampaignPlan CampaignPlan::read(const fs::path& dir) {
     const fs::path f = dir / campaign_layout::kPlan;
-    if (!fs::exists(f)) throw Error(dir.string() + ": not a campaign directory (no " + campaign_layout::kPlan + ")");
+    if (!fs::exists(f))
+        throw Error(dir.string() + ": not a campaign directory (no " + campaign_layout::kPlan +
+                    ")");
     return from_json(read_text(f), f.string());
 }
 
@@ -277,13 +306,18 @@ std::vector<const CampaignRun*> CampaignPlan::runs_of(const std::string& conditi
 std::vector<TaskUnit> CampaignPlan::units() const {
     std::vector<TaskUnit> u;
     const bool branches = !kinds.empty() && snapshots_per_run > 0;
-    std::map<std::string, std::string> last_of_run;  // run id → its last unit (what analysis waits for)
+    std::map<std::string, std::string>
+        last_of_run;  // run id → its last unit (what analysis waits for)
     for (const auto& r : runs) {
         u.push_back({"shear/" + r.id, TaskKind::Shear, r.id, 1, {}, false});
         last_of_run[r.id] = u.back().id;
         if (branches) {
-            u.push_back({"branches/" + r.id, TaskKind::Branch, r.id, snapshots_per_run * kinds.size(),
-                         {"shear/" + r.id}, true});
+            u.push_back({"branches/" + r.id,
+                         TaskKind::Branch,
+                         r.id,
+                         snapshots_per_run * kinds.size(),
+                         {"shear/" + r.id},
+                         true});
             last_of_run[r.id] = u.back().id;
         }
     }
@@ -297,7 +331,8 @@ std::vector<TaskUnit> CampaignPlan::units() const {
         }
     if (mu_of_i) {
         TaskUnit m{"mu-of-i", TaskKind::MuOfI, "", 1, {}, false};
-        if (ensembles) m.deps = ensemble_ids;
+        if (ensembles)
+            m.deps = ensemble_ids;
         else
             for (const auto& r : runs) m.deps.push_back(last_of_run[r.id]);
         u.push_back(std::move(m));

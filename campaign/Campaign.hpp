@@ -25,8 +25,8 @@ struct CampaignSpec {
     /// Branch kinds of every run; empty list: no branches; absent: the base config's kinds.
     std::vector<std::string> kinds;
     bool kinds_given = false;
-    bool ensembles = true;  ///< analysis per loading condition (ensemble over its seeds)
-    bool mu_of_i = true;    ///< μ(I) over all runs, across conditions
+    bool ensembles = true;      ///< analysis per loading condition (ensemble over its seeds)
+    bool mu_of_i = true;        ///< μ(I) over all runs, across conditions
     std::uint64_t retries = 1;  ///< re-submissions of a task that ended without a result
     struct Local {
         std::uint64_t jobs = 0;  ///< processes at a time (0: the core count)

@@ -39,13 +39,16 @@ std::vector<Submission> read_submissions(const fs::path& dir, const std::string&
     if (!fs::exists(f)) return v;
     try {
         const json j = json::parse(read_text(f));
-        if (j.value("backend", "") != backend) return v;  // another backend's jobs: not ours to track
+        if (j.value("backend", "") != backend)
+            return v;  // another backend's jobs: not ours to track
         for (const auto& s : j.at("submissions"))
-            v.push_back({s.at("unit").get<std::string>(), s.at("items").get<std::vector<std::size_t>>(),
+            v.push_back({s.at("unit").get<std::string>(),
+                         s.at("items").get<std::vector<std::size_t>>(),
                          s.at("handle").get<std::string>(), s.at("attempt").get<int>(),
                          s.at("after").get<std::vector<std::string>>()});
     } catch (const std::exception& e) {
-        throw Error(f.string() + ": damaged (" + e.what() + "); remove it if no job of this campaign "
+        throw Error(f.string() + ": damaged (" + e.what() +
+                    "); remove it if no job of this campaign "
                     "is queued any more");
     }
     return v;
@@ -60,10 +63,14 @@ void write_submissions(const fs::path& dir, const std::string& backend, Ledger& 
         std::vector<std::size_t> alive;
         const auto& items = l.items[l.index.at(sub.unit)];
         for (std::size_t i : sub.items)
-            if (items[i].state == Item::State::Alive && items[i].sub == static_cast<int>(s)) alive.push_back(i);
+            if (items[i].state == Item::State::Alive && items[i].sub == static_cast<int>(s))
+                alive.push_back(i);
         if (alive.empty()) continue;
-        subs.push_back({{"unit", sub.unit}, {"items", alive}, {"handle", sub.handle},
-                        {"attempt", sub.attempt}, {"after", sub.after}});
+        subs.push_back({{"unit", sub.unit},
+                        {"items", alive},
+                        {"handle", sub.handle},
+                        {"attempt", sub.attempt},
+                        {"after", sub.after}});
     }
     const std::string text = json{{"backend", backend}, {"submissions", subs}}.dump(2) + "\n";
     if (text == l.written) return;
@@ -119,8 +126,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
     }
     auto say = [&](const std::string& label, const std::string& what) {
         if (!o.quiet || what.rfind("FAILED", 0) == 0)
-            std::fprintf(o.log, "grainfork: campaign [%zu/%zu] %s: %s\n", done, total, label.c_str(),
-                         what.c_str());
+            std::fprintf(o.log, "grainfork: campaign [%zu/%zu] %s: %s\n", done, total,
+                         label.c_str(), what.c_str());
         std::fflush(o.log);
     };
     // what the files already hold; a unit waiting on items that run again (failed or missing
@@ -128,7 +135,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
     for (std::size_t u = 0; u < l.units.size(); ++u) {
         bool inputs_rerun = false;
         for (const auto& d : l.units[u].deps)
-            for (const Item& it : l.items[l.index.at(d)]) inputs_rerun |= it.state != Item::State::Done;
+            for (const Item& it : l.items[l.index.at(d)])
+                inputs_rerun |= it.state != Item::State::Done;
         const auto vs = task_verdicts(dir, plan, l.units[u]);
         for (std::size_t i = 0; i < vs.size(); ++i)
             if (vs[i].state == TaskVerdict::State::Done && !inputs_rerun) {
@@ -150,13 +158,14 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             keep.items.clear();
             keep.tainted = true;  // which of its items failed earlier is not known: wait per item
             for (std::size_t i : s.items)
-                if (i < l.items[it->second].size() && l.items[it->second][i].state == Item::State::Pending)
+                if (i < l.items[it->second].size() &&
+                    l.items[it->second][i].state == Item::State::Pending)
                     keep.items.push_back(i);
             if (!keep.items.empty()) candidates.push_back(keep);
         }
-        const std::vector<EndedItem> gone = candidates.empty()
-                                                ? std::vector<EndedItem>{}
-                                                : backend.poll(candidates, std::chrono::milliseconds(0));
+        const std::vector<EndedItem> gone =
+            candidates.empty() ? std::vector<EndedItem>{}
+                               : backend.poll(candidates, std::chrono::milliseconds(0));
         std::set<std::pair<std::string, std::size_t>> gone_set;
         for (const auto& g : gone) gone_set.insert({g.handle, g.item});
         for (const auto& s : candidates) {
@@ -172,7 +181,9 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
         std::size_t adopted = 0;
         for (const auto& us : l.items)
             for (const auto& it : us) adopted += it.state == Item::State::Alive;
-        if (adopted) say("(earlier submissions)", std::to_string(adopted) + " items still queued or running; following them");
+        if (adopted)
+            say("(earlier submissions)",
+                std::to_string(adopted) + " items still queued or running; following them");
     }
     std::fprintf(o.log, "grainfork: campaign %s: %zu tasks, %zu already done; executor %s\n",
                  plan.name.c_str(), total, done, backend.name().c_str());
@@ -181,7 +192,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
         if (o.stop && o.stop->load()) {
             backend.stop();
             write_submissions(dir, backend.name(), l);
-            std::fprintf(o.log, "grainfork: campaign interrupted; run the same command again to resume\n");
+            std::fprintf(o.log,
+                         "grainfork: campaign interrupted; run the same command again to resume\n");
             return 4;
         }
         // 1. items whose dependencies failed: blocked (branches of a failed shear) — or, for
@@ -191,7 +203,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             bool dep_failed = false;
             for (const auto& d : unit.deps)
                 for (const Item& it : l.items[l.index.at(d)])
-                    dep_failed |= it.state == Item::State::Failed || it.state == Item::State::Blocked;
+                    dep_failed |=
+                        it.state == Item::State::Failed || it.state == Item::State::Blocked;
             if (unit.needs_deps_ok && dep_failed)
                 for (std::size_t i = 0; i < l.items[u].size(); ++i)
                     if (l.items[u][i].state == Item::State::Pending) {
@@ -225,7 +238,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             if (!ok) continue;
             int attempt = 0;
             for (std::size_t i : ready) attempt = std::max(attempt, l.items[u][i].attempts + 1);
-            Submission s{unit.id, ready, "", attempt, {after.begin(), after.end()}, unit.is_array()};
+            Submission s{unit.id,        ready, "", attempt, {after.begin(), after.end()},
+                         unit.is_array()};
             s.handle = backend.submit(unit, ready, s.after, attempt);
             l.subs.push_back(s);
             for (std::size_t i : ready) {
@@ -246,7 +260,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             a.items.clear();
             for (std::size_t i : l.subs[s].items) {
                 const Item& it = l.items[l.index.at(a.unit)][i];
-                if (it.state == Item::State::Alive && it.sub == static_cast<int>(s)) a.items.push_back(i);
+                if (it.state == Item::State::Alive && it.sub == static_cast<int>(s))
+                    a.items.push_back(i);
             }
             if (!a.items.empty()) alive.push_back(a);
         }
@@ -255,10 +270,12 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             for (const auto& it : us) pending |= it.state == Item::State::Pending;
         if (alive.empty() && !pending) break;
         if (alive.empty())
-            throw Error("campaign driver: items are pending but none can be submitted (internal error)");
+            throw Error(
+                "campaign driver: items are pending but none can be submitted (internal error)");
         if (!o.wait) {
-            std::fprintf(o.log, "grainfork: campaign submitted; follow it with --status, or run the same "
-                                "command again to wait for it\n");
+            std::fprintf(o.log,
+                         "grainfork: campaign submitted; follow it with --status, or run the same "
+                         "command again to wait for it\n");
             return 0;
         }
         // 4. what ended: the files say whether it left a result
@@ -275,7 +292,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
             if (it.state != Item::State::Alive || it.sub != s) continue;
             const TaskUnit& unit = l.units[u];
             auto vit = verdicts.find(unit.id);
-            if (vit == verdicts.end()) vit = verdicts.emplace(unit.id, task_verdicts(dir, plan, unit)).first;
+            if (vit == verdicts.end())
+                vit = verdicts.emplace(unit.id, task_verdicts(dir, plan, unit)).first;
             const TaskVerdict& v = vit->second[g.item];
             it.sub = -1;
             const std::string label = item_label(unit, g.item);
@@ -328,7 +346,8 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                 }
                 failed_handles.insert(sub.handle);
                 again = true;
-                say(sub.unit, "withdrawn from the queue (" + sub.handle + "): a task it waits for is resubmitted");
+                say(sub.unit, "withdrawn from the queue (" + sub.handle +
+                                  "): a task it waits for is resubmitted");
             }
         }
     }
@@ -365,17 +384,21 @@ int print_campaign_status(const fs::path& dir, std::FILE* out) {
     }
     std::size_t all = 0, all_done = 0;
     std::vector<std::string> failures;
-    std::fprintf(out, "%-28s %6s %6s %6s %6s %8s\n", "task", "items", "done", "failed", "queued", "missing");
+    std::fprintf(out, "%-28s %6s %6s %6s %6s %8s\n", "task", "items", "done", "failed", "queued",
+                 "missing");
     for (const auto& u : plan.units()) {
         const auto vs = task_verdicts(dir, plan, u);
         std::size_t d = 0, f = 0, q = 0, m = 0;
         for (std::size_t i = 0; i < vs.size(); ++i) {
-            if (vs[i].state == TaskVerdict::State::Done) ++d;
+            if (vs[i].state == TaskVerdict::State::Done)
+                ++d;
             else if (vs[i].state == TaskVerdict::State::Failed) {
                 ++f;
                 failures.push_back(item_label(u, i) + ": " + vs[i].detail);
-            } else if (queued.count({u.id, i})) ++q;
-            else ++m;
+            } else if (queued.count({u.id, i}))
+                ++q;
+            else
+                ++m;
         }
         all += vs.size();
         all_done += d;

@@ -15,7 +15,7 @@ namespace grainfork {
 struct Submission {
     std::string unit;
     std::vector<std::size_t> items;
-    std::string handle;              ///< the backend's id (a Slurm job id)
+    std::string handle;  ///< the backend's id (a Slurm job id)
     int attempt = 1;
     /// What it waits for (Slurm --dependency=afterok): submissions' handles, or single items
     /// of an array as "<handle>_<item>" once another item of that array has failed (an
@@ -36,7 +36,7 @@ struct EndedItem {
 /// from the files); a backend only starts `grainfork campaign-task DIR UNIT --index I`
 /// processes and says when they have ended.
 class CampaignBackend {
-public:
+  public:
     virtual ~CampaignBackend() = default;
     virtual std::string name() const = 0;
     /// True if submit() accepts dependencies on submissions still running (the backend holds

@@ -23,7 +23,8 @@ LocalBackend::LocalBackend(fs::path dir, std::vector<std::string> command, unsig
 
 std::string LocalBackend::submit(const TaskUnit& unit, const std::vector<std::size_t>& items,
                                  const std::vector<std::string>& after, int attempt) {
-    if (!after.empty()) throw Error("local backend: dependencies on running tasks are not supported");
+    if (!after.empty())
+        throw Error("local backend: dependencies on running tasks are not supported");
     const std::string handle = "local-" + std::to_string(next_);
     for (std::size_t i : items) {
         ExecJob j;
@@ -38,7 +39,8 @@ std::string LocalBackend::submit(const TaskUnit& unit, const std::vector<std::si
     return handle;
 }
 
-std::vector<EndedItem> LocalBackend::poll(const std::vector<Submission>&, std::chrono::milliseconds wait) {
+std::vector<EndedItem> LocalBackend::poll(const std::vector<Submission>&,
+                                          std::chrono::milliseconds wait) {
     std::vector<EndedItem> out;
     for (const ExecResult& r : pool_.poll(wait)) {
         const auto it = jobs_.find(r.id);
@@ -50,7 +52,9 @@ std::vector<EndedItem> LocalBackend::poll(const std::vector<Submission>&, std::c
 }
 
 void LocalBackend::cancel(const Submission&, const std::vector<std::size_t>&) {
-    throw Error("local backend: cancel of single tasks is not supported (it never holds queued dependents)");
+    throw Error(
+        "local backend: cancel of single tasks is not supported (it never holds queued "
+        "dependents)");
 }
 
 }  // namespace grainfork

@@ -65,7 +65,8 @@ CommandResult run_command(const std::vector<std::string>& argv) {
             if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
             char buf[4096];
             const ssize_t n = ::read(fds[k].fd, buf, sizeof buf);
-            if (n > 0) sinks[k]->append(buf, static_cast<std::size_t>(n));
+            if (n > 0)
+                sinks[k]->append(buf, static_cast<std::size_t>(n));
             else if (n == 0 || errno != EINTR) {
                 ::close(fds[k].fd);
                 fds[k].fd = -1;
@@ -92,7 +93,8 @@ std::string joined(const std::vector<std::string>& argv) {
 }
 
 /// Slurm's client commands fail now and then while slurmctld is busy: a few tries.
-CommandResult run_slurm(const std::vector<std::string>& argv, bool (*acceptable)(const CommandResult&)) {
+CommandResult run_slurm(const std::vector<std::string>& argv,
+                        bool (*acceptable)(const CommandResult&)) {
     CommandResult r;
     for (int attempt = 0; attempt < 5; ++attempt) {
         r = run_command(argv);
@@ -100,7 +102,8 @@ CommandResult run_slurm(const std::vector<std::string>& argv, bool (*acceptable)
         if (r.status == -1 && r.err.find("is Slurm installed") != std::string::npos) break;
         std::this_thread::sleep_for(std::chrono::milliseconds(500 * (attempt + 1)));
     }
-    throw Error("`" + joined(argv) + "` failed (exit " + std::to_string(r.status) + "): " + trim(r.err));
+    throw Error("`" + joined(argv) + "` failed (exit " + std::to_string(r.status) +
+                "): " + trim(r.err));
 }
 
 /// key=value fields of one `scontrol -o show job` line.
@@ -142,7 +145,9 @@ std::string SlurmBackend::batch_script(const std::string& exe, const fs::path& d
            "child=\n"
            "trap 'warned=1; [ -n \"$child\" ] && kill -TERM \"$child\" 2>/dev/null' USR1\n"
            "trap '[ -n \"$child\" ] && kill -TERM \"$child\" 2>/dev/null' TERM\n"
-           "'" + exe + "' campaign-task '" + dir.string() + "' \"$1\" --index \"${SLURM_ARRAY_TASK_ID:-0}\" &\n"
+           "'" +
+           exe + "' campaign-task '" + dir.string() +
+           "' \"$1\" --index \"${SLURM_ARRAY_TASK_ID:-0}\" &\n"
            "child=$!\n"
            "while :; do\n"
            "  wait \"$child\"; rc=$?\n"
@@ -150,17 +155,23 @@ std::string SlurmBackend::batch_script(const std::string& exe, const fs::path& d
            "done\n"
            "# 4: checkpointed; 143: killed by the TERM before it could install its handler\n"
            "if [ \"$warned\" -eq 1 ] && { [ \"$rc\" -eq 4 ] || [ \"$rc\" -eq 143 ]; }; then\n"
-           "  echo \"grainfork: checkpointed before the time limit; requeueing job $SLURM_JOB_ID\" >&2\n"
+           "  echo \"grainfork: checkpointed before the time limit; requeueing job $SLURM_JOB_ID\" "
+           ">&2\n"
            "  scontrol requeue \"$SLURM_JOB_ID\"\n"
            "fi\n"
            "exit \"$rc\"\n";
 }
 
-SlurmBackend::SlurmBackend(fs::path dir, std::string exe, CampaignSpec::Slurm settings, std::string name)
-    : dir_(fs::absolute(std::move(dir))), exe_(std::move(exe)), settings_(std::move(settings)),
+SlurmBackend::SlurmBackend(fs::path dir, std::string exe, CampaignSpec::Slurm settings,
+                           std::string name)
+    : dir_(fs::absolute(std::move(dir))),
+      exe_(std::move(exe)),
+      settings_(std::move(settings)),
       name_(std::move(name)) {
     for (char c : exe_ + dir_.string())
-        if (c == '\'' || c == '\n') throw Error("slurm: paths with quotes or newlines are not supported: " + exe_ + ", " + dir_.string());
+        if (c == '\'' || c == '\n')
+            throw Error("slurm: paths with quotes or newlines are not supported: " + exe_ + ", " +
+                        dir_.string());
     fs::create_directories(dir_ / "slurm");
     fs::create_directories(dir_ / campaign_layout::kLogs);
     script_ = dir_ / "slurm" / "task.sh";
@@ -172,10 +183,15 @@ std::string SlurmBackend::submit(const TaskUnit& unit, const std::vector<std::si
                                  const std::vector<std::string>& after, int attempt) {
     const std::string stem = unit.file_stem();
     const bool array = unit.is_array();
-    std::vector<std::string> argv{"sbatch", "--parsable", "--job-name=gf-" + name_ + "-" + stem,
-                                  "--chdir=" + dir_.string(), "--open-mode=append",
+    std::vector<std::string> argv{"sbatch",
+                                  "--parsable",
+                                  "--job-name=gf-" + name_ + "-" + stem,
+                                  "--chdir=" + dir_.string(),
+                                  "--open-mode=append",
                                   "--cpus-per-task=" + std::to_string(settings_.cpus_per_task)};
-    argv.push_back("--output=" + (dir_ / campaign_layout::kLogs / (stem + (array ? "_%a" : "") + ".log")).string());
+    argv.push_back(
+        "--output=" +
+        (dir_ / campaign_layout::kLogs / (stem + (array ? "_%a" : "") + ".log")).string());
     const std::string& limit = unit.kind == TaskKind::Shear && !settings_.shear_time_limit.empty()
                                    ? settings_.shear_time_limit
                                    : settings_.time_limit;
@@ -204,7 +220,8 @@ std::string SlurmBackend::submit(const TaskUnit& unit, const std::vector<std::si
     return id;
 }
 
-std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, std::chrono::milliseconds wait) {
+std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive,
+                                          std::chrono::milliseconds wait) {
     if (wait.count() > 0) std::this_thread::sleep_for(wait);
     std::vector<EndedItem> out;
     if (alive.empty()) return out;
@@ -213,10 +230,9 @@ std::vector<EndedItem> SlurmBackend::poll(const std::vector<Submission>& alive, 
     // squeue -t all lists queued, running and recently ended jobs with their state; a job in a
     // state other than a final one (PENDING, RUNNING, REQUEUED, PREEMPTED on its way back, ...)
     // is alive; one squeue no longer knows has ended. "Invalid job id": none of them is left.
-    const CommandResult q = run_slurm({"squeue", "-h", "-r", "-t", "all", "-o", "%F|%K|%T", "-j", ids},
-                                      [](const CommandResult& r) {
-                                          return r.err.find("Invalid job id") != std::string::npos;
-                                      });
+    const CommandResult q = run_slurm(
+        {"squeue", "-h", "-r", "-t", "all", "-o", "%F|%K|%T", "-j", ids},
+        [](const CommandResult& r) { return r.err.find("Invalid job id") != std::string::npos; });
     static const std::set<std::string> final_states{"COMPLETED", "FAILED",    "CANCELLED",
                                                     "TIMEOUT",   "NODE_FAIL", "OUT_OF_MEMORY",
                                                     "BOOT_FAIL", "DEADLINE"};

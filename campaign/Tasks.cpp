@@ -36,11 +36,13 @@ const TaskUnit& unit_of(const CampaignPlan& plan, const std::string& id,
     storage = plan.units();
     for (const auto& u : storage)
         if (u.id == id) return u;
-    throw Error("campaign " + plan.name + ": no task '" + id + "' (tasks are shear/RUN, "
+    throw Error("campaign " + plan.name + ": no task '" + id +
+                "' (tasks are shear/RUN, "
                 "branches/RUN, ensemble/CONDITION, mu-of-i)");
 }
 
-std::vector<BranchJob> branch_jobs(const fs::path& dir, const CampaignPlan& plan, const std::string& run) {
+std::vector<BranchJob> branch_jobs(const fs::path& dir, const CampaignPlan& plan,
+                                   const std::string& run) {
     const fs::path rd = run_dir(dir, run);
     const RunConfig config = RunConfig::from_file(rd / layout::kConfig);
     return run_jobs(rd, parse_kinds(plan.kinds, "kinds"), config);
@@ -51,8 +53,7 @@ std::string inputs_digest(const fs::path& dir, const CampaignPlan& plan, const T
     std::string text;
     for (const auto& u : plan.units())
         for (const auto& d : unit.deps)
-            if (u.id == d)
-            {
+            if (u.id == d) {
                 const std::vector<TaskVerdict> vs = task_verdicts(dir, plan, u);
                 for (std::size_t i = 0; i < vs.size(); ++i)
                     text += item_label(u, i) + " " + std::to_string(static_cast<int>(vs[i].state)) +
@@ -63,7 +64,8 @@ std::string inputs_digest(const fs::path& dir, const CampaignPlan& plan, const T
 
 std::string ensemble_digest(const fs::path& out) {
     std::string text;
-    for (const char* f : kEnsembleTables) text += std::string(f) + " " + sha256_hex(read_text(out / f)) + "\n";
+    for (const char* f : kEnsembleTables)
+        text += std::string(f) + " " + sha256_hex(read_text(out / f)) + "\n";
     const json e = json::parse(read_text(out / "ensemble.json"));
     text += "mu_of_I " + sha256_hex(e.at("mu_of_I").dump()) + "\n";
     return sha256_hex(text);
@@ -75,18 +77,22 @@ int run_shear(const fs::path& dir, const CampaignPlan& plan, const std::string& 
     const fs::path rd = run_dir(dir, run_id);
     fs::create_directories(rd);
     const int lock = try_lock_job(rd);
-    if (lock < 0) throw Error(rd.string() + ": another process is running this run (its lock is held)");
-    const RunConfig config = RunConfig::from_string(run.config_toml, (dir / campaign_layout::kPlan).string());
+    if (lock < 0)
+        throw Error(rd.string() + ": another process is running this run (its lock is held)");
+    const RunConfig config =
+        RunConfig::from_string(run.config_toml, (dir / campaign_layout::kPlan).string());
     RunOptions o;
     o.quiet = true;
     o.stop = stop;
     bool resume = false;
     if (fs::exists(rd / layout::kManifest)) {
         if (read_text(rd / layout::kConfig) != config.to_toml())
-            throw Error(rd.string() + ": holds a run of another configuration than this campaign's plan");
+            throw Error(rd.string() +
+                        ": holds a run of another configuration than this campaign's plan");
         if (Manifest::read(rd).prepared_hash.empty()) {
             // a preparation cut short: it is not resumable, so it is done again from the seed
-            std::fprintf(stderr, "grainfork: %s: preparation was cut short; preparing again\n", rd.c_str());
+            std::fprintf(stderr, "grainfork: %s: preparation was cut short; preparing again\n",
+                         rd.c_str());
             fs::remove(rd / layout::kManifest);
         } else {
             resume = true;
@@ -103,12 +109,13 @@ int run_shear(const fs::path& dir, const CampaignPlan& plan, const std::string& 
     return static_cast<int>(s);
 }
 
-int run_branch(const fs::path& dir, const CampaignPlan& plan, const TaskUnit& unit, std::size_t item,
-               const std::atomic<bool>* stop) {
+int run_branch(const fs::path& dir, const CampaignPlan& plan, const TaskUnit& unit,
+               std::size_t item, const std::atomic<bool>* stop) {
     const std::vector<BranchJob> jobs = branch_jobs(dir, plan, unit.subject);
     if (item >= jobs.size() || jobs.size() != unit.items)
         throw Error(item_label(unit, item) + ": the run lists " + std::to_string(jobs.size()) +
-                    " branch jobs, the plan " + std::to_string(unit.items) + " (is its shear complete?)");
+                    " branch jobs, the plan " + std::to_string(unit.items) +
+                    " (is its shear complete?)");
     const RunConfig config = RunConfig::from_file(run_dir(dir, unit.subject) / layout::kConfig);
     SchedulerOptions so;
     so.retries = static_cast<unsigned>(config.branches.retries);
@@ -127,9 +134,11 @@ int run_analysis(const fs::path& dir, const CampaignPlan& plan, const TaskUnit& 
         for (const auto& r : plan.runs) runs.push_back(run_dir(dir, r.id));
     std::vector<fs::path> present;
     for (const auto& r : runs)
-        if (fs::exists(r / layout::kManifest)) present.push_back(r);
-        else std::fprintf(stderr, "grainfork: %s: %s has no run (its shear failed?); left out\n",
-                          unit.id.c_str(), r.c_str());
+        if (fs::exists(r / layout::kManifest))
+            present.push_back(r);
+        else
+            std::fprintf(stderr, "grainfork: %s: %s has no run (its shear failed?); left out\n",
+                         unit.id.c_str(), r.c_str());
     if (present.empty()) throw Error(unit.id + ": none of its runs exists");
     const std::string inputs = inputs_digest(dir, plan, unit);
     const fs::path out = analysis_dir(dir, unit);
@@ -201,9 +210,12 @@ std::vector<TaskVerdict> task_verdicts(const fs::path& dir, const CampaignPlan& 
                     }
                     const JobStatus s = job_status(jobs[i]);
                     v.detail = jobs[i].label + (s.detail.empty() ? "" : ": " + s.detail);
-                    if (s.state == JobState::Done) v.state = TaskVerdict::State::Done;
-                    else if (s.state == JobState::Failed) v.state = TaskVerdict::State::Failed;
-                    else continue;
+                    if (s.state == JobState::Done)
+                        v.state = TaskVerdict::State::Done;
+                    else if (s.state == JobState::Failed)
+                        v.state = TaskVerdict::State::Failed;
+                    else
+                        continue;
                     v.digest = sha256_hex(read_text(jobs[i].dir / job_files::kResult));
                 }
                 break;
@@ -224,7 +236,8 @@ std::vector<TaskVerdict> task_verdicts(const fs::path& dir, const CampaignPlan& 
             }
         }
     } catch (const std::exception& e) {
-        for (auto& v : out) v = TaskVerdict{TaskVerdict::State::None, std::string("unreadable: ") + e.what(), ""};
+        for (auto& v : out)
+            v = TaskVerdict{TaskVerdict::State::None, std::string("unreadable: ") + e.what(), ""};
     }
     return out;
 }
@@ -238,10 +251,13 @@ int run_task(const fs::path& dir, const std::string& unit_id, std::size_t item,
         throw Error(unit_id + ": --index " + std::to_string(item) + " out of range (the unit has " +
                     std::to_string(unit.items) + " items)");
     switch (unit.kind) {
-        case TaskKind::Shear: return run_shear(dir, plan, unit.subject, stop);
-        case TaskKind::Branch: return run_branch(dir, plan, unit, item, stop);
+        case TaskKind::Shear:
+            return run_shear(dir, plan, unit.subject, stop);
+        case TaskKind::Branch:
+            return run_branch(dir, plan, unit, item, stop);
         case TaskKind::Ensemble:
-        case TaskKind::MuOfI: return run_analysis(dir, plan, unit);
+        case TaskKind::MuOfI:
+            return run_analysis(dir, plan, unit);
     }
     return 1;
 }

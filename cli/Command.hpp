@@ -6,10 +6,10 @@ namespace grainfork::cli {
 /// Exit codes a script can act on.
 enum Exit : int {
     kOk = 0,
-    kFailure = 1,     ///< a run finished but something in it failed (e.g. a branch, a mismatch)
-    kUserError = 2,   ///< bad input: config, file, flag, parameter
-    kBlowUp = 3,      ///< numerical blow-up of the dynamics
-    kInterrupted = 4, ///< stopped by SIGINT/SIGTERM after writing a checkpoint
+    kFailure = 1,      ///< a run finished but something in it failed (e.g. a branch, a mismatch)
+    kUserError = 2,    ///< bad input: config, file, flag, parameter
+    kBlowUp = 3,       ///< numerical blow-up of the dynamics
+    kInterrupted = 4,  ///< stopped by SIGINT/SIGTERM after writing a checkpoint
 };
 
 /// Each subcommand lives in its own cli/cmd_<name>.cpp and registers itself here; the table

@@ -7,7 +7,8 @@
 namespace grainfork::cli {
 
 void MaterialFlags::add_to(CLI::App* cmd) {
-    cmd->add_option("--law", law, "contact law: hertz (Hertz/history, default) or hooke (Hooke/history)")
+    cmd->add_option("--law", law,
+                    "contact law: hertz (Hertz/history, default) or hooke (Hooke/history)")
         ->check(CLI::IsMember({"hertz", "hooke"}));
     cmd->add_option("--kn", params.kn, "normal stiffness K_N [E] (default 2.2)");
     cmd->add_option("--kt", params.kt, "tangential stiffness K_T [E] (default 1.81)");
@@ -32,8 +33,9 @@ void MaterialFlags::apply(Dynamics& d) const {
 }
 
 void add_threads_flag(CLI::App* cmd, int& threads) {
-    cmd->add_option("--threads", threads,
-                    "number of threads (default: all cores; results are bitwise identical for any count)")
+    cmd->add_option(
+           "--threads", threads,
+           "number of threads (default: all cores; results are bitwise identical for any count)")
         ->check(CLI::PositiveNumber);
 }
 

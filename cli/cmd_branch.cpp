@@ -55,8 +55,8 @@ int print_status(const fs::path& dir, const std::vector<BranchKind>& kinds, cons
         std::printf("%-*s  %-7s%s%s\n", static_cast<int>(width), r.label.c_str(),
                     to_string(r.state).c_str(), r.detail.empty() ? "" : "  ", r.detail.c_str());
     }
-    std::printf("%zu jobs: %zu done, %zu running, %zu failed, %zu missing\n", rows.size(), n[0], n[1],
-                n[2], n[3]);
+    std::printf("%zu jobs: %zu done, %zu running, %zu failed, %zu missing\n", rows.size(), n[0],
+                n[1], n[2], n[3]);
     return n[0] == rows.size() ? kOk : kFailure;
 }
 
@@ -82,16 +82,20 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
     }
     std::vector<BranchJob> jobs;
     if (dir_mode) {
-        if (!o.out.empty()) throw Error("branch: --out is for a single snapshot; a run directory's "
-                                        "branches go to DIR/branches/");
+        if (!o.out.empty())
+            throw Error(
+                "branch: --out is for a single snapshot; a run directory's "
+                "branches go to DIR/branches/");
         if (at) {
             const AtStrainState s = state_at_strain(input, o.at_strain, o.skin);
             if (!o.quiet)
-                std::fprintf(stderr, "grainfork: %s: step %llu, strain %.17g, state_hash %s (%s %s)\n",
+                std::fprintf(stderr,
+                             "grainfork: %s: step %llu, strain %.17g, state_hash %s (%s %s)\n",
                              s.file.c_str(), static_cast<unsigned long long>(s.step), s.strain,
                              s.state_hash.c_str(), s.reused ? "reused, made from" : "replayed from",
                              s.source.c_str());
-            for (BranchKind k : kinds) jobs.push_back(run_job(input, s.file, s.state_hash, k, config, s.stem));
+            for (BranchKind k : kinds)
+                jobs.push_back(run_job(input, s.file, s.state_hash, k, config, s.stem));
         } else {
             jobs = run_jobs(input, kinds, config);
             if (jobs.empty()) throw Error(o.input + ": manifest.json lists no snapshots yet");
@@ -140,17 +144,21 @@ void register_branch(CLI::App& app) {
                         "comma-separated kinds: oscillatory-shear, oscillatory-bulk, "
                         "oscillatory-simple-shear, relaxation (default: [branches] kinds)")
             ->delimiter(',');
-        cmd->add_option("--jobs", o->jobs, "processes at a time (default: [branches] jobs; 0: cores)");
+        cmd->add_option("--jobs", o->jobs,
+                        "processes at a time (default: [branches] jobs; 0: cores)");
         cmd->add_option("--out", o->out, "with a snapshot file: write OUTDIR/<kind>/");
         cmd->add_option("--at-strain", o->at_strain,
                         "branch from the first shear step with strain >= G (replayed from the "
                         "nearest earlier snapshot; saved as branches/at_gamma_<G>/state.gfsnap)");
         cmd->add_flag("--status", o->status,
                       "print done / running / failed / missing per job (exit 0 only if all done)");
-        cmd->add_option("--retries", o->retries, "re-runs of a crashed or timed-out job (default: [branches] retries)");
-        cmd->add_option("--timeout", o->timeout, "seconds per attempt, 0: none (default: [branches] timeout_seconds)");
+        cmd->add_option("--retries", o->retries,
+                        "re-runs of a crashed or timed-out job (default: [branches] retries)");
+        cmd->add_option("--timeout", o->timeout,
+                        "seconds per attempt, 0: none (default: [branches] timeout_seconds)");
         cmd->add_flag("--quiet", o->quiet, "only failures on stderr");
-        cmd->add_option("--skin", o->skin, "neighbor-list skin of the --at-strain replay (performance only)");
+        cmd->add_option("--skin", o->skin,
+                        "neighbor-list skin of the --at-strain replay (performance only)");
         cmd->callback([o, cmd] { run_branch_command(*o, cmd); });
     }
     {

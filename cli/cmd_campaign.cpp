@@ -36,7 +36,8 @@ void create_or_check(const CampaignPlan& plan, const fs::path& file, const fs::p
     const fs::path p = dir / campaign_layout::kPlan;
     if (fs::exists(p)) {
         if (read_text(p) != text)
-            throw Error(dir.string() + ": holds another campaign (its plan.json differs from what " +
+            throw Error(dir.string() +
+                        ": holds another campaign (its plan.json differs from what " +
                         file.string() + " expands to); choose another --out");
         return;
     }
@@ -56,7 +57,8 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
     if (o.file.empty()) throw Error("campaign: FILE is required (except with --status)");
     if (o.executor != "local" && o.executor != "slurm")
         throw Error("--executor " + o.executor + ": must be local or slurm");
-    if (o.no_wait && o.executor == "local") throw Error("campaign --no-wait: only with --executor slurm");
+    if (o.no_wait && o.executor == "local")
+        throw Error("campaign --no-wait: only with --executor slurm");
     CampaignSpec spec = CampaignSpec::from_file(o.file);
     const CampaignPlan plan = CampaignPlan::expand(spec);
     create_or_check(plan, o.file, dir);
@@ -71,7 +73,8 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
     if (o.executor == "local") {
         unsigned jobs = cmd->count("--jobs") ? o.jobs : static_cast<unsigned>(spec.local.jobs);
         if (jobs == 0) jobs = std::max(1u, std::thread::hardware_concurrency());
-        backend = std::make_unique<LocalBackend>(dir, std::vector<std::string>{exe, "campaign-task", dir.string()}, jobs);
+        backend = std::make_unique<LocalBackend>(
+            dir, std::vector<std::string>{exe, "campaign-task", dir.string()}, jobs);
         d.poll_interval = std::chrono::milliseconds(200);
     } else {
         auto& s = spec.slurm;
@@ -91,24 +94,34 @@ void run_campaign(const CampaignOpts& o, CLI::App* cmd) {
 void register_campaign(CLI::App& app) {
     {
         auto o = std::make_shared<CampaignOpts>();
-        CLI::App* cmd = app.add_subcommand(
-            "campaign",
-            "a study: loading conditions × seeds, each a prepare + shear run with its branch tests, "
-            "then ensemble analyses and mu(I), run on this machine or through Slurm; rerun to resume");
-        cmd->add_option("FILE", o->file, "campaign file (TOML, docs/campaigns.md)")->check(CLI::ExistingFile);
+        CLI::App* cmd = app.add_subcommand("campaign",
+                                           "a study: loading conditions × seeds, each a prepare + "
+                                           "shear run with its branch tests, "
+                                           "then ensemble analyses and mu(I), run on this machine "
+                                           "or through Slurm; rerun to resume");
+        cmd->add_option("FILE", o->file, "campaign file (TOML, docs/campaigns.md)")
+            ->check(CLI::ExistingFile);
         cmd->add_option("--out", o->out, "campaign directory (created, or resumed)")->required();
         cmd->add_option("--executor", o->executor, "local (default) or slurm");
         cmd->add_flag("--status", o->status,
-                      "print per task how many items are done, failed, queued, missing (exit 0 only if all done)");
-        cmd->add_option("--jobs", o->jobs, "local: processes at a time (default: [local] jobs; 0: cores)");
-        cmd->add_option("--retries", o->retries,
-                        "resubmissions of a task that ended without a result (default: [campaign] retries)");
-        cmd->add_flag("--no-wait", o->no_wait, "slurm: submit and return (rerun the command to follow)");
-        cmd->add_option("--partition", o->partition, "slurm: partition (default: [slurm] partition)");
+                      "print per task how many items are done, failed, queued, missing (exit 0 "
+                      "only if all done)");
+        cmd->add_option("--jobs", o->jobs,
+                        "local: processes at a time (default: [local] jobs; 0: cores)");
+        cmd->add_option(
+            "--retries", o->retries,
+            "resubmissions of a task that ended without a result (default: [campaign] retries)");
+        cmd->add_flag("--no-wait", o->no_wait,
+                      "slurm: submit and return (rerun the command to follow)");
+        cmd->add_option("--partition", o->partition,
+                        "slurm: partition (default: [slurm] partition)");
         cmd->add_option("--account", o->account, "slurm: account (default: [slurm] account)");
-        cmd->add_option("--time-limit", o->time_limit, "slurm: per-task time limit (default: [slurm] time_limit)");
-        cmd->add_option("--cpus-per-task", o->cpus_per_task, "slurm: CPUs (OpenMP threads) per task");
-        cmd->add_option("--sbatch-option", o->sbatch_options, "slurm: one more sbatch option (repeatable)")
+        cmd->add_option("--time-limit", o->time_limit,
+                        "slurm: per-task time limit (default: [slurm] time_limit)");
+        cmd->add_option("--cpus-per-task", o->cpus_per_task,
+                        "slurm: CPUs (OpenMP threads) per task");
+        cmd->add_option("--sbatch-option", o->sbatch_options,
+                        "slurm: one more sbatch option (repeatable)")
             ->allow_extra_args(false);
         cmd->add_flag("--quiet", o->quiet, "only failures and the summary on stderr");
         cmd->callback([o, cmd] { run_campaign(*o, cmd); });
@@ -122,9 +135,11 @@ void register_campaign(CLI::App& app) {
         CLI::App* cmd = app.add_subcommand("campaign-task", "run one campaign task (internal)");
         cmd->group("");  // hidden: what the local pool and the Slurm batch script run
         cmd->add_option("DIR", o->dir, "campaign directory")->required();
-        cmd->add_option("UNIT", o->unit, "shear/RUN, branches/RUN, ensemble/CONDITION or mu-of-i")->required();
+        cmd->add_option("UNIT", o->unit, "shear/RUN, branches/RUN, ensemble/CONDITION or mu-of-i")
+            ->required();
         cmd->add_option("--index", o->index, "item of an array unit (a run's branch job)");
-        cmd->callback([o] { set_exit(run_task(o->dir, o->unit, o->index, install_stop_handlers())); });
+        cmd->callback(
+            [o] { set_exit(run_task(o->dir, o->unit, o->index, install_stop_handlers())); });
     }
 }
 

@@ -5,11 +5,11 @@
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
 #include "engine/Error.hpp"
+#include "engine/Simulation.hpp"
+#include "io/LammpsData.hpp"
 #include "io/TextFile.hpp"
 #include "run/Replay.hpp"
 #include "run/RunDirectory.hpp"
-#include "engine/Simulation.hpp"
-#include "io/LammpsData.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork::cli {
@@ -56,7 +56,8 @@ void run_replay(const ReplayOpts& o, CLI::App* cmd) {
     const bool has_step = cmd->count("--to-step") > 0, has_strain = cmd->count("--to-strain") > 0;
     if (has_step == has_strain) throw Error("replay: give exactly one of --to-step or --to-strain");
     if (o.out.empty()) throw Error("replay: --out FILE is required");
-    if (!o.dump.empty() && o.dump_every == 0) throw Error("replay: --dump needs --dump-every K (K >= 1)");
+    if (!o.dump.empty() && o.dump_every == 0)
+        throw Error("replay: --dump needs --dump-every K (K >= 1)");
     Snapshot start = load_snapshot(o.input);
     const std::string parent = state_hash(start.state);
     ReplayTarget t;
@@ -80,10 +81,12 @@ void run_replay(const ReplayOpts& o, CLI::App* cmd) {
 
 void register_replay(CLI::App& app) {
     auto o = std::make_shared<ReplayOpts>();
-    CLI::App* cmd = app.add_subcommand(
-        "replay", "re-run deterministically from a snapshot to a later step or strain, or "
-                  "--verify every snapshot of a run directory");
-    cmd->add_option("INPUT", o->input, "snapshot file (or, with --verify, a run directory)")->required();
+    CLI::App* cmd =
+        app.add_subcommand("replay",
+                           "re-run deterministically from a snapshot to a later step or strain, or "
+                           "--verify every snapshot of a run directory");
+    cmd->add_option("INPUT", o->input, "snapshot file (or, with --verify, a run directory)")
+        ->required();
     cmd->add_option("--to-step", o->to_step, "stop at this step (absolute step count)");
     cmd->add_option("--to-strain", o->to_strain, "stop at the first step whose strain is >= this");
     cmd->add_option("--out", o->out, "snapshot file to write at the target");
@@ -105,9 +108,12 @@ void register_import(CLI::App& app) {
     };
     auto o = std::make_shared<Opts>();
     CLI::App* cmd = app.add_subcommand(
-        "import", "turn a LAMMPS data file into a snapshot (contact history starts empty, as "
-                  "LAMMPS starts from a data file)");
-    cmd->add_option("FILE", o->data, "LAMMPS data file (atom_style sphere, 2D)")->required()->check(CLI::ExistingFile);
+        "import",
+        "turn a LAMMPS data file into a snapshot (contact history starts empty, as "
+        "LAMMPS starts from a data file)");
+    cmd->add_option("FILE", o->data, "LAMMPS data file (atom_style sphere, 2D)")
+        ->required()
+        ->check(CLI::ExistingFile);
     cmd->add_option("--out", o->out, "snapshot file to write")->required();
     cmd->add_option("--dt", o->dt, "time step Δt [τ] stored in the snapshot (default 1.4e-3)");
     o->material.add_to(cmd);
@@ -121,7 +127,8 @@ void register_import(CLI::App& app) {
         Provenance p = current_provenance();
         p.note = "imported from " + o->data;
         save_snapshot(o->out, sim.state(), p);
-        std::printf("%s n %zu state_hash %s\n", o->out.c_str(), sim.size(), state_hash(sim.state()).c_str());
+        std::printf("%s n %zu state_hash %s\n", o->out.c_str(), sim.size(),
+                    state_hash(sim.state()).c_str());
     });
 }
 

@@ -2,10 +2,10 @@
 // branch tests of every snapshot (§7.6–7.7).
 #include <memory>
 
-#include "cli/Command.hpp"
-#include "cli/MaterialFlags.hpp"
 #include "analysis/Plot.hpp"
 #include "branches/RunBranches.hpp"
+#include "cli/Command.hpp"
+#include "cli/MaterialFlags.hpp"
 #include "cli/Signals.hpp"
 #include "run/Pipeline.hpp"
 
@@ -32,7 +32,9 @@ struct Common {
     }
 };
 
-int code(RunStatus s) { return static_cast<int>(s); }
+int code(RunStatus s) {
+    return static_cast<int>(s);
+}
 
 }  // namespace
 
@@ -44,9 +46,12 @@ void register_run(CLI::App& app) {
         };
         auto o = std::make_shared<Opt>();
         CLI::App* cmd = app.add_subcommand(
-            "prepare", "generate the gas from the seed and prepare a dense packing at pressure P "
-                       "(compaction, relaxation, isotropic stress control)");
-        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")->required()->check(CLI::ExistingFile);
+            "prepare",
+            "generate the gas from the seed and prepare a dense packing at pressure P "
+            "(compaction, relaxation, isotropic stress control)");
+        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")
+            ->required()
+            ->check(CLI::ExistingFile);
         cmd->add_option("--out", o->out, "run directory to create")->required();
         o->common.add_to(cmd);
         cmd->callback([o] {
@@ -62,11 +67,15 @@ void register_run(CLI::App& app) {
         };
         auto o = std::make_shared<Opt>();
         CLI::App* cmd = app.add_subcommand(
-            "shear", "simple shear at constant σ_yy from the prepared state of a run directory, "
-                     "writing snapshots at the snapshot strains");
-        cmd->add_option("DIR", o->dir, "run directory (made by prepare)")->required()->check(CLI::ExistingDirectory);
-        cmd->add_flag("--resume", o->resume,
-                      "continue from the latest checkpoint or snapshot (after a kill or preemption)");
+            "shear",
+            "simple shear at constant σ_yy from the prepared state of a run directory, "
+            "writing snapshots at the snapshot strains");
+        cmd->add_option("DIR", o->dir, "run directory (made by prepare)")
+            ->required()
+            ->check(CLI::ExistingDirectory);
+        cmd->add_flag(
+            "--resume", o->resume,
+            "continue from the latest checkpoint or snapshot (after a kill or preemption)");
         o->common.add_to(cmd);
         cmd->callback([o] { set_exit(code(shear_run(o->dir, o->resume, o->common.options()))); });
     }
@@ -77,9 +86,12 @@ void register_run(CLI::App& app) {
         };
         auto o = std::make_shared<Opt>();
         CLI::App* cmd = app.add_subcommand(
-            "run", "the whole pipeline: prepare, then shear, with each snapshot's branch tests "
-                   "([branches]) run in parallel processes while the shear continues");
-        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")->required()->check(CLI::ExistingFile);
+            "run",
+            "the whole pipeline: prepare, then shear, with each snapshot's branch tests "
+            "([branches]) run in parallel processes while the shear continues");
+        cmd->add_option("CONFIG", o->config, "run configuration (TOML)")
+            ->required()
+            ->check(CLI::ExistingFile);
         cmd->add_option("--out", o->out, "run directory to create")->required();
         o->common.add_to(cmd);
         cmd->callback([o] {

@@ -9,14 +9,17 @@ namespace grainfork::cli {
 namespace {
 int g_exit = kOk;
 }
-void set_exit(int code) { g_exit = code; }
+void set_exit(int code) {
+    g_exit = code;
+}
 }  // namespace grainfork::cli
 
 int main(int argc, char** argv) {
     using namespace grainfork;
     CLI::App app{"grainfork: sheared dry frictional granular media in 2D, exactly reproducible"};
     app.require_subcommand(1);
-    app.set_version_flag("--version", std::string(build::kVersion) + " (" + build::kGitCommit + ")");
+    app.set_version_flag("--version",
+                         std::string(build::kVersion) + " (" + build::kGitCommit + ")");
     // The command table: one line per subcommand.
     cli::register_md(app);
     cli::register_run(app);

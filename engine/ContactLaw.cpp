@@ -13,7 +13,9 @@ void ContactParams::validate() const {
     require(finite_nonneg(mu), "mu", mu, "a finite number >= 0");
 }
 
-std::string to_string(LawKind kind) { return kind == LawKind::Hooke ? "hooke" : "hertz"; }
+std::string to_string(LawKind kind) {
+    return kind == LawKind::Hooke ? "hooke" : "hertz";
+}
 
 LawKind law_kind_from_string(const std::string& name, const std::string& field) {
     if (name == "hertz") return LawKind::Hertz;

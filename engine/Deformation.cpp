@@ -11,9 +11,12 @@ namespace {
 
 double measured(const StressSample& s, StressComponent c) {
     switch (c) {
-        case StressComponent::XX: return s.xx;
-        case StressComponent::YY: return s.yy;
-        case StressComponent::Pressure: break;
+        case StressComponent::XX:
+            return s.xx;
+        case StressComponent::YY:
+            return s.yy;
+        case StressComponent::Pressure:
+            break;
     }
     return s.pressure();
 }
@@ -24,11 +27,14 @@ double phase(const AxisDrive& d, double t_end) {
 
 double new_length(double L, const AxisDrive& d, const StressSample& s, double dt, double t_end) {
     switch (d.mode) {
-        case AxisDrive::Mode::Fixed: return L;
-        case AxisDrive::Mode::Rate: return L * (1.0 + d.rate * dt);
+        case AxisDrive::Mode::Fixed:
+            return L;
+        case AxisDrive::Mode::Rate:
+            return L * (1.0 + d.rate * dt);
         case AxisDrive::Mode::Stress:
             return L * (1.0 - (dt / d.t_p) * (d.target - measured(s, d.component)) / d.b_ref);
-        case AxisDrive::Mode::Oscillate: return d.ref * (1.0 + d.amplitude * phase(d, t_end));
+        case AxisDrive::Mode::Oscillate:
+            return d.ref * (1.0 + d.amplitude * phase(d, t_end));
     }
     return L;
 }
@@ -54,8 +60,11 @@ Box deform(const Box& box, const Deformation& d, const StressSample& s, double d
     out.lx = new_length(box.lx, d.x, s, dt, t_end);
     out.ly = new_length(box.ly, d.y, s, dt, t_end);
     switch (d.xy.mode) {
-        case AxisDrive::Mode::Fixed: break;
-        case AxisDrive::Mode::Rate: out.xy = box.xy + d.xy.rate * box.ly * dt; break;
+        case AxisDrive::Mode::Fixed:
+            break;
+        case AxisDrive::Mode::Rate:
+            out.xy = box.xy + d.xy.rate * box.ly * dt;
+            break;
         case AxisDrive::Mode::Oscillate:
             out.xy = d.xy.ref + d.xy.amplitude * box.ly * phase(d.xy, t_end);
             break;

@@ -29,7 +29,12 @@ struct AxisDrive {
     double ref = 0.0;
 
     static AxisDrive fixed() { return {}; }
-    static AxisDrive with_rate(double r) { AxisDrive d; d.mode = Mode::Rate; d.rate = r; return d; }
+    static AxisDrive with_rate(double r) {
+        AxisDrive d;
+        d.mode = Mode::Rate;
+        d.rate = r;
+        return d;
+    }
     static AxisDrive stress(double target, StressComponent c, double t_p, double b_ref) {
         AxisDrive d;
         d.mode = Mode::Stress;
@@ -72,7 +77,8 @@ struct StressSample {
 };
 
 /// The box after one step of deformation from `box` at time `t_end` (end of the step).
-Box deform(const Box& box, const Deformation& d, const StressSample& sigma, double dt, double t_end);
+Box deform(const Box& box, const Deformation& d, const StressSample& sigma, double dt,
+           double t_end);
 
 void validate(const Deformation& d);
 

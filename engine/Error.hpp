@@ -7,14 +7,14 @@ namespace grainfork {
 /// The one exception type for user errors (bad config, bad file, bad parameter). Its message
 /// names the field or file, the offending value and what is allowed. The CLI maps it to exit 2.
 class Error : public std::runtime_error {
-public:
+  public:
     using std::runtime_error::runtime_error;
 };
 
 /// A numerical blow-up detected by the engine (NaN, or an overlap beyond the allowed fraction).
 /// The CLI maps it to exit 3.
 class BlowUp : public Error {
-public:
+  public:
     using Error::Error;
 };
 

@@ -12,13 +12,13 @@ struct Observables {
     double time = 0.0;
     double strain = 0.0;  ///< accumulated shear strain of the measured configuration
     double sxx = 0.0, syy = 0.0, sxy = 0.0, syx = 0.0;
-    double pressure = 0.0;    ///< P = (σ_xx + σ_yy)/2
-    double tau = 0.0;         ///< simple-shear stress τ = −σ_xy (positive when it resists shear)
-    double pure_shear = 0.0;  ///< (σ_xx − σ_yy)/2
-    double z = 0.0;           ///< coordination number 2 N_c / N
+    double pressure = 0.0;  ///< P = (σ_xx + σ_yy)/2
+    double tau = 0.0;       ///< simple-shear stress τ = −σ_xy (positive when it resists shear)
+    double pure_shear = 0.0;    ///< (σ_xx − σ_yy)/2
+    double z = 0.0;             ///< coordination number 2 N_c / N
     double z_nonrattler = 0.0;  ///< Z over grains with >= 2 contacts (removed iteratively)
-    double phi = 0.0;         ///< packing fraction Σ π r² / A
-    double ke = 0.0;          ///< kinetic energy, translation (non-affine) + spin
+    double phi = 0.0;           ///< packing fraction Σ π r² / A
+    double ke = 0.0;            ///< kinetic energy, translation (non-affine) + spin
     std::uint64_t contacts = 0, sliding = 0;
     std::uint64_t rattlers = 0;
     double lx = 0.0, ly = 0.0, xy = 0.0;

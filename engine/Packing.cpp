@@ -20,9 +20,8 @@ State random_gas(std::size_t n, double phi, std::uint64_t seed, Bidisperse sizes
             "in [1, 10]");
     const std::size_t n_large = (n + 1) / 2;
     const double rl = 0.5 * sizes.d_large(), rs = 0.5 * sizes.d_small();
-    const double area_grains =
-        std::numbers::pi * (static_cast<double>(n_large) * rl * rl +
-                            static_cast<double>(n - n_large) * rs * rs);
+    const double area_grains = std::numbers::pi * (static_cast<double>(n_large) * rl * rl +
+                                                   static_cast<double>(n - n_large) * rs * rs);
     const double L = std::sqrt(area_grains / phi);
     State s;
     s.box = Box{L, L, 0.0};

@@ -13,7 +13,8 @@ struct Particles {
     std::vector<std::uint64_t> id;
     std::vector<double> radius, mass, inertia;  // inertia J = m r²/2 for a uniform disk
     std::vector<double> x, y, vx, vy, omega;
-    std::vector<double> fx, fy, torque;  // from the last force evaluation (used by the next half kick)
+    std::vector<double> fx, fy,
+        torque;  // from the last force evaluation (used by the next half kick)
 
     std::size_t size() const { return id.size(); }
 

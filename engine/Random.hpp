@@ -9,11 +9,11 @@ namespace grainfork {
 /// on every platform, thread count and storage order. Never use std:: distributions for
 /// anything that must reproduce: their output is library-defined.
 class Philox {
-public:
+  public:
     /// @param seed   user seed; @param stream  which consumer (one constant per use site)
-    Philox(std::uint64_t seed, std::uint32_t stream) : key_{static_cast<std::uint32_t>(seed),
-                                                             static_cast<std::uint32_t>(seed >> 32)},
-                                                       stream_(stream) {}
+    Philox(std::uint64_t seed, std::uint32_t stream)
+        : key_{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)},
+          stream_(stream) {}
 
     /// Four 32-bit words for counter (id, draw).
     std::array<std::uint32_t, 4> block(std::uint64_t id, std::uint32_t draw) const {
@@ -24,7 +24,8 @@ public:
             const std::uint64_t p0 = std::uint64_t{0xD2511F53u} * c[0];
             const std::uint64_t p1 = std::uint64_t{0xCD9E8D57u} * c[2];
             c = {static_cast<std::uint32_t>(p1 >> 32) ^ c[1] ^ k[0], static_cast<std::uint32_t>(p1),
-                 static_cast<std::uint32_t>(p0 >> 32) ^ c[3] ^ k[1], static_cast<std::uint32_t>(p0)};
+                 static_cast<std::uint32_t>(p0 >> 32) ^ c[3] ^ k[1],
+                 static_cast<std::uint32_t>(p0)};
             k[0] += 0x9E3779B9u;
             k[1] += 0xBB67AE85u;
         }
@@ -38,7 +39,7 @@ public:
         return static_cast<double>(bits & ((std::uint64_t{1} << 53) - 1)) * 0x1.0p-53;
     }
 
-private:
+  private:
     std::array<std::uint32_t, 2> key_;
     std::uint32_t stream_;
 };

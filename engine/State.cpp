@@ -6,7 +6,9 @@
 
 namespace grainfork {
 
-std::string to_string(Kinematics k) { return k == Kinematics::Consistent ? "consistent" : "lammps"; }
+std::string to_string(Kinematics k) {
+    return k == Kinematics::Consistent ? "consistent" : "lammps";
+}
 
 Kinematics kinematics_from_string(const std::string& name, const std::string& field) {
     if (name == "lammps") return Kinematics::Lammps;

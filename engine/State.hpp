@@ -23,7 +23,8 @@ struct Dynamics {
     double dt = 1.4e-3;  ///< time step Δt in τ
     Kinematics kinematics = Kinematics::Lammps;
     Deformation deformation;
-    /// A step stops with a blow-up status if an overlap exceeds this fraction of the smaller radius.
+    /// A step stops with a blow-up status if an overlap exceeds this fraction of the smaller
+    /// radius.
     double max_overlap_fraction = 0.5;
     bool operator==(const Dynamics&) const = default;
     void validate() const;
@@ -37,8 +38,8 @@ struct ProtocolState {
     std::uint64_t stage_start_step = 0;
     double stage_start_time = 0.0;
     double stage_start_strain = 0.0;
-    std::uint32_t next_event = 0;   ///< index of the next strain event not yet fired
-    double aux = 0.0;               ///< stage-specific scalar (documented by each stage)
+    std::uint32_t next_event = 0;  ///< index of the next strain event not yet fired
+    double aux = 0.0;              ///< stage-specific scalar (documented by each stage)
     bool operator==(const ProtocolState&) const = default;
 };
 

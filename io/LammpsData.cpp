@@ -19,7 +19,9 @@ namespace grainfork {
 
 namespace {
 
-double volume_factor(double r) { return 4.0 / 3.0 * std::numbers::pi * r * r * r; }
+double volume_factor(double r) {
+    return 4.0 / 3.0 * std::numbers::pi * r * r * r;
+}
 
 /// Density written for mass m, chosen so that volume_factor(r) * ρ reproduces m exactly.
 double density_for_mass(double m, double r) {
@@ -54,7 +56,8 @@ struct Reader {
         const char* b = w.data();
         const char* e = b + w.size();
         auto r = std::from_chars(b, e, v);
-        if (r.ec != std::errc() || r.ptr != e) fail(std::string("bad number '") + w + "' for " + what);
+        if (r.ec != std::errc() || r.ptr != e)
+            fail(std::string("bad number '") + w + "' for " + what);
         if (!std::isfinite(v)) fail(std::string(what) + " is not finite ('" + w + "')");
         return v;
     }
@@ -155,7 +158,8 @@ State read_lammps_data(const std::filesystem::path& file) {
                 if (rho <= 0.0) rd.fail("atom " + w[0] + ": density " + w[3] + " must be > 0");
                 double x = rd.num(w[4], "x") - xlo;
                 double y = rd.num(w[5], "y") - ylo;
-                if (rd.num(w[6], "z") != 0.0) rd.fail("atom " + w[0] + ": z = " + w[6] + " (3D content; must be 0)");
+                if (rd.num(w[6], "z") != 0.0)
+                    rd.fail("atom " + w[0] + ": z = " + w[6] + " (3D content; must be 0)");
                 if (w.size() == 10) {
                     const auto ix = rd.integer(w[7], "ix"), iy = rd.integer(w[8], "iy");
                     if (ix != 0 || iy != 0) {
@@ -163,14 +167,18 @@ State read_lammps_data(const std::filesystem::path& file) {
                         y += static_cast<double>(iy) * s.box.ly;
                     }
                 }
-                if (!atoms.emplace(id, Atom{0.5 * d, rho, x, y, static_cast<std::int64_t>(rd.lineno)}).second)
+                if (!atoms
+                         .emplace(id,
+                                  Atom{0.5 * d, rho, x, y, static_cast<std::int64_t>(rd.lineno)})
+                         .second)
                     rd.fail("atom id " + w[0] + " appears twice");
             } else {
                 if (w.size() != 7)
                     rd.fail("Velocities line has " + std::to_string(w.size()) +
                             " columns; needs 'id vx vy vz wx wy wz'");
                 const std::int64_t id = rd.integer(w[0], "atom id");
-                const double vz = rd.num(w[3], "vz"), wx = rd.num(w[4], "wx"), wy = rd.num(w[5], "wy");
+                const double vz = rd.num(w[3], "vz"), wx = rd.num(w[4], "wx"),
+                             wy = rd.num(w[5], "wy");
                 if (vz != 0.0 || wx != 0.0 || wy != 0.0)
                     rd.fail("atom " + w[0] + ": vz, wx, wy must be 0 in 2D");
                 vel[id] = {rd.num(w[1], "vx"), rd.num(w[2], "vy"), rd.num(w[6], "wz")};
@@ -182,7 +190,8 @@ State read_lammps_data(const std::filesystem::path& file) {
         rd.fail("header says " + std::to_string(natoms) + " atoms, Atoms section has " +
                 std::to_string(atoms.size()));
     for (const auto& [id, v] : vel)
-        if (!atoms.count(id)) rd.fail("Velocities lists atom " + std::to_string(id) + " not in Atoms");
+        if (!atoms.count(id))
+            rd.fail("Velocities lists atom " + std::to_string(id) + " not in Atoms");
     for (const auto& [id, a] : atoms) {
         const double m = volume_factor(a.r) * a.rho;
         Particles& p = s.particles;
@@ -193,7 +202,8 @@ State read_lammps_data(const std::filesystem::path& file) {
         p.x.push_back(a.x);
         p.y.push_back(a.y);
         const auto it = vel.find(id);
-        const std::array<double, 3> v = it == vel.end() ? std::array<double, 3>{0, 0, 0} : it->second;
+        const std::array<double, 3> v =
+            it == vel.end() ? std::array<double, 3>{0, 0, 0} : it->second;
         p.vx.push_back(v[0]);
         p.vy.push_back(v[1]);
         p.omega.push_back(v[2]);
@@ -222,7 +232,8 @@ void write_lammps_data(const std::filesystem::path& file, const State& state) {
     // ids in increasing order, as LAMMPS writes them
     std::vector<std::size_t> order(p.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
     for (std::size_t i : order) {
         std::snprintf(buf, sizeof buf, "%llu %d %.17g %.17g %.17g %.17g 0 0 0 0\n",
                       static_cast<unsigned long long>(p.id[i]), type_of[p.radius[i]],

@@ -21,8 +21,8 @@ ThermoCsv::~ThermoCsv() {
 }
 
 std::string ThermoCsv::header(bool with_stage) {
-    return std::string("step,time,strain,P,tau,sxx,syy,sxy,Z,phi,ke") + (with_stage ? ",stage" : "") +
-           ",Z_nr,contacts,sliding,lx,ly,xy,I\n";
+    return std::string("step,time,strain,P,tau,sxx,syy,sxy,Z,phi,ke") +
+           (with_stage ? ",stage" : "") + ",Z_nr,contacts,sliding,lx,ly,xy,I\n";
 }
 
 std::string ThermoCsv::row(const Observables& o, bool with_stage, const std::string& stage,
@@ -49,7 +49,8 @@ void ThermoCsv::write(const Observables& o, const std::string& stage, double she
 }
 
 void ThermoCsv::flush() {
-    if (std::fflush(f_) != 0) throw Error(file_.string() + ": write failed: " + std::strerror(errno));
+    if (std::fflush(f_) != 0)
+        throw Error(file_.string() + ": write failed: " + std::strerror(errno));
 }
 
 }  // namespace grainfork

@@ -12,7 +12,7 @@ namespace grainfork {
 /// extra columns `Z_nr,contacts,sliding,lx,ly,xy,I` (I from the current shear rate and P).
 /// Numbers are printed with 17 significant digits so the file reproduces bit for bit.
 class ThermoCsv {
-public:
+  public:
     /// Opens (appends to when `append` and the file exists) `file`; grainfork::Error on failure.
     ThermoCsv(const std::filesystem::path& file, bool with_stage, bool append = false);
     ~ThermoCsv();
@@ -26,7 +26,7 @@ public:
     static std::string row(const Observables& o, bool with_stage, const std::string& stage,
                            double shear_rate);
 
-private:
+  private:
     std::filesystem::path file_;
     std::FILE* f_ = nullptr;
     bool with_stage_;

@@ -36,7 +36,8 @@ void ProgressObserver::on_event(const Event& e, Simulation& sim) {
     }
     if (e.kind == Event::Kind::StageFinished) {
         const Observables o = sim.observe();
-        std::fprintf(stderr, "[%s] finished at step %llu: P = %.4g, phi = %.4f, Z = %.3f, strain = %.4g\n",
+        std::fprintf(stderr,
+                     "[%s] finished at step %llu: P = %.4g, phi = %.4f, Z = %.3f, strain = %.4g\n",
                      e.stage.c_str(), static_cast<unsigned long long>(sim.step_count()), o.pressure,
                      o.phi, o.z, sim.strain());
         return;
@@ -61,9 +62,10 @@ void ProgressObserver::on_event(const Event& e, Simulation& sim) {
         std::fprintf(stderr, "[shear] strain %.4g (%.1f%%)  %.3g steps/s  ETA %s\n", sim.strain(),
                      100.0 * frac, steps_per_s_, eta.c_str());
     else
-        std::fprintf(stderr, "[%s] t = %.4g%s  %.3g steps/s  ETA %s\n", e.stage.c_str(), sim.time(),
-                     frac >= 0 ? (" (" + std::to_string(static_cast<int>(100 * frac)) + "%)").c_str() : "",
-                     steps_per_s_, eta.c_str());
+        std::fprintf(
+            stderr, "[%s] t = %.4g%s  %.3g steps/s  ETA %s\n", e.stage.c_str(), sim.time(),
+            frac >= 0 ? (" (" + std::to_string(static_cast<int>(100 * frac)) + "%)").c_str() : "",
+            steps_per_s_, eta.c_str());
 }
 
 }  // namespace grainfork

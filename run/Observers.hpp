@@ -12,12 +12,12 @@ namespace grainfork {
 
 /// Writes a thermo row (with the stage column) every `every` steps and when a stage finishes.
 class ThermoObserver final : public Observer {
-public:
+  public:
     ThermoObserver(ThermoCsv& csv, std::uint64_t every) : csv_(csv), every_(every) {}
     std::uint64_t every() const override { return every_; }
     void on_event(const Event& e, Simulation& sim) override;
 
-private:
+  private:
     ThermoCsv& csv_;
     std::uint64_t every_;
 };
@@ -25,13 +25,13 @@ private:
 /// Progress on stderr, at most once per `interval` of wall time: stage, strain or time,
 /// steps/s and ETA (from the stage's progress fraction).
 class ProgressObserver final : public Observer {
-public:
+  public:
     ProgressObserver(const Protocol& protocol, double interval_seconds = 2.0)
         : protocol_(protocol), interval_(interval_seconds) {}
     std::uint64_t every() const override { return 500; }
     void on_event(const Event& e, Simulation& sim) override;
 
-private:
+  private:
     const Protocol& protocol_;
     double interval_;
     std::chrono::steady_clock::time_point last_{}, stage_start_{};
@@ -42,7 +42,7 @@ private:
 /// Calls `action` at every StrainReached event (the snapshot writer), or every `period` steps
 /// (the checkpoint writer) when constructed with a period.
 class CallbackObserver final : public Observer {
-public:
+  public:
     using Action = std::function<void(const Event&, Simulation&)>;
     CallbackObserver(Event::Kind kind, Action action, std::uint64_t period = 0)
         : kind_(kind), action_(std::move(action)), period_(period) {}
@@ -51,7 +51,7 @@ public:
         if (e.kind == kind_) action_(e, sim);
     }
 
-private:
+  private:
     Event::Kind kind_;
     Action action_;
     std::uint64_t period_;

@@ -40,8 +40,9 @@ RunStatus finish(RunOutcome out, Manifest& m, const fs::path& dir, Simulation& s
     m.shear_status = "interrupted";
     m.write(dir);
     if (!quiet)
-        std::fprintf(stderr, "grainfork: interrupted at step %llu; checkpoint written, continue with "
-                             "`grainfork shear %s --resume`\n",
+        std::fprintf(stderr,
+                     "grainfork: interrupted at step %llu; checkpoint written, continue with "
+                     "`grainfork shear %s --resume`\n",
                      static_cast<unsigned long long>(sim.step_count()), dir.c_str());
     return RunStatus::Interrupted;
 }
@@ -93,7 +94,10 @@ RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOpt
     csv.flush();
     if (out.kind != RunOutcome::Kind::Finished) {
         m.shear_status = "not started";
-        m.message = "preparation " + std::string(out.kind == RunOutcome::Kind::BlowUp ? "blew up: " : "interrupted: ") + out.message;
+        m.message =
+            "preparation " +
+            std::string(out.kind == RunOutcome::Kind::BlowUp ? "blew up: " : "interrupted: ") +
+            out.message;
         m.write(dir);
         std::fprintf(stderr, "grainfork: %s (preparation is not resumable; run prepare again)\n",
                      m.message.c_str());
@@ -112,7 +116,8 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     if (m.prepared_hash.empty())
         throw Error(dir.string() + ": the preparation has not finished (run `grainfork prepare`)");
     if (m.shear_status == "complete" && resume) {
-        if (!options.quiet) std::fprintf(stderr, "grainfork: shear already complete in %s\n", dir.c_str());
+        if (!options.quiet)
+            std::fprintf(stderr, "grainfork: shear already complete in %s\n", dir.c_str());
         return RunStatus::Ok;
     }
     // the starting point: prepared state, or the latest resume point
@@ -163,7 +168,9 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         const std::string rel = layout::snapshot_file(e.index, e.target_strain);
         const State& st = s.state();
         save_snapshot(dir / rel, st, provenance(dir, parent));
-        SnapshotEntry entry{e.index, e.target_strain, st.strain, st.step, st.time, rel,
+        SnapshotEntry entry{e.index,        e.target_strain,
+                            st.strain,      st.step,
+                            st.time,        rel,
                             state_hash(st), static_cast<std::uint64_t>(fs::file_size(dir / rel))};
         parent = entry.state_hash;
         m.put(entry);
@@ -186,7 +193,8 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     if (!options.quiet) obs.push_back(&progress);
     const RunOutcome out = run_protocol(protocol, sim, obs, options.stop);
     csv.flush();
-    if (out.kind != RunOutcome::Kind::Finished) return finish(out, m, dir, sim, parent, options.quiet);
+    if (out.kind != RunOutcome::Kind::Finished)
+        return finish(out, m, dir, sim, parent, options.quiet);
     m.shear_status = "complete";
     m.final_hash = state_hash(sim.state());
     m.write(dir);

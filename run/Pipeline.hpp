@@ -10,7 +10,7 @@
 namespace grainfork {
 
 struct RunOptions {
-    bool quiet = false;                   ///< no progress display on stderr
+    bool quiet = false;                       ///< no progress display on stderr
     const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT/SIGTERM: checkpoint and return
     double skin = 0.3;
     /// Called after each snapshot is written and listed in the manifest (the branch engine

@@ -13,8 +13,12 @@ namespace grainfork {
 
 namespace {
 
-bool pos(double v) { return std::isfinite(v) && v > 0.0; }
-bool nonneg(double v) { return std::isfinite(v) && v >= 0.0; }
+bool pos(double v) {
+    return std::isfinite(v) && v > 0.0;
+}
+bool nonneg(double v) {
+    return std::isfinite(v) && v >= 0.0;
+}
 
 std::string num(double v) {
     char buf[64];
@@ -33,7 +37,7 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system", "material", "preparation", "shear",
+    const std::set<std::string> sections{"system",    "material", "preparation", "shear",
                                          "snapshots", "branches", "output"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))
@@ -44,8 +48,9 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(sys, "system", "n", c.system.n);
     p.get(sys, "system", "seed", c.system.seed);
     p.get(sys, "system", "size_ratio", c.system.size_ratio);
-    const auto* mat = p.section(root, "material", {"law", "kn", "kt", "gamma_n", "gamma_t", "mu",
-                                                   "kinematics", "max_overlap_fraction"});
+    const auto* mat = p.section(
+        root, "material",
+        {"law", "kn", "kt", "gamma_n", "gamma_t", "mu", "kinematics", "max_overlap_fraction"});
     p.get(mat, "material", "law", c.material.law);
     p.get(mat, "material", "kn", c.material.params.kn);
     p.get(mat, "material", "kt", c.material.params.kt);
@@ -55,10 +60,10 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(mat, "material", "kinematics", c.material.kinematics);
     p.get(mat, "material", "max_overlap_fraction", c.material.max_overlap_fraction);
     auto& pr = c.preparation;
-    const auto* prep = p.section(root, "preparation",
-                                 {"dt", "phi_initial", "phi_compact", "compaction_rate", "relax_time",
-                                  "pressure", "tolerance", "ke_per_grain", "check_every",
-                                  "min_time", "max_time", "t_p", "b_ref"});
+    const auto* prep = p.section(
+        root, "preparation",
+        {"dt", "phi_initial", "phi_compact", "compaction_rate", "relax_time", "pressure",
+         "tolerance", "ke_per_grain", "check_every", "min_time", "max_time", "t_p", "b_ref"});
     p.get(prep, "preparation", "dt", pr.dt);
     p.get(prep, "preparation", "phi_initial", pr.phi_initial);
     p.get(prep, "preparation", "phi_compact", pr.phi_compact);
@@ -73,8 +78,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(prep, "preparation", "t_p", pr.t_p);
     p.get(prep, "preparation", "b_ref", pr.b_ref);
     auto& sh = c.shear;
-    const auto* shr = p.section(root, "shear", {"dt", "rate", "inertial_number", "sigma_yy",
-                                                "gamma_max", "t_p", "b_ref"});
+    const auto* shr = p.section(
+        root, "shear", {"dt", "rate", "inertial_number", "sigma_yy", "gamma_max", "t_p", "b_ref"});
     bool has_rate = shr && shr->get("rate"), has_i = shr && shr->get("inertial_number");
     if (has_rate && has_i) p.fail("give either shear.rate or shear.inertial_number, not both");
     p.get(shr, "shear", "dt", sh.dt);
@@ -87,10 +92,10 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* snp = p.section(root, "snapshots", {"strains"});
     p.get(snp, "snapshots", "strains", c.snapshot_strains);
     auto& br = c.branches;
-    const auto* brs = p.section(root, "branches",
-                                {"kinds", "amplitude", "period", "cycles", "fit_cycles",
-                                 "dt_oscillation", "relaxation_time", "relaxation_samples", "jobs",
-                                 "retries", "timeout_seconds"});
+    const auto* brs =
+        p.section(root, "branches",
+                  {"kinds", "amplitude", "period", "cycles", "fit_cycles", "dt_oscillation",
+                   "relaxation_time", "relaxation_samples", "jobs", "retries", "timeout_seconds"});
     p.get(brs, "branches", "kinds", br.kinds);
     p.get(brs, "branches", "amplitude", br.amplitude);
     p.get(brs, "branches", "period", br.period);
@@ -132,9 +137,11 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.check(pos(pr.compaction_rate), "preparation.compaction_rate", pr.compaction_rate, "> 0");
     p.check(nonneg(pr.relax_time), "preparation.relax_time", pr.relax_time, ">= 0");
     p.check(pos(pr.pressure), "preparation.pressure", pr.pressure, "> 0");
-    p.check(pr.tolerance > 0 && pr.tolerance < 1, "preparation.tolerance", pr.tolerance, "in (0, 1)");
+    p.check(pr.tolerance > 0 && pr.tolerance < 1, "preparation.tolerance", pr.tolerance,
+            "in (0, 1)");
     p.check(pos(pr.ke_per_grain), "preparation.ke_per_grain", pr.ke_per_grain, "> 0");
-    p.check(pr.check_every >= 1, "preparation.check_every", static_cast<double>(pr.check_every), ">= 1");
+    p.check(pr.check_every >= 1, "preparation.check_every", static_cast<double>(pr.check_every),
+            ">= 1");
     p.check(nonneg(pr.min_time), "preparation.min_time", pr.min_time, ">= 0");
     p.check(pos(pr.max_time) && pr.max_time >= pr.min_time, "preparation.max_time", pr.max_time,
             "> 0 and >= min_time");
@@ -149,14 +156,16 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
         sh.inertial_number = 0.0;
         p.check(pos(sh.rate), "shear.rate", sh.rate, "> 0");
     }
-    p.check(pos(sh.gamma_max) && sh.gamma_max <= 100, "shear.gamma_max", sh.gamma_max, "in (0, 100]");
+    p.check(pos(sh.gamma_max) && sh.gamma_max <= 100, "shear.gamma_max", sh.gamma_max,
+            "in (0, 100]");
     p.check(pos(sh.t_p), "shear.t_p", sh.t_p, "> 0");
     p.check(pos(sh.b_ref), "shear.b_ref", sh.b_ref, "> 0");
     for (std::size_t k = 0; k < c.snapshot_strains.size(); ++k) {
         const double g = c.snapshot_strains[k];
         const std::string key = "snapshots.strains[" + std::to_string(k) + "]";
         p.check(nonneg(g) && g <= sh.gamma_max, key, g, "in [0, shear.gamma_max]");
-        if (k > 0) p.check(g > c.snapshot_strains[k - 1], key, g, "greater than the previous strain");
+        if (k > 0)
+            p.check(g > c.snapshot_strains[k - 1], key, g, "greater than the previous strain");
     }
     {
         const std::set<std::string> known{"oscillatory-shear", "oscillatory-bulk",
@@ -203,19 +212,18 @@ std::string RunConfig::to_toml() const {
       << "[material]\nlaw = \"" << material.law << "\"\nkn = " << num(material.params.kn)
       << "\nkt = " << num(material.params.kt) << "\ngamma_n = " << num(material.params.gamma_n)
       << "\ngamma_t = " << num(material.params.gamma_t) << "\nmu = " << num(material.params.mu)
-      << "\nkinematics = \"" << material.kinematics << "\"\nmax_overlap_fraction = "
-      << num(material.max_overlap_fraction) << "\n\n";
+      << "\nkinematics = \"" << material.kinematics
+      << "\"\nmax_overlap_fraction = " << num(material.max_overlap_fraction) << "\n\n";
     const auto& p = preparation;
     o << "[preparation]\ndt = " << num(p.dt) << "\nphi_initial = " << num(p.phi_initial)
-      << "\nphi_compact = " << num(p.phi_compact) << "\ncompaction_rate = " << num(p.compaction_rate)
-      << "\nrelax_time = " << num(p.relax_time) << "\npressure = " << num(p.pressure)
-      << "\ntolerance = " << num(p.tolerance) << "\nke_per_grain = " << num(p.ke_per_grain)
-      << "\ncheck_every = " << p.check_every << "\nmin_time = " << num(p.min_time)
-      << "\nmax_time = " << num(p.max_time) << "\nt_p = " << num(p.t_p) << "\nb_ref = " << num(p.b_ref)
-      << "\n\n";
+      << "\nphi_compact = " << num(p.phi_compact)
+      << "\ncompaction_rate = " << num(p.compaction_rate) << "\nrelax_time = " << num(p.relax_time)
+      << "\npressure = " << num(p.pressure) << "\ntolerance = " << num(p.tolerance)
+      << "\nke_per_grain = " << num(p.ke_per_grain) << "\ncheck_every = " << p.check_every
+      << "\nmin_time = " << num(p.min_time) << "\nmax_time = " << num(p.max_time)
+      << "\nt_p = " << num(p.t_p) << "\nb_ref = " << num(p.b_ref) << "\n\n";
     o << "[shear]\ndt = " << num(shear.dt) << "\nrate = " << num(shear.rate);
-    if (shear.inertial_number > 0)
-        o << "  # from inertial_number = " << num(shear.inertial_number);
+    if (shear.inertial_number > 0) o << "  # from inertial_number = " << num(shear.inertial_number);
     o << "\nsigma_yy = " << num(shear.sigma_yy) << "\ngamma_max = " << num(shear.gamma_max)
       << "\nt_p = " << num(shear.t_p) << "\nb_ref = " << num(shear.b_ref) << "\n\n";
     o << "[snapshots]\nstrains = [";
@@ -224,7 +232,8 @@ std::string RunConfig::to_toml() const {
     o << "]\n\n";
     const auto& b = branches;
     o << "[branches]\nkinds = [";
-    for (std::size_t k = 0; k < b.kinds.size(); ++k) o << (k ? ", " : "") << '"' << b.kinds[k] << '"';
+    for (std::size_t k = 0; k < b.kinds.size(); ++k)
+        o << (k ? ", " : "") << '"' << b.kinds[k] << '"';
     o << "]\namplitude = " << num(b.amplitude) << "\nperiod = " << num(b.period)
       << "\ncycles = " << b.cycles << "\nfit_cycles = " << b.fit_cycles
       << "\ndt_oscillation = " << num(b.dt_oscillation)

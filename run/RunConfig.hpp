@@ -40,7 +40,7 @@ struct RunConfig {
     } preparation;
     struct Shear {
         double dt = 1.4e-3;
-        double rate = 2.625e-5;  ///< γ̇; resolved from inertial_number if that was given
+        double rate = 2.625e-5;        ///< γ̇; resolved from inertial_number if that was given
         double inertial_number = 0.0;  ///< as given (0: the rate was given)
         double sigma_yy = 1.014e-4;
         double gamma_max = 0.3;
@@ -61,14 +61,16 @@ struct RunConfig {
         std::uint64_t fit_cycles = 10;   ///< last cycles the moduli are estimated on
         double dt_oscillation = 1.4e-5;  ///< Δt_p [τ]; relaxation keeps the shear Δt
         double relaxation_time = 5.7e3;  ///< T_r [τ]
-        std::uint64_t relaxation_samples = 200;  ///< log-spaced record times in (0, T_r], plus t = 0
-        std::uint64_t jobs = 0;          ///< concurrent branch processes (0: the core count)
-        std::uint64_t retries = 1;       ///< re-runs of a crashed or timed-out job
-        double timeout_seconds = 0.0;    ///< wall-time limit per attempt (0: none)
+        std::uint64_t relaxation_samples =
+            200;                       ///< log-spaced record times in (0, T_r], plus t = 0
+        std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
+        std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
+        double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)
     } branches;
     struct Output {
         std::uint64_t thermo_every = 1000;
-        std::uint64_t checkpoint_every = 0;  ///< steps between resume checkpoints (0: only at snapshots)
+        std::uint64_t checkpoint_every =
+            0;  ///< steps between resume checkpoints (0: only at snapshots)
     } output;
 
     /// Parses and validates; grainfork::Error names the file, key and problem.

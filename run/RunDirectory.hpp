@@ -47,7 +47,8 @@ struct Manifest {
     std::string prepared_hash;
     std::uint64_t prepared_step = 0;
     std::vector<SnapshotEntry> snapshots;
-    std::string shear_status = "not started";  ///< not started | running | interrupted | complete | failed
+    std::string shear_status =
+        "not started";  ///< not started | running | interrupted | complete | failed
     std::string checkpoint_hash;
     std::uint64_t checkpoint_step = 0;
     std::string final_hash;  ///< state hash at the end of the shear

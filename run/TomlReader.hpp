@@ -1,11 +1,11 @@
 #pragma once
+#include <toml++/toml.h>
+
 #include <cstdint>
 #include <cstdio>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <toml++/toml.h>
 
 #include "engine/Error.hpp"
 
@@ -22,8 +22,8 @@ struct TomlReader {
         try {
             return toml::parse(text, file);
         } catch (const toml::parse_error& e) {
-            fail("line " + std::to_string(e.source().begin.line) + ": TOML syntax error: " +
-                 std::string(e.description()));
+            fail("line " + std::to_string(e.source().begin.line) +
+                 ": TOML syntax error: " + std::string(e.description()));
         }
     }
 
@@ -37,7 +37,8 @@ struct TomlReader {
             if (!known.count(std::string(k.str()))) {
                 std::string list;
                 for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
-                fail("unknown key '" + prefix + std::string(k.str()) + "' (known keys: " + list + ")");
+                fail("unknown key '" + prefix + std::string(k.str()) + "' (known keys: " + list +
+                     ")");
             }
     }
 
@@ -56,20 +57,26 @@ struct TomlReader {
         if (!t) return;
         const toml::node* n = t->get(key);
         if (!n) return;
-        if (auto v = n->as_floating_point()) out = v->get();
-        else if (auto i = n->as_integer()) out = static_cast<double>(i->get());
-        else fail(sec + "." + key + " must be a number");
+        if (auto v = n->as_floating_point())
+            out = v->get();
+        else if (auto i = n->as_integer())
+            out = static_cast<double>(i->get());
+        else
+            fail(sec + "." + key + " must be a number");
     }
-    void get(const toml::table* t, const std::string& sec, const char* key, std::uint64_t& out) const {
+    void get(const toml::table* t, const std::string& sec, const char* key,
+             std::uint64_t& out) const {
         if (!t) return;
         const toml::node* n = t->get(key);
         if (!n) return;
         auto i = n->as_integer();
         if (!i) fail(sec + "." + key + " must be an integer");
-        if (i->get() < 0) fail(sec + "." + key + " = " + std::to_string(i->get()) + ": must be >= 0");
+        if (i->get() < 0)
+            fail(sec + "." + key + " = " + std::to_string(i->get()) + ": must be >= 0");
         out = static_cast<std::uint64_t>(i->get());
     }
-    void get(const toml::table* t, const std::string& sec, const char* key, std::string& out) const {
+    void get(const toml::table* t, const std::string& sec, const char* key,
+             std::string& out) const {
         if (!t) return;
         const toml::node* n = t->get(key);
         if (!n) return;
@@ -86,9 +93,12 @@ struct TomlReader {
         if (!a) fail(sec + "." + key + " must be an array of numbers");
         out.clear();
         for (const auto& e : *a) {
-            if (auto v = e.as_floating_point()) out.push_back(v->get());
-            else if (auto i = e.as_integer()) out.push_back(static_cast<double>(i->get()));
-            else fail(sec + "." + key + " must be an array of numbers");
+            if (auto v = e.as_floating_point())
+                out.push_back(v->get());
+            else if (auto i = e.as_integer())
+                out.push_back(static_cast<double>(i->get()));
+            else
+                fail(sec + "." + key + " must be an array of numbers");
         }
     }
     void get(const toml::table* t, const std::string& sec, const char* key,

@@ -6,7 +6,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev capnproto libcapnp-dev libzstd-dev libgtest-dev libgmock-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libarchive-dev
-  libssl-dev python3 python3-matplotlib python3-numpy
+  libssl-dev python3 python3-matplotlib python3-numpy ccache
 )
 # --extra PKG...: more packages (CI: clang for the fuzzer, lammps for the validation test,
 # slurmctld slurmd slurm-client munge for the campaign test on a real local Slurm)

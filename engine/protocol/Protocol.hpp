@@ -19,14 +19,14 @@ struct Event {
     };
     Kind kind;
     std::string stage;
-    std::size_t index = 0;      ///< StrainReached: index of the target in the stage's list
-    double target_strain = 0.0; ///< StrainReached: γ_k
+    std::size_t index = 0;       ///< StrainReached: index of the target in the stage's list
+    double target_strain = 0.0;  ///< StrainReached: γ_k
 };
 
 /// Something that reacts to events: thermo writer, progress display, snapshot writer. Observers
 /// may read the simulation (state(), observe()) but do not change its dynamics.
 class Observer {
-public:
+  public:
     virtual ~Observer() = default;
     /// Period of Every events in steps (0: none). Fired when state.step % every == 0.
     virtual std::uint64_t every() const { return 0; }
@@ -37,7 +37,7 @@ public:
 /// Stages keep no mutable state of their own: what they need across steps lives in the
 /// State's ProtocolState, so a snapshot taken mid-stage resumes exactly.
 class Stage {
-public:
+  public:
     virtual ~Stage() = default;
     virtual std::string name() const = 0;
     /// Called once when the stage starts (not on resume).

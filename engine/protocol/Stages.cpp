@@ -98,7 +98,9 @@ void ShearStage::begin(Simulation& sim) const {
     sim.set_dynamics(with(sim, law, kinematics, dt, d));
 }
 
-bool ShearStage::done(Simulation& sim) const { return sim.strain() >= gamma_max; }
+bool ShearStage::done(Simulation& sim) const {
+    return sim.strain() >= gamma_max;
+}
 
 double ShearStage::progress(const Simulation& sim) const {
     const auto& ps = sim.protocol();

@@ -11,10 +11,10 @@ namespace grainfork {
 
 /// §7.2: isotropic compression of both axes at a constant true strain rate until φ >= target.
 struct CompactionStage final : Stage {
-    ContactLawSpec law;          ///< frictionless during preparation (μ_g = 0, K_T = 0)
+    ContactLawSpec law;  ///< frictionless during preparation (μ_g = 0, K_T = 0)
     Kinematics kinematics = Kinematics::Lammps;
     double dt = 1.4e-2;
-    double rate = 1e-3;          ///< compression rate |ε̇| [1/τ] of each axis
+    double rate = 1e-3;  ///< compression rate |ε̇| [1/τ] of each axis
     double phi_target = 0.8;
     std::string name() const override { return "compaction"; }
     void begin(Simulation& sim) const override;
@@ -74,7 +74,8 @@ struct ShearStage final : Stage {
 };
 
 /// 0 and `n_log` values log-spaced from `lo` to `hi` (the default: 0, 1e-4 … 0.3, 19 strains).
-std::vector<double> default_snapshot_strains(std::size_t n_log = 18, double lo = 1e-4, double hi = 0.3);
+std::vector<double> default_snapshot_strains(std::size_t n_log = 18, double lo = 1e-4,
+                                             double hi = 0.3);
 
 /// Packing fraction Σ π r² / A.
 double packing_fraction(const Particles& p, const Box& box);

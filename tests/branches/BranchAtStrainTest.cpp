@@ -73,7 +73,8 @@ TEST(BranchAtStrain, CommandLineBranchesFromTheReplayedState) {
     TempDir dir("at-strain-cli");
     const fs::path run = dir / "run";
     make_tiny_run(run);
-    ASSERT_EQ(run_grainfork("branch '" + run.string() + "' --at-strain 1.7e-3 --kinds relaxation,oscillatory-shear",
+    ASSERT_EQ(run_grainfork("branch '" + run.string() +
+                                "' --at-strain 1.7e-3 --kinds relaxation,oscillatory-shear",
                             "", dir / "log"),
               0)
         << slurp(dir / "log");
@@ -89,5 +90,6 @@ TEST(BranchAtStrain, CommandLineBranchesFromTheReplayedState) {
     EXPECT_EQ(run_grainfork("branch '" + run.string() + "' --status", "", dir / "status"), 1);
     const std::string status = slurp(dir / "status");
     EXPECT_NE(status.find("at_gamma_1.7e-03/relaxation"), std::string::npos) << status;
-    EXPECT_NE(status.find("14 jobs: 2 done, 0 running, 0 failed, 12 missing"), std::string::npos) << status;
+    EXPECT_NE(status.find("14 jobs: 2 done, 0 running, 0 failed, 12 missing"), std::string::npos)
+        << status;
 }

@@ -46,7 +46,8 @@ TEST(BranchConfig, DefaultsAreThePapers) {
 
 TEST(BranchConfig, ResolvedTomlRoundTrips) {
     const RunConfig c = RunConfig::from_string(
-        "[branches]\nkinds = [\"relaxation\", \"oscillatory-bulk\"]\namplitude = 1e-6\ncycles = 20\n"
+        "[branches]\nkinds = [\"relaxation\", \"oscillatory-bulk\"]\namplitude = 1e-6\ncycles = "
+        "20\n"
         "fit_cycles = 5\nrelaxation_time = 200\nrelaxation_samples = 50\njobs = 3\nretries = 2\n"
         "timeout_seconds = 600\n",
         "c.toml");
@@ -62,7 +63,8 @@ TEST(BranchConfig, ResolvedTomlRoundTrips) {
     EXPECT_EQ(d.branches.retries, 2u);
     EXPECT_EQ(d.branches.timeout_seconds, 600.0);
     // an empty list is allowed: no branches
-    EXPECT_TRUE(RunConfig::from_string("[branches]\nkinds = []\n", "c.toml").branches.kinds.empty());
+    EXPECT_TRUE(
+        RunConfig::from_string("[branches]\nkinds = []\n", "c.toml").branches.kinds.empty());
 }
 
 TEST(BranchConfig, EachBadKeyHasItsOwnMessage) {
@@ -73,18 +75,23 @@ TEST(BranchConfig, EachBadKeyHasItsOwnMessage) {
                 HasSubstr("branches.kinds[1] = \"relaxation\": listed twice"));
     EXPECT_THAT(error_of("[branches]\nkinds = \"relaxation\"\n"),
                 HasSubstr("branches.kinds must be an array of strings"));
-    EXPECT_THAT(error_of("[branches]\namplitude = 0\n"), HasSubstr("branches.amplitude = 0: must be in (0, 0.1]"));
-    EXPECT_THAT(error_of("[branches]\nperiod = -1\n"), HasSubstr("branches.period = -1: must be > 0"));
+    EXPECT_THAT(error_of("[branches]\namplitude = 0\n"),
+                HasSubstr("branches.amplitude = 0: must be in (0, 0.1]"));
+    EXPECT_THAT(error_of("[branches]\nperiod = -1\n"),
+                HasSubstr("branches.period = -1: must be > 0"));
     EXPECT_THAT(error_of("[branches]\ncycles = 0\n"), HasSubstr("branches.cycles = 0"));
     EXPECT_THAT(error_of("[branches]\nfit_cycles = 41\n"),
                 HasSubstr("branches.fit_cycles = 41: must be in [1, branches.cycles]"));
     EXPECT_THAT(error_of("[branches]\ndt_oscillation = 1e-3\n"),
                 HasSubstr("branches.dt_oscillation = 0.001: must be > 0 and <= period/4"));
-    EXPECT_THAT(error_of("[branches]\nrelaxation_time = 0\n"), HasSubstr("branches.relaxation_time = 0"));
+    EXPECT_THAT(error_of("[branches]\nrelaxation_time = 0\n"),
+                HasSubstr("branches.relaxation_time = 0"));
     EXPECT_THAT(error_of("[branches]\nrelaxation_samples = 1\n"),
                 HasSubstr("branches.relaxation_samples = 1: must be in [2, 1e6]"));
-    EXPECT_THAT(error_of("[branches]\nretries = -1\n"), HasSubstr("branches.retries = -1: must be >= 0"));
-    EXPECT_THAT(error_of("[branches]\ntimeout_seconds = -5\n"), HasSubstr("branches.timeout_seconds = -5"));
+    EXPECT_THAT(error_of("[branches]\nretries = -1\n"),
+                HasSubstr("branches.retries = -1: must be >= 0"));
+    EXPECT_THAT(error_of("[branches]\ntimeout_seconds = -5\n"),
+                HasSubstr("branches.timeout_seconds = -5"));
     EXPECT_THAT(error_of("[branch]\n"), HasSubstr("unknown section or key 'branch'"));
 }
 
@@ -142,7 +149,7 @@ TEST(BranchSpec, KindListsParse) {
 TEST(BranchStages, WholeStepsAndLogSpacedRelaxationSamples) {
     EXPECT_EQ(whole_steps(5.7e3, 1.4e-3), 4071429u);  // 4071428.57… → rounded up
     EXPECT_EQ(whole_steps(1.0, 0.1), 10u);
-    EXPECT_EQ(whole_steps(0.3, 0.1), 3u);             // 2.9999999999999996 is 3
+    EXPECT_EQ(whole_steps(0.3, 0.1), 3u);  // 2.9999999999999996 is 3
     const auto s = relaxation_sample_steps({5.7e3, 200}, 1.4e-3);
     ASSERT_GE(s.size(), 150u);
     EXPECT_LE(s.size(), 201u);
@@ -152,7 +159,8 @@ TEST(BranchStages, WholeStepsAndLogSpacedRelaxationSamples) {
     for (std::size_t k = 1; k < s.size(); ++k) EXPECT_LT(s[k - 1], s[k]);
     // log-spaced: past the integer-rounding region the ratio is constant, n^(1/199)
     const double ratio = std::pow(4071429.0, 1.0 / 199.0);
-    EXPECT_NEAR(static_cast<double>(s[s.size() - 2]) / static_cast<double>(s[s.size() - 3]), ratio, 1e-3);
+    EXPECT_NEAR(static_cast<double>(s[s.size() - 2]) / static_cast<double>(s[s.size() - 3]), ratio,
+                1e-3);
     // fewer steps than samples: every step once
     const auto few = relaxation_sample_steps({5.0, 200}, 1.0);
     EXPECT_EQ(few, (std::vector<std::uint64_t>{0, 1, 2, 3, 4, 5}));
@@ -161,12 +169,16 @@ TEST(BranchStages, WholeStepsAndLogSpacedRelaxationSamples) {
 TEST(FaultHook, RulesSelectKindStemAndAttempts) {
     EXPECT_EQ(fault_for("", BranchKind::Relaxation, "00_gamma", 1), Fault::None);
     EXPECT_EQ(fault_for("crash:relaxation", BranchKind::Relaxation, "00_gamma", 5), Fault::Crash);
-    EXPECT_EQ(fault_for("crash:relaxation", BranchKind::OscillatoryBulk, "00_gamma", 1), Fault::None);
+    EXPECT_EQ(fault_for("crash:relaxation", BranchKind::OscillatoryBulk, "00_gamma", 1),
+              Fault::None);
     EXPECT_EQ(fault_for("crash:relaxation:1", BranchKind::Relaxation, "00", 1), Fault::Crash);
     EXPECT_EQ(fault_for("crash:relaxation:1", BranchKind::Relaxation, "00", 2), Fault::None);
-    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "01_gamma_1e-3", 1), Fault::Hang);
-    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "02_gamma_1e-3", 1), Fault::None);
-    EXPECT_EQ(fault_for("fail:oscillatory-bulk,crash:*", BranchKind::OscillatoryBulk, "x", 1), Fault::Fail);
+    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "01_gamma_1e-3", 1),
+              Fault::Hang);
+    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "02_gamma_1e-3", 1),
+              Fault::None);
+    EXPECT_EQ(fault_for("fail:oscillatory-bulk,crash:*", BranchKind::OscillatoryBulk, "x", 1),
+              Fault::Fail);
     EXPECT_THROW(fault_for("explode:relaxation", BranchKind::Relaxation, "x", 1), Error);
     EXPECT_THROW(fault_for("crash", BranchKind::Relaxation, "x", 1), Error);
     EXPECT_THROW(fault_for("crash:relaxation:0", BranchKind::Relaxation, "x", 1), Error);

@@ -118,8 +118,9 @@ TEST(BranchPhysics, OscillatoryTestsRecoverTheAffineModuli) {
             BranchKind kind;
             double expected;
         };
-        for (const Case& c : {Case{BranchKind::OscillatoryShear, m.g}, Case{BranchKind::OscillatoryBulk, m.k},
-                              Case{BranchKind::OscillatorySimpleShear, m.gs}}) {
+        for (const Case& c :
+             {Case{BranchKind::OscillatoryShear, m.g}, Case{BranchKind::OscillatoryBulk, m.k},
+              Case{BranchKind::OscillatorySimpleShear, m.gs}}) {
             SCOPED_TRACE(to_string(c.kind));
             const BranchSpec spec = spec_for(c.kind, s);
             const BranchOutput out = run_branch(s, spec);
@@ -133,7 +134,8 @@ TEST(BranchPhysics, OscillatoryTestsRecoverTheAffineModuli) {
             EXPECT_NEAR(sum.modulus, c.expected, 1e-6 * c.expected);
             EXPECT_LT(std::abs(sum.loss_modulus), 1e-6 * c.expected);  // no non-affine motion
             EXPECT_NEAR(std::abs(sum.principal_axis_slope), c.expected, 1e-6 * c.expected);
-            EXPECT_NEAR(sum.strain_amplitude, spec.oscillation.amplitude, 1e-9 * spec.oscillation.amplitude);
+            EXPECT_NEAR(sum.strain_amplitude, spec.oscillation.amplitude,
+                        1e-9 * spec.oscillation.amplitude);
             // 2029 steps + the start state; whole steps covering 40 periods
             ASSERT_EQ(out.oscillation_rows.size(), spec.oscillation.steps() + 1);
             EXPECT_GE(out.oscillation_rows.back().time, 40 * spec.oscillation.period);
@@ -197,7 +199,8 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     const State parent = shear.state();
     double v2 = 0;
     for (std::size_t i = 0; i < parent.particles.size(); ++i)
-        v2 += parent.particles.vx[i] * parent.particles.vx[i] + parent.particles.vy[i] * parent.particles.vy[i];
+        v2 += parent.particles.vx[i] * parent.particles.vx[i] +
+              parent.particles.vy[i] * parent.particles.vy[i];
     ASSERT_GT(v2, 0.0);
 
     BranchSpec spec = spec_for(BranchKind::Relaxation, parent);

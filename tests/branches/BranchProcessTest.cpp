@@ -18,11 +18,14 @@ namespace {
 std::map<std::string, JobState> states(const fs::path& run) {
     const RunConfig c = RunConfig::from_file(run / "config.toml");
     std::map<std::string, JobState> out;
-    for (const auto& s : run_status(run, parse_kinds(c.branches.kinds, "kinds"), c)) out[s.label] = s.state;
+    for (const auto& s : run_status(run, parse_kinds(c.branches.kinds, "kinds"), c))
+        out[s.label] = s.state;
     return out;
 }
 
-nlohmann::json json_of(const fs::path& f) { return nlohmann::json::parse(slurp(f)); }
+nlohmann::json json_of(const fs::path& f) {
+    return nlohmann::json::parse(slurp(f));
+}
 
 const char* kSnaps[] = {"00_gamma_0.0000e+00", "01_gamma_1.0000e-03", "02_gamma_3.0000e-03"};
 
@@ -48,14 +51,17 @@ TEST(BranchProcess, CrashesAndHangsAreIsolatedRetriedReportedAndRerun) {
         EXPECT_EQ(st[s + "/oscillatory-bulk"], JobState::Failed) << s;
         EXPECT_EQ(st[s + "/oscillatory-shear"], JobState::Done) << s;
         EXPECT_EQ(st[s + "/oscillatory-simple-shear"], JobState::Done) << s;
-        EXPECT_EQ(st[s + "/relaxation"], s.rfind("01", 0) == 0 ? JobState::Failed : JobState::Done) << s;
+        EXPECT_EQ(st[s + "/relaxation"], s.rfind("01", 0) == 0 ? JobState::Failed : JobState::Done)
+            << s;
         const fs::path bulk = run / "branches" / s / "oscillatory-bulk";
         const auto f = json_of(bulk / "failure.json");
         EXPECT_EQ(f["signal"], 6);  // SIGABRT
         EXPECT_EQ(f["attempts"], 2);
-        EXPECT_NE(f["stderr_tail"].get<std::string>().find("test hook: crashing"), std::string::npos);
+        EXPECT_NE(f["stderr_tail"].get<std::string>().find("test hook: crashing"),
+                  std::string::npos);
         EXPECT_EQ(json_of(bulk / "result.json")["status"], "failed");
-        EXPECT_EQ(json_of(run / "branches" / s / "oscillatory-shear/provenance.json")["attempt"], 2);
+        EXPECT_EQ(json_of(run / "branches" / s / "oscillatory-shear/provenance.json")["attempt"],
+                  2);
     }
     const auto hang = json_of(run / "branches" / kSnaps[1] / "relaxation/failure.json");
     EXPECT_EQ(hang["timed_out"], true);
@@ -63,12 +69,14 @@ TEST(BranchProcess, CrashesAndHangsAreIsolatedRetriedReportedAndRerun) {
     // --status reports it and exits 1 while something is not done
     EXPECT_EQ(run_grainfork("branch '" + run.string() + "' --status", "", dir / "status.log"), 1);
     const std::string status = slurp(dir / "status.log");
-    EXPECT_NE(status.find("12 jobs: 8 done, 0 running, 4 failed, 0 missing"), std::string::npos) << status;
+    EXPECT_NE(status.find("12 jobs: 8 done, 0 running, 4 failed, 0 missing"), std::string::npos)
+        << status;
 
     // the finished results as they are now: a rerun must not touch them
     std::map<std::string, std::string> before;
     for (const auto& [label, s] : st)
-        if (s == JobState::Done) before[label] = slurp(run / "branches" / label / "provenance.json");
+        if (s == JobState::Done)
+            before[label] = slurp(run / "branches" / label / "provenance.json");
     // damage one (truncate its series) and delete another
     write_text_atomic(run / "branches" / kSnaps[2] / "oscillatory-shear/timeseries.csv", "step\n");
     fs::remove_all(run / "branches" / kSnaps[0] / "relaxation");
@@ -114,7 +122,9 @@ TEST(BranchProcess, ResultsAreBitwiseReproducibleAcrossRunsAndJobCounts) {
     // one snapshot, one kind, twice, into --out directories
     const std::string snap = (run / "snapshots" / (std::string(kSnaps[2]) + ".gfsnap")).string();
     for (const char* out : {"a", "b"})
-        ASSERT_EQ(run_grainfork("branch '" + snap + "' --kind relaxation --out '" + (dir / out).string() + "'"), 0);
+        ASSERT_EQ(run_grainfork("branch '" + snap + "' --kind relaxation --out '" +
+                                (dir / out).string() + "'"),
+                  0);
     for (const std::string& f : data_files())
         EXPECT_EQ(slurp(dir / "a/relaxation" / f), slurp(dir / "b/relaxation" / f)) << f;
     // and the same numbers as the run directory's job of that snapshot
@@ -127,17 +137,20 @@ TEST(BranchProcess, ResultsAreBitwiseReproducibleAcrossRunsAndJobCounts) {
 TEST(BranchProcess, RunIncludesTheBranchesAndItsExitStatusReflectsFailures) {
     GRAINFORK_REQUIRE_BINARY();
     TempDir dir("proc-run");
-    write_text_atomic(dir / "tiny.toml", tiny_config("kinds = [\"oscillatory-shear\", \"relaxation\"]\n"));
+    write_text_atomic(dir / "tiny.toml",
+                      tiny_config("kinds = [\"oscillatory-shear\", \"relaxation\"]\n"));
     // relaxation of snapshot 02 fails (exit 1, retried once, fails again)
-    EXPECT_EQ(run_grainfork("run '" + (dir / "tiny.toml").string() + "' --out '" + (dir / "run").string() +
-                                "' --quiet",
-                            "GRAINFORK_TEST_BRANCH_FAULT=fail:relaxation@02_gamma", dir / "run.log"),
-              1)
+    EXPECT_EQ(
+        run_grainfork("run '" + (dir / "tiny.toml").string() + "' --out '" +
+                          (dir / "run").string() + "' --quiet",
+                      "GRAINFORK_TEST_BRANCH_FAULT=fail:relaxation@02_gamma", dir / "run.log"),
+        1)
         << slurp(dir / "run.log");
     const auto st = states(dir / "run");
     ASSERT_EQ(st.size(), 6u);
     for (const auto& [label, s] : st)
-        EXPECT_EQ(s, label == std::string(kSnaps[2]) + "/relaxation" ? JobState::Failed : JobState::Done)
+        EXPECT_EQ(
+            s, label == std::string(kSnaps[2]) + "/relaxation" ? JobState::Failed : JobState::Done)
             << label;
     const auto f = json_of(dir / "run/branches" / kSnaps[2] / "relaxation/failure.json");
     EXPECT_EQ(f["exit_status"], 1);

@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 
 /// A fresh directory under the system temporary directory, removed at the end of the test.
 class TempDir {
-public:
+  public:
     explicit TempDir(const std::string& tag) {
         std::string tmpl = (fs::temp_directory_path() / ("grainfork-" + tag + "-XXXXXX")).string();
         if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
@@ -34,7 +34,7 @@ public:
     const fs::path& path() const { return path_; }
     fs::path operator/(const std::string& s) const { return path_ / s; }
 
-private:
+  private:
     fs::path path_;
 };
 
@@ -46,7 +46,8 @@ inline std::string tiny_config(const std::string& extra_branches = "") {
            "ke_per_grain = 1e-8\ntolerance = 0.02\n"
            "[shear]\ndt = 5e-3\nrate = 1e-3\ngamma_max = 0.004\n"
            "[snapshots]\nstrains = [0.0, 0.001, 0.003]\n"
-           "[branches]\ncycles = 12\nfit_cycles = 4\nrelaxation_time = 5.0\nrelaxation_samples = 20\n"
+           "[branches]\ncycles = 12\nfit_cycles = 4\nrelaxation_time = 5.0\nrelaxation_samples = "
+           "20\n"
            "jobs = 2\n" +
            extra_branches;
 }
@@ -61,14 +62,16 @@ inline void make_tiny_run(const fs::path& dir, const std::string& extra_branches
 }
 
 /// build/cli/grainfork (cmake --build builds it with the tests).
-inline fs::path grainfork_binary() { return fs::path(GRAINFORK_BINARY_DIR) / "cli" / "grainfork"; }
+inline fs::path grainfork_binary() {
+    return fs::path(GRAINFORK_BINARY_DIR) / "cli" / "grainfork";
+}
 
 /// Skips the test if the grainfork binary has not been built.
-#define GRAINFORK_REQUIRE_BINARY()                                                            \
-    do {                                                                                      \
-        if (!std::filesystem::exists(::grainfork::test::grainfork_binary()))                  \
-            GTEST_SKIP() << "build the grainfork target first: "                              \
-                         << ::grainfork::test::grainfork_binary();                            \
+#define GRAINFORK_REQUIRE_BINARY()                                           \
+    do {                                                                     \
+        if (!std::filesystem::exists(::grainfork::test::grainfork_binary())) \
+            GTEST_SKIP() << "build the grainfork target first: "             \
+                         << ::grainfork::test::grainfork_binary();           \
     } while (0)
 
 /// Runs `grainfork ARGS` through the shell with `env` prefixed (e.g. "VAR=x"); returns the exit
@@ -83,7 +86,9 @@ inline int run_grainfork(const std::string& args, const std::string& env = "",
     return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
 }
 
-inline std::string slurp(const fs::path& f) { return read_text(f); }
+inline std::string slurp(const fs::path& f) {
+    return read_text(f);
+}
 
 /// The names of the data files that must be bitwise reproducible in a job directory.
 inline const std::vector<std::string>& data_files() {

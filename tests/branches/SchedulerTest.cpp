@@ -27,7 +27,7 @@ enum class Act { Ok, Crash, BlowUp, Hang };
 using Script = std::function<Act(const std::string& label, int attempt)>;
 
 class FakeExecutor final : public Executor {
-public:
+  public:
     FakeExecutor(Script script, unsigned parallel, std::chrono::milliseconds duration)
         : script_(std::move(script)), parallel_(parallel), duration_(duration) {}
     void submit(const ExecJob& job) override {
@@ -63,11 +63,12 @@ public:
     std::atomic<int> submitted{0};
     std::size_t cancelled = 0;
 
-private:
+  private:
     ExecResult finish(const ExecJob& job) {
         const fs::path spec_file = job.args.at(0);
         const fs::path dir = spec_file.parent_path();
-        const std::string label = dir.parent_path().filename().string() + "/" + dir.filename().string();
+        const std::string label =
+            dir.parent_path().filename().string() + "/" + dir.filename().string();
         std::ofstream(job.log_file) << "line 1\nattempt " << job.attempt << " of " << label << "\n";
         ExecResult r;
         r.id = job.id;
@@ -75,8 +76,10 @@ private:
             case Act::Ok: {
                 const BranchSpec s = BranchSpec::from_json(slurp(spec_file), "spec");
                 const std::string csv = "step,time\n0,0\n";
-                nlohmann::json j{{"kind", to_string(s.kind)}, {"status", "ok"},
-                                 {"parent_hash", s.parent_hash}, {"spec_hash", s.spec_hash()},
+                nlohmann::json j{{"kind", to_string(s.kind)},
+                                 {"status", "ok"},
+                                 {"parent_hash", s.parent_hash},
+                                 {"spec_hash", s.spec_hash()},
                                  {"timeseries_sha256", sha256_hex(csv)}};
                 write_text_atomic(dir / "timeseries.csv", csv);
                 write_text_atomic(dir / "result.json", j.dump());
@@ -153,8 +156,8 @@ TEST(Scheduler, AddNeverWaitsForRunningJobs) {
 
 TEST(Scheduler, RetriesCrashesRecordsFailuresAndRerunsOnlyWhatIsMissing) {
     TempDir dir("sched-retry");
-    const auto jobs = fake_jobs(dir.path(), {BranchKind::OscillatoryShear, BranchKind::OscillatoryBulk,
-                                             BranchKind::Relaxation});
+    const auto jobs = fake_jobs(dir.path(), {BranchKind::OscillatoryShear,
+                                             BranchKind::OscillatoryBulk, BranchKind::Relaxation});
     // 00/oscillatory-shear crashes once; 01/oscillatory-bulk always crashes; 02/relaxation
     // blows up (deterministic: not retried); 01/relaxation hangs (timed out) every time.
     auto script = [](const std::string& l, int attempt) {
@@ -186,9 +189,11 @@ TEST(Scheduler, RetriesCrashesRecordsFailuresAndRerunsOnlyWhatIsMissing) {
     EXPECT_NE(f["stderr_tail"].get<std::string>().find("attempt 2 of 01_gamma/oscillatory-bulk"),
               std::string::npos);
     EXPECT_EQ(nlohmann::json::parse(slurp(crashed / "result.json"))["status"], "failed");
-    const auto hung = nlohmann::json::parse(slurp(dir / "branches/01_gamma/relaxation/failure.json"));
+    const auto hung =
+        nlohmann::json::parse(slurp(dir / "branches/01_gamma/relaxation/failure.json"));
     EXPECT_EQ(hung["timed_out"], true);
-    const auto blown = nlohmann::json::parse(slurp(dir / "branches/02_gamma/relaxation/failure.json"));
+    const auto blown =
+        nlohmann::json::parse(slurp(dir / "branches/02_gamma/relaxation/failure.json"));
     EXPECT_EQ(blown["exit_status"], 3);
 
     // status: done / failed as recorded

@@ -20,9 +20,10 @@ namespace {
 
 /// A scratch directory with a base config and a campaign file made of `text`.
 class CampaignFile : public ::testing::Test {
-protected:
+  protected:
     fs::path dir = fs::temp_directory_path() /
-                   ("gf-campaign-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+                   ("gf-campaign-" +
+                    std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     void SetUp() override {
         fs::remove_all(dir);
         fs::create_directories(dir);
@@ -52,7 +53,8 @@ constexpr const char* kMinimal =
 }  // namespace
 
 TEST_F(CampaignFile, ExpandsConditionsTimesSeedsIntoResolvedConfigs) {
-    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    const gf::CampaignPlan p =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
     ASSERT_EQ(p.runs.size(), 4u);
     EXPECT_EQ(p.runs[0].id, "c1_s1");
     EXPECT_EQ(p.runs[3].id, "hi_s2");
@@ -73,7 +75,8 @@ TEST_F(CampaignFile, ExpandsConditionsTimesSeedsIntoResolvedConfigs) {
 
 TEST_F(CampaignFile, OverridesMergeKeyByKeyAndKindsReplaceTheBase) {
     const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(
-        write(std::string(kMinimal) + "[overrides]\nsystem = { n = 64 }\n[overrides.branches]\ncycles = 20\n")));
+        write(std::string(kMinimal) +
+              "[overrides]\nsystem = { n = 64 }\n[overrides.branches]\ncycles = 20\n")));
     const gf::RunConfig c = gf::RunConfig::from_string(p.runs[1].config_toml, "run");
     EXPECT_EQ(c.system.n, 64u);
     EXPECT_EQ(c.system.size_ratio, 1.4);  // untouched keys of an overridden section stay
@@ -98,13 +101,15 @@ TEST_F(CampaignFile, SeedRangeAndPlanJsonRoundTrip) {
 }
 
 TEST_F(CampaignFile, TaskGraphHasShearThenBranchArraysThenAnalysis) {
-    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    const gf::CampaignPlan p =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
     const auto units = p.units();
     // 4 shear + 4 branch arrays + 2 ensembles + mu(I)
     ASSERT_EQ(units.size(), 11u);
     std::set<std::string> seen;
     for (const auto& u : units) {
-        for (const auto& d : u.deps) EXPECT_TRUE(seen.count(d)) << u.id << " before its dependency " << d;
+        for (const auto& d : u.deps)
+            EXPECT_TRUE(seen.count(d)) << u.id << " before its dependency " << d;
         seen.insert(u.id);
     }
     EXPECT_EQ(units[0].id, "shear/c1_s1");
@@ -123,7 +128,8 @@ TEST_F(CampaignFile, TaskGraphHasShearThenBranchArraysThenAnalysis) {
     text += "[analysis]\nensembles = false\n";
     const auto bare = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(text))).units();
     ASSERT_EQ(bare.size(), 5u);
-    EXPECT_EQ(bare[4].deps, (std::vector<std::string>{"shear/c1_s1", "shear/c1_s2", "shear/hi_s1", "shear/hi_s2"}));
+    EXPECT_EQ(bare[4].deps, (std::vector<std::string>{"shear/c1_s1", "shear/c1_s2", "shear/hi_s1",
+                                                      "shear/hi_s2"}));
 }
 
 TEST_F(CampaignFile, BadInputIsNamed) {
@@ -153,10 +159,14 @@ TEST_F(CampaignFile, BadInputIsNamed) {
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n[extra]\n"),
                 HasSubstr("unknown key 'extra'"));
     // a bad override is caught by the run config's own validation, naming the campaign's run
-    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n[overrides]\nsystem = { n = 2 }\n"),
-                HasSubstr("system.n = 2: must be in [4, 1e8]"));
-    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n[overrides]\nshear = { rat = 1 }\n"),
-                HasSubstr("unknown key 'shear.rat'"));
+    EXPECT_THAT(
+        error_of(head +
+                 "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n[overrides]\nsystem = { n = 2 }\n"),
+        HasSubstr("system.n = 2: must be in [4, 1e8]"));
+    EXPECT_THAT(
+        error_of(head +
+                 "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n[overrides]\nshear = { rat = 1 }\n"),
+        HasSubstr("unknown key 'shear.rat'"));
 }
 
 TEST(SlurmHelpers, ArrayListsCompressRuns) {
@@ -167,9 +177,11 @@ TEST(SlurmHelpers, ArrayListsCompressRuns) {
 
 TEST(SlurmHelpers, BatchScriptForwardsSignalsAndRequeuesOnlyAfterTheWarning) {
     const std::string s = gf::SlurmBackend::batch_script("/opt/gf/grainfork", "/data/camp");
-    EXPECT_THAT(s, HasSubstr("'/opt/gf/grainfork' campaign-task '/data/camp' \"$1\" --index \"${SLURM_ARRAY_TASK_ID:-0}\""));
+    EXPECT_THAT(s, HasSubstr("'/opt/gf/grainfork' campaign-task '/data/camp' \"$1\" --index "
+                             "\"${SLURM_ARRAY_TASK_ID:-0}\""));
     EXPECT_THAT(s, HasSubstr("trap 'warned=1;"));
-    EXPECT_THAT(s, HasSubstr("[ \"$warned\" -eq 1 ] && { [ \"$rc\" -eq 4 ] || [ \"$rc\" -eq 143 ]; }"));
+    EXPECT_THAT(
+        s, HasSubstr("[ \"$warned\" -eq 1 ] && { [ \"$rc\" -eq 4 ] || [ \"$rc\" -eq 143 ]; }"));
     EXPECT_THAT(s, HasSubstr("scontrol requeue \"$SLURM_JOB_ID\""));
     EXPECT_THAT(s, HasSubstr("OMP_NUM_THREADS=\"${SLURM_CPUS_PER_TASK:-1}\""));
 }

@@ -74,9 +74,11 @@ TEST(LammpsData, MassFollowsLammpsDensityConvention) {
 
 TEST(LammpsData, TriclinicOriginAndImagesAndVelocities) {
     const fs::path f = tmp("tri.data");
-    write_text_atomic(f, "x\n\n2 atoms\n\n-5 5 xlo xhi\n-4 6 ylo yhi\n-0.5 0.5 zlo zhi\n2.5 0 0 xy xz yz\n\n"
-                         "Atoms # sphere\n\n1 1 1 1.5 0 0 0 1 0 0\n2 1 1 1.5 1 1 0 0 0 0\n\n"
-                         "Velocities\n\n2 0.1 0.2 0 0 0 0.3\n");
+    write_text_atomic(
+        f,
+        "x\n\n2 atoms\n\n-5 5 xlo xhi\n-4 6 ylo yhi\n-0.5 0.5 zlo zhi\n2.5 0 0 xy xz yz\n\n"
+        "Atoms # sphere\n\n1 1 1 1.5 0 0 0 1 0 0\n2 1 1 1.5 1 1 0 0 0 0\n\n"
+        "Velocities\n\n2 0.1 0.2 0 0 0 0.3\n");
     const State s = read_lammps_data(f);
     EXPECT_EQ(s.box.lx, 10.0);
     EXPECT_EQ(s.box.ly, 10.0);
@@ -90,23 +92,28 @@ TEST(LammpsData, TriclinicOriginAndImagesAndVelocities) {
 
 TEST(LammpsData, MalformedFilesNameTheProblem) {
     const std::string atoms = "Atoms # sphere\n\n";
-    EXPECT_THAT(error_reading("x\n\n0 10 xlo xhi\n0 10 ylo yhi\n\nAtoms\n\n"), HasSubstr("missing 'N atoms'"));
+    EXPECT_THAT(error_reading("x\n\n0 10 xlo xhi\n0 10 ylo yhi\n\nAtoms\n\n"),
+                HasSubstr("missing 'N atoms'"));
     EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1\n2 1 1 1.5 2 2 0\n"),
                 HasSubstr("bad.data:12: Atoms line has 6 columns"));
-    EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 nan 1.5 1 1 0\n2 1 1 1.5 2 2 0\n"),
-                HasSubstr("diameter is not finite"));
+    EXPECT_THAT(
+        error_reading(std::string(kHeader) + atoms + "1 1 nan 1.5 1 1 0\n2 1 1 1.5 2 2 0\n"),
+        HasSubstr("diameter is not finite"));
     EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 -1 1.5 1 1 0\n2 1 1 1.5 2 2 0\n"),
                 HasSubstr("diameter -1 must be > 0"));
-    EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0.5\n2 1 1 1.5 2 2 0\n"),
-                HasSubstr("3D content"));
+    EXPECT_THAT(
+        error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0.5\n2 1 1 1.5 2 2 0\n"),
+        HasSubstr("3D content"));
     EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0\n"),
                 HasSubstr("header says 2 atoms, Atoms section has 1"));
     EXPECT_THAT(error_reading(std::string(kHeader) + "Velocities\n\n1 0 0 0 0 0 0\n"),
                 HasSubstr("missing Atoms section"));
-    EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0\n2 1 1 1.5 2 2 0\n\n"
-                                                             "Velocities\n\n1 0 0 0.5 0 0 0\n"),
+    EXPECT_THAT(error_reading(std::string(kHeader) + atoms +
+                              "1 1 1 1.5 1 1 0\n2 1 1 1.5 2 2 0\n\n"
+                              "Velocities\n\n1 0 0 0.5 0 0 0\n"),
                 HasSubstr("vz, wx, wy must be 0 in 2D"));
-    EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0\n2 1 1 1.5 2 2 0\n\nBonds\n\n"),
+    EXPECT_THAT(error_reading(std::string(kHeader) + atoms +
+                              "1 1 1 1.5 1 1 0\n2 1 1 1.5 2 2 0\n\nBonds\n\n"),
                 HasSubstr("unsupported section 'Bonds'"));
     EXPECT_THAT(error_reading(std::string(kHeader) + atoms + "1 1 1 1.5 1 1 0\n1 1 1 1.5 2 2 0\n"),
                 HasSubstr("atom id 1 appears twice"));

@@ -44,7 +44,8 @@ TEST(Config, InertialNumberGivesTheRate) {
 
 TEST(Config, ResolvedTomlRoundTrips) {
     const RunConfig c = RunConfig::from_string(
-        "[system]\nn = 300\nseed = 9\n[shear]\ninertial_number = 2e-3\n[snapshots]\nstrains = [0, 0.01, 0.2]\n",
+        "[system]\nn = 300\nseed = 9\n[shear]\ninertial_number = 2e-3\n[snapshots]\nstrains = [0, "
+        "0.01, 0.2]\n",
         "c.toml");
     const RunConfig d = RunConfig::from_string(c.to_toml(), "resolved.toml");
     // the resolved file re-resolves to itself (the first resolution only adds a comment about
@@ -60,7 +61,8 @@ TEST(Config, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[shear]\nrat = 1e-5\n"), HasSubstr("unknown key 'shear.rat'"));
     EXPECT_THAT(error_of("[sheer]\n"), HasSubstr("unknown section or key 'sheer'"));
     EXPECT_THAT(error_of("[material]\nkn = -1\n"), HasSubstr("material.kn = -1: must be > 0"));
-    EXPECT_THAT(error_of("[material]\nmu = -0.1\n"), HasSubstr("material.mu = -0.10000000000000001: must be >= 0"));
+    EXPECT_THAT(error_of("[material]\nmu = -0.1\n"),
+                HasSubstr("material.mu = -0.10000000000000001: must be >= 0"));
     EXPECT_THAT(error_of("[material]\nlaw = \"lj\"\n"), HasSubstr("material.law = \"lj\""));
     EXPECT_THAT(error_of("[material]\nkinematics = \"x\"\n"), HasSubstr("material.kinematics"));
     EXPECT_THAT(error_of("[shear]\ndt = 0\n"), HasSubstr("shear.dt = 0: must be > 0"));
@@ -71,8 +73,10 @@ TEST(Config, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[system]\nn = \"many\"\n"), HasSubstr("system.n must be an integer"));
     EXPECT_THAT(error_of("[snapshots]\nstrains = [0.1, 0.01]\n"),
                 HasSubstr("snapshots.strains[1] = 0.01: must be greater than the previous strain"));
-    EXPECT_THAT(error_of("[snapshots]\nstrains = [0.5]\n"), HasSubstr("snapshots.strains[0] = 0.5"));
+    EXPECT_THAT(error_of("[snapshots]\nstrains = [0.5]\n"),
+                HasSubstr("snapshots.strains[0] = 0.5"));
     EXPECT_THAT(error_of("[system\nn = 3\n"), HasSubstr("cfg.toml: line 1: TOML syntax error"));
-    EXPECT_THAT(error_of("[preparation]\nphi_compact = 0.1\n"), HasSubstr("preparation.phi_compact"));
+    EXPECT_THAT(error_of("[preparation]\nphi_compact = 0.1\n"),
+                HasSubstr("preparation.phi_compact"));
     EXPECT_THAT(error_of("[output]\nthermo_every = 0\n"), HasSubstr("output.thermo_every = 0"));
 }

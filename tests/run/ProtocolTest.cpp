@@ -17,7 +17,8 @@ namespace {
 /// A quickstart-like configuration, scaled down so the whole test takes seconds.
 std::string small_config(int n, int seed) {
     return "[system]\nn = " + std::to_string(n) + "\nseed = " + std::to_string(seed) +
-           "\n[preparation]\ncompaction_rate = 4e-3\nrelax_time = 100.0\ncheck_every = 250\nke_per_grain = 1e-8\n"
+           "\n[preparation]\ncompaction_rate = 4e-3\nrelax_time = 100.0\ncheck_every = "
+           "250\nke_per_grain = 1e-8\n"
            "[shear]\ndt = 5e-3\nrate = 2e-4\ngamma_max = 0.15\n"
            "[snapshots]\nstrains = [0.0, 1e-3, 0.01, 0.1, 0.15]\n";
 }
@@ -59,7 +60,8 @@ TEST(Protocol, PreparationReachesTargetsAndShearHoldsSigmaYY) {
     const RunConfig c = RunConfig::from_string(small_config(200, 3), "test.toml");
     Simulation sim(gas(c));
     Recorder prep;
-    ASSERT_EQ(run_protocol(c.preparation_protocol(), sim, {&prep}).kind, RunOutcome::Kind::Finished);
+    ASSERT_EQ(run_protocol(c.preparation_protocol(), sim, {&prep}).kind,
+              RunOutcome::Kind::Finished);
     const Observables o = sim.observe();
     // The stage stops only when |P − P_t| <= tolerance·P_t (1%); 2% is the bound.
     EXPECT_NEAR(o.pressure, c.preparation.pressure, 0.02 * c.preparation.pressure);
@@ -152,7 +154,9 @@ TEST(Protocol, StrainEventsFireOnceInOrderAtTheFirstStepPastTheTarget) {
         seen.push_back(f.e.index);
         EXPECT_EQ(f.e.target_strain, targets[f.e.index]);
         EXPECT_GE(f.strain, targets[f.e.index]);
-        if (f.step > 0) EXPECT_LT(prev_strain, targets[f.e.index]) << "fired late: " << f.e.index;
+        if (f.step > 0) {
+            EXPECT_LT(prev_strain, targets[f.e.index]) << "fired late: " << f.e.index;
+        }
     }
     EXPECT_EQ(seen, (std::vector<std::size_t>{0, 1, 2, 3, 4, 5}));
     // 1e-6, 2e-6 and 3e-6 are crossed by the same (first) step
@@ -185,7 +189,8 @@ TEST(Protocol, ResumedRunFiresOnlyWhatRemains) {
     } stopper;
     stopper.flag = &stop;
     Recorder part1;
-    EXPECT_EQ(run_protocol(p, first, {&part1, &stopper}, &stop).kind, RunOutcome::Kind::Interrupted);
+    EXPECT_EQ(run_protocol(p, first, {&part1, &stopper}, &stop).kind,
+              RunOutcome::Kind::Interrupted);
     Simulation second(first.state());  // as if loaded from a snapshot
     Recorder part2;
     EXPECT_EQ(run_protocol(p, second, {&part2}).kind, RunOutcome::Kind::Finished);

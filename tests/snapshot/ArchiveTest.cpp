@@ -8,8 +8,8 @@
 #include <functional>
 #include <map>
 
-#include "snapshot/Archive.hpp"
 #include "io/AtomicFile.hpp"
+#include "snapshot/Archive.hpp"
 #include "snapshot/Snapshot.hpp"
 #include "tests/snapshot/TestStates.hpp"
 
