@@ -18,6 +18,7 @@
 #include "grainfork/BuildInfo.hpp"
 #include "io/Sha256.hpp"
 #include "io/TextFile.hpp"
+#include "io/UtcTime.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork {
@@ -35,15 +36,6 @@ double seconds(Clock::duration d) {
 std::string g17(double v) {
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-}
-
-std::string utc_now() {
-    const std::time_t now = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&now, &tm);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
     return buf;
 }
 
@@ -265,7 +257,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     // most of the launch cost on virtual machines.
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    const std::string started = utc_now();
+    const std::string started = utc_timestamp();
     const fs::path dir = spec_file.has_parent_path() ? spec_file.parent_path() : fs::path(".");
     const BranchSpec spec = BranchSpec::from_json(read_text(spec_file), spec_file.string());
     apply_test_fault(spec.kind, fs::absolute(dir).lexically_normal().string(), attempt);
@@ -304,7 +296,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     p["threads"] = omp_get_max_threads();
     p["parent_file"] = parent_file.string();
     p["started_utc"] = started;
-    p["finished_utc"] = utc_now();
+    p["finished_utc"] = utc_timestamp();
     p["wall_seconds"] = seconds(Clock::now() - t0);
     p["load_seconds"] = seconds(t_loaded - t0);
     p["hash_check_seconds"] = seconds(t_checked - t_loaded);

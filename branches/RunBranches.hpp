@@ -21,7 +21,6 @@ class ShearBranches {
     void add_snapshot(const SnapshotEntry& e);
     /// Waits for every queued job.
     SchedulerReport finish();
-    bool enabled() const { return !kinds_.empty(); }
 
   private:
     std::filesystem::path run_dir_;

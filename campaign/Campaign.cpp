@@ -61,8 +61,13 @@ std::string to_string(TaskKind k) {
 }
 
 CampaignSpec CampaignSpec::from_file(const fs::path& file) {
-    const TomlReader p{file.string()};
-    const toml::table root = p.parse(read_text(file));
+    return from_string(read_text(file), file.string(), fs::absolute(file).parent_path());
+}
+
+CampaignSpec CampaignSpec::from_string(const std::string& text, const std::string& name,
+                                       const fs::path& dir) {
+    const TomlReader p{name};
+    const toml::table root = p.parse(text);
     p.only_known_keys(root, "", {"campaign", "overrides", "loading", "analysis", "local", "slurm"});
     CampaignSpec c;
     const auto* cam = p.section(root, "campaign", {"name", "base", "seeds", "kinds", "retries"});
@@ -73,7 +78,7 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
     std::string base;
     p.get(cam, "campaign", "base", base);
     if (base.empty()) p.fail("campaign.base: missing (the base run config, relative to this file)");
-    c.base = fs::absolute(file).parent_path() / base;
+    c.base = dir / base;
     if (!fs::is_regular_file(c.base))
         p.fail("campaign.base = \"" + base + "\": no such file (" + c.base.string() + ")");
     // seeds: a list, or {first, count}

@@ -41,6 +41,9 @@ struct CampaignSpec {
     } slurm;
 
     static CampaignSpec from_file(const std::filesystem::path& file);
+    /// `text` named `name` in messages; `base` is relative to `dir` (the file's directory).
+    static CampaignSpec from_string(const std::string& text, const std::string& name,
+                                    const std::filesystem::path& dir);
 };
 
 /// One run of the campaign: a loading condition and a seed.

@@ -17,22 +17,6 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-/// The driver's view of one item.
-struct Item {
-    enum class State { Pending, Alive, Done, Failed, Blocked } state = State::Pending;
-    int attempts = 0;  ///< submissions in this run of the driver
-    int sub = -1;      ///< its current submission (index into subs) while Alive
-    std::string detail;
-};
-
-struct Ledger {
-    std::vector<TaskUnit> units;
-    std::map<std::string, std::size_t> index;  ///< unit id → position
-    std::vector<std::vector<Item>> items;      ///< per unit
-    std::vector<Submission> subs;
-    std::string written;  ///< the submissions.json last written
-};
-
 std::vector<Submission> read_submissions(const fs::path& dir, const std::string& backend) {
     std::vector<Submission> v;
     const fs::path f = dir / campaign_layout::kState;
@@ -52,34 +36,6 @@ std::vector<Submission> read_submissions(const fs::path& dir, const std::string&
                     "is queued any more");
     }
     return v;
-}
-
-/// Records the submissions that still have items alive, so a later driver adopts them (and
-/// --status can show them); rewritten only when that changes.
-void write_submissions(const fs::path& dir, const std::string& backend, Ledger& l) {
-    json subs = json::array();
-    for (std::size_t s = 0; s < l.subs.size(); ++s) {
-        const Submission& sub = l.subs[s];
-        std::vector<std::size_t> alive;
-        const auto& items = l.items[l.index.at(sub.unit)];
-        for (std::size_t i : sub.items)
-            if (items[i].state == Item::State::Alive && items[i].sub == static_cast<int>(s))
-                alive.push_back(i);
-        if (alive.empty()) continue;
-        subs.push_back({{"unit", sub.unit},
-                        {"items", alive},
-                        {"handle", sub.handle},
-                        {"attempt", sub.attempt},
-                        {"after", sub.after}});
-    }
-    const std::string text = json{{"backend", backend}, {"submissions", subs}}.dump(2) + "\n";
-    if (text == l.written) return;
-    write_text_atomic(dir / campaign_layout::kState, text);
-    l.written = text;
-}
-
-bool ended(Item::State s) {
-    return s == Item::State::Done || s == Item::State::Failed || s == Item::State::Blocked;
 }
 
 }  // namespace
@@ -114,161 +70,300 @@ std::string write_campaign_results(const fs::path& dir) {
     return digest;
 }
 
-int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOptions& o) {
-    const CampaignPlan plan = CampaignPlan::read(dir);
-    Ledger l;
-    l.units = plan.units();
-    std::size_t total = 0, done = 0;
-    for (std::size_t u = 0; u < l.units.size(); ++u) {
-        l.index[l.units[u].id] = u;
-        l.items.emplace_back(l.units[u].items);
-        total += l.units[u].items;
+using State = CampaignDriver::Item::State;
+
+CampaignDriver::CampaignDriver(fs::path dir, CampaignBackend& backend, DriverOptions options)
+    : dir_(std::move(dir)),
+      backend_(backend),
+      options_(options),
+      plan_(CampaignPlan::read(dir_)),
+      units_(plan_.units()) {
+    for (std::size_t u = 0; u < units_.size(); ++u) {
+        index_[units_[u].id] = u;
+        items_.emplace_back(units_[u].items);
+        total_ += units_[u].items;
     }
-    auto say = [&](const std::string& label, const std::string& what) {
-        if (!o.quiet || what.rfind("FAILED", 0) == 0)
-            std::fprintf(o.log, "grainfork: campaign [%zu/%zu] %s: %s\n", done, total,
-                         label.c_str(), what.c_str());
-        std::fflush(o.log);
-    };
-    // what the files already hold; a unit waiting on items that run again (failed or missing
-    // ones) runs again too: an analysis must be made from its inputs' final results
-    for (std::size_t u = 0; u < l.units.size(); ++u) {
-        bool inputs_rerun = false;
-        for (const auto& d : l.units[u].deps)
-            for (const Item& it : l.items[l.index.at(d)])
-                inputs_rerun |= it.state != Item::State::Done;
-        const auto vs = task_verdicts(dir, plan, l.units[u]);
+}
+
+void CampaignDriver::say(const std::string& label, const std::string& what) const {
+    if (!options_.quiet || what.rfind("FAILED", 0) == 0)
+        std::fprintf(options_.log, "grainfork: campaign [%zu/%zu] %s: %s\n", done_, total_,
+                     label.c_str(), what.c_str());
+    std::fflush(options_.log);
+}
+
+bool CampaignDriver::any_dependency(const TaskUnit& unit, bool (*pred)(const Item&)) const {
+    for (const auto& d : unit.deps)
+        for (const Item& it : items_[index_.at(d)])
+            if (pred(it)) return true;
+    return false;
+}
+
+std::vector<std::size_t> CampaignDriver::alive_items(std::size_t s) const {
+    std::vector<std::size_t> out;
+    const auto& items = items_[index_.at(subs_[s].unit)];
+    for (std::size_t i : subs_[s].items)
+        if (items[i].state == State::Alive && items[i].sub == static_cast<int>(s))
+            out.push_back(i);
+    return out;
+}
+
+void CampaignDriver::mark_done_from_files() {
+    for (std::size_t u = 0; u < units_.size(); ++u) {
+        const bool inputs_rerun =
+            any_dependency(units_[u], [](const Item& it) { return it.state != State::Done; });
+        const auto vs = task_verdicts(dir_, plan_, units_[u]);
         for (std::size_t i = 0; i < vs.size(); ++i)
             if (vs[i].state == TaskVerdict::State::Done && !inputs_rerun) {
-                l.items[u][i].state = Item::State::Done;
-                ++done;
+                items_[u][i].state = State::Done;
+                ++done_;
             }
     }
-    // submissions of an earlier driver that are still queued or running
-    {
-        const std::vector<Submission> old = backend.jobs_outlive_driver()
-                                                ? read_submissions(dir, backend.name())
-                                                : std::vector<Submission>{};
-        std::vector<Submission> candidates;
-        for (const auto& s : old) {
-            const auto it = l.index.find(s.unit);
-            if (it == l.index.end()) continue;
-            Submission keep = s;
-            keep.array = l.units[it->second].is_array();
-            keep.items.clear();
-            keep.tainted = true;  // which of its items failed earlier is not known: wait per item
-            for (std::size_t i : s.items)
-                if (i < l.items[it->second].size() &&
-                    l.items[it->second][i].state == Item::State::Pending)
-                    keep.items.push_back(i);
-            if (!keep.items.empty()) candidates.push_back(keep);
-        }
-        const std::vector<EndedItem> gone =
-            candidates.empty() ? std::vector<EndedItem>{}
-                               : backend.poll(candidates, std::chrono::milliseconds(0));
-        std::set<std::pair<std::string, std::size_t>> gone_set;
-        for (const auto& g : gone) gone_set.insert({g.handle, g.item});
-        for (const auto& s : candidates) {
-            l.subs.push_back(s);
-            for (std::size_t i : s.items) {
-                if (gone_set.count({s.handle, i})) continue;
-                Item& it = l.items[l.index.at(s.unit)][i];
-                it.state = Item::State::Alive;
-                it.sub = static_cast<int>(l.subs.size() - 1);
-                it.attempts = 1;
-            }
-        }
-        std::size_t adopted = 0;
-        for (const auto& us : l.items)
-            for (const auto& it : us) adopted += it.state == Item::State::Alive;
-        if (adopted)
-            say("(earlier submissions)",
-                std::to_string(adopted) + " items still queued or running; following them");
-    }
-    std::fprintf(o.log, "grainfork: campaign %s: %zu tasks, %zu already done; executor %s\n",
-                 plan.name.c_str(), total, done, backend.name().c_str());
+}
 
-    for (;;) {
-        if (o.stop && o.stop->load()) {
-            backend.stop();
-            write_submissions(dir, backend.name(), l);
-            std::fprintf(o.log,
-                         "grainfork: campaign interrupted; run the same command again to resume\n");
-            return 4;
+std::size_t CampaignDriver::adopt_earlier_submissions() {
+    if (!backend_.jobs_outlive_driver()) return 0;
+    std::vector<Submission> candidates;
+    for (const auto& s : read_submissions(dir_, backend_.name())) {
+        const auto it = index_.find(s.unit);
+        if (it == index_.end()) continue;
+        Submission keep = s;
+        keep.array = units_[it->second].is_array();
+        keep.items.clear();
+        keep.tainted = true;  // which of its items failed earlier is not known: wait per item
+        for (std::size_t i : s.items)
+            if (i < items_[it->second].size() && items_[it->second][i].state == State::Pending)
+                keep.items.push_back(i);
+        if (!keep.items.empty()) candidates.push_back(keep);
+    }
+    if (candidates.empty()) return 0;
+    std::set<std::pair<std::string, std::size_t>> gone;
+    for (const auto& g : backend_.poll(candidates, std::chrono::milliseconds(0)))
+        gone.insert({g.handle, g.item});
+    std::size_t adopted = 0;
+    for (const auto& s : candidates) {
+        subs_.push_back(s);
+        for (std::size_t i : s.items) {
+            if (gone.count({s.handle, i})) continue;
+            Item& it = items_[index_.at(s.unit)][i];
+            it.state = State::Alive;
+            it.sub = static_cast<int>(subs_.size() - 1);
+            it.attempts = 1;
+            ++adopted;
         }
-        // 1. items whose dependencies failed: blocked (branches of a failed shear) — or, for
-        //    queued items whose dependency ended without a result, withdrawn to resubmit later
-        for (std::size_t u = 0; u < l.units.size(); ++u) {
-            const TaskUnit& unit = l.units[u];
-            bool dep_failed = false;
-            for (const auto& d : unit.deps)
-                for (const Item& it : l.items[l.index.at(d)])
-                    dep_failed |=
-                        it.state == Item::State::Failed || it.state == Item::State::Blocked;
-            if (unit.needs_deps_ok && dep_failed)
-                for (std::size_t i = 0; i < l.items[u].size(); ++i)
-                    if (l.items[u][i].state == Item::State::Pending) {
-                        l.items[u][i].state = Item::State::Blocked;
-                        l.items[u][i].detail = "a task it needs failed";
-                        say(item_label(unit, i), "not run: a task it needs failed");
-                    }
-        }
-        // 2. submit what is ready, dependencies first (units are in dependency order)
-        for (std::size_t u = 0; u < l.units.size(); ++u) {
-            const TaskUnit& unit = l.units[u];
-            std::vector<std::size_t> ready;
-            for (std::size_t i = 0; i < l.items[u].size(); ++i)
-                if (l.items[u][i].state == Item::State::Pending) ready.push_back(i);
-            if (ready.empty()) continue;
-            bool ok = true;
-            std::set<std::string> after;
-            for (const auto& d : unit.deps) {
-                const auto& dep_items = l.items[l.index.at(d)];
-                for (std::size_t i = 0; i < dep_items.size(); ++i) {
-                    const Item& it = dep_items[i];
-                    if (ended(it.state)) continue;
-                    if (it.state != Item::State::Alive || !backend.holds_dependencies()) {
-                        ok = false;
-                        continue;
-                    }
-                    const Submission& dep = l.subs[static_cast<std::size_t>(it.sub)];
-                    after.insert(dep.tainted ? dep.handle + "_" + std::to_string(i) : dep.handle);
+    }
+    if (adopted)
+        say("(earlier submissions)",
+            std::to_string(adopted) + " items still queued or running; following them");
+    return adopted;
+}
+
+void CampaignDriver::block_items_of_failed_dependencies() {
+    for (std::size_t u = 0; u < units_.size(); ++u) {
+        const TaskUnit& unit = units_[u];
+        if (!unit.needs_deps_ok || !any_dependency(unit, [](const Item& it) {
+                return it.state == State::Failed || it.state == State::Blocked;
+            }))
+            continue;
+        for (std::size_t i = 0; i < items_[u].size(); ++i)
+            if (items_[u][i].state == State::Pending) {
+                items_[u][i].state = State::Blocked;
+                items_[u][i].detail = "a task it needs failed";
+                say(item_label(unit, i), "not run: a task it needs failed");
+            }
+    }
+}
+
+void CampaignDriver::submit_ready() {
+    for (std::size_t u = 0; u < units_.size(); ++u) {  // units are in dependency order
+        const TaskUnit& unit = units_[u];
+        std::vector<std::size_t> ready;
+        for (std::size_t i = 0; i < items_[u].size(); ++i)
+            if (items_[u][i].state == State::Pending) ready.push_back(i);
+        if (ready.empty()) continue;
+        bool ok = true;
+        std::set<std::string> after;
+        for (const auto& d : unit.deps) {
+            const auto& dep_items = items_[index_.at(d)];
+            for (std::size_t i = 0; i < dep_items.size(); ++i) {
+                const Item& it = dep_items[i];
+                if (it.ended()) continue;
+                if (it.state != State::Alive || !backend_.holds_dependencies()) {
+                    ok = false;
+                    continue;
                 }
+                const Submission& dep = subs_[static_cast<std::size_t>(it.sub)];
+                after.insert(dep.tainted ? dep.handle + "_" + std::to_string(i) : dep.handle);
             }
-            if (!ok) continue;
-            int attempt = 0;
-            for (std::size_t i : ready) attempt = std::max(attempt, l.items[u][i].attempts + 1);
-            Submission s{unit.id,        ready, "", attempt, {after.begin(), after.end()},
-                         unit.is_array()};
-            s.handle = backend.submit(unit, ready, s.after, attempt);
-            l.subs.push_back(s);
-            for (std::size_t i : ready) {
-                Item& it = l.items[u][i];
-                it.state = Item::State::Alive;
-                it.sub = static_cast<int>(l.subs.size() - 1);
-                ++it.attempts;
-            }
-            say(unit.id, "submitted " + std::to_string(ready.size()) + " item" +
-                             (ready.size() == 1 ? "" : "s") + " (" + s.handle +
-                             (attempt > 1 ? ", attempt " + std::to_string(attempt) : "") + ")");
         }
-        write_submissions(dir, backend.name(), l);
-        // 3. finished?
-        std::vector<Submission> alive;
-        for (std::size_t s = 0; s < l.subs.size(); ++s) {
-            Submission a = l.subs[s];
-            a.items.clear();
-            for (std::size_t i : l.subs[s].items) {
-                const Item& it = l.items[l.index.at(a.unit)][i];
-                if (it.state == Item::State::Alive && it.sub == static_cast<int>(s))
-                    a.items.push_back(i);
-            }
-            if (!a.items.empty()) alive.push_back(a);
+        if (!ok) continue;
+        int attempt = 0;
+        for (std::size_t i : ready) attempt = std::max(attempt, items_[u][i].attempts + 1);
+        Submission s{unit.id,        ready, "", attempt, {after.begin(), after.end()},
+                     unit.is_array()};
+        s.handle = backend_.submit(unit, ready, s.after, attempt);
+        subs_.push_back(s);
+        for (std::size_t i : ready) {
+            Item& it = items_[u][i];
+            it.state = State::Alive;
+            it.sub = static_cast<int>(subs_.size() - 1);
+            ++it.attempts;
         }
-        bool pending = false;
-        for (const auto& us : l.items)
-            for (const auto& it : us) pending |= it.state == Item::State::Pending;
-        if (alive.empty() && !pending) break;
+        say(unit.id, "submitted " + std::to_string(ready.size()) + " item" +
+                         (ready.size() == 1 ? "" : "s") + " (" + s.handle +
+                         (attempt > 1 ? ", attempt " + std::to_string(attempt) : "") + ")");
+    }
+}
+
+std::vector<Submission> CampaignDriver::alive_submissions() const {
+    std::vector<Submission> alive;
+    for (std::size_t s = 0; s < subs_.size(); ++s) {
+        Submission a = subs_[s];
+        a.items = alive_items(s);
+        if (!a.items.empty()) alive.push_back(a);
+    }
+    return alive;
+}
+
+bool CampaignDriver::any_pending() const {
+    for (const auto& us : items_)
+        for (const auto& it : us)
+            if (it.state == State::Pending) return true;
+    return false;
+}
+
+std::set<std::string> CampaignDriver::record_ended(const std::vector<EndedItem>& gone) {
+    std::map<std::string, std::vector<TaskVerdict>> verdicts;  // per unit, read once per round
+    std::set<std::string> failed;
+    for (const EndedItem& g : gone) {
+        int s = -1;
+        for (std::size_t k = 0; k < subs_.size(); ++k)
+            if (subs_[k].handle == g.handle) s = static_cast<int>(k);
+        if (s < 0) continue;
+        const std::size_t u = index_.at(subs_[static_cast<std::size_t>(s)].unit);
+        Item& it = items_[u][g.item];
+        if (it.state != State::Alive || it.sub != s) continue;
+        const TaskUnit& unit = units_[u];
+        auto vit = verdicts.find(unit.id);
+        if (vit == verdicts.end())
+            vit = verdicts.emplace(unit.id, task_verdicts(dir_, plan_, unit)).first;
+        const TaskVerdict& v = vit->second[g.item];
+        it.sub = -1;
+        const std::string label = item_label(unit, g.item);
+        if (v.state == TaskVerdict::State::Done) {
+            it.state = State::Done;
+            ++done_;
+            say(label, "done");
+            continue;
+        }
+        // whoever waits on the whole array, or on this item, must be withdrawn
+        subs_[static_cast<std::size_t>(s)].tainted = true;
+        failed.insert(g.handle);
+        failed.insert(g.handle + "_" + std::to_string(g.item));
+        if (v.state == TaskVerdict::State::Failed) {
+            it.state = State::Failed;
+            it.detail = v.detail;
+            say(label, "FAILED: " + v.detail + " (" + g.how + "; see " +
+                           (dir_ / campaign_layout::kLogs).string() + ")");
+        } else if (it.attempts <= static_cast<int>(options_.retries)) {
+            it.state = State::Pending;
+            say(label, "ended without a result (" + g.how + "); resubmitting");
+        } else {
+            it.state = State::Failed;
+            it.detail = "ended without a result after " + std::to_string(it.attempts) +
+                        " attempts (last: " + g.how + ")";
+            say(label, "FAILED: " + it.detail);
+        }
+    }
+    return failed;
+}
+
+void CampaignDriver::withdraw_dependents(std::set<std::string> failed) {
+    for (bool again = !failed.empty() && backend_.holds_dependencies(); again;) {
+        again = false;
+        for (std::size_t s = 0; s < subs_.size(); ++s) {
+            const Submission& sub = subs_[s];
+            if (std::none_of(sub.after.begin(), sub.after.end(),
+                             [&](const std::string& h) { return failed.count(h) > 0; }))
+                continue;
+            const std::vector<std::size_t> withdraw = alive_items(s);
+            if (withdraw.empty()) continue;
+            backend_.cancel(sub, withdraw);
+            auto& items = items_[index_.at(sub.unit)];
+            for (std::size_t i : withdraw) {
+                items[i].state = State::Pending;
+                items[i].sub = -1;
+                --items[i].attempts;  // it never ran
+                failed.insert(sub.handle + "_" + std::to_string(i));
+            }
+            failed.insert(sub.handle);
+            again = true;
+            say(sub.unit, "withdrawn from the queue (" + sub.handle +
+                              "): a task it waits for is resubmitted");
+        }
+    }
+}
+
+void CampaignDriver::write_submissions() {
+    json subs = json::array();
+    for (std::size_t s = 0; s < subs_.size(); ++s) {
+        const std::vector<std::size_t> alive = alive_items(s);
+        if (alive.empty()) continue;
+        const Submission& sub = subs_[s];
+        subs.push_back({{"unit", sub.unit},
+                        {"items", alive},
+                        {"handle", sub.handle},
+                        {"attempt", sub.attempt},
+                        {"after", sub.after}});
+    }
+    const std::string text =
+        json{{"backend", backend_.name()}, {"submissions", subs}}.dump(2) + "\n";
+    if (text == written_) return;
+    write_text_atomic(dir_ / campaign_layout::kState, text);
+    written_ = text;
+}
+
+int CampaignDriver::stop() {
+    backend_.stop();
+    write_submissions();
+    std::fprintf(options_.log,
+                 "grainfork: campaign interrupted; run the same command again to resume\n");
+    return 4;
+}
+
+int CampaignDriver::finish() {
+    write_submissions();
+    const std::string digest = write_campaign_results(dir_);
+    std::size_t failed = 0, blocked = 0;
+    for (std::size_t u = 0; u < units_.size(); ++u)
+        for (std::size_t i = 0; i < items_[u].size(); ++i) {
+            const Item& it = items_[u][i];
+            failed += it.state == State::Failed;
+            blocked += it.state == State::Blocked;
+            if (it.state == State::Failed)
+                std::fprintf(options_.log, "grainfork: campaign: FAILED %s: %s\n",
+                             item_label(units_[u], i).c_str(), it.detail.c_str());
+        }
+    std::fprintf(options_.log,
+                 "grainfork: campaign %s: %zu/%zu tasks done, %zu failed, %zu not run%s%s\n",
+                 plan_.name.c_str(), done_, total_, failed, blocked,
+                 digest.empty() ? "" : "; campaign_sha256 ", digest.c_str());
+    return failed + blocked == 0 ? 0 : 1;
+}
+
+int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOptions& o) {
+    CampaignDriver d(dir, backend, o);
+    d.mark_done_from_files();
+    d.adopt_earlier_submissions();
+    std::fprintf(o.log, "grainfork: campaign %s: %zu tasks, %zu already done; executor %s\n",
+                 d.plan().name.c_str(), d.total(), d.done(), backend.name().c_str());
+    for (;;) {
+        if (o.stop && o.stop->load()) return d.stop();
+        d.block_items_of_failed_dependencies();
+        d.submit_ready();
+        d.write_submissions();
+        const std::vector<Submission> alive = d.alive_submissions();
+        if (alive.empty() && !d.any_pending()) break;
         if (alive.empty())
             throw Error(
                 "campaign driver: items are pending but none can be submitted (internal error)");
@@ -278,95 +373,9 @@ int drive_campaign(const fs::path& dir, CampaignBackend& backend, const DriverOp
                          "command again to wait for it\n");
             return 0;
         }
-        // 4. what ended: the files say whether it left a result
-        const std::vector<EndedItem> gone = backend.poll(alive, o.poll_interval);
-        std::map<std::string, std::vector<TaskVerdict>> verdicts;  // per unit, read once per round
-        std::set<std::string> failed_handles;
-        for (const EndedItem& g : gone) {
-            int s = -1;
-            for (std::size_t k = 0; k < l.subs.size(); ++k)
-                if (l.subs[k].handle == g.handle) s = static_cast<int>(k);
-            if (s < 0) continue;
-            const std::size_t u = l.index.at(l.subs[static_cast<std::size_t>(s)].unit);
-            Item& it = l.items[u][g.item];
-            if (it.state != Item::State::Alive || it.sub != s) continue;
-            const TaskUnit& unit = l.units[u];
-            auto vit = verdicts.find(unit.id);
-            if (vit == verdicts.end())
-                vit = verdicts.emplace(unit.id, task_verdicts(dir, plan, unit)).first;
-            const TaskVerdict& v = vit->second[g.item];
-            it.sub = -1;
-            const std::string label = item_label(unit, g.item);
-            if (v.state == TaskVerdict::State::Done) {
-                it.state = Item::State::Done;
-                ++done;
-                say(label, "done");
-                continue;
-            }
-            // whoever waits on the whole array, or on this item, must be withdrawn
-            l.subs[static_cast<std::size_t>(s)].tainted = true;
-            failed_handles.insert(g.handle);
-            failed_handles.insert(g.handle + "_" + std::to_string(g.item));
-            if (v.state == TaskVerdict::State::Failed) {
-                it.state = Item::State::Failed;
-                it.detail = v.detail;
-                say(label, "FAILED: " + v.detail + " (" + g.how + "; see " +
-                               (dir / campaign_layout::kLogs).string() + ")");
-            } else if (it.attempts <= static_cast<int>(o.retries)) {
-                it.state = Item::State::Pending;
-                say(label, "ended without a result (" + g.how + "); resubmitting");
-            } else {
-                it.state = Item::State::Failed;
-                it.detail = "ended without a result after " + std::to_string(it.attempts) +
-                            " attempts (last: " + g.how + ")";
-                say(label, "FAILED: " + it.detail);
-            }
-        }
-        // 5. queued items waiting on an attempt that failed would never start: withdraw them,
-        //    and, in turn, whatever waits on what was withdrawn
-        for (bool again = !failed_handles.empty() && backend.holds_dependencies(); again;) {
-            again = false;
-            for (std::size_t s = 0; s < l.subs.size(); ++s) {
-                const Submission& sub = l.subs[s];
-                if (std::none_of(sub.after.begin(), sub.after.end(),
-                                 [&](const std::string& h) { return failed_handles.count(h) > 0; }))
-                    continue;
-                std::vector<std::size_t> withdraw;
-                auto& items = l.items[l.index.at(sub.unit)];
-                for (std::size_t i : sub.items)
-                    if (items[i].state == Item::State::Alive && items[i].sub == static_cast<int>(s))
-                        withdraw.push_back(i);
-                if (withdraw.empty()) continue;
-                backend.cancel(sub, withdraw);
-                for (std::size_t i : withdraw) {
-                    items[i].state = Item::State::Pending;
-                    items[i].sub = -1;
-                    --items[i].attempts;  // it never ran
-                    failed_handles.insert(sub.handle + "_" + std::to_string(i));
-                }
-                failed_handles.insert(sub.handle);
-                again = true;
-                say(sub.unit, "withdrawn from the queue (" + sub.handle +
-                                  "): a task it waits for is resubmitted");
-            }
-        }
+        d.withdraw_dependents(d.record_ended(backend.poll(alive, o.poll_interval)));
     }
-    write_submissions(dir, backend.name(), l);
-    const std::string digest = write_campaign_results(dir);
-    std::size_t failed = 0, blocked = 0;
-    for (std::size_t u = 0; u < l.units.size(); ++u)
-        for (std::size_t i = 0; i < l.items[u].size(); ++i) {
-            const Item& it = l.items[u][i];
-            failed += it.state == Item::State::Failed;
-            blocked += it.state == Item::State::Blocked;
-            if (it.state == Item::State::Failed)
-                std::fprintf(o.log, "grainfork: campaign: FAILED %s: %s\n",
-                             item_label(l.units[u], i).c_str(), it.detail.c_str());
-        }
-    std::fprintf(o.log, "grainfork: campaign %s: %zu/%zu tasks done, %zu failed, %zu not run%s%s\n",
-                 plan.name.c_str(), done, total, failed, blocked,
-                 digest.empty() ? "" : "; campaign_sha256 ", digest.c_str());
-    return failed + blocked == 0 ? 0 : 1;
+    return d.finish();
 }
 
 int print_campaign_status(const fs::path& dir, std::FILE* out) {

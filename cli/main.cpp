@@ -1,9 +1,11 @@
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 
 #include "cli/Command.hpp"
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
+#include "io/FileError.hpp"
 
 namespace grainfork::cli {
 namespace {
@@ -36,6 +38,12 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : cli::kUserError;
+    } catch (const IoError& e) {  // disk full, I/O error: the run failed, the input was fine
+        std::fprintf(stderr, "grainfork: error: %s\n", e.what());
+        return cli::kFailure;
+    } catch (const std::filesystem::filesystem_error& e) {
+        std::fprintf(stderr, "grainfork: error: %s\n", e.what());
+        return is_unusable_path_errno(e.code().value()) ? cli::kUserError : cli::kFailure;
     } catch (const BlowUp& e) {
         std::fprintf(stderr, "grainfork: %s\n", e.what());
         return cli::kBlowUp;

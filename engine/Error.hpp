@@ -18,6 +18,14 @@ class BlowUp : public Error {
     using Error::Error;
 };
 
+/// A failure of the file system while data were read or written (disk full, quota exceeded, an
+/// I/O error, a file too large): the input was fine, the run failed. The message names the
+/// file. The CLI maps it to exit 1 (io/FileError.hpp decides which errors are of this kind).
+class IoError : public Error {
+  public:
+    using Error::Error;
+};
+
 /// Throws Error("<field> = <value>: must be <allowed>") unless `ok`.
 void require(bool ok, const std::string& field, double value, const std::string& allowed);
 

@@ -2,9 +2,8 @@
 
 #include <cerrno>
 #include <cmath>
-#include <cstring>
 
-#include "engine/Error.hpp"
+#include "io/FileError.hpp"
 
 namespace grainfork {
 
@@ -12,7 +11,7 @@ ThermoCsv::ThermoCsv(const std::filesystem::path& file, bool with_stage, bool ap
     : file_(file), with_stage_(with_stage) {
     const bool exists = append && std::filesystem::exists(file);
     f_ = std::fopen(file.c_str(), exists ? "a" : "w");
-    if (!f_) throw Error(file.string() + ": cannot open thermo file: " + std::strerror(errno));
+    if (!f_) throw_file_error(file, "cannot open thermo file", errno);
     if (!exists) std::fputs(header(with_stage).c_str(), f_);
 }
 
@@ -44,13 +43,11 @@ std::string ThermoCsv::row(const Observables& o, bool with_stage, const std::str
 
 void ThermoCsv::write(const Observables& o, const std::string& stage, double shear_rate) {
     const std::string r = row(o, with_stage_, stage, shear_rate);
-    if (std::fputs(r.c_str(), f_) < 0)
-        throw Error(file_.string() + ": write failed: " + std::strerror(errno));
+    if (std::fputs(r.c_str(), f_) < 0) throw_file_error(file_, "write failed", errno);
 }
 
 void ThermoCsv::flush() {
-    if (std::fflush(f_) != 0)
-        throw Error(file_.string() + ": write failed: " + std::strerror(errno));
+    if (std::fflush(f_) != 0) throw_file_error(file_, "write failed", errno);
 }
 
 }  // namespace grainfork

@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstring>
 #include <ctime>
 #include <map>
 #include <memory>
@@ -18,7 +17,9 @@
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
 #include "io/AtomicFile.hpp"
+#include "io/FileError.hpp"
 #include "io/Sha256.hpp"
+#include "io/UtcTime.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork {
@@ -42,19 +43,6 @@ Compression compression_for(const fs::path& file) {
     if (ends_with(name, ".tar.zst") || ends_with(name, ".tzst")) return Compression::Zstd;
     if (ends_with(name, ".tar")) return Compression::None;
     throw Error(file.string() + ": archive name must end in .tar or .tar.zst");
-}
-
-std::string errno_text(int err) {
-    return std::strerror(err);
-}
-
-std::string utc_now() {
-    const std::time_t now = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&now, &tm);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    return buf;
 }
 
 /// Why `path` (as stored in an archive) is unsafe to extract, or "" if it is fine.
@@ -185,7 +173,7 @@ struct Scanned {
 /// Hashes a file from disk; `keep` receives its bytes if it looks like a snapshot.
 Scanned scan_file(const fs::path& p, std::vector<std::uint8_t>* snapshot_bytes) {
     const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw Error(p.string() + ": cannot open (" + errno_text(errno) + ")");
+    if (fd < 0) throw_file_error(p, "cannot open", errno);
     Sha256 h;
     Scanned s;
     std::vector<std::uint8_t> buf(kChunk);
@@ -196,7 +184,7 @@ Scanned scan_file(const fs::path& p, std::vector<std::uint8_t>* snapshot_bytes) 
             if (errno == EINTR) continue;
             const int err = errno;
             ::close(fd);
-            throw Error(p.string() + ": read failed (" + errno_text(err) + ")");
+            throw_file_error(p, "read failed", err);
         }
         if (r == 0) break;
         const auto chunk = std::span<const std::uint8_t>(buf.data(), static_cast<std::size_t>(r));
@@ -211,27 +199,17 @@ Scanned scan_file(const fs::path& p, std::vector<std::uint8_t>* snapshot_bytes) 
     return s;
 }
 
-void write_all(archive* a, const void* data, std::size_t n, const fs::path& file,
+/// `check(ok, what)` throws the sink's error, or `what` with libarchive's message.
+template <class Check>
+void write_all(archive* a, const void* data, std::size_t n, const Check& check,
                const std::string& member) {
     const auto* p = static_cast<const std::uint8_t*>(data);
     while (n > 0) {
         const la_ssize_t w = archive_write_data(a, p, n);
-        if (w <= 0)
-            throw Error(file.string() + ": writing member " + member + " failed (" + la_error(a) +
-                        ")");
+        check(w > 0, "writing member " + member + " failed");
         p += w;
         n -= static_cast<std::size_t>(w);
     }
-}
-
-void fsync_path(const fs::path& p, bool directory) {
-    const int fd = ::open(p.c_str(), (directory ? O_RDONLY | O_DIRECTORY : O_RDONLY) | O_CLOEXEC);
-    if (fd < 0) throw Error(p.string() + ": cannot open to sync (" + errno_text(errno) + ")");
-    const int rc = ::fsync(fd);
-    const int err = errno;
-    ::close(fd);
-    if (rc != 0 && !(directory && err == EINVAL))
-        throw Error(p.string() + ": fsync failed (" + errno_text(err) + ")");
 }
 
 /// Removes a temporary file or directory on scope exit unless released.
@@ -242,6 +220,23 @@ struct TempPath {
             std::error_code ec;
             fs::remove_all(path, ec);
         }
+    }
+};
+
+/// libarchive's output into an AtomicFileWriter (a C callback: errors are kept, not thrown).
+struct ArchiveSink {
+    AtomicFileWriter& file;
+    std::exception_ptr error;
+    static la_ssize_t write(archive* a, void* self, const void* buf, size_t n) {
+        auto* s = static_cast<ArchiveSink*>(self);
+        try {
+            s->file.write(std::span<const std::uint8_t>(static_cast<const std::uint8_t*>(buf), n));
+        } catch (...) {
+            s->error = std::current_exception();
+            archive_set_error(a, EIO, "write failed");
+            return -1;
+        }
+        return static_cast<la_ssize_t>(n);
     }
 };
 
@@ -280,7 +275,7 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
     std::sort(files.begin(), files.end());
 
     ArchiveManifest manifest;
-    manifest.created_utc = utc_now();
+    manifest.created_utc = utc_timestamp();
     manifest.grainfork_version = build::kVersion;
     manifest.git_commit = build::kGitCommit;
     for (const auto& [rel, p] : files) {
@@ -296,17 +291,25 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
     }
     const std::string manifest_text = manifest_json(manifest);
 
-    TempPath tmp{file.parent_path() / ("." + file.filename().string() + tmp_suffix())};
+    AtomicFileWriter out(file);
     {
+        ArchiveSink sink{out, nullptr};
         std::unique_ptr<archive, WriteFree> a(archive_write_new());
         if (!a) throw std::bad_alloc();
         archive_write_set_format_pax_restricted(a.get());
+        archive_write_set_bytes_in_last_block(a.get(), 1);  // no padding after the last member
         if (compression == Compression::Zstd &&
             archive_write_add_filter_zstd(a.get()) != ARCHIVE_OK)
             throw Error(file.string() + ": zstd compression unavailable (" + la_error(a.get()) +
                         ")");
-        if (archive_write_open_filename(a.get(), tmp.path.c_str()) != ARCHIVE_OK)
-            throw Error(file.string() + ": cannot create (" + la_error(a.get()) + ")");
+        // a failed write surfaces as the writer's own error (disk full, ...), naming the file
+        auto check = [&](bool ok, const std::string& what) {
+            if (sink.error) std::rethrow_exception(sink.error);
+            if (!ok) throw Error(file.string() + ": " + what + " (" + la_error(a.get()) + ")");
+        };
+        check(archive_write_open(a.get(), &sink, nullptr, &ArchiveSink::write, nullptr) ==
+                  ARCHIVE_OK,
+              "cannot start the archive");
         const std::time_t now = std::time(nullptr);
         auto header = [&](const std::string& path, std::uint64_t size, int perm, std::time_t mtime,
                           long mtime_ns) {
@@ -316,18 +319,17 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
             archive_entry_set_filetype(e.get(), AE_IFREG);
             archive_entry_set_perm(e.get(), perm);
             archive_entry_set_mtime(e.get(), mtime, mtime_ns);
-            if (archive_write_header(a.get(), e.get()) != ARCHIVE_OK)
-                throw Error(file.string() + ": writing member " + path + " failed (" +
-                            la_error(a.get()) + ")");
+            check(archive_write_header(a.get(), e.get()) == ARCHIVE_OK,
+                  "writing member " + path + " failed");
         };
         header(kArchiveManifestName, manifest_text.size(), 0644, now, 0);
-        write_all(a.get(), manifest_text.data(), manifest_text.size(), file, kArchiveManifestName);
+        write_all(a.get(), manifest_text.data(), manifest_text.size(), check, kArchiveManifestName);
 
         std::vector<std::uint8_t> buf(kChunk);
         for (std::size_t k = 0; k < files.size(); ++k) {
             const auto& [rel, p] = files[k];
             const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
-            if (fd < 0) throw Error(p.string() + ": cannot open (" + errno_text(errno) + ")");
+            if (fd < 0) throw_file_error(p, "cannot open", errno);
             struct stat st {};
             ::fstat(fd, &st);
             header(rel, manifest.members[k].size, (st.st_mode & S_IXUSR) ? 0755 : 0644,
@@ -340,28 +342,21 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
                 if (r < 0) {
                     const int err = errno;
                     ::close(fd);
-                    throw Error(p.string() + ": read failed (" + errno_text(err) + ")");
+                    throw_file_error(p, "read failed", err);
                 }
                 if (r == 0) break;
                 h.update(buf.data(), static_cast<std::size_t>(r));
                 size += static_cast<std::uint64_t>(r);
                 if (size > manifest.members[k].size) break;
-                write_all(a.get(), buf.data(), static_cast<std::size_t>(r), file, rel);
+                write_all(a.get(), buf.data(), static_cast<std::size_t>(r), check, rel);
             }
             ::close(fd);
             if (size != manifest.members[k].size || h.finish_hex() != manifest.members[k].sha256)
                 throw Error(p.string() + ": file changed while it was being archived");
         }
-        if (archive_write_close(a.get()) != ARCHIVE_OK)
-            throw Error(file.string() + ": finishing the archive failed (" + la_error(a.get()) +
-                        ")");
+        check(archive_write_close(a.get()) == ARCHIVE_OK, "finishing the archive failed");
     }
-    fsync_path(tmp.path, false);
-    if (::rename(tmp.path.c_str(), file.c_str()) != 0)
-        throw Error(file.string() + ": cannot rename the temporary archive into place (" +
-                    errno_text(errno) + ")");
-    tmp.path.clear();
-    fsync_path(file.parent_path().empty() ? fs::path(".") : file.parent_path(), true);
+    out.commit();
     return manifest;
 }
 
@@ -495,7 +490,7 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
         dir.filename().empty() ? dir.parent_path().filename().string() : dir.filename().string();
     TempPath tmp{parent / ("." + base + tmp_suffix())};
     if (!fs::create_directory(tmp.path, ec))
-        throw Error(tmp.path.string() + ": cannot create (" + ec.message() + ")");
+        throw_file_error(tmp.path, "cannot create", ec.value());
 
     Reader a = open_reader(file);
     std::optional<ArchiveManifest> manifest;
@@ -538,10 +533,10 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
             throw Error(file.string() + ": member " + path + " occurs twice in the archive");
         const fs::path out = tmp.path / fs::path(path);
         fs::create_directories(out.parent_path(), ec);
-        if (ec) throw Error(out.parent_path().string() + ": cannot create (" + ec.message() + ")");
+        if (ec) throw_file_error(out.parent_path(), "cannot create", ec.value());
         const int perm = (archive_entry_perm(e) & 0100) ? 0755 : 0644;
         const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, perm);
-        if (fd < 0) throw Error(out.string() + ": cannot create (" + errno_text(errno) + ")");
+        if (fd < 0) throw_file_error(out, "cannot create", errno);
         Sha256 h;
         Scanned s;
         int write_err = 0;
@@ -561,8 +556,7 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
         });
         if (write_err == 0 && ::fsync(fd) != 0) write_err = errno;
         ::close(fd);
-        if (write_err != 0)
-            throw Error(out.string() + ": write failed (" + errno_text(write_err) + ")");
+        if (write_err != 0) throw_file_error(out, "write failed", write_err);
         if (!err.empty()) problems.push_back(path + ": cannot read (" + err + ")");
         s.sha256 = h.finish_hex();
         seen[path] = s;
@@ -597,10 +591,9 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
     }
     if (fs::exists(dir, ec)) fs::remove(dir, ec);  // the empty directory the rename replaces
     if (::rename(tmp.path.c_str(), dir.c_str()) != 0)
-        throw Error(dir.string() + ": cannot move the unpacked run into place (" +
-                    errno_text(errno) + ")");
+        throw_file_error(dir, "cannot move the unpacked run into place", errno);
     tmp.path.clear();
-    fsync_path(parent, true);
+    sync_directory(parent);
     return *manifest;
 }
 

@@ -9,7 +9,6 @@
 #include <array>
 #include <bit>
 #include <cstring>
-#include <ctime>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -18,6 +17,7 @@
 #include "grainfork/BuildInfo.hpp"
 #include "io/AtomicFile.hpp"
 #include "io/Sha256.hpp"
+#include "io/UtcTime.hpp"
 #include "snapshot/Shuffle.hpp"
 #include "snapshot/grainfork.capnp.h"
 
@@ -712,12 +712,7 @@ Provenance current_provenance() {
     p.git_commit = build::kGitCommit;
     p.compiler = build::kCompiler;
     p.flags = std::string(build::kFlags) + " (" + build::kBuildType + ")";
-    const std::time_t now = std::time(nullptr);
-    std::tm tm{};
-    gmtime_r(&now, &tm);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-    p.created_utc = buf;
+    p.created_utc = utc_timestamp();
     return p;
 }
 

@@ -2,7 +2,7 @@
 # (grainfork_add_test), and the end-to-end campaign scripts through the grainfork binary: on the
 # local pool, and on a real single-node Slurm started by scripts/slurm-local.sh (skipped, with a
 # message, when Slurm is not installed or we are not root).
-grainfork_add_test(NAME test_campaign SOURCES CampaignTest.cpp LIBS grainfork_campaign LABELS campaign)
+grainfork_add_test(NAME test_campaign SOURCES CampaignTest.cpp DriverTest.cpp LIBS grainfork_campaign LABELS campaign)
 
 # campaign.local leaves its campaign in build/campaign-tests/local; campaign.slurm compares its
 # Slurm campaign's digest with that one (the fixture makes ctest run campaign.local first).

@@ -2,7 +2,10 @@
 #include <archive.h>
 #include <archive_entry.h>
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
+
+#include <csignal>
 
 #include <algorithm>
 #include <functional>
@@ -255,6 +258,35 @@ TEST(Archive, PackRefusals) {
             << e.what();
     }
     EXPECT_FALSE(fs::exists(dir / "x.tar"));
+}
+
+TEST(Archive, APackThatCannotBeWrittenKeepsTheOldArchive) {
+    const auto dir = test::scratch_dir("ArchivePackFull");
+    const fs::path run = make_run(dir / "run");
+    pack_archive(run, dir / "run.tar");
+    const auto old_bytes = read_file_bytes(dir / "run.tar");
+    save_snapshot(run / "snapshots" / "002000.gfsnap", test::sample_state(3000, 3), Provenance{});
+    // a file-size limit stands in for a full disk: write() fails with EFBIG half way
+    struct rlimit saved {};
+    ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+    auto* old_handler = std::signal(SIGXFSZ, SIG_IGN);
+    struct rlimit small = saved;
+    small.rlim_cur = old_bytes.size() + 4096;
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+    std::string message;
+    try {
+        pack_archive(run, dir / "run.tar");
+    } catch (const IoError& e) {
+        message = e.what();
+    }
+    ::setrlimit(RLIMIT_FSIZE, &saved);
+    std::signal(SIGXFSZ, old_handler);
+    EXPECT_EQ(message, (dir / "run.tar").string() + ": write failed (File too large)");
+    EXPECT_EQ(read_file_bytes(dir / "run.tar"), old_bytes);
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+    EXPECT_EQ(files, 1u);  // no temporary file left
+    EXPECT_TRUE(verify_archive(dir / "run.tar").ok());
 }
 
 TEST(Archive, ArchiveInsideTheRunIsNotPackedIntoItself) {

@@ -52,6 +52,7 @@ TEST(AtomicFile, MissingParentDirectory) {
     } catch (const Error& e) {
         EXPECT_EQ(std::string(e.what()),
                   target.string() + ": cannot create file (No such file or directory)");
+        EXPECT_EQ(dynamic_cast<const IoError*>(&e), nullptr);  // a bad path: bad input, exit 2
     }
     EXPECT_FALSE(fs::exists(target));
     EXPECT_EQ(entries(dir), 0u);
@@ -98,7 +99,7 @@ TEST(AtomicFile, FailureHalfWayKeepsTheOldFile) {
     std::string message;
     try {
         save_snapshot(target, test::sample_state(5000, 2), Provenance{});
-    } catch (const Error& e) {
+    } catch (const IoError& e) {  // the data did not reach the disk: a run failure, exit 1
         message = e.what();
     }
     ::setrlimit(RLIMIT_FSIZE, &saved);
@@ -108,6 +109,32 @@ TEST(AtomicFile, FailureHalfWayKeepsTheOldFile) {
     EXPECT_EQ(test::read_bytes(target), old_bytes);
     EXPECT_TRUE(bitwise_equal(load_snapshot(target).state, old_state));
     EXPECT_EQ(entries(dir), 1u);
+}
+
+TEST(AtomicFile, WriterInPiecesCommitsOnceAndLeavesTheOldFileIfAbandoned) {
+    const auto dir = test::scratch_dir("WriterInPieces");
+    const fs::path target = dir / "t.txt";
+    write_file_atomic(target, std::string_view("old"));
+    const auto bytes = [](std::string_view s) {
+        return std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(s.data()),
+                                             s.size());
+    };
+    {
+        AtomicFileWriter w(target);
+        w.write(bytes("new, "));
+        EXPECT_EQ(entries(dir), 2u);  // the temporary file besides the old one
+    }  // abandoned (an exception on the way, say)
+    EXPECT_EQ(entries(dir), 1u);
+    EXPECT_EQ(test::read_bytes(target), std::vector<std::uint8_t>({'o', 'l', 'd'}));
+    AtomicFileWriter w(target);
+    w.write(bytes("new, "));
+    w.write(bytes("in two pieces"));
+    EXPECT_EQ(test::read_bytes(target).size(), 3u);  // nothing shows before the commit
+    w.commit();
+    const auto b = read_file_bytes(target);
+    EXPECT_EQ(std::string(b.begin(), b.end()), "new, in two pieces");
+    EXPECT_EQ(entries(dir), 1u);
+    EXPECT_THROW(w.write(bytes("x")), Error);
 }
 
 TEST(AtomicFile, ReadFileBytesOfLargeFile) {
