@@ -1,14 +1,11 @@
 #include "branches/BranchJobs.hpp"
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "branches/BranchRunner.hpp"
 #include "engine/Error.hpp"
+#include "io/FileLock.hpp"
 #include "io/TextFile.hpp"
 
 namespace grainfork {
@@ -51,24 +48,12 @@ std::vector<BranchJob> run_jobs(const fs::path& run_dir, const std::vector<Branc
     return out;
 }
 
-int try_lock_job(const fs::path& dir) {
-    const fs::path f = dir / job_files::kLock;
-    const int fd = ::open(f.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) throw Error(f.string() + ": cannot open the job lock");
-    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-        ::close(fd);
-        return -1;
-    }
-    return fd;
+int try_lock_job(const fs::path& dir, std::chrono::milliseconds wait) {
+    return try_lock_file(dir / job_files::kLock, wait);
 }
 
 bool job_locked(const fs::path& dir) {
-    const fs::path f = dir / job_files::kLock;
-    const int fd = ::open(f.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return false;
-    const bool held = ::flock(fd, LOCK_SH | LOCK_NB) != 0;
-    ::close(fd);
-    return held;
+    return file_locked(dir / job_files::kLock);
 }
 
 std::string to_string(JobState s) {

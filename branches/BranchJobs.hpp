@@ -1,4 +1,5 @@
 #pragma once
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -34,10 +35,11 @@ std::vector<BranchJob> snapshot_jobs(const std::filesystem::path& run_dir, const
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<BranchKind>& kinds, const RunConfig& config);
 
-/// The job lock: DIR/.lock, flock'ed exclusively (non-blocking). Returns the descriptor
-/// (close-on-exec; the local executor hands it to the job's process as fd 3, so the lock lasts
-/// as long as either holds it), or -1 if another process holds the lock.
-int try_lock_job(const std::filesystem::path& dir);
+/// The job lock: DIR/.lock, flock'ed exclusively (io/FileLock.hpp), waiting at most `wait`.
+/// Returns the descriptor (close-on-exec; the local executor hands it to the job's process as
+/// fd 3, so the lock lasts as long as either holds it), or -1 if another process holds it.
+int try_lock_job(const std::filesystem::path& dir,
+                 std::chrono::milliseconds wait = std::chrono::milliseconds(0));
 /// True if a process holds DIR/.lock (the job is running).
 bool job_locked(const std::filesystem::path& dir);
 

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -10,6 +11,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <thread>
 
@@ -29,16 +31,21 @@ std::string monotonic_ns_text() {
     return std::to_string(static_cast<long long>(ts.tv_sec) * 1000000000LL + ts.tv_nsec);
 }
 
-/// The child's environment: ours, with OMP_NUM_THREADS and GRAINFORK_BRANCH_SPAWN_NS replaced.
+constexpr const char* kParentPid = "GRAINFORK_PARENT_PID";
+
+/// The child's environment: ours, with OMP_NUM_THREADS, GRAINFORK_BRANCH_SPAWN_NS and
+/// GRAINFORK_PARENT_PID replaced.
 std::vector<std::string> child_environment(unsigned threads) {
     std::vector<std::string> env;
     for (char** e = environ; e && *e; ++e) {
         const std::string v = *e;
-        if (v.rfind("OMP_NUM_THREADS=", 0) == 0 || v.rfind("GRAINFORK_BRANCH_SPAWN_NS=", 0) == 0)
+        if (v.rfind("OMP_NUM_THREADS=", 0) == 0 || v.rfind("GRAINFORK_BRANCH_SPAWN_NS=", 0) == 0 ||
+            v.rfind(std::string(kParentPid) + "=", 0) == 0)
             continue;
         env.push_back(v);
     }
     env.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
+    env.push_back(std::string(kParentPid) + "=" + std::to_string(::getpid()));
     return env;
 }
 
@@ -68,6 +75,17 @@ std::string ExecResult::describe() const {
             return "could not be started: " + message;
     }
     return buf;
+}
+
+void die_with_spawning_parent() {
+    const char* v = std::getenv(kParentPid);
+    if (!v) return;
+    const long parent = std::atol(v);
+    ::unsetenv(kParentPid);  // our own children are told our pid
+    // posix_spawn cannot set the parent-death signal, so the child asks for it itself; the
+    // parent may have died before this line, hence the check after it
+    if (::prctl(PR_SET_PDEATHSIG, SIGKILL) != 0) return;
+    if (::getppid() != static_cast<pid_t>(parent)) ::_exit(128 + SIGKILL);
 }
 
 LocalPoolExecutor::LocalPoolExecutor(LocalPoolOptions options) : options_(std::move(options)) {

@@ -10,6 +10,13 @@
 
 namespace grainfork {
 
+/// First thing in a grainfork process started by a LocalPoolExecutor (GRAINFORK_PARENT_PID
+/// set; main() calls it): the kernel is asked to SIGKILL this process when its parent dies, and
+/// it exits at once if the parent has died already. So no branch job or campaign task outlives
+/// a killed `grainfork run|branch|campaign`, and a rerun finds no process of the old one
+/// holding its job locks. A no-op in any other process.
+void die_with_spawning_parent();
+
 struct LocalPoolOptions {
     /// The command that runs one attempt, before the job's arguments (`SPEC --attempt N`): e.g.
     /// {"/proc/self/exe", "branch-exec"} (the kernel resolves /proc/self/exe in the spawned
@@ -27,9 +34,12 @@ struct LocalPoolOptions {
 /// child is started with posix_spawn in its own process group (so a terminal's Ctrl-C reaches
 /// only the scheduler, which then kills the groups), stdin from /dev/null, stdout and stderr to
 /// the job's log file, the job's inherit_fd as fd 3 and no other descriptor of ours,
-/// OMP_NUM_THREADS = threads_per_job and GRAINFORK_BRANCH_SPAWN_NS (the CLOCK_MONOTONIC time of
-/// the spawn, for the launch-overhead measurement). A timed-out child's process group gets
-/// SIGKILL. Not thread-safe: one thread drives it.
+/// OMP_NUM_THREADS = threads_per_job, GRAINFORK_BRANCH_SPAWN_NS (the CLOCK_MONOTONIC time of
+/// the spawn, for the launch-overhead measurement) and GRAINFORK_PARENT_PID (our pid: a
+/// grainfork child calls die_with_spawning_parent()). A timed-out child's process group gets
+/// SIGKILL. Not thread-safe: one thread drives it; the children are tied to that thread's life
+/// (the kernel's parent-death signal follows the spawning thread), so it must outlive them —
+/// it does: it reaps them, or kills them in cancel_all().
 class LocalPoolExecutor final : public Executor {
   public:
     explicit LocalPoolExecutor(LocalPoolOptions options);

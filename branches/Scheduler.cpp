@@ -143,7 +143,8 @@ void Scheduler::start(std::size_t index) {
             if (!options_.quiet) log_line("grainfork: branch %s: already done%s\n", job.label, "");
             return;
         }
-        e.lock_fd = try_lock_job(job.dir);
+        // a job process of a parent just killed releases the lock once it has finished dying
+        e.lock_fd = try_lock_job(job.dir, std::chrono::seconds(3));
         if (e.lock_fd < 0) {
             end(e, JobReport::Outcome::Busy, "another process is running this job");
             log_line("grainfork: branch %s: %s\n", job.label, e.report.detail);

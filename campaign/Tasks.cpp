@@ -1,7 +1,5 @@
 #include "campaign/Tasks.hpp"
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -75,37 +73,20 @@ int run_shear(const fs::path& dir, const CampaignPlan& plan, const std::string& 
               const std::atomic<bool>* stop) {
     const CampaignRun& run = plan.run(run_id);
     const fs::path rd = run_dir(dir, run_id);
-    fs::create_directories(rd);
-    const int lock = try_lock_job(rd);
-    if (lock < 0)
-        throw Error(rd.string() + ": another process is running this run (its lock is held)");
     const RunConfig config =
         RunConfig::from_string(run.config_toml, (dir / campaign_layout::kPlan).string());
+    const bool resume = holds_run_of(config, rd);  // another configuration is refused
+    fs::create_directories(rd);
+    const RunLock lock(rd);
     RunOptions o;
     o.quiet = true;
     o.stop = stop;
-    bool resume = false;
-    if (fs::exists(rd / layout::kManifest)) {
-        if (read_text(rd / layout::kConfig) != config.to_toml())
-            throw Error(rd.string() +
-                        ": holds a run of another configuration than this campaign's plan");
-        if (Manifest::read(rd).prepared_hash.empty()) {
-            // a preparation cut short: it is not resumable, so it is done again from the seed
-            std::fprintf(stderr, "grainfork: %s: preparation was cut short; preparing again\n",
-                         rd.c_str());
-            fs::remove(rd / layout::kManifest);
-        } else {
-            resume = true;
-        }
-    }
-    if (!resume) {
-        std::fprintf(stderr, "grainfork: %s: preparing\n", run_id.c_str());
-        const RunStatus s = prepare_run(config, rd, o);
-        if (s != RunStatus::Ok) return static_cast<int>(s);
-    }
+    std::fprintf(stderr, "grainfork: %s: preparing%s\n", run_id.c_str(),
+                 resume ? " (continued)" : "");
+    RunStatus s = prepare_run(config, rd, o);
+    if (s != RunStatus::Ok) return static_cast<int>(s);
     std::fprintf(stderr, "grainfork: %s: shearing%s\n", run_id.c_str(), resume ? " (resumed)" : "");
-    const RunStatus s = shear_run(rd, resume, o);
-    ::close(lock);
+    s = shear_run(rd, true, o);
     return static_cast<int>(s);
 }
 

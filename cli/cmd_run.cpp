@@ -1,5 +1,7 @@
 // grainfork prepare | shear | run: the shear-run pipeline (MODEL.md §7.1–7.5); run adds the
 // branch tests of every snapshot (§7.6–7.7).
+#include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "analysis/Plot.hpp"
@@ -56,7 +58,11 @@ void register_run(CLI::App& app) {
         o->common.add_to(cmd);
         cmd->callback([o] {
             const RunConfig c = RunConfig::from_file(o->config);
-            set_exit(code(prepare_run(c, o->out, o->common.options())));
+            const RunOptions opts = o->common.options();
+            holds_run_of(c, o->out);  // another configuration is refused before anything is written
+            std::filesystem::create_directories(o->out);
+            const RunLock lock(o->out);
+            set_exit(code(prepare_run(c, o->out, opts)));
         });
     }
     {
@@ -77,7 +83,11 @@ void register_run(CLI::App& app) {
             "--resume", o->resume,
             "continue from the latest checkpoint or snapshot (after a kill or preemption)");
         o->common.add_to(cmd);
-        cmd->callback([o] { set_exit(code(shear_run(o->dir, o->resume, o->common.options()))); });
+        cmd->callback([o] {
+            const RunOptions opts = o->common.options();
+            const RunLock lock(o->dir);
+            set_exit(code(shear_run(o->dir, o->resume, opts)));
+        });
     }
     {
         struct Opt {
@@ -88,23 +98,33 @@ void register_run(CLI::App& app) {
         CLI::App* cmd = app.add_subcommand(
             "run",
             "the whole pipeline: prepare, then shear, with each snapshot's branch tests "
-            "([branches]) run in parallel processes while the shear continues");
+            "([branches]) run in parallel processes while the shear continues, then the "
+            "analysis and figures; on a directory holding a run of the same configuration, "
+            "continues it (after a kill, bitwise as if never stopped)");
         cmd->add_option("CONFIG", o->config, "run configuration (TOML)")
             ->required()
             ->check(CLI::ExistingFile);
-        cmd->add_option("--out", o->out, "run directory to create")->required();
+        cmd->add_option("--out", o->out, "run directory to create (or to continue)")->required();
         o->common.add_to(cmd);
         cmd->callback([o] {
             const RunConfig c = RunConfig::from_file(o->config);
             RunOptions opts = o->common.options();
+            const bool existing = holds_run_of(c, o->out);  // refused before anything is written
+            std::filesystem::create_directories(o->out);
+            const RunLock lock(o->out);
+            if (existing && !opts.quiet)
+                std::fprintf(stderr, "grainfork: %s holds this run; continuing it\n",
+                             o->out.c_str());
             RunStatus s = prepare_run(c, o->out, opts);
             if (s != RunStatus::Ok) return set_exit(code(s));
             ShearBranches branches(o->out, c, opts.stop, opts.quiet);
             opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
-            s = shear_run(o->out, false, opts);
+            s = shear_run(o->out, true, opts);
             const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
             // tables and figures; a failure here is reported and does not change the exit code
             if (s == RunStatus::Ok) analysis::analyze_and_plot(o->out, opts.quiet);
+            // stopped during the analysis or figures: some may be missing, a rerun redraws them
+            if (s == RunStatus::Ok && opts.stop->load()) s = RunStatus::Interrupted;
             set_exit(s == RunStatus::Ok ? r.exit_code() : code(s));
         });
     }

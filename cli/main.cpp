@@ -2,6 +2,7 @@
 #include <exception>
 #include <filesystem>
 
+#include "branches/LocalPoolExecutor.hpp"
 #include "cli/Command.hpp"
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
@@ -18,6 +19,7 @@ void set_exit(int code) {
 
 int main(int argc, char** argv) {
     using namespace grainfork;
+    die_with_spawning_parent();  // a branch job or campaign task dies with its parent
     CLI::App app{"grainfork: sheared dry frictional granular media in 2D, exactly reproducible"};
     app.require_subcommand(1);
     app.set_version_flag("--version",

@@ -5,7 +5,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <numbers>
 #include <set>
@@ -46,10 +45,10 @@ std::string strip_comment(const std::string& s) {
 }
 
 struct Reader {
-    std::filesystem::path file;
+    std::string file;
     std::size_t lineno = 0;
     [[noreturn]] void fail(const std::string& what) const {
-        throw Error(file.string() + ":" + std::to_string(lineno) + ": " + what);
+        throw Error(file + ":" + std::to_string(lineno) + ": " + what);
     }
     double num(const std::string& w, const char* what) const {
         double v = 0;
@@ -73,8 +72,11 @@ struct Reader {
 }  // namespace
 
 State read_lammps_data(const std::filesystem::path& file) {
-    std::ifstream in(file);
-    if (!in) throw Error(file.string() + ": cannot open LAMMPS data file");
+    return parse_lammps_data(read_text(file), file.string());
+}
+
+State parse_lammps_data(const std::string& text, const std::string& file) {
+    std::istringstream in(text);
     Reader rd{file};
     std::string line;
     std::int64_t natoms = -1;
@@ -120,8 +122,8 @@ State read_lammps_data(const std::filesystem::path& file) {
     if (!have_x || !have_y) rd.fail("missing 'xlo xhi' or 'ylo yhi' header line");
     State s;
     s.box = Box{xhi - xlo, yhi - ylo, xy};
-    require(s.box.lx > 0.0, file.string() + ": box lx", s.box.lx, "> 0");
-    require(s.box.ly > 0.0, file.string() + ": box ly", s.box.ly, "> 0");
+    require(s.box.lx > 0.0, file + ": box lx", s.box.lx, "> 0");
+    require(s.box.ly > 0.0, file + ": box ly", s.box.ly, "> 0");
 
     struct Atom {
         double r, rho, x, y;
@@ -215,6 +217,10 @@ State read_lammps_data(const std::filesystem::path& file) {
 }
 
 void write_lammps_data(const std::filesystem::path& file, const State& state) {
+    write_text_atomic(file, format_lammps_data(state));
+}
+
+std::string format_lammps_data(const State& state) {
     const Particles& p = state.particles;
     std::set<double, std::greater<>> radii(p.radius.begin(), p.radius.end());
     std::map<double, int> type_of;
@@ -246,7 +252,7 @@ void write_lammps_data(const std::filesystem::path& file, const State& state) {
                       static_cast<unsigned long long>(p.id[i]), p.vx[i], p.vy[i], p.omega[i]);
         out += buf;
     }
-    write_text_atomic(file, out);
+    return out;
 }
 
 void append_xyz_frame(std::string& out, const State& state) {

@@ -20,9 +20,13 @@ namespace grainfork {
 /// Errors (missing section or column, NaN, 3D content, non-positive size) throw
 /// grainfork::Error naming the file and line.
 State read_lammps_data(const std::filesystem::path& file);
+/// The same from the file's text, `file` naming it in messages.
+State parse_lammps_data(const std::string& text, const std::string& file);
 
 /// Writes particles and box of `state` (types: 1 for the largest radius, 2 for the next, ...).
 void write_lammps_data(const std::filesystem::path& file, const State& state);
+/// The text write_lammps_data writes.
+std::string format_lammps_data(const State& state);
 
 /// Extended XYZ frame for OVITO (appended to `out`): id, radius, position (z = 0), velocity,
 /// spin, with the cell as Lattice and time, step and strain in the comment line.

@@ -44,6 +44,7 @@ std::string ThermoCsv::row(const Observables& o, bool with_stage, const std::str
 void ThermoCsv::write(const Observables& o, const std::string& stage, double shear_rate) {
     const std::string r = row(o, with_stage_, stage, shear_rate);
     if (std::fputs(r.c_str(), f_) < 0) throw_file_error(file_, "write failed", errno);
+    ++rows_;
 }
 
 void ThermoCsv::flush() {

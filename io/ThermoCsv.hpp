@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -21,6 +22,8 @@ class ThermoCsv {
 
     void write(const Observables& o, const std::string& stage = "", double shear_rate = 0.0);
     void flush();
+    /// Rows written by this object (not counting those an appended file held).
+    std::uint64_t rows() const { return rows_; }
 
     static std::string header(bool with_stage);
     static std::string row(const Observables& o, bool with_stage, const std::string& stage,
@@ -30,6 +33,7 @@ class ThermoCsv {
     std::filesystem::path file_;
     std::FILE* f_ = nullptr;
     bool with_stage_;
+    std::uint64_t rows_ = 0;
 };
 
 }  // namespace grainfork

@@ -57,4 +57,27 @@ class CallbackObserver final : public Observer {
     std::uint64_t period_;
 };
 
+/// Calls `action` at the first step after each `interval_seconds` of wall time since the last
+/// call, construction or restart() (the wall-clock checkpoints; 0: never). Reading the clock
+/// costs ~20 ns a step. Wall time decides only when a resume point is written, never a result.
+class WallClockObserver final : public Observer {
+  public:
+    using Action = std::function<void(Simulation&)>;
+    WallClockObserver(double interval_seconds, Action action)
+        : interval_(interval_seconds), action_(std::move(action)) {}
+    bool enabled() const { return interval_ > 0.0; }
+    void restart() { last_ = std::chrono::steady_clock::now(); }
+    std::uint64_t every() const override { return enabled() ? 1 : 0; }
+    void on_event(const Event& e, Simulation& sim) override {
+        if (e.kind != Event::Kind::Every) return;
+        const auto now = std::chrono::steady_clock::now();
+        if (std::chrono::duration<double>(now - last_).count() >= interval_) action_(sim);
+    }
+
+  private:
+    double interval_;
+    Action action_;
+    std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 }  // namespace grainfork

@@ -1,5 +1,6 @@
 #include "run/Pipeline.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -24,36 +25,101 @@ Provenance provenance(const fs::path& dir, const std::string& parent_hash) {
     return p;
 }
 
-RunStatus finish(RunOutcome out, Manifest& m, const fs::path& dir, Simulation& sim,
-                 const std::string& parent_hash, bool quiet) {
+/// thermo.csv and the resume points of one stage of the pipeline (preparation or shear): the
+/// rows go on from `rows_before` (the rows the file kept at the start), every resume point
+/// records how many rows precede it, checkpoints are written every `checkpoint_every` steps
+/// and every `checkpoint_minutes` of wall time.
+class Recorder {
+  public:
+    Recorder(const fs::path& dir, const RunConfig& config, Manifest& m, bool append,
+             std::uint64_t rows_before, std::string parent)
+        : dir_(dir),
+          m_(m),
+          csv_(dir / layout::kThermo, true, append),
+          rows_before_(rows_before),
+          parent_(std::move(parent)),
+          thermo_(csv_, config.output.thermo_every),
+          every_(
+              Event::Kind::Every, [this](const Event&, Simulation& s) { checkpoint(s); },
+              config.output.checkpoint_every),
+          clock_(config.output.checkpoint_minutes * 60.0, [this](Simulation& s) { checkpoint(s); }) {
+    }
+
+    /// The observers: thermo, checkpoints, then `more` (snapshots, progress).
+    std::vector<Observer*> observers(const Protocol& protocol, bool quiet,
+                                     std::vector<Observer*> more = {}) {
+        std::vector<Observer*> obs{&thermo_};
+        obs.insert(obs.end(), more.begin(), more.end());
+        if (every_.every() > 0) obs.push_back(&every_);
+        if (clock_.enabled()) obs.push_back(&clock_);
+        progress_ = std::make_unique<ProgressObserver>(protocol);
+        if (!quiet) obs.push_back(progress_.get());
+        return obs;
+    }
+    /// Rows in thermo.csv so far (flushed before any resume point is recorded).
+    std::uint64_t rows() {
+        csv_.flush();
+        return rows_before_ + csv_.rows();
+    }
+    /// checkpoint.gfsnap, listed in the manifest.
+    void checkpoint(Simulation& s) {
+        save_snapshot(dir_ / layout::kCheckpoint, s.state(), provenance(dir_, parent_));
+        m_.checkpoint_hash = state_hash(s.state());
+        m_.checkpoint_step = s.step_count();
+        m_.checkpoint_thermo_rows = rows();
+        m_.write(dir_);
+        clock_.restart();
+    }
+    /// A snapshot was written: it is the parent of what follows (and a resume point itself).
+    void set_parent(std::string hash) {
+        parent_ = std::move(hash);
+        clock_.restart();
+    }
+    const std::string& parent() const { return parent_; }
+
+  private:
+    fs::path dir_;
+    Manifest& m_;
+    ThermoCsv csv_;
+    std::uint64_t rows_before_;
+    std::string parent_;
+    ThermoObserver thermo_;
+    CallbackObserver every_;
+    WallClockObserver clock_;
+    std::unique_ptr<ProgressObserver> progress_;
+};
+
+/// An interrupted or blown-up preparation (`shear` false) or shear: a checkpoint to resume
+/// from, or the failure in the manifest.
+RunStatus stop(const RunOutcome& out, bool shear, Manifest& m, const fs::path& dir, Recorder& rec,
+               Simulation& sim, bool quiet) {
     if (out.kind == RunOutcome::Kind::BlowUp) {
-        m.shear_status = "failed";
-        m.message = out.message;
+        if (shear) m.shear_status = "failed";
+        m.message = (shear ? "" : "preparation blew up: ") + out.message;
         m.write(dir);
-        std::fprintf(stderr, "grainfork: %s\n", out.message.c_str());
+        std::fprintf(stderr, "grainfork: %s\n", m.message.c_str());
         return RunStatus::BlowUp;
     }
-    // interrupted: a checkpoint to resume from
-    save_snapshot(dir / layout::kCheckpoint, sim.state(), provenance(dir, parent_hash));
-    m.checkpoint_hash = state_hash(sim.state());
-    m.checkpoint_step = sim.step_count();
-    m.shear_status = "interrupted";
-    m.write(dir);
+    if (shear) m.shear_status = "interrupted";
+    rec.checkpoint(sim);
     if (!quiet)
         std::fprintf(stderr,
-                     "grainfork: interrupted at step %llu; checkpoint written, continue with "
-                     "`grainfork shear %s --resume`\n",
-                     static_cast<unsigned long long>(sim.step_count()), dir.c_str());
+                     "grainfork: %s interrupted at step %llu; checkpoint written, continue with "
+                     "the same command%s\n",
+                     shear ? "shear" : "preparation",
+                     static_cast<unsigned long long>(sim.step_count()),
+                     shear ? (" (or `grainfork shear " + dir.string() + " --resume`)").c_str() : "");
     return RunStatus::Interrupted;
 }
 
 }  // namespace
 
-void truncate_thermo(const fs::path& file, std::uint64_t step) {
+void truncate_thermo(const fs::path& file, std::uint64_t step, std::optional<std::uint64_t> rows) {
     if (!fs::exists(file)) return;
     const std::string text = read_text(file);
     std::string out;
     std::size_t pos = 0;
+    std::uint64_t kept = 0;
     bool header = true;
     while (pos < text.size()) {
         std::size_t end = text.find('\n', pos);
@@ -65,48 +131,80 @@ void truncate_thermo(const fs::path& file, std::uint64_t step) {
             header = false;
             continue;
         }
-        if (std::stoull(line.substr(0, line.find(','))) <= step) out += line;
+        if (rows ? kept < *rows : std::stoull(line.substr(0, line.find(','))) <= step) {
+            out += line;
+            ++kept;
+        }
     }
-    write_text_atomic(file, out);
+    if (rows && kept < *rows)
+        throw Error(file.string() + ": holds " + std::to_string(kept) + " rows, the manifest " +
+                    std::to_string(*rows) + " before the resume point (was it edited?)");
+    if (out != text) write_text_atomic(file, out);
+}
+
+bool holds_run_of(const RunConfig& config, const fs::path& dir) {
+    const fs::path file = dir / layout::kConfig;
+    if (!fs::exists(file)) return false;
+    const auto diff = RunConfig::from_file(file).differences(config);
+    if (diff.empty()) return true;
+    std::string list;
+    for (const auto& d : diff)
+        list += "\n  " + d.key + " = " + d.mine + " in the run, " + d.theirs + " in the config";
+    throw Error(dir.string() + ": holds a run of another configuration (" +
+                std::to_string(diff.size()) + " key" + (diff.size() == 1 ? "" : "s") +
+                " differ):" + list +
+                "\nchoose another --out, or continue the run with its own " + file.string());
 }
 
 RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOptions& options) {
-    if (fs::exists(dir / layout::kManifest))
-        throw Error(dir.string() + ": already holds a run (manifest.json); choose another --out");
-    fs::create_directories(dir);
-    write_text_atomic(dir / layout::kConfig, config.to_toml());
-    State s = random_gas(config.system.n, config.preparation.phi_initial, config.system.seed,
-                         Bidisperse{config.system.size_ratio});
-    s.dynamics.law = config.preparation_law();
-    s.dynamics.kinematics = config.kinematics();
-    s.dynamics.dt = config.preparation.dt;
-    s.dynamics.max_overlap_fraction = config.material.max_overlap_fraction;
+    const bool existing = holds_run_of(config, dir);
+    Manifest m;
+    if (existing && fs::exists(dir / layout::kManifest)) {
+        m = Manifest::read(dir);
+        if (!m.prepared_hash.empty()) {
+            if (!options.quiet)
+                std::fprintf(stderr, "grainfork: %s: already prepared\n", dir.c_str());
+            return RunStatus::Ok;
+        }
+    }
+    // the starting point: the preparation's checkpoint, or the gas from the seed
+    const bool resume = !m.checkpoint_hash.empty() && fs::exists(dir / layout::kCheckpoint);
+    State s;
+    if (resume) {
+        s = load_snapshot(dir / layout::kCheckpoint).state;
+        if (state_hash(s) != m.checkpoint_hash)
+            throw Error((dir / layout::kCheckpoint).string() +
+                        ": state hash does not match manifest.json checkpoint_hash");
+        truncate_thermo(dir / layout::kThermo, m.checkpoint_step, m.checkpoint_thermo_rows);
+    } else {
+        fs::create_directories(dir);
+        if (!existing) write_text_atomic(dir / layout::kConfig, config.to_toml());
+        m = Manifest{};
+        m.config_hash = sha256_hex(read_text(dir / layout::kConfig));
+        s = random_gas(config.system.n, config.preparation.phi_initial, config.system.seed,
+                       Bidisperse{config.system.size_ratio});
+        s.dynamics.law = config.preparation_law();
+        s.dynamics.kinematics = config.kinematics();
+        s.dynamics.dt = config.preparation.dt;
+        s.dynamics.max_overlap_fraction = config.material.max_overlap_fraction;
+    }
+    m.message.clear();
     Simulation sim(std::move(s), SimulationOptions{options.skin});
     const Protocol protocol = config.preparation_protocol();
-    ThermoCsv csv(dir / layout::kThermo, true);
-    ThermoObserver thermo(csv, config.output.thermo_every);
-    ProgressObserver progress(protocol);
-    std::vector<Observer*> obs{&thermo};
-    if (!options.quiet) obs.push_back(&progress);
-    Manifest m;
-    m.config_hash = sha256_hex(read_text(dir / layout::kConfig));
-    const RunOutcome out = run_protocol(protocol, sim, obs, options.stop);
-    csv.flush();
-    if (out.kind != RunOutcome::Kind::Finished) {
-        m.shear_status = "not started";
-        m.message =
-            "preparation " +
-            std::string(out.kind == RunOutcome::Kind::BlowUp ? "blew up: " : "interrupted: ") +
-            out.message;
-        m.write(dir);
-        std::fprintf(stderr, "grainfork: %s (preparation is not resumable; run prepare again)\n",
-                     m.message.c_str());
-        return out.kind == RunOutcome::Kind::BlowUp ? RunStatus::BlowUp : RunStatus::Interrupted;
-    }
+    Recorder rec(dir, config, m, resume, resume ? m.checkpoint_thermo_rows.value_or(0) : 0, "");
+    const RunOutcome out =
+        run_protocol(protocol, sim, rec.observers(protocol, options.quiet), options.stop);
+    if (out.kind != RunOutcome::Kind::Finished)
+        return stop(out, false, m, dir, rec, sim, options.quiet);
     save_snapshot(dir / layout::kPrepared, sim.state(), provenance(dir, ""));
     m.prepared_hash = state_hash(sim.state());
     m.prepared_step = sim.step_count();
+    m.prepared_thermo_rows = rec.rows();
+    m.checkpoint_hash.clear();
+    m.checkpoint_step = 0;
+    m.checkpoint_thermo_rows.reset();
     m.write(dir);
+    fs::remove(dir / layout::kCheckpoint);  // the preparation's: listed nowhere any more
     return RunStatus::Ok;
 }
 
@@ -118,23 +216,28 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     if (m.shear_status == "complete" && resume) {
         if (!options.quiet)
             std::fprintf(stderr, "grainfork: shear already complete in %s\n", dir.c_str());
+        if (options.on_snapshot)
+            for (const auto& e : m.snapshots) options.on_snapshot(e);
         return RunStatus::Ok;
     }
     // the starting point: prepared state, or the latest resume point
     fs::path start = dir / layout::kPrepared;
     std::uint64_t start_step = m.prepared_step;
+    std::optional<std::uint64_t> start_rows = m.prepared_thermo_rows;
     bool fresh = true;
     if (resume) {
         if (!m.checkpoint_hash.empty() && m.checkpoint_step >= start_step &&
             fs::exists(dir / layout::kCheckpoint)) {
             start = dir / layout::kCheckpoint;
             start_step = m.checkpoint_step;
+            start_rows = m.checkpoint_thermo_rows;
             fresh = false;
         }
         for (const auto& e : m.snapshots)
             if (e.step > start_step || (fresh && e.step >= start_step)) {
                 start = dir / e.file;
                 start_step = e.step;
+                start_rows = e.thermo_rows;
                 fresh = false;
             }
     }
@@ -147,9 +250,10 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         m.snapshots.clear();
         m.checkpoint_hash.clear();
         m.checkpoint_step = 0;
+        m.checkpoint_thermo_rows.reset();
         fs::remove(dir / layout::kCheckpoint);
     }
-    truncate_thermo(dir / layout::kThermo, start_step);
+    truncate_thermo(dir / layout::kThermo, start_step, start_rows);
     // drop manifest entries the resumed run will write again
     std::erase_if(m.snapshots, [&](const SnapshotEntry& e) { return e.step > start_step; });
     m.shear_status = "running";
@@ -157,44 +261,40 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     m.message.clear();
     m.write(dir);
     fs::create_directories(dir / layout::kSnapshots);
+    if (options.on_snapshot)
+        for (const auto& e : m.snapshots) options.on_snapshot(e);
 
+    // the rows the file holds now: counted, or (a manifest without counts) read back
+    std::uint64_t rows = 0;
+    if (start_rows) {
+        rows = *start_rows;
+    } else if (fs::exists(dir / layout::kThermo)) {
+        const std::string t = read_text(dir / layout::kThermo);
+        rows = static_cast<std::uint64_t>(std::count(t.begin(), t.end(), '\n'));
+        rows -= rows > 0;  // the header
+    }
     Simulation sim(std::move(snap.state), SimulationOptions{options.skin});
     const Protocol protocol = config.shear_protocol();
-    ThermoCsv csv(dir / layout::kThermo, true, true);
-    ThermoObserver thermo(csv, config.output.thermo_every);
-    ProgressObserver progress(protocol);
-    std::string parent = start_hash;
+    Recorder rec(dir, config, m, true, rows, start_hash);
     CallbackObserver snapshots(Event::Kind::StrainReached, [&](const Event& e, Simulation& s) {
         const std::string rel = layout::snapshot_file(e.index, e.target_strain);
         const State& st = s.state();
-        save_snapshot(dir / rel, st, provenance(dir, parent));
+        save_snapshot(dir / rel, st, provenance(dir, rec.parent()));
         SnapshotEntry entry{e.index,        e.target_strain,
                             st.strain,      st.step,
                             st.time,        rel,
-                            state_hash(st), static_cast<std::uint64_t>(fs::file_size(dir / rel))};
-        parent = entry.state_hash;
+                            state_hash(st), static_cast<std::uint64_t>(fs::file_size(dir / rel)),
+                            rec.rows()};
+        rec.set_parent(entry.state_hash);
         m.put(entry);
-        csv.flush();
         m.write(dir);
         if (options.on_snapshot) options.on_snapshot(entry);
     });
-    CallbackObserver checkpoints(
-        Event::Kind::Every,
-        [&](const Event&, Simulation& s) {
-            save_snapshot(dir / layout::kCheckpoint, s.state(), provenance(dir, parent));
-            m.checkpoint_hash = state_hash(s.state());
-            m.checkpoint_step = s.step_count();
-            csv.flush();
-            m.write(dir);
-        },
-        config.output.checkpoint_every);
-    std::vector<Observer*> obs{&thermo, &snapshots};
-    if (config.output.checkpoint_every > 0) obs.push_back(&checkpoints);
-    if (!options.quiet) obs.push_back(&progress);
-    const RunOutcome out = run_protocol(protocol, sim, obs, options.stop);
-    csv.flush();
+    const RunOutcome out = run_protocol(
+        protocol, sim, rec.observers(protocol, options.quiet, {&snapshots}), options.stop);
     if (out.kind != RunOutcome::Kind::Finished)
-        return finish(out, m, dir, sim, parent, options.quiet);
+        return stop(out, true, m, dir, rec, sim, options.quiet);
+    rec.rows();  // flushed
     m.shear_status = "complete";
     m.final_hash = state_hash(sim.state());
     m.write(dir);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
@@ -13,16 +14,25 @@ struct RunOptions {
     bool quiet = false;                       ///< no progress display on stderr
     const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT/SIGTERM: checkpoint and return
     double skin = 0.3;
-    /// Called after each snapshot is written and listed in the manifest (the branch engine
-    /// hooks in here to launch that snapshot's tests while the shear continues).
+    /// Called for each snapshot the manifest already lists when a resumed shear starts (or
+    /// finds itself complete), then after each snapshot is written and listed (the branch
+    /// engine hooks in here to launch that snapshot's tests while the shear continues).
     std::function<void(const SnapshotEntry&)> on_snapshot;
 };
 
 /// Exit status of a pipeline stage (the CLI's exit code).
 enum class RunStatus { Ok = 0, Failed = 1, Interrupted = 4, BlowUp = 3 };
 
+/// For `grainfork run|prepare CONFIG --out DIR`: true if DIR holds a run of the same resolved
+/// configuration (it is continued), false if it holds none; grainfork::Error listing every key
+/// whose value differs otherwise (before anything is written).
+bool holds_run_of(const RunConfig& config, const std::filesystem::path& dir);
+
 /// `grainfork prepare`: writes the resolved config, generates the gas from the seed and runs
-/// compaction → relaxation → pressure (MODEL.md §7.1–7.4); ends with prepared.gfsnap.
+/// compaction → relaxation → pressure (MODEL.md §7.1–7.4); ends with prepared.gfsnap. On a
+/// directory that holds this run (holds_run_of) it continues: nothing to do if prepared, else
+/// from the preparation's checkpoint (written on SIGINT/SIGTERM and at the output.checkpoint_*
+/// intervals), bitwise as if never stopped.
 RunStatus prepare_run(const RunConfig& config, const std::filesystem::path& dir,
                       const RunOptions& options);
 
@@ -31,8 +41,10 @@ RunStatus prepare_run(const RunConfig& config, const std::filesystem::path& dir,
 /// manifest. A resumed run produces bitwise the files of an uninterrupted one.
 RunStatus shear_run(const std::filesystem::path& dir, bool resume, const RunOptions& options);
 
-/// Keeps the header and the rows of thermo.csv whose step is <= `step` (used on resume, so
-/// rows written after the resume point by the killed process are not duplicated).
-void truncate_thermo(const std::filesystem::path& file, std::uint64_t step);
+/// Keeps the header and the first `rows` rows of thermo.csv, those written before the resume
+/// point (so rows written after it by a killed process are not duplicated); without a count
+/// (manifests of older versions), the rows whose step is <= `step`.
+void truncate_thermo(const std::filesystem::path& file, std::uint64_t step,
+                     std::optional<std::uint64_t> rows = std::nullopt);
 
 }  // namespace grainfork

@@ -107,9 +107,11 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
-    const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
+    const auto* out =
+        p.section(root, "output", {"thermo_every", "checkpoint_every", "checkpoint_minutes"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
+    p.get(out, "output", "checkpoint_minutes", c.output.checkpoint_minutes);
 
     // validation: every key, its value and the allowed range
     p.check(c.system.n >= 4 && c.system.n <= 100000000, "system.n", static_cast<double>(c.system.n),
@@ -201,6 +203,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             ">= 0 (0: no limit)");
     p.check(c.output.thermo_every >= 1, "output.thermo_every",
             static_cast<double>(c.output.thermo_every), ">= 1");
+    p.check(nonneg(c.output.checkpoint_minutes) && c.output.checkpoint_minutes <= 1e6,
+            "output.checkpoint_minutes", c.output.checkpoint_minutes, "in [0, 1e6] (0: none)");
     return c;
 }
 
@@ -241,8 +245,38 @@ std::string RunConfig::to_toml() const {
       << "\nrelaxation_samples = " << b.relaxation_samples << "\njobs = " << b.jobs
       << "\nretries = " << b.retries << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
     o << "[output]\nthermo_every = " << output.thermo_every
-      << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
+      << "\ncheckpoint_every = " << output.checkpoint_every
+      << "\ncheckpoint_minutes = " << num(output.checkpoint_minutes) << "\n";
     return o.str();
+}
+
+std::vector<RunConfig::Difference> RunConfig::differences(const RunConfig& other) const {
+    // "section.key" → value, in file order, from the resolved TOML (one key per line)
+    const auto keys = [](const std::string& toml) {
+        std::vector<std::pair<std::string, std::string>> out;
+        std::istringstream in(toml);
+        std::string line, section;
+        while (std::getline(in, line)) {
+            if (!line.empty() && line.front() == '[') {
+                section = line.substr(1, line.find(']') - 1);
+                continue;
+            }
+            const std::size_t eq = line.find(" = ");
+            if (eq == std::string::npos || line.front() == '#') continue;
+            std::string value = line.substr(eq + 3);
+            value = value.substr(0, value.find("  #"));
+            out.emplace_back(section + "." + line.substr(0, eq), value);
+        }
+        return out;
+    };
+    const auto mine = keys(to_toml()), theirs = keys(other.to_toml());
+    std::vector<Difference> d;
+    for (std::size_t k = 0; k < mine.size(); ++k)
+        if (k >= theirs.size() || mine[k] != theirs[k])
+            d.push_back({mine[k].first, mine[k].second,
+                         k < theirs.size() && theirs[k].first == mine[k].first ? theirs[k].second
+                                                                                : "?"});
+    return d;
 }
 
 ContactLawSpec RunConfig::material_law() const {

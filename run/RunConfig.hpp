@@ -71,6 +71,9 @@ struct RunConfig {
         std::uint64_t thermo_every = 1000;
         std::uint64_t checkpoint_every =
             0;  ///< steps between resume checkpoints (0: only at snapshots)
+        /// Wall-clock minutes between resume checkpoints of the preparation and the shear
+        /// (0: none); a kill loses at most this much of their work. Never changes a result.
+        double checkpoint_minutes = 10.0;
     } output;
 
     /// Parses and validates; grainfork::Error names the file, key and problem.
@@ -80,6 +83,14 @@ struct RunConfig {
     /// The resolved configuration (all defaults filled) as TOML; from_string(to_toml()) gives
     /// back the same configuration.
     std::string to_toml() const;
+
+    /// A key whose resolved value differs between two configurations.
+    struct Difference {
+        std::string key;  ///< "shear.rate"
+        std::string mine, theirs;
+    };
+    /// The keys whose resolved values (to_toml(), comments aside) differ, in file order.
+    std::vector<Difference> differences(const RunConfig& other) const;
 
     ContactLawSpec material_law() const;
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).

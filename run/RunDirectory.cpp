@@ -1,10 +1,13 @@
 #include "run/RunDirectory.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "engine/Error.hpp"
+#include "io/FileLock.hpp"
 #include "io/TextFile.hpp"
 
 namespace grainfork {
@@ -13,6 +16,25 @@ std::string layout::snapshot_file(std::size_t index, double target) {
     char buf[96];
     std::snprintf(buf, sizeof buf, "%s/%02zu_gamma_%.4e.gfsnap", kSnapshots, index, target);
     return buf;
+}
+
+namespace {
+std::optional<std::uint64_t> optional_count(const nlohmann::json& j, const char* key) {
+    if (!j.contains(key)) return std::nullopt;
+    return j.at(key).get<std::uint64_t>();
+}
+}  // namespace
+
+RunLock::RunLock(const std::filesystem::path& dir)
+    : fd_(try_lock_file(dir / layout::kLock, std::chrono::seconds(5))) {
+    if (fd_ < 0)
+        throw Error(dir.string() +
+                    ": another grainfork process is working on this run (it holds " +
+                    (dir / layout::kLock).string() + "); wait for it to end or stop it");
+}
+
+RunLock::~RunLock() {
+    if (fd_ >= 0) ::close(fd_);
 }
 
 Manifest Manifest::read(const std::filesystem::path& dir) {
@@ -30,9 +52,11 @@ Manifest Manifest::read(const std::filesystem::path& dir) {
         m.config_hash = j.value("config_hash", "");
         m.prepared_hash = j.value("prepared_hash", "");
         m.prepared_step = j.value("prepared_step", std::uint64_t{0});
+        m.prepared_thermo_rows = optional_count(j, "prepared_thermo_rows");
         m.shear_status = j.value("shear_status", "not started");
         m.checkpoint_hash = j.value("checkpoint_hash", "");
         m.checkpoint_step = j.value("checkpoint_step", std::uint64_t{0});
+        m.checkpoint_thermo_rows = optional_count(j, "checkpoint_thermo_rows");
         m.final_hash = j.value("final_hash", "");
         m.message = j.value("message", "");
         for (const auto& s : j.value("snapshots", nlohmann::json::array())) {
@@ -45,6 +69,7 @@ Manifest Manifest::read(const std::filesystem::path& dir) {
             e.file = s.at("file").get<std::string>();
             e.state_hash = s.at("state_hash").get<std::string>();
             e.bytes = s.at("bytes").get<std::uint64_t>();
+            e.thermo_rows = optional_count(s, "thermo_rows");
             m.snapshots.push_back(e);
         }
         return m;
@@ -61,21 +86,22 @@ void Manifest::write(const std::filesystem::path& dir) const {
     j["prepared_file"] = layout::kPrepared;
     j["prepared_hash"] = prepared_hash;
     j["prepared_step"] = prepared_step;
+    if (prepared_thermo_rows) j["prepared_thermo_rows"] = *prepared_thermo_rows;
     j["shear_status"] = shear_status;
     j["checkpoint_hash"] = checkpoint_hash;
     j["checkpoint_step"] = checkpoint_step;
+    if (checkpoint_thermo_rows) j["checkpoint_thermo_rows"] = *checkpoint_thermo_rows;
     j["final_hash"] = final_hash;
     if (!message.empty()) j["message"] = message;
     j["snapshots"] = nlohmann::ordered_json::array();
-    for (const auto& e : snapshots)
-        j["snapshots"].push_back({{"index", e.index},
-                                  {"target_strain", e.target_strain},
-                                  {"strain", e.strain},
-                                  {"step", e.step},
-                                  {"time", e.time},
-                                  {"file", e.file},
-                                  {"state_hash", e.state_hash},
-                                  {"bytes", e.bytes}});
+    for (const auto& e : snapshots) {
+        nlohmann::ordered_json s{{"index", e.index},           {"target_strain", e.target_strain},
+                                 {"strain", e.strain},         {"step", e.step},
+                                 {"time", e.time},             {"file", e.file},
+                                 {"state_hash", e.state_hash}, {"bytes", e.bytes}};
+        if (e.thermo_rows) s["thermo_rows"] = *e.thermo_rows;
+        j["snapshots"].push_back(std::move(s));
+    }
     write_text_atomic(dir / layout::kManifest, j.dump(2) + "\n");
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,7 +13,9 @@ namespace grainfork {
 ///                      shear status and the latest checkpoint
 ///   thermo.csv         thermo table of every stage (column `stage`)
 ///   prepared.gfsnap    state at the end of the preparation
-///   checkpoint.gfsnap  latest resume point written between snapshots (may be absent)
+///   checkpoint.gfsnap  latest resume point written between snapshots, or of the preparation
+///                      (may be absent)
+///   .lock              flock'ed by the process that prepares or shears the run (RunLock)
 ///   snapshots/         NN_gamma_<strain>.gfsnap at each snapshot strain, NN = event index
 ///   branches/          tests forked from snapshots
 ///   analysis/          tables and figures
@@ -25,6 +28,7 @@ inline constexpr const char* kCheckpoint = "checkpoint.gfsnap";
 inline constexpr const char* kSnapshots = "snapshots";
 inline constexpr const char* kBranches = "branches";
 inline constexpr const char* kAnalysis = "analysis";
+inline constexpr const char* kLock = ".lock";
 /// Relative path of snapshot `index` taken at target strain `target`.
 std::string snapshot_file(std::size_t index, double target);
 }  // namespace layout
@@ -38,6 +42,23 @@ struct SnapshotEntry {
     std::string file;  ///< relative to the run directory
     std::string state_hash;
     std::uint64_t bytes = 0;
+    /// thermo.csv rows (after the header) written before this snapshot: a resume from it keeps
+    /// exactly these (several rows can share its step). Absent in manifests of older versions.
+    std::optional<std::uint64_t> thermo_rows;
+};
+
+/// The run directory's lock (DIR/.lock), held while a process prepares or shears the run, so
+/// that two never work on it at once. Waits a few seconds for a process that is being killed
+/// to finish exiting, then throws grainfork::Error naming the directory.
+class RunLock {
+  public:
+    explicit RunLock(const std::filesystem::path& dir);
+    ~RunLock();
+    RunLock(const RunLock&) = delete;
+    RunLock& operator=(const RunLock&) = delete;
+
+  private:
+    int fd_ = -1;
 };
 
 /// manifest.json, rewritten atomically after every change.
@@ -46,11 +67,13 @@ struct Manifest {
     std::string config_hash;
     std::string prepared_hash;
     std::uint64_t prepared_step = 0;
+    std::optional<std::uint64_t> prepared_thermo_rows;  ///< thermo rows of the preparation
     std::vector<SnapshotEntry> snapshots;
     std::string shear_status =
         "not started";  ///< not started | running | interrupted | complete | failed
-    std::string checkpoint_hash;
+    std::string checkpoint_hash;  ///< of the preparation while prepared_hash is empty
     std::uint64_t checkpoint_step = 0;
+    std::optional<std::uint64_t> checkpoint_thermo_rows;
     std::string final_hash;  ///< state hash at the end of the shear
     std::string message;     ///< failure message, if any
 

@@ -63,65 +63,6 @@ std::string unsafe_path(const std::string& path) {
     return "";
 }
 
-// --- manifest JSON --------------------------------------------------------------------------
-
-std::string manifest_json(const ArchiveManifest& m) {
-    nlohmann::ordered_json j;
-    j["format"] = kFormatName;
-    j["format_version"] = m.format_version;
-    j["created_utc"] = m.created_utc;
-    j["grainfork_version"] = m.grainfork_version;
-    j["git_commit"] = m.git_commit;
-    nlohmann::ordered_json members = nlohmann::ordered_json::array();
-    for (const ArchiveMember& a : m.members) {
-        nlohmann::ordered_json e;
-        e["path"] = a.path;
-        e["size"] = a.size;
-        e["sha256"] = a.sha256;
-        if (a.snapshot) {
-            e["snapshot"] = {{"state_hash", a.snapshot->state_hash},
-                             {"step", a.snapshot->step},
-                             {"n", a.snapshot->n}};
-        }
-        members.push_back(std::move(e));
-    }
-    j["members"] = std::move(members);
-    return j.dump(2) + "\n";
-}
-
-/// Parses the manifest; throws Error(what is wrong) without a file name.
-ArchiveManifest parse_manifest(const std::string& text) {
-    ArchiveManifest m;
-    try {
-        const auto j = nlohmann::json::parse(text);
-        if (j.value("format", std::string()) != kFormatName)
-            throw Error(std::string("manifest: \"format\" is not \"") + kFormatName + "\"");
-        m.format_version = j.at("format_version").get<std::uint32_t>();
-        if (m.format_version > 1)
-            throw Error("manifest format_version " + std::to_string(m.format_version) +
-                        " is newer than this grainfork (supports <= 1)");
-        m.created_utc = j.value("created_utc", std::string());
-        m.grainfork_version = j.value("grainfork_version", std::string());
-        m.git_commit = j.value("git_commit", std::string());
-        for (const auto& e : j.at("members")) {
-            ArchiveMember a;
-            a.path = e.at("path").get<std::string>();
-            a.size = e.at("size").get<std::uint64_t>();
-            a.sha256 = e.at("sha256").get<std::string>();
-            if (e.contains("snapshot")) {
-                const auto& s = e.at("snapshot");
-                a.snapshot = ArchiveSnapshotInfo{s.at("state_hash").get<std::string>(),
-                                                 s.at("step").get<std::uint64_t>(),
-                                                 s.at("n").get<std::uint64_t>()};
-            }
-            m.members.push_back(std::move(a));
-        }
-    } catch (const nlohmann::json::exception& e) {
-        throw Error(std::string("manifest is not valid: ") + e.what());
-    }
-    return m;
-}
-
 // --- libarchive handles ---------------------------------------------------------------------
 
 struct ReadFree {
@@ -249,6 +190,62 @@ std::string tmp_suffix() {
 
 // ---------------------------------------------------------------------------------------------
 
+std::string format_archive_manifest(const ArchiveManifest& m) {
+    nlohmann::ordered_json j;
+    j["format"] = kFormatName;
+    j["format_version"] = m.format_version;
+    j["created_utc"] = m.created_utc;
+    j["grainfork_version"] = m.grainfork_version;
+    j["git_commit"] = m.git_commit;
+    nlohmann::ordered_json members = nlohmann::ordered_json::array();
+    for (const ArchiveMember& a : m.members) {
+        nlohmann::ordered_json e;
+        e["path"] = a.path;
+        e["size"] = a.size;
+        e["sha256"] = a.sha256;
+        if (a.snapshot) {
+            e["snapshot"] = {{"state_hash", a.snapshot->state_hash},
+                             {"step", a.snapshot->step},
+                             {"n", a.snapshot->n}};
+        }
+        members.push_back(std::move(e));
+    }
+    j["members"] = std::move(members);
+    return j.dump(2) + "\n";
+}
+
+ArchiveManifest parse_archive_manifest(const std::string& text) {
+    ArchiveManifest m;
+    try {
+        const auto j = nlohmann::json::parse(text);
+        if (j.value("format", std::string()) != kFormatName)
+            throw Error(std::string("manifest: \"format\" is not \"") + kFormatName + "\"");
+        m.format_version = j.at("format_version").get<std::uint32_t>();
+        if (m.format_version > 1)
+            throw Error("manifest format_version " + std::to_string(m.format_version) +
+                        " is newer than this grainfork (supports <= 1)");
+        m.created_utc = j.value("created_utc", std::string());
+        m.grainfork_version = j.value("grainfork_version", std::string());
+        m.git_commit = j.value("git_commit", std::string());
+        for (const auto& e : j.at("members")) {
+            ArchiveMember a;
+            a.path = e.at("path").get<std::string>();
+            a.size = e.at("size").get<std::uint64_t>();
+            a.sha256 = e.at("sha256").get<std::string>();
+            if (e.contains("snapshot")) {
+                const auto& s = e.at("snapshot");
+                a.snapshot = ArchiveSnapshotInfo{s.at("state_hash").get<std::string>(),
+                                                 s.at("step").get<std::uint64_t>(),
+                                                 s.at("n").get<std::uint64_t>()};
+            }
+            m.members.push_back(std::move(a));
+        }
+    } catch (const nlohmann::json::exception& e) {
+        throw Error(std::string("manifest is not valid: ") + e.what());
+    }
+    return m;
+}
+
 ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
     const Compression compression = compression_for(file);
     std::error_code ec;
@@ -289,7 +286,7 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
         }
         manifest.members.push_back(std::move(a));
     }
-    const std::string manifest_text = manifest_json(manifest);
+    const std::string manifest_text = format_archive_manifest(manifest);
 
     AtomicFileWriter out(file);
     {
@@ -377,7 +374,7 @@ ArchiveManifest list_archive(const fs::path& file) {
         });
         if (!err.empty()) throw Error(file.string() + ": damaged archive (" + err + ")");
         try {
-            return parse_manifest(text);
+            return parse_archive_manifest(text);
         } catch (const Error& ex) {
             throw Error(file.string() + ": " + ex.what());
         }
@@ -429,7 +426,7 @@ ArchiveReport verify_archive(const fs::path& file) {
                 continue;
             }
             try {
-                manifest = parse_manifest(text);
+                manifest = parse_archive_manifest(text);
             } catch (const Error& ex) {
                 report.problems.push_back(std::string(kArchiveManifestName) + ": " + ex.what());
             }
@@ -523,7 +520,7 @@ ArchiveManifest unpack_archive(const fs::path& file, const fs::path& dir) {
                 });
             if (!err.empty()) throw Error(file.string() + ": damaged manifest (" + err + ")");
             try {
-                manifest = parse_manifest(text);
+                manifest = parse_archive_manifest(text);
             } catch (const Error& ex) {
                 throw Error(file.string() + ": " + ex.what());
             }

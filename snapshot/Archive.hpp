@@ -37,6 +37,12 @@ struct ArchiveManifest {
     std::vector<ArchiveMember> members;  ///< sorted by path
 };
 
+/// Parses the text of an ARCHIVE-MANIFEST.json; grainfork::Error says what is wrong (without
+/// a file name: the caller adds it).
+ArchiveManifest parse_archive_manifest(const std::string& text);
+/// The manifest as the JSON text pack_archive writes.
+std::string format_archive_manifest(const ArchiveManifest& m);
+
 /// Packs every regular file under `dir` (recursively, sorted by path) into `file`, a POSIX tar
 /// (pax where ustar cannot hold a name) that is zstd-compressed if `file` ends in ".tar.zst"
 /// and plain if it ends in ".tar". The manifest comes first. Written atomically (temporary

@@ -3,3 +3,9 @@
 add_test(NAME cli.resume_replay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/resume_replay.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.resume_replay PROPERTIES LABELS "cli;slow" TIMEOUT 1200
                      ENVIRONMENT "OMP_NUM_THREADS=1")
+# Kill it anywhere: SIGKILL/SIGTERM/SIGINT at random instants, then the same `grainfork run`
+# again finishes with the bits of an uninterrupted run; no child survives; a changed config is
+# refused.
+add_test(NAME cli.kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_anywhere.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.kill_anywhere PROPERTIES LABELS "cli;slow" TIMEOUT 900
+                     ENVIRONMENT "OMP_NUM_THREADS=1")
