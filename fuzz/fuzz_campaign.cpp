@@ -1,6 +1,8 @@
 // libFuzzer target for the campaign file (CampaignSpec::from_string, CampaignPlan::expand),
 // scripts/fuzz.sh. Any input either parses and expands or throws grainfork::Error; an expanded
 // plan survives its plan.json round trip and yields a task graph whose dependencies come first.
+#include <unistd.h>
+
 #include <filesystem>
 #include <set>
 

@@ -2,6 +2,7 @@
 // Any input either parses or throws grainfork::Error; a parsed config's resolved TOML
 // (what `grainfork run` writes to DIR/config.toml) must parse again to the same resolved TOML,
 // and its protocols must build.
+#include "engine/Error.hpp"
 #include "fuzz/FuzzInput.hpp"
 #include "run/RunConfig.hpp"
 

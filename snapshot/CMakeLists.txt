@@ -9,9 +9,3 @@ target_link_libraries(grainfork_snapshot
   PUBLIC grainfork_engine grainfork_io
   PRIVATE CapnProto::capnp zstd::libzstd_shared OpenSSL::Crypto LibArchive::LibArchive
           nlohmann_json::nlohmann_json)
-
-if(GRAINFORK_FUZZ)
-  # Coverage feedback for the fuzzer comes from this library (fuzz/CMakeLists.txt links it).
-  target_compile_options(grainfork_snapshot PRIVATE -fsanitize=fuzzer-no-link,address,undefined
-                         -fno-sanitize-recover=undefined)
-endif()
