@@ -9,3 +9,8 @@ set_tests_properties(cli.resume_replay PROPERTIES LABELS "cli;slow" TIMEOUT 1200
 add_test(NAME cli.kill_anywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_anywhere.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.kill_anywhere PROPERTIES LABELS "cli;slow" TIMEOUT 900
                      ENVIRONMENT "OMP_NUM_THREADS=1")
+# A full disk (a small tmpfs; skipped where it cannot be mounted): exit 1 naming the file,
+# nothing written is damaged, the same command finishes once there is room.
+add_test(NAME cli.disk_full COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/disk_full.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.disk_full PROPERTIES LABELS "cli" TIMEOUT 600 SKIP_RETURN_CODE 77
+                     ENVIRONMENT "OMP_NUM_THREADS=1")

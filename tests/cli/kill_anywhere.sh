@@ -25,6 +25,7 @@ cleanup() {  # nothing of ours may outlive the test, whatever happened
     rm -rf "$work"
 }
 trap cleanup EXIT
+trap "exit 1" INT TERM
 cd "$work"
 seed="${KILL_SEED:-$RANDOM}"
 RANDOM=$seed

@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# A full disk is a run failure (exit 1) naming the file, not bad input (exit 2), and damages
+# nothing already written, on a real small file system (a 200 kB tmpfs: skipped, exit 77,
+# where it cannot be mounted):
+#  - `archive pack` onto it exits 1 and leaves no partial or temporary file;
+#  - `grainfork run` onto it exits 1 during the shear; the manifest, the prepared state and
+#    every snapshot it lists are intact (their state hashes check), no temporary file is left;
+#  - once there is room again (remount), the same command finishes the run with the bits of a
+#    run on a roomy disk (final and snapshot hashes, thermo.csv, moduli.csv, relaxation.csv).
+# Usage: disk_full.sh GRAINFORK_BINARY
+set -euo pipefail
+gf="$(realpath "$1")"
+work="$(mktemp -d)"
+mnt="$work/small"
+cleanup() {
+    umount "$mnt" 2>/dev/null || true
+    rm -rf "$work"
+}
+trap cleanup EXIT
+trap "exit 1" INT TERM
+cd "$work"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+mkdir -p "$mnt"
+if [ "$(id -u)" != 0 ] || ! mount -t tmpfs -o size=200k,mode=0755 tmpfs "$mnt" 2> mount.log; then
+    echo "disk_full: SKIPPED: cannot mount a small tmpfs here ($(cat mount.log 2>/dev/null)); needs root"
+    exit 77
+fi
+
+cat > cfg.toml <<'CFG'
+[system]
+n = 64
+seed = 3
+[preparation]
+compaction_rate = 4e-3
+relax_time = 50.0
+check_every = 250
+ke_per_grain = 1e-8
+[shear]
+dt = 5e-3
+rate = 1e-4
+gamma_max = 0.04
+[snapshots]
+strains = [0.0, 0.004, 0.02, 0.04]
+[branches]
+kinds = ["oscillatory-shear", "relaxation"]
+cycles = 10
+fit_cycles = 5
+relaxation_time = 20.0
+relaxation_samples = 20
+[output]
+thermo_every = 200
+CFG
+# figures by a stand-in (matplotlib's would not fit in 200 kB; they are not compared)
+printf 'import pathlib, sys\nd = pathlib.Path(sys.argv[1]) / "analysis" / "figures"\nd.mkdir(parents=True, exist_ok=True)\n(d / "stand-in.png").write_bytes(b"")\n' > plot.py
+export GRAINFORK_PLOT_SCRIPT="$work/plot.py"
+bits() {
+    /usr/bin/python3 - "$1" <<'PY'
+import json, sys, hashlib
+d = sys.argv[1]
+m = json.load(open(d + "/manifest.json"))
+print(m["shear_status"], m["final_hash"], *[s["state_hash"] for s in m["snapshots"]])
+for f in ["thermo.csv", "analysis/moduli.csv", "analysis/relaxation.csv"]:
+    print(f, hashlib.sha256(open(d + "/" + f, "rb").read()).hexdigest())
+PY
+}
+hash_of() { "$gf" info --json "$1" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["state_hash"])'; }
+
+"$gf" run cfg.toml --out REF --quiet 2> ref.log || { cat ref.log; fail "reference run exited $?"; }
+ref="$(bits REF)"
+
+echo "== archive pack onto a full disk"
+rc=0; "$gf" archive pack REF -o "$mnt/ref.tar" 2> pack.log || rc=$?
+[ "$rc" = 1 ] || { cat pack.log; fail "archive pack onto a full disk exited $rc, not 1"; }
+grep -q "$mnt/ref.tar: .*No space left on device" pack.log || { cat pack.log; fail "the message does not name the archive and the cause"; }
+[ -z "$(ls -A "$mnt")" ] || { ls -la "$mnt"; fail "archive pack left files behind"; }
+
+echo "== grainfork run onto a full disk"
+rc=0; "$gf" run cfg.toml --out "$mnt/run" --quiet 2> run.log || rc=$?
+[ "$rc" = 1 ] || { cat run.log; fail "a run onto a full disk exited $rc, not 1"; }
+grep -q "$mnt/run/.*No space left on device" run.log || { cat run.log; fail "the message does not name the file and the cause"; }
+echo "   $(grep -o "$mnt/run/[^:]*: [^(]*(No space left on device)" run.log | head -1)"
+/usr/bin/python3 - "$mnt/run" "$gf" <<'PY' || fail "what was written is damaged"
+import json, subprocess, sys, pathlib
+d, gf = pathlib.Path(sys.argv[1]), sys.argv[2]
+m = json.load(open(d / "manifest.json"))  # a complete manifest (atomic writes)
+assert m["prepared_hash"], "the disk filled before the shear: make the tmpfs larger"
+def state_hash(f):
+    return json.loads(subprocess.run([gf, "info", "--json", str(f)], check=True,
+                                     capture_output=True).stdout)["state_hash"]
+assert state_hash(d / "prepared.gfsnap") == m["prepared_hash"]
+for s in m["snapshots"]:
+    assert state_hash(d / s["file"]) == s["state_hash"], s["file"]
+if m["checkpoint_hash"]:
+    assert state_hash(d / "checkpoint.gfsnap") == m["checkpoint_hash"]
+left = [str(p) for p in d.rglob(".*.tmp.*")]
+assert not left, left
+print("   intact: prepared state, %d snapshot(s), manifest (%s)" % (len(m["snapshots"]), m["shear_status"]))
+PY
+
+echo "== room again: the same command finishes the run"
+mount -o remount,size=20m "$mnt"
+"$gf" run cfg.toml --out "$mnt/run" --quiet 2> rerun.log || { cat rerun.log; fail "the rerun exited $?"; }
+[ "$(bits "$mnt/run")" = "$ref" ] || fail "the rerun after a full disk differs from the reference"
+echo "disk_full: OK"
