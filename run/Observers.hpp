@@ -57,12 +57,13 @@ class CallbackObserver final : public Observer {
     std::uint64_t period_;
 };
 
-/// Calls `action` at the first step after each `interval_seconds` of wall time since the last
-/// call, construction or restart() (the wall-clock checkpoints; 0: never). Reading the clock
-/// costs ~20 ns a step. Wall time decides only when a resume point is written, never a result.
+/// Calls `action` at the first step after each `interval_seconds` of wall time since it last
+/// acted (it returns true), construction or restart(): the wall-clock checkpoints (0: never).
+/// Reading the clock costs ~20 ns a step. Wall time decides only when a resume point is
+/// written, never a result.
 class WallClockObserver final : public Observer {
   public:
-    using Action = std::function<void(Simulation&)>;
+    using Action = std::function<bool(const Event&, Simulation&)>;
     WallClockObserver(double interval_seconds, Action action)
         : interval_(interval_seconds), action_(std::move(action)) {}
     bool enabled() const { return interval_ > 0.0; }
@@ -71,7 +72,8 @@ class WallClockObserver final : public Observer {
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind != Event::Kind::Every) return;
         const auto now = std::chrono::steady_clock::now();
-        if (std::chrono::duration<double>(now - last_).count() >= interval_) action_(sim);
+        if (std::chrono::duration<double>(now - last_).count() < interval_) return;
+        if (action_(e, sim)) last_ = now;
     }
 
   private:

@@ -40,14 +40,15 @@ class Recorder {
           parent_(std::move(parent)),
           thermo_(csv_, config.output.thermo_every),
           every_(
-              Event::Kind::Every, [this](const Event&, Simulation& s) { checkpoint(s); },
+              Event::Kind::Every, [this](const Event&, Simulation& s) { periodic_checkpoint(s); },
               config.output.checkpoint_every),
-          clock_(config.output.checkpoint_minutes * 60.0, [this](Simulation& s) { checkpoint(s); }) {
-    }
+          clock_(config.output.checkpoint_minutes * 60.0,
+                 [this](const Event&, Simulation& s) { return periodic_checkpoint(s); }) {}
 
     /// The observers: thermo, checkpoints, then `more` (snapshots, progress).
     std::vector<Observer*> observers(const Protocol& protocol, bool quiet,
                                      std::vector<Observer*> more = {}) {
+        protocol_ = &protocol;
         std::vector<Observer*> obs{&thermo_};
         obs.insert(obs.end(), more.begin(), more.end());
         if (every_.every() > 0) obs.push_back(&every_);
@@ -70,6 +71,15 @@ class Recorder {
         m_.write(dir_);
         clock_.restart();
     }
+    /// A checkpoint at the step interval or wall-clock interval, unless the stage has just
+    /// ended: its last thermo row is measured at the force evaluation of the step, which a
+    /// resumed run cannot measure again, so the checkpoint waits for the next step. Returns
+    /// whether it was written.
+    bool periodic_checkpoint(Simulation& s) {
+        if ((*protocol_)[s.protocol().stage_index]->done(s)) return false;
+        checkpoint(s);
+        return true;
+    }
     /// A snapshot was written: it is the parent of what follows (and a resume point itself).
     void set_parent(std::string hash) {
         parent_ = std::move(hash);
@@ -87,6 +97,7 @@ class Recorder {
     CallbackObserver every_;
     WallClockObserver clock_;
     std::unique_ptr<ProgressObserver> progress_;
+    const Protocol* protocol_ = nullptr;
 };
 
 /// An interrupted or blown-up preparation (`shear` false) or shear: a checkpoint to resume

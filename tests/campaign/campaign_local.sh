@@ -3,8 +3,9 @@
 #  - it completes: every shear run, branch job, ensemble and the mu(I) analysis, with tables
 #    and figures, results.json complete, --status exits 0;
 #  - a rerun resumes: nothing is submitted again and the digests stay;
-#  - interrupted by SIGTERM it stops its processes and exits 4; the rerun completes with the
-#    same campaign digest as the uninterrupted campaign.
+#  - interrupted by SIGTERM it stops its processes and exits 4; SIGKILLed (its process group)
+#    while tasks run, none of them survives (checked by process id); the rerun completes with
+#    the same campaign digest as the uninterrupted campaign.
 # Leaves the uninterrupted campaign in OUT (default: a temporary directory) for campaign.slurm,
 # which compares its Slurm campaign's digests with it.
 # Usage: campaign_local.sh GRAINFORK_BINARY [OUT]
@@ -58,6 +59,37 @@ kill -TERM $pid
 rc=0; wait $pid || rc=$?
 [ "$rc" = 4 ] || { tail "$work/c.log"; fail "interrupted campaign exited $rc, not 4"; }
 ! "$gf" campaign --out "$work/B" --status > /dev/null || fail "--status of an interrupted campaign is 0"
+
+echo "== the resumed driver SIGKILLed with its process group: no task outlives it"
+descendants() {  # pid:starttime of every descendant of $1
+    local k t
+    for k in $(cat /proc/"$1"/task/*/children 2>/dev/null || true); do
+        t="$(cut -d' ' -f22 "/proc/$k/stat" 2>/dev/null || true)"
+        [ -n "$t" ] && echo "$k:$t"
+        descendants "$k"
+    done
+}
+setsid "$gf" campaign "$campaign" --out "$work/B" --quiet > /dev/null 2> "$work/k.log" &
+pid=$!
+kids=""
+for _ in $(seq 600); do  # until tasks run
+    kids="$(descendants $pid)"
+    [ -n "$kids" ] && break
+    sleep 0.05
+done
+[ -n "$kids" ] || fail "no campaign task was seen running"
+kill -KILL -- "-$pid"
+wait $pid 2>/dev/null || true
+for _ in $(seq 50); do
+    alive=""
+    for e in $kids; do
+        [ "$(cut -d' ' -f22 "/proc/${e%%:*}/stat" 2>/dev/null)" = "${e#*:}" ] && alive="$alive ${e%%:*}"
+    done
+    [ -z "$alive" ] && break
+    sleep 0.1
+done
+[ -z "$alive" ] || fail "processes outlived the SIGKILLed driver:$alive"
+echo "   $(echo "$kids" | wc -w) task process(es) gone with it"
 "$gf" campaign "$campaign" --out "$work/B" --quiet 2> "$work/d.log" || { tail -30 "$work/d.log"; fail "resumed campaign exited $?"; }
 [ "$(digest "$work/B")" = "$ref" ] || fail "resumed campaign's digest differs from the uninterrupted one"
 

@@ -1,2 +1,2 @@
-grainfork_add_test(NAME test_run SOURCES ConfigTest.cpp ProtocolTest.cpp
+grainfork_add_test(NAME test_run SOURCES ConfigTest.cpp ProtocolTest.cpp PipelineTest.cpp
                    LIBS grainfork_run LABELS run)

@@ -57,6 +57,42 @@ TEST(Config, ResolvedTomlRoundTrips) {
     EXPECT_EQ(d.snapshot_strains, c.snapshot_strains);
 }
 
+TEST(Config, DifferencesNameTheKeysWhoseResolvedValuesDiffer) {
+    const RunConfig a = RunConfig::from_string("[system]\nseed = 3\n[shear]\nrate = 1e-4\n", "a");
+    EXPECT_TRUE(a.differences(a).empty());
+    // the same resolved values written otherwise: no difference (a rate given through I gives a
+    // comment in the resolved file, not another value)
+    const RunConfig same = RunConfig::from_string(
+        "[shear]\nrate = 0.0001\n[system]\nseed = 3\nn = 1000\n[output]\ncheckpoint_minutes = 10\n",
+        "same");
+    EXPECT_TRUE(a.differences(same).empty());
+    const RunConfig i = RunConfig::from_string("[shear]\ninertial_number = 2e-3\n", "i");
+    RunConfig r = RunConfig::from_string("", "r");
+    r.shear.rate = i.shear.rate;
+    EXPECT_TRUE(i.differences(r).empty());
+
+    const RunConfig b = RunConfig::from_string(
+        "[system]\nseed = 4\n[shear]\nrate = 2e-4\n[branches]\nkinds = []\n", "b");
+    const auto d = a.differences(b);
+    ASSERT_EQ(d.size(), 3u);
+    EXPECT_EQ(d[0].key, "system.seed");
+    EXPECT_EQ(d[0].mine, "3");
+    EXPECT_EQ(d[0].theirs, "4");
+    EXPECT_EQ(d[1].key, "shear.rate");
+    EXPECT_EQ(d[1].theirs, "0.00020000000000000001");
+    EXPECT_EQ(d[2].key, "branches.kinds");
+    EXPECT_EQ(d[2].theirs, "[]");
+}
+
+TEST(Config, CheckpointMinutes) {
+    EXPECT_EQ(RunConfig::from_string("", "c").output.checkpoint_minutes, 10.0);
+    EXPECT_EQ(RunConfig::from_string("[output]\ncheckpoint_minutes = 0\n", "c")
+                  .output.checkpoint_minutes,
+              0.0);
+    EXPECT_THAT(error_of("[output]\ncheckpoint_minutes = -1\n"),
+                HasSubstr("output.checkpoint_minutes = -1: must be in [0, 1e6] (0: none)"));
+}
+
 TEST(Config, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[shear]\nrat = 1e-5\n"), HasSubstr("unknown key 'shear.rat'"));
     EXPECT_THAT(error_of("[sheer]\n"), HasSubstr("unknown section or key 'sheer'"));
