@@ -7,9 +7,16 @@ function(grainfork_add_test)
   target_compile_definitions(${T_NAME} PRIVATE
     GRAINFORK_SOURCE_DIR="${CMAKE_SOURCE_DIR}" GRAINFORK_BINARY_DIR="${CMAKE_BINARY_DIR}")
   # One thread unless a test sets its own count: ctest may run tests side by side, and
-  # oversubscribed OpenMP barriers are very slow. Results do not depend on the count.
+  # oversubscribed OpenMP barriers are very slow. Results do not depend on the count. The
+  # areas whose tests use both cores (thread-count comparisons, branch processes, whole runs)
+  # claim two processors, so `ctest -j2` runs them alone.
+  set(_processors 1)
+  if(T_LABELS MATCHES "engine|branches|slow")
+    set(_processors 2)
+  endif()
   gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60
-                       PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "OMP_NUM_THREADS=1")
+                       PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "OMP_NUM_THREADS=1"
+                                  PROCESSORS ${_processors})
 endfunction()
 
 add_subdirectory(engine)

@@ -9,8 +9,9 @@
 #  - the older chain `shear --resume`, `branch`, `analyze`, `plot` on a killed run gives the
 #    same bits;
 #  - a rerun with a changed configuration is refused (exit 2, naming the keys) and changes
-#    nothing in the directory;
-#  - wall-clock checkpoints (every 0.12 s here) change no result: the reference run has none.
+#    nothing in the directory, killed or complete;
+#  - wall-clock checkpoints (every 0.12 s in the killed runs) change no result: the reference
+#    run has none.
 # The instants are drawn at random (printed; KILL_SEED=N repeats a draw). The figures are drawn
 # by a stand-in script (GRAINFORK_PLOT_SCRIPT) that takes a moment and writes one file:
 # matplotlib's real figures cost more than the rest of this run (they are drawn in the
@@ -135,9 +136,7 @@ T=$(($(now_ms) - t0))  # milliseconds
 ref="$(bits REF)"
 case "$ref" in complete*) ;; *) fail "reference run did not complete: $ref" ;; esac
 echo "   $(secs $T) s"
-"$gf" run cfg.toml --out CK --quiet 2>> "$work/log"
-[ "$(bits CK)" = "$ref" ] || fail "wall-clock checkpoints changed a result"
-[ "$(ls CK/snapshots | wc -l)" = 4 ] || fail "expected 4 snapshots"
+[ "$(ls REF/snapshots | wc -l)" = 4 ] || fail "expected 4 snapshots"
 
 echo "== SIGKILL of the whole process group while branch jobs run: none of them survives"
 start_run K0
@@ -169,13 +168,24 @@ for k in 1 2 3; do
     [ "$(bits "K$k")" = "$ref" ] || fail "SIGKILL at $at s + rerun differs"
 done
 
-echo "== killed twice in one directory"
+echo "== killed twice in one directory; meanwhile a changed configuration is refused there and"
+echo "   on a complete run, and changes nothing"
 start_run KK; sleep "$(instant 10 30)"
 kill -KILL -- "-$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true
 start_run KK; sleep "$(instant 10 30)"
 kill -KILL -- "-$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true
+listing() { (cd "$1" && find . -printf '%p %s %T@\n' | sort && find . -type f -exec sha256sum {} + | sort); }
+sed -e 's/^seed = 3/seed = 4/' -e 's/^rate = 1e-4/rate = 2e-4/' cfg.toml > other.toml
+for d in KK REF; do
+    before="$(listing "$d")"
+    rc=0; "$gf" run other.toml --out "$d" --quiet 2> refused.log || rc=$?
+    [ "$rc" = 2 ] || { cat refused.log; fail "a changed config on $d exited $rc, not 2"; }
+    grep -q "system.seed = 3 in the run, 4 in the config" refused.log || { cat refused.log; fail "system.seed not named"; }
+    grep -q "shear.rate" refused.log || { cat refused.log; fail "shear.rate not named"; }
+    [ "$(listing "$d")" = "$before" ] || fail "the refused rerun changed $d"
+done
 finish_rerun KK
-[ "$(bits KK)" = "$ref" ] || fail "two SIGKILLs + rerun differ"
+[ "$(bits KK)" = "$ref" ] || fail "two SIGKILLs (and a refused config) + rerun differ"
 
 for sig in TERM INT; do
     at="$(instant 10 60)"
@@ -204,21 +214,5 @@ kill -KILL -- "-$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true
 "$gf" analyze CH > /dev/null 2>> "$work/log" || fail "analyze exited $?"
 "$gf" plot CH > /dev/null 2>> "$work/log" || fail "plot exited $?"
 [ "$(bits CH)" = "$ref" ] || fail "the chain differs"
-
-echo "== a changed configuration is refused and changes nothing"
-listing() { (cd "$1" && find . -printf '%p %s %T@\n' | sort && find . -type f -exec sha256sum {} + | sort); }
-start_run PART; sleep "$(instant 30 1)"
-kill -KILL -- "-$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true
-sed -e 's/^seed = 3/seed = 4/' -e 's/^rate = 1e-4/rate = 2e-4/' cfg.toml > other.toml
-for d in PART REF; do
-    before="$(listing "$d")"
-    rc=0; "$gf" run other.toml --out "$d" --quiet 2> refused.log || rc=$?
-    [ "$rc" = 2 ] || { cat refused.log; fail "a changed config on $d exited $rc, not 2"; }
-    grep -q "system.seed = 3 in the run, 4 in the config" refused.log || { cat refused.log; fail "system.seed not named"; }
-    grep -q "shear.rate" refused.log || { cat refused.log; fail "shear.rate not named"; }
-    [ "$(listing "$d")" = "$before" ] || fail "the refused rerun changed $d"
-done
-finish_rerun PART
-[ "$(bits PART)" = "$ref" ] || fail "the refused rerun left PART unable to finish with the same bits"
 
 echo "kill_anywhere: OK"
