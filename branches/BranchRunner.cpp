@@ -173,7 +173,7 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
     spec.validate();
     const auto t_start = Clock::now();
     BranchOutput out;
-    Simulation sim(branch_start_state(std::move(parent), spec.kind), options);
+    Simulation sim(branch_start_state(std::move(parent), spec), options);
     Protocol protocol;
     FirstStepClock clock;
     std::unique_ptr<Observer> recorder;

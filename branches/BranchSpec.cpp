@@ -23,7 +23,11 @@ nlohmann::json params_json(const BranchSpec& s) {
                 {"fit_cycles", o.fit_cycles},
                 {"dt", o.dt}};
     }
-    return {{"duration", s.relaxation.duration}, {"samples", s.relaxation.samples}};
+    nlohmann::json j{{"duration", s.relaxation.duration}, {"samples", s.relaxation.samples}};
+    // Only when not the default: the content address of every existing relaxation stays the same.
+    if (s.relaxation.start != RelaxationStart::NonAffine)
+        j["start_velocity"] = to_string(s.relaxation.start);
+    return j;
 }
 
 }  // namespace
@@ -59,6 +63,16 @@ const std::vector<BranchKind>& all_branch_kinds() {
 
 bool is_oscillatory(BranchKind k) {
     return k != BranchKind::Relaxation;
+}
+
+std::string to_string(RelaxationStart s) {
+    return s == RelaxationStart::Streaming ? "streaming" : "non-affine";
+}
+
+RelaxationStart relaxation_start_from_string(const std::string& name, const std::string& field) {
+    if (name == "non-affine") return RelaxationStart::NonAffine;
+    if (name == "streaming") return RelaxationStart::Streaming;
+    throw Error(field + " = \"" + name + "\": must be \"non-affine\" or \"streaming\"");
 }
 
 std::uint64_t whole_steps(double duration, double dt) {
@@ -105,6 +119,9 @@ BranchSpec BranchSpec::from_json(const std::string& text, const std::string& nam
         } else {
             s.relaxation.duration = p.at("duration").get<double>();
             s.relaxation.samples = p.at("samples").get<std::uint64_t>();
+            if (p.contains("start_velocity"))
+                s.relaxation.start = relaxation_start_from_string(
+                    p.at("start_velocity").get<std::string>(), name + ": params.start_velocity");
         }
         if (j.at("spec_hash").get<std::string>() != s.spec_hash())
             throw Error(name + ": spec_hash does not match the spec's kind and params");
@@ -142,7 +159,9 @@ OscillationParams oscillation_params(const RunConfig& c) {
 }
 
 RelaxationParams relaxation_params(const RunConfig& c) {
-    return {c.branches.relaxation_time, c.branches.relaxation_samples};
+    return {c.branches.relaxation_time, c.branches.relaxation_samples,
+            relaxation_start_from_string(c.branches.relaxation_start_velocity,
+                                         "branches.relaxation_start_velocity")};
 }
 
 BranchSpec make_spec(BranchKind kind, const RunConfig& c, const std::string& parent_snapshot,

@@ -36,12 +36,28 @@ struct OscillationParams {
     std::uint64_t steps() const;
 };
 
-/// A relaxation test: box frozen, velocities kept, the state's own Δt, for `duration` (whole
-/// steps: ceil(duration/Δt)); recorded at t = 0 and at `samples` log-spaced times in
-/// [Δt, duration] rounded to whole steps (duplicates dropped, the last one exactly the end).
+/// The velocities a relaxation test starts from (docs/branches.md, "Relaxation").
+///   NonAffine: the stored velocities, i.e. relative to the affine flow of the stopped shear.
+///     This is what LAMMPS does when `fix deform ... remap x` is unfixed, the setup MODEL.md §5
+///     attributes to the paper (the default).
+///   Streaming: the stored velocities plus the affine flow of the last box step,
+///     u(x) = L·x with L = Ḣ H⁻¹ and x the wrapped position (minus its mass-weighted mean, so the
+///     total momentum is unchanged): the grains keep the lab-frame motion they had when the
+///     shear stopped. In the frozen periodic cell this profile slips by γ̇·L_y across the y
+///     boundary.
+enum class RelaxationStart { NonAffine, Streaming };
+/// "non-affine", "streaming".
+std::string to_string(RelaxationStart s);
+RelaxationStart relaxation_start_from_string(const std::string& name, const std::string& field);
+
+/// A relaxation test: box frozen, the state's own Δt, for `duration` (whole steps:
+/// ceil(duration/Δt)); recorded at t = 0 and at `samples` log-spaced times in [Δt, duration]
+/// rounded to whole steps (duplicates dropped, the last one exactly the end); velocities as
+/// `start` says.
 struct RelaxationParams {
     double duration = 5.7e3;
     std::uint64_t samples = 200;
+    RelaxationStart start = RelaxationStart::NonAffine;
     bool operator==(const RelaxationParams&) const = default;
 };
 

@@ -21,8 +21,39 @@ double tilt_change(double xy, double xy0, double lx) {
 
 }  // namespace
 
-State branch_start_state(State parent, BranchKind kind) {
+void add_streaming_velocity(State& s) {
+    const Box& b = s.box;
+    const Box& r = s.box_rate;
+    // L = Ḣ H⁻¹ for H = [[lx, xy], [0, ly]] (the gradient "consistent" kinematics uses)
+    const double g00 = r.lx / b.lx;
+    const double g01 = (r.xy - g00 * b.xy) / b.ly;
+    const double g11 = r.ly / b.ly;
+    Particles& p = s.particles;
+    const std::size_t n = p.size();
+    std::vector<std::size_t> by_id(n);
+    for (std::size_t i = 0; i < n; ++i) by_id[i] = i;
+    std::sort(by_id.begin(), by_id.end(),
+              [&](std::size_t a, std::size_t c) { return p.id[a] < p.id[c]; });
+    double mass = 0.0, px = 0.0, py = 0.0;  // id order: the same sums for any storage order
+    for (std::size_t i : by_id) {
+        mass += p.mass[i];
+        px += p.mass[i] * (g00 * p.x[i] + g01 * p.y[i]);
+        py += p.mass[i] * (g11 * p.y[i]);
+    }
+    const double ux = px / mass, uy = py / mass;
+    for (std::size_t i = 0; i < n; ++i) {
+        p.vx[i] += (g00 * p.x[i] + g01 * p.y[i]) - ux;
+        p.vy[i] += g11 * p.y[i] - uy;
+    }
+}
+
+State branch_start_state(State parent, const BranchSpec& spec) {
+    const BranchKind kind = spec.kind;
     parent.protocol = ProtocolState{};
+    if (kind == BranchKind::Relaxation && spec.relaxation.start == RelaxationStart::Streaming) {
+        add_streaming_velocity(parent);
+        parent.forces_valid = false;
+    }
     parent.box_rate = Box{0.0, 0.0, 0.0};
     if (is_oscillatory(kind)) {
         auto& p = parent.particles;

@@ -16,8 +16,16 @@ namespace grainfork {
 /// moving with the parent's shear). Oscillatory kinds also zero velocities and spins and mark
 /// the forces stale, so the run-start evaluation recomputes them at rest (the parent's forces
 /// hold damping terms of the discarded velocities; the spring history is not advanced).
-/// Relaxation keeps velocities and forces: its dynamics continue those of the parent.
-State branch_start_state(State parent, BranchKind kind);
+/// Relaxation keeps velocities and forces (its dynamics continue those of the parent), unless it
+/// starts from the streaming velocities (RelaxationStart): then the affine flow of the parent's
+/// last box step is added to every velocity and the forces are marked stale (their damping
+/// terms saw the old velocities).
+State branch_start_state(State parent, const BranchSpec& spec);
+
+/// Adds the affine flow of the last box step, u(x) = L·x with L = Ḣ H⁻¹ from `box_rate`, to the
+/// velocities, minus its mass-weighted mean (total momentum unchanged). Positions are the
+/// wrapped ones. A fixed box (zero rate) adds exactly nothing.
+void add_streaming_velocity(State& s);
 
 /// Oscillation about the box at the stage start B0 = (L_x0, L_y0, xy0), t from the stage start,
 /// s(t) = sin(2π t/T_p), A the amplitude (MODEL.md §7.6):

@@ -27,18 +27,6 @@ bool valid_id(const std::string& s) {
     return s != "." && s != "..";
 }
 
-/// Copies every key of `from` into `into`, merging tables and replacing everything else.
-void merge(toml::table& into, const toml::table& from) {
-    for (const auto& [k, v] : from) {
-        if (const toml::table* t = v.as_table())
-            if (toml::table* dst = into[k].as_table()) {
-                merge(*dst, *t);
-                continue;
-            }
-        into.insert_or_assign(k, v);
-    }
-}
-
 toml::table& subtable(toml::table& root, const char* name) {
     if (!root[name].as_table()) root.insert_or_assign(name, toml::table{});
     return *root[name].as_table();
@@ -191,7 +179,8 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
     const TomlReader base_reader{spec.base.string()};
     toml::table base = base_reader.parse(read_text(spec.base));
     if (!spec.overrides_toml.empty())
-        merge(base, TomlReader{spec.base.string() + " [overrides]"}.parse(spec.overrides_toml));
+        merge_tables(base,
+                     TomlReader{spec.base.string() + " [overrides]"}.parse(spec.overrides_toml));
     bool first = true;
     for (const auto& l : spec.loading)
         for (std::uint64_t seed : spec.seeds) {

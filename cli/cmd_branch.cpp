@@ -22,6 +22,7 @@ namespace {
 struct BranchOpts {
     std::string input;
     std::vector<std::string> kinds;
+    std::vector<std::string> settings;  ///< --set section.key=value
     unsigned jobs = 0;
     std::string out;
     double at_strain = 0.0;
@@ -69,6 +70,18 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
     std::optional<fs::path> run_dir = dir_mode ? std::optional<fs::path>(input) : run_dir_of(input);
     RunConfig config = run_dir ? RunConfig::from_file(*run_dir / layout::kConfig)
                                : RunConfig::from_string("", "(defaults)");
+    if (!o.settings.empty()) {
+        // A run directory's branches/ holds the tests of its own config: a job there with other
+        // parameters would replace them.
+        if (dir_mode)
+            throw Error(
+                "branch --set: use it with a snapshot file and --out OUTDIR (a run directory's "
+                "branches/ keeps the tests its config.toml describes)");
+        for (const std::string& s : o.settings)
+            if (s.rfind("branches.", 0) != 0)
+                throw Error("--set " + s + ": only [branches] keys can be set for a branch");
+        config = config.with_settings(o.settings, "--set");
+    }
     if (o.retries >= 0) config.branches.retries = static_cast<std::uint64_t>(o.retries);
     if (o.timeout >= 0) config.branches.timeout_seconds = o.timeout;
     const std::vector<BranchKind> kinds = o.kinds.empty()
@@ -150,6 +163,11 @@ void register_branch(CLI::App& app) {
         cmd->add_option("--at-strain", o->at_strain,
                         "branch from the first shear step with strain >= G (replayed from the "
                         "nearest earlier snapshot; saved as branches/at_gamma_<G>/state.gfsnap)");
+        cmd->add_option("--set", o->settings,
+                        "with SNAP --out: override a [branches] key of the run's config, "
+                        "branches.KEY=VALUE in TOML syntax (repeatable), e.g. "
+                        "--set branches.relaxation_time=5700 --set "
+                        "'branches.relaxation_start_velocity=\"streaming\"'");
         cmd->add_flag("--status", o->status,
                       "print done / running / failed / missing per job (exit 0 only if all done)");
         cmd->add_option("--retries", o->retries,

@@ -95,7 +95,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* brs =
         p.section(root, "branches",
                   {"kinds", "amplitude", "period", "cycles", "fit_cycles", "dt_oscillation",
-                   "relaxation_time", "relaxation_samples", "jobs", "retries", "timeout_seconds"});
+                   "relaxation_time", "relaxation_samples", "relaxation_start_velocity", "jobs",
+                   "retries", "timeout_seconds"});
     p.get(brs, "branches", "kinds", br.kinds);
     p.get(brs, "branches", "amplitude", br.amplitude);
     p.get(brs, "branches", "period", br.period);
@@ -104,6 +105,7 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(brs, "branches", "dt_oscillation", br.dt_oscillation);
     p.get(brs, "branches", "relaxation_time", br.relaxation_time);
     p.get(brs, "branches", "relaxation_samples", br.relaxation_samples);
+    p.get(brs, "branches", "relaxation_start_velocity", br.relaxation_start_velocity);
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
@@ -194,6 +196,9 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.check(br.relaxation_samples >= 2 && br.relaxation_samples <= 1000000,
             "branches.relaxation_samples", static_cast<double>(br.relaxation_samples),
             "in [2, 1e6]");
+    if (br.relaxation_start_velocity != "non-affine" && br.relaxation_start_velocity != "streaming")
+        p.fail("branches.relaxation_start_velocity = \"" + br.relaxation_start_velocity +
+               "\": must be \"non-affine\" or \"streaming\"");
     p.check(br.jobs <= 4096, "branches.jobs", static_cast<double>(br.jobs),
             "in [0, 4096] (0: the core count)");
     p.check(br.retries <= 100, "branches.retries", static_cast<double>(br.retries), "in [0, 100]");
@@ -238,11 +243,29 @@ std::string RunConfig::to_toml() const {
       << "\ncycles = " << b.cycles << "\nfit_cycles = " << b.fit_cycles
       << "\ndt_oscillation = " << num(b.dt_oscillation)
       << "\nrelaxation_time = " << num(b.relaxation_time)
-      << "\nrelaxation_samples = " << b.relaxation_samples << "\njobs = " << b.jobs
-      << "\nretries = " << b.retries << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+      << "\nrelaxation_samples = " << b.relaxation_samples << "\nrelaxation_start_velocity = \""
+      << b.relaxation_start_velocity << "\"\njobs = " << b.jobs << "\nretries = " << b.retries
+      << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
     o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
     return o.str();
+}
+
+RunConfig RunConfig::with_settings(const std::vector<std::string>& settings,
+                                   const std::string& origin) const {
+    const TomlReader p{origin};
+    toml::table root = p.parse(to_toml());
+    for (const std::string& s : settings) {
+        const std::size_t eq = s.find('=');
+        const std::size_t dot = s.find('.');
+        if (eq == std::string::npos || dot == std::string::npos || dot == 0 || dot + 1 >= eq)
+            p.fail("'" + s + "': expected section.key=value (e.g. branches.relaxation_time=5700)");
+        const std::string section = s.substr(0, dot), key = s.substr(dot + 1, eq - dot - 1);
+        merge_tables(root, p.parse("[" + section + "]\n" + key + " = " + s.substr(eq + 1) + "\n"));
+    }
+    std::ostringstream text;
+    text << root;
+    return from_string(text.str(), origin);
 }
 
 ContactLawSpec RunConfig::material_law() const {

@@ -61,8 +61,11 @@ struct RunConfig {
         std::uint64_t fit_cycles = 10;   ///< last cycles the moduli are estimated on
         double dt_oscillation = 1.4e-5;  ///< Δt_p [τ]; relaxation keeps the shear Δt
         double relaxation_time = 5.7e3;  ///< T_r [τ]
-        std::uint64_t relaxation_samples =
-            200;                       ///< log-spaced record times in (0, T_r], plus t = 0
+        /// log-spaced record times in (0, T_r], plus t = 0
+        std::uint64_t relaxation_samples = 200;
+        /// "non-affine" (the stored velocities, as LAMMPS `remap x`) or "streaming" (plus the
+        /// affine flow of the stopped shear); docs/branches.md
+        std::string relaxation_start_velocity = "non-affine";
         std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
         std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
         double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)
@@ -80,6 +83,12 @@ struct RunConfig {
     /// The resolved configuration (all defaults filled) as TOML; from_string(to_toml()) gives
     /// back the same configuration.
     std::string to_toml() const;
+
+    /// This configuration with `settings` ("section.key=value", the value in TOML syntax, e.g.
+    /// `branches.relaxation_time=5700` or `branches.relaxation_start_velocity="streaming"`)
+    /// applied over it and everything validated again; `origin` names the settings in errors.
+    RunConfig with_settings(const std::vector<std::string>& settings,
+                            const std::string& origin) const;
 
     ContactLawSpec material_law() const;
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).

@@ -11,6 +11,18 @@
 
 namespace grainfork {
 
+/// Copies every key of `from` into `into`, merging tables and replacing everything else.
+inline void merge_tables(toml::table& into, const toml::table& from) {
+    for (const auto& [k, v] : from) {
+        if (const toml::table* t = v.as_table())
+            if (toml::table* dst = into[k].as_table()) {
+                merge_tables(*dst, *t);
+                continue;
+            }
+        into.insert_or_assign(k, v);
+    }
+}
+
 /// Typed reads of TOML values with the project's error messages: every failure is a
 /// grainfork::Error "<file>: <key> <problem>", unknown keys of a section are named with the
 /// list of known ones. A missing key leaves the output (its default) untouched.

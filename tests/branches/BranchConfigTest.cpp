@@ -126,6 +126,60 @@ TEST(BranchSpec, JsonRoundTripsAndHashAddressesContentOnly) {
     // the hash of a default spec is pinned: changing the canonical form invalidates every
     // stored result, so it must be a deliberate change (bump the tag in BranchSpec.cpp)
     EXPECT_EQ(a.spec_hash().size(), 64u);
+    const std::pair<BranchKind, const char*> pinned[] = {
+        {BranchKind::OscillatoryShear,
+         "1e810f610e4c96105a5545cd5e8ff70574f6866244e9047fccf2ca630cc98ad8"},
+        {BranchKind::OscillatoryBulk,
+         "431066f41b412646e2946aa0b8f3e8267b83f5de09d039a81402a91fe8cfea05"},
+        {BranchKind::OscillatorySimpleShear,
+         "bff7dd96d81c511bd7284295637eb1f8592198f2bfff334e8078de5cf435184b"},
+        {BranchKind::Relaxation,
+         "cbcc4a38ad2044fec86ae8f580c7ccc71c3d62386b3e529733ebafd3df0c0b21"},
+    };
+    // (the relaxation and oscillatory-shear values were also computed independently: SHA-256 of
+    // the tag + {"kind":"relaxation","params":{"duration":5700.0,"samples":200}} etc.)
+    for (const auto& [k, h] : pinned)
+        EXPECT_EQ(make_spec(k, c, "p", kHash).spec_hash(), h) << to_string(k);
+}
+
+TEST(BranchSpec, RelaxationStartVelocityIsPartOfTheSpecOnlyWhenNotTheDefault) {
+    const RunConfig c = RunConfig::from_string("", "empty.toml");
+    EXPECT_EQ(c.branches.relaxation_start_velocity, "non-affine");
+    const BranchSpec plain = make_spec(BranchKind::Relaxation, c, "p", kHash);
+    EXPECT_EQ(plain.relaxation.start, RelaxationStart::NonAffine);
+    EXPECT_EQ(plain.to_json().find("start_velocity"), std::string::npos);
+    const RunConfig s = RunConfig::from_string(
+        "[branches]\nrelaxation_start_velocity = \"streaming\"\n", "streaming.toml");
+    const BranchSpec streaming = make_spec(BranchKind::Relaxation, s, "p", kHash);
+    EXPECT_EQ(streaming.relaxation.start, RelaxationStart::Streaming);
+    EXPECT_NE(streaming.spec_hash(), plain.spec_hash());
+    const BranchSpec back = BranchSpec::from_json(streaming.to_json(), "spec.json");
+    EXPECT_EQ(back, streaming);
+    EXPECT_EQ(RunConfig::from_string(s.to_toml(), "resolved.toml").to_toml(), s.to_toml());
+    EXPECT_THAT(error_of("[branches]\nrelaxation_start_velocity = \"lab\"\n"),
+                HasSubstr("branches.relaxation_start_velocity = \"lab\": must be"));
+}
+
+TEST(BranchConfig, SettingsOverrideKeysAndAreValidated) {
+    const RunConfig c = RunConfig::from_string("[system]\nn = 123\n", "c.toml");
+    const RunConfig d = c.with_settings(
+        {"branches.relaxation_time=5700", "branches.relaxation_start_velocity=\"streaming\""},
+        "--set");
+    EXPECT_EQ(d.branches.relaxation_time, 5700.0);
+    EXPECT_EQ(d.branches.relaxation_start_velocity, "streaming");
+    EXPECT_EQ(d.system.n, 123u);  // everything else kept
+    auto error = [&](const std::string& s) {
+        try {
+            (void)c.with_settings({s}, "--set");
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    EXPECT_THAT(error("relaxation_time=1"), HasSubstr("expected section.key=value"));
+    EXPECT_THAT(error("branches.relaxation_time"), HasSubstr("expected section.key=value"));
+    EXPECT_THAT(error("branches.relaxation_time=-1"), HasSubstr("branches.relaxation_time = -1"));
+    EXPECT_THAT(error("branches.nope=1"), HasSubstr("unknown key 'branches.nope'"));
 }
 
 TEST(BranchSpec, DamagedSpecsAreRejected) {

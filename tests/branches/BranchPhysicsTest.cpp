@@ -230,6 +230,64 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     EXPECT_EQ(out.relaxation_rows.front().tau, o0.tau);
 }
 
+TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
+    // A parent sheared at γ̇ = 1e-2 (tilt rate γ̇ L_y, L_x fixed) while L_y shrinks: with
+    // H = [[L_x, xy], [0, L_y]], L = Ḣ H⁻¹ has L_00 = 0, L_01 = ẋy/L_y, L_11 = L̇_y/L_y, and the
+    // streaming start adds u = L·x minus its mass-weighted mean.
+    State parent = crystal();
+    parent.box_rate = Box{0.0, -2e-3, 1e-2 * parent.box.ly};
+    parent.box.xy = 0.3;
+    const double g01 = parent.box_rate.xy / parent.box.ly;
+    const double g11 = parent.box_rate.ly / parent.box.ly;
+    State s = parent;
+    add_streaming_velocity(s);
+    const Particles &a = parent.particles, &b = s.particles;
+    double mx = 0, my = 0, m = 0, px = 0, py = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        mx += a.mass[i] * g01 * a.y[i];
+        my += a.mass[i] * g11 * a.y[i];
+        m += a.mass[i];
+        px += b.mass[i] * b.vx[i];
+        py += b.mass[i] * b.vy[i];
+    }
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_NEAR(b.vx[i] - a.vx[i], g01 * a.y[i] - mx / m, 1e-15);
+        EXPECT_NEAR(b.vy[i] - a.vy[i], g11 * a.y[i] - my / m, 1e-15);
+    }
+    EXPECT_NEAR(px, 0.0, 1e-14);  // the crystal starts at rest: the added flow has no momentum
+    EXPECT_NEAR(py, 0.0, 1e-14);
+    // a frozen box adds nothing, bit for bit
+    State fixed = crystal();
+    State f2 = fixed;
+    add_streaming_velocity(f2);
+    EXPECT_EQ(f2.particles, fixed.particles);
+
+    // The relaxation branch with the streaming start begins from those velocities (forces
+    // recomputed) and otherwise runs as the non-affine one; it ends elsewhere.
+    State sheared = crystal();
+    sheared.dynamics.deformation.xy = AxisDrive::with_rate(1e-2);
+    sheared.forces_valid = false;
+    Simulation shear(sheared);
+    ASSERT_TRUE(shear.run(50));
+    const State p2 = shear.state();
+    BranchSpec spec = spec_for(BranchKind::Relaxation, p2);
+    spec.relaxation.duration = 20 * p2.dynamics.dt;
+    spec.relaxation.samples = 5;
+    const BranchOutput plain = run_branch(p2, spec);
+    spec.relaxation.start = RelaxationStart::Streaming;
+    const BranchOutput streaming = run_branch(p2, spec);
+    ASSERT_TRUE(plain.ok && streaming.ok);
+    EXPECT_NE(plain.final_state.particles, streaming.final_state.particles);
+    State direct = p2;
+    add_streaming_velocity(direct);
+    direct.dynamics.deformation = Deformation{};
+    direct.box_rate = Box{0.0, 0.0, 0.0};
+    direct.forces_valid = false;
+    Simulation sim(direct);
+    ASSERT_TRUE(sim.run(20));
+    EXPECT_EQ(sim.state().particles, streaming.final_state.particles);
+}
+
 TEST(BranchPhysics, SameBranchTwiceIsBitwiseIdentical) {
     const State s = crystal(1);
     for (BranchKind k : all_branch_kinds()) {
