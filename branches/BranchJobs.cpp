@@ -38,7 +38,9 @@ std::vector<BranchJob> snapshot_jobs(const fs::path& run_dir, const SnapshotEntr
                                      const std::vector<BranchKind>& kinds,
                                      const RunConfig& config) {
     std::vector<BranchJob> out;
-    for (BranchKind k : kinds) out.push_back(run_job(run_dir, e.file, e.state_hash, k, config));
+    for (BranchKind k : kinds)
+        if (config.branches.runs_at(to_string(k), e.target_strain))
+            out.push_back(run_job(run_dir, e.file, e.state_hash, k, config));
     return out;
 }
 

@@ -212,6 +212,9 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             if (first) {
                 plan.kinds = c.branches.kinds;
                 plan.snapshots_per_run = c.snapshot_strains.size();
+                for (double g : c.snapshot_strains)
+                    for (const std::string& k : c.branches.kinds)
+                        plan.branch_jobs_per_run += c.branches.runs_at(k, g) ? 1 : 0;
                 first = false;
             }
             r.config_toml = c.to_toml();
@@ -227,6 +230,7 @@ std::string CampaignPlan::to_json() const {
     j["name"] = name;
     j["kinds"] = kinds;
     j["snapshots_per_run"] = snapshots_per_run;
+    j["branch_jobs_per_run"] = branch_jobs_per_run;
     j["ensembles"] = ensembles;
     j["mu_of_i"] = mu_of_i;
     j["conditions"] = json::array();
@@ -254,6 +258,7 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.name = j.at("name").get<std::string>();
         p.kinds = j.at("kinds").get<std::vector<std::string>>();
         p.snapshots_per_run = j.at("snapshots_per_run").get<std::size_t>();
+        p.branch_jobs_per_run = j.at("branch_jobs_per_run").get<std::size_t>();
         p.ensembles = j.at("ensembles").get<bool>();
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
@@ -294,7 +299,7 @@ std::vector<const CampaignRun*> CampaignPlan::runs_of(const std::string& conditi
 
 std::vector<TaskUnit> CampaignPlan::units() const {
     std::vector<TaskUnit> u;
-    const bool branches = !kinds.empty() && snapshots_per_run > 0;
+    const bool branches = branch_jobs_per_run > 0;
     std::map<std::string, std::string>
         last_of_run;  // run id → its last unit (what analysis waits for)
     for (const auto& r : runs) {
@@ -304,7 +309,7 @@ std::vector<TaskUnit> CampaignPlan::units() const {
             u.push_back({"branches/" + r.id,
                          TaskKind::Branch,
                          r.id,
-                         snapshots_per_run * kinds.size(),
+                         branch_jobs_per_run,
                          {"shear/" + r.id},
                          true});
             last_of_run[r.id] = u.back().id;

@@ -85,6 +85,9 @@ struct CampaignPlan {
     std::vector<CampaignRun> runs;
     std::vector<std::string> kinds;
     std::size_t snapshots_per_run = 0;
+    /// (snapshot, kind) pairs that run per run: snapshots × kinds unless `[branches.at]`
+    /// restricts a kind to some snapshots.
+    std::size_t branch_jobs_per_run = 0;
     bool ensembles = true, mu_of_i = true;
 
     static CampaignPlan expand(const CampaignSpec& spec);

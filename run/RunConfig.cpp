@@ -96,7 +96,7 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
         p.section(root, "branches",
                   {"kinds", "amplitude", "period", "cycles", "fit_cycles", "dt_oscillation",
                    "relaxation_time", "relaxation_samples", "relaxation_start_velocity", "jobs",
-                   "retries", "timeout_seconds"});
+                   "retries", "timeout_seconds", "at"});
     p.get(brs, "branches", "kinds", br.kinds);
     p.get(brs, "branches", "amplitude", br.amplitude);
     p.get(brs, "branches", "period", br.period);
@@ -109,6 +109,17 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
+    if (const toml::node* n = brs ? brs->get("at") : nullptr) {
+        const toml::table* at = n->as_table();
+        if (!at) p.fail("[branches.at] must be a table of kind = [snapshot strains]");
+        p.only_known_keys(
+            *at, "branches.at.",
+            {"oscillatory-shear", "oscillatory-bulk", "oscillatory-simple-shear", "relaxation"});
+        for (const auto& [k, v] : *at) {
+            const std::string kind(k.str());
+            p.get(at, "branches.at", kind.c_str(), br.at[kind]);
+        }
+    }
     const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
@@ -183,6 +194,15 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
                 p.fail(key + " = \"" + br.kinds[k] + "\": listed twice");
         }
     }
+    for (const auto& [kind, strains] : br.at)
+        for (std::size_t k = 0; k < strains.size(); ++k) {
+            const std::string key = "branches.at." + kind + "[" + std::to_string(k) + "]";
+            bool known = false;
+            for (double g : c.snapshot_strains) known = known || g == strains[k];
+            if (!known)
+                p.fail(key + " = " + num(strains[k]) +
+                       ": not one of snapshots.strains (a test runs from a saved snapshot)");
+        }
     p.check(pos(br.amplitude) && br.amplitude <= 0.1, "branches.amplitude", br.amplitude,
             "in (0, 0.1]");
     p.check(pos(br.period), "branches.period", br.period, "> 0");
@@ -246,6 +266,16 @@ std::string RunConfig::to_toml() const {
       << "\nrelaxation_samples = " << b.relaxation_samples << "\nrelaxation_start_velocity = \""
       << b.relaxation_start_velocity << "\"\njobs = " << b.jobs << "\nretries = " << b.retries
       << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+    if (!b.at.empty()) {
+        o << "[branches.at]\n";
+        for (const auto& [kind, strains] : b.at) {
+            o << '"' << kind << "\" = [";
+            for (std::size_t k = 0; k < strains.size(); ++k)
+                o << (k ? ", " : "") << num(strains[k]);
+            o << "]\n";
+        }
+        o << "\n";
+    }
     o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
     return o.str();
@@ -266,6 +296,14 @@ RunConfig RunConfig::with_settings(const std::vector<std::string>& settings,
     std::ostringstream text;
     text << root;
     return from_string(text.str(), origin);
+}
+
+bool RunConfig::Branches::runs_at(const std::string& kind, double target_strain) const {
+    const auto it = at.find(kind);
+    if (it == at.end()) return true;
+    for (double g : it->second)
+        if (g == target_strain) return true;
+    return false;
 }
 
 ContactLawSpec RunConfig::material_law() const {

@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,11 @@ struct RunConfig {
         std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
         std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
         double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)
+        /// `[branches.at]`: a kind listed here runs only from the snapshots at these target
+        /// strains (each one of snapshots.strains); kinds not listed run from every snapshot.
+        std::map<std::string, std::vector<double>> at;
+        /// Whether `kind` runs from the snapshot at `target_strain`.
+        bool runs_at(const std::string& kind, double target_strain) const;
     } branches;
     struct Output {
         std::uint64_t thermo_every = 1000;

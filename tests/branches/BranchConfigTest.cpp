@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "branches/BranchJobs.hpp"
 #include "branches/BranchSpec.hpp"
 #include "branches/BranchStages.hpp"
 #include "branches/FaultHook.hpp"
@@ -158,6 +159,42 @@ TEST(BranchSpec, RelaxationStartVelocityIsPartOfTheSpecOnlyWhenNotTheDefault) {
     EXPECT_EQ(RunConfig::from_string(s.to_toml(), "resolved.toml").to_toml(), s.to_toml());
     EXPECT_THAT(error_of("[branches]\nrelaxation_start_velocity = \"lab\"\n"),
                 HasSubstr("branches.relaxation_start_velocity = \"lab\": must be"));
+}
+
+TEST(BranchConfig, AtRestrictsAKindToListedSnapshotStrains) {
+    const RunConfig c = RunConfig::from_string(
+        "[snapshots]\nstrains = [0.0, 0.01, 0.3]\n[branches.at]\nrelaxation = [0.0, 0.3]\n",
+        "at.toml");
+    EXPECT_TRUE(c.branches.runs_at("relaxation", 0.0));
+    EXPECT_FALSE(c.branches.runs_at("relaxation", 0.01));
+    EXPECT_TRUE(c.branches.runs_at("relaxation", 0.3));
+    EXPECT_TRUE(c.branches.runs_at("oscillatory-shear", 0.01));  // not listed: every snapshot
+    EXPECT_EQ(RunConfig::from_string(c.to_toml(), "resolved.toml").to_toml(), c.to_toml());
+    EXPECT_EQ(RunConfig::from_string(c.to_toml(), "resolved.toml").branches.at, c.branches.at);
+    EXPECT_TRUE(RunConfig::from_string("", "e.toml").branches.at.empty());
+    // the jobs of a snapshot follow it
+    SnapshotEntry e;
+    e.file = "snapshots/01_gamma_1.0000e-02.gfsnap";
+    e.state_hash = kHash;
+    e.target_strain = 0.01;
+    auto kinds_of = [&](const RunConfig& cfg) {
+        std::vector<BranchKind> k;
+        for (const BranchJob& j : snapshot_jobs("run", e, all_branch_kinds(), cfg))
+            k.push_back(j.spec.kind);
+        return k;
+    };
+    EXPECT_EQ(kinds_of(c),
+              (std::vector<BranchKind>{BranchKind::OscillatoryShear, BranchKind::OscillatoryBulk,
+                                       BranchKind::OscillatorySimpleShear}));
+    e.target_strain = 0.3;
+    EXPECT_EQ(kinds_of(c), all_branch_kinds());
+    EXPECT_THAT(error_of("[branches.at]\nrelaxation = [0.5]\n"),
+                HasSubstr("branches.at.relaxation[0] = 0.5: not one of snapshots.strains"));
+    EXPECT_THAT(error_of("[branches.at]\ncreeep = [0.0]\n"),
+                HasSubstr("unknown key 'branches.at.creeep'"));
+    EXPECT_THAT(error_of("[branches]\nat = 3\n"), HasSubstr("[branches.at] must be a table"));
+    EXPECT_THAT(error_of("[branches.at]\nrelaxation = \"all\"\n"),
+                HasSubstr("branches.at.relaxation must be an array of numbers"));
 }
 
 TEST(BranchConfig, SettingsOverrideKeysAndAreValidated) {

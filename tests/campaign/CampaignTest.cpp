@@ -89,6 +89,20 @@ TEST_F(CampaignFile, OverridesMergeKeyByKeyAndKindsReplaceTheBase) {
     EXPECT_EQ(q.kinds, std::vector<std::string>{"relaxation"});
 }
 
+TEST_F(CampaignFile, BranchesAtRestrictsAKindToSomeSnapshots) {
+    const gf::CampaignPlan all =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    EXPECT_EQ(all.branch_jobs_per_run, 2u * 4u);  // 2 snapshots × the 4 default kinds
+    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(
+        write(std::string(kMinimal) + "[overrides.branches.at]\nrelaxation = [0.1]\n")));
+    EXPECT_EQ(p.branch_jobs_per_run, 2u * 3u + 1u);  // relaxation only from γ = 0.1
+    for (const auto& u : p.units())
+        if (u.kind == gf::TaskKind::Branch) {
+            EXPECT_EQ(u.items, 7u) << u.id;
+        }
+    EXPECT_EQ(gf::CampaignPlan::from_json(p.to_json(), "plan").branch_jobs_per_run, 7u);
+}
+
 TEST_F(CampaignFile, SeedRangeAndPlanJsonRoundTrip) {
     std::string text = kMinimal;
     text.replace(text.find("[1, 2]"), 6, "{ first = 5, count = 30 }");
