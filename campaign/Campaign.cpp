@@ -27,18 +27,6 @@ bool valid_id(const std::string& s) {
     return s != "." && s != "..";
 }
 
-/// Copies every key of `from` into `into`, merging tables and replacing everything else.
-void merge(toml::table& into, const toml::table& from) {
-    for (const auto& [k, v] : from) {
-        if (const toml::table* t = v.as_table())
-            if (toml::table* dst = into[k].as_table()) {
-                merge(*dst, *t);
-                continue;
-            }
-        into.insert_or_assign(k, v);
-    }
-}
-
 toml::table& subtable(toml::table& root, const char* name) {
     if (!root[name].as_table()) root.insert_or_assign(name, toml::table{});
     return *root[name].as_table();
@@ -196,7 +184,8 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
     const TomlReader base_reader{spec.base.string()};
     toml::table base = base_reader.parse(read_text(spec.base));
     if (!spec.overrides_toml.empty())
-        merge(base, TomlReader{spec.base.string() + " [overrides]"}.parse(spec.overrides_toml));
+        merge_tables(base,
+                     TomlReader{spec.base.string() + " [overrides]"}.parse(spec.overrides_toml));
     bool first = true;
     for (const auto& l : spec.loading)
         for (std::uint64_t seed : spec.seeds) {
@@ -228,6 +217,9 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             if (first) {
                 plan.kinds = c.branches.kinds;
                 plan.snapshots_per_run = c.snapshot_strains.size();
+                for (double g : c.snapshot_strains)
+                    for (const std::string& k : c.branches.kinds)
+                        plan.branch_jobs_per_run += c.branches.runs_at(k, g) ? 1 : 0;
                 first = false;
             }
             r.config_toml = c.to_toml();
@@ -243,6 +235,7 @@ std::string CampaignPlan::to_json() const {
     j["name"] = name;
     j["kinds"] = kinds;
     j["snapshots_per_run"] = snapshots_per_run;
+    j["branch_jobs_per_run"] = branch_jobs_per_run;
     j["ensembles"] = ensembles;
     j["mu_of_i"] = mu_of_i;
     j["conditions"] = json::array();
@@ -270,6 +263,7 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.name = j.at("name").get<std::string>();
         p.kinds = j.at("kinds").get<std::vector<std::string>>();
         p.snapshots_per_run = j.at("snapshots_per_run").get<std::size_t>();
+        p.branch_jobs_per_run = j.at("branch_jobs_per_run").get<std::size_t>();
         p.ensembles = j.at("ensembles").get<bool>();
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
@@ -310,7 +304,7 @@ std::vector<const CampaignRun*> CampaignPlan::runs_of(const std::string& conditi
 
 std::vector<TaskUnit> CampaignPlan::units() const {
     std::vector<TaskUnit> u;
-    const bool branches = !kinds.empty() && snapshots_per_run > 0;
+    const bool branches = branch_jobs_per_run > 0;
     std::map<std::string, std::string>
         last_of_run;  // run id → its last unit (what analysis waits for)
     for (const auto& r : runs) {
@@ -320,7 +314,7 @@ std::vector<TaskUnit> CampaignPlan::units() const {
             u.push_back({"branches/" + r.id,
                          TaskKind::Branch,
                          r.id,
-                         snapshots_per_run * kinds.size(),
+                         branch_jobs_per_run,
                          {"shear/" + r.id},
                          true});
             last_of_run[r.id] = u.back().id;

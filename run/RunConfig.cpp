@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -95,7 +96,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* brs =
         p.section(root, "branches",
                   {"kinds", "amplitude", "period", "cycles", "fit_cycles", "dt_oscillation",
-                   "relaxation_time", "relaxation_samples", "jobs", "retries", "timeout_seconds"});
+                   "relaxation_time", "relaxation_samples", "relaxation_start_velocity", "jobs",
+                   "retries", "timeout_seconds", "at"});
     p.get(brs, "branches", "kinds", br.kinds);
     p.get(brs, "branches", "amplitude", br.amplitude);
     p.get(brs, "branches", "period", br.period);
@@ -104,9 +106,21 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(brs, "branches", "dt_oscillation", br.dt_oscillation);
     p.get(brs, "branches", "relaxation_time", br.relaxation_time);
     p.get(brs, "branches", "relaxation_samples", br.relaxation_samples);
+    p.get(brs, "branches", "relaxation_start_velocity", br.relaxation_start_velocity);
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
+    if (const toml::node* n = brs ? brs->get("at") : nullptr) {
+        const toml::table* at = n->as_table();
+        if (!at) p.fail("[branches.at] must be a table of kind = [snapshot strains]");
+        p.only_known_keys(
+            *at, "branches.at.",
+            {"oscillatory-shear", "oscillatory-bulk", "oscillatory-simple-shear", "relaxation"});
+        for (const auto& [k, v] : *at) {
+            const std::string kind(k.str());
+            p.get(at, "branches.at", kind.c_str(), br.at[kind]);
+        }
+    }
     const auto* out =
         p.section(root, "output", {"thermo_every", "checkpoint_every", "checkpoint_minutes"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
@@ -183,6 +197,15 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
                 p.fail(key + " = \"" + br.kinds[k] + "\": listed twice");
         }
     }
+    for (const auto& [kind, strains] : br.at)
+        for (std::size_t k = 0; k < strains.size(); ++k) {
+            const std::string key = "branches.at." + kind + "[" + std::to_string(k) + "]";
+            bool known = false;
+            for (double g : c.snapshot_strains) known = known || g == strains[k];
+            if (!known)
+                p.fail(key + " = " + num(strains[k]) +
+                       ": not one of snapshots.strains (a test runs from a saved snapshot)");
+        }
     p.check(pos(br.amplitude) && br.amplitude <= 0.1, "branches.amplitude", br.amplitude,
             "in (0, 0.1]");
     p.check(pos(br.period), "branches.period", br.period, "> 0");
@@ -196,6 +219,9 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.check(br.relaxation_samples >= 2 && br.relaxation_samples <= 1000000,
             "branches.relaxation_samples", static_cast<double>(br.relaxation_samples),
             "in [2, 1e6]");
+    if (br.relaxation_start_velocity != "non-affine" && br.relaxation_start_velocity != "streaming")
+        p.fail("branches.relaxation_start_velocity = \"" + br.relaxation_start_velocity +
+               "\": must be \"non-affine\" or \"streaming\"");
     p.check(br.jobs <= 4096, "branches.jobs", static_cast<double>(br.jobs),
             "in [0, 4096] (0: the core count)");
     p.check(br.retries <= 100, "branches.retries", static_cast<double>(br.retries), "in [0, 100]");
@@ -242,8 +268,19 @@ std::string RunConfig::to_toml() const {
       << "\ncycles = " << b.cycles << "\nfit_cycles = " << b.fit_cycles
       << "\ndt_oscillation = " << num(b.dt_oscillation)
       << "\nrelaxation_time = " << num(b.relaxation_time)
-      << "\nrelaxation_samples = " << b.relaxation_samples << "\njobs = " << b.jobs
-      << "\nretries = " << b.retries << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+      << "\nrelaxation_samples = " << b.relaxation_samples << "\nrelaxation_start_velocity = \""
+      << b.relaxation_start_velocity << "\"\njobs = " << b.jobs << "\nretries = " << b.retries
+      << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+    if (!b.at.empty()) {
+        o << "[branches.at]\n";
+        for (const auto& [kind, strains] : b.at) {
+            o << '"' << kind << "\" = [";
+            for (std::size_t k = 0; k < strains.size(); ++k)
+                o << (k ? ", " : "") << num(strains[k]);
+            o << "]\n";
+        }
+        o << "\n";
+    }
     o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every
       << "\ncheckpoint_minutes = " << num(output.checkpoint_minutes) << "\n";
@@ -270,13 +307,42 @@ std::vector<RunConfig::Difference> RunConfig::differences(const RunConfig& other
         return out;
     };
     const auto mine = keys(to_toml()), theirs = keys(other.to_toml());
+    const std::map<std::string, std::string> mine_map(mine.begin(), mine.end()),
+        theirs_map(theirs.begin(), theirs.end());
     std::vector<Difference> d;
-    for (std::size_t k = 0; k < mine.size(); ++k)
-        if (k >= theirs.size() || mine[k] != theirs[k])
-            d.push_back({mine[k].first, mine[k].second,
-                         k < theirs.size() && theirs[k].first == mine[k].first ? theirs[k].second
-                                                                                : "?"});
+    for (const auto& [k, v] : mine) {
+        const auto it = theirs_map.find(k);
+        if (it == theirs_map.end() || it->second != v)
+            d.push_back({k, v, it == theirs_map.end() ? "(absent)" : it->second});
+    }
+    for (const auto& [k, v] : theirs)
+        if (!mine_map.count(k)) d.push_back({k, "(absent)", v});
     return d;
+}
+
+RunConfig RunConfig::with_settings(const std::vector<std::string>& settings,
+                                   const std::string& origin) const {
+    const TomlReader p{origin};
+    toml::table root = p.parse(to_toml());
+    for (const std::string& s : settings) {
+        const std::size_t eq = s.find('=');
+        const std::size_t dot = s.find('.');
+        if (eq == std::string::npos || dot == std::string::npos || dot == 0 || dot + 1 >= eq)
+            p.fail("'" + s + "': expected section.key=value (e.g. branches.relaxation_time=5700)");
+        const std::string section = s.substr(0, dot), key = s.substr(dot + 1, eq - dot - 1);
+        merge_tables(root, p.parse("[" + section + "]\n" + key + " = " + s.substr(eq + 1) + "\n"));
+    }
+    std::ostringstream text;
+    text << root;
+    return from_string(text.str(), origin);
+}
+
+bool RunConfig::Branches::runs_at(const std::string& kind, double target_strain) const {
+    const auto it = at.find(kind);
+    if (it == at.end()) return true;
+    for (double g : it->second)
+        if (g == target_strain) return true;
+    return false;
 }
 
 ContactLawSpec RunConfig::material_law() const {
