@@ -103,8 +103,7 @@ std::vector<std::size_t> CampaignDriver::alive_items(std::size_t s) const {
     std::vector<std::size_t> out;
     const auto& items = items_[index_.at(subs_[s].unit)];
     for (std::size_t i : subs_[s].items)
-        if (items[i].state == State::Alive && items[i].sub == static_cast<int>(s))
-            out.push_back(i);
+        if (items[i].state == State::Alive && items[i].sub == static_cast<int>(s)) out.push_back(i);
     return out;
 }
 
@@ -199,8 +198,7 @@ void CampaignDriver::submit_ready() {
         if (!ok) continue;
         int attempt = 0;
         for (std::size_t i : ready) attempt = std::max(attempt, items_[u][i].attempts + 1);
-        Submission s{unit.id,        ready, "", attempt, {after.begin(), after.end()},
-                     unit.is_array()};
+        Submission s{unit.id, ready, "", attempt, {after.begin(), after.end()}, unit.is_array()};
         s.handle = backend_.submit(unit, ready, s.after, attempt);
         subs_.push_back(s);
         for (std::size_t i : ready) {

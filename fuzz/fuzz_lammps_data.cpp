@@ -18,8 +18,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     try {
         again = format_lammps_data(parse_lammps_data(written, "written.data"));
     } catch (const Error& e) {
-        fuzz::require(false, "what grainfork writes, it reads", std::string(e.what()) + "\n" + written);
+        fuzz::require(false, "what grainfork writes, it reads",
+                      std::string(e.what()) + "\n" + written);
     }
-    fuzz::require(again == written, "read -> write -> read is lossless", written + "\n---\n" + again);
+    fuzz::require(again == written, "read -> write -> read is lossless",
+                  written + "\n---\n" + again);
     return 0;
 }

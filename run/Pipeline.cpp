@@ -114,12 +114,12 @@ RunStatus stop(const RunOutcome& out, bool shear, Manifest& m, const fs::path& d
     if (shear) m.shear_status = "interrupted";
     rec.checkpoint(sim);
     if (!quiet)
-        std::fprintf(stderr,
-                     "grainfork: %s interrupted at step %llu; checkpoint written, continue with "
-                     "the same command%s\n",
-                     shear ? "shear" : "preparation",
-                     static_cast<unsigned long long>(sim.step_count()),
-                     shear ? (" (or `grainfork shear " + dir.string() + " --resume`)").c_str() : "");
+        std::fprintf(
+            stderr,
+            "grainfork: %s interrupted at step %llu; checkpoint written, continue with "
+            "the same command%s\n",
+            shear ? "shear" : "preparation", static_cast<unsigned long long>(sim.step_count()),
+            shear ? (" (or `grainfork shear " + dir.string() + " --resume`)").c_str() : "");
     return RunStatus::Interrupted;
 }
 
@@ -162,9 +162,8 @@ bool holds_run_of(const RunConfig& config, const fs::path& dir) {
     for (const auto& d : diff)
         list += "\n  " + d.key + " = " + d.mine + " in the run, " + d.theirs + " in the config";
     throw Error(dir.string() + ": holds a run of another configuration (" +
-                std::to_string(diff.size()) + " key" + (diff.size() == 1 ? "" : "s") +
-                " differ):" + list +
-                "\nchoose another --out, or continue the run with its own " + file.string());
+                std::to_string(diff.size()) + " key" + (diff.size() == 1 ? "" : "s") + " differ):" +
+                list + "\nchoose another --out, or continue the run with its own " + file.string());
 }
 
 RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOptions& options) {

@@ -28,8 +28,7 @@ std::optional<std::uint64_t> optional_count(const nlohmann::json& j, const char*
 RunLock::RunLock(const std::filesystem::path& dir)
     : fd_(try_lock_file(dir / layout::kLock, std::chrono::seconds(5))) {
     if (fd_ < 0)
-        throw Error(dir.string() +
-                    ": another grainfork process is working on this run (it holds " +
+        throw Error(dir.string() + ": another grainfork process is working on this run (it holds " +
                     (dir / layout::kLock).string() + "); wait for it to end or stop it");
 }
 
@@ -95,10 +94,14 @@ void Manifest::write(const std::filesystem::path& dir) const {
     if (!message.empty()) j["message"] = message;
     j["snapshots"] = nlohmann::ordered_json::array();
     for (const auto& e : snapshots) {
-        nlohmann::ordered_json s{{"index", e.index},           {"target_strain", e.target_strain},
-                                 {"strain", e.strain},         {"step", e.step},
-                                 {"time", e.time},             {"file", e.file},
-                                 {"state_hash", e.state_hash}, {"bytes", e.bytes}};
+        nlohmann::ordered_json s{{"index", e.index},
+                                 {"target_strain", e.target_strain},
+                                 {"strain", e.strain},
+                                 {"step", e.step},
+                                 {"time", e.time},
+                                 {"file", e.file},
+                                 {"state_hash", e.state_hash},
+                                 {"bytes", e.bytes}};
         if (e.thermo_rows) s["thermo_rows"] = *e.thermo_rows;
         j["snapshots"].push_back(std::move(s));
     }

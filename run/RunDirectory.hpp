@@ -70,7 +70,7 @@ struct Manifest {
     std::optional<std::uint64_t> prepared_thermo_rows;  ///< thermo rows of the preparation
     std::vector<SnapshotEntry> snapshots;
     std::string shear_status =
-        "not started";  ///< not started | running | interrupted | complete | failed
+        "not started";            ///< not started | running | interrupted | complete | failed
     std::string checkpoint_hash;  ///< of the preparation while prepared_hash is empty
     std::uint64_t checkpoint_step = 0;
     std::optional<std::uint64_t> checkpoint_thermo_rows;

@@ -304,9 +304,9 @@ ArchiveManifest pack_archive(const fs::path& dir, const fs::path& file) {
             if (sink.error) std::rethrow_exception(sink.error);
             if (!ok) throw Error(file.string() + ": " + what + " (" + la_error(a.get()) + ")");
         };
-        check(archive_write_open(a.get(), &sink, nullptr, &ArchiveSink::write, nullptr) ==
-                  ARCHIVE_OK,
-              "cannot start the archive");
+        check(
+            archive_write_open(a.get(), &sink, nullptr, &ArchiveSink::write, nullptr) == ARCHIVE_OK,
+            "cannot start the archive");
         const std::time_t now = std::time(nullptr);
         auto header = [&](const std::string& path, std::uint64_t size, int perm, std::time_t mtime,
                           long mtime_ns) {

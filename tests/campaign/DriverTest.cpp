@@ -214,10 +214,10 @@ TEST_F(Driver, HeldDependenciesSubmitTheWholeGraphAndAFailedAttemptWithdrawsItsD
     const std::size_t before = backend.submitted.size();
     d.submit_ready();
     const std::vector<std::string> units = units_of(backend.submitted);
-    ASSERT_EQ(std::vector<std::string>(units.begin() + static_cast<std::ptrdiff_t>(before),
-                                       units.end()),
-              (std::vector<std::string>{"shear/c1_s1", "branches/c1_s1", "branches/c1_s2",
-                                        "ensemble/c1", "mu-of-i"}));
+    ASSERT_EQ(
+        std::vector<std::string>(units.begin() + static_cast<std::ptrdiff_t>(before), units.end()),
+        (std::vector<std::string>{"shear/c1_s1", "branches/c1_s1", "branches/c1_s2", "ensemble/c1",
+                                  "mu-of-i"}));
     const auto& s = backend.submitted;
     EXPECT_EQ(s[before].attempt, 2);
     EXPECT_EQ(s[before + 1].after, std::vector<std::string>{s[before].handle});

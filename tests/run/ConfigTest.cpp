@@ -86,9 +86,9 @@ TEST(Config, DifferencesNameTheKeysWhoseResolvedValuesDiffer) {
 
 TEST(Config, CheckpointMinutes) {
     EXPECT_EQ(RunConfig::from_string("", "c").output.checkpoint_minutes, 10.0);
-    EXPECT_EQ(RunConfig::from_string("[output]\ncheckpoint_minutes = 0\n", "c")
-                  .output.checkpoint_minutes,
-              0.0);
+    EXPECT_EQ(
+        RunConfig::from_string("[output]\ncheckpoint_minutes = 0\n", "c").output.checkpoint_minutes,
+        0.0);
     EXPECT_THAT(error_of("[output]\ncheckpoint_minutes = -1\n"),
                 HasSubstr("output.checkpoint_minutes = -1: must be in [0, 1e6] (0: none)"));
 }

@@ -71,7 +71,8 @@ TEST(Pipeline, AnotherConfigIsRefusedNamingTheKeysAndNothingIsWritten) {
     } catch (const Error& e) {
         EXPECT_THAT(e.what(), HasSubstr("holds a run of another configuration (2 keys differ)"));
         EXPECT_THAT(e.what(), HasSubstr("system.seed = 11 in the run, 12 in the config"));
-        EXPECT_THAT(e.what(), HasSubstr("shear.gamma_max = 0.002 in the run, 0.0030000000000000001"));
+        EXPECT_THAT(e.what(),
+                    HasSubstr("shear.gamma_max = 0.002 in the run, 0.0030000000000000001"));
     }
     EXPECT_EQ(tree(dir), before);
     EXPECT_EQ(fs::last_write_time(dir / "manifest.json"), mtime);
@@ -85,7 +86,8 @@ TEST(Pipeline, AnInterruptedPreparationContinuesFromItsCheckpointBitwise) {
     const fs::path ref = scratch("prep-ref");
     ASSERT_EQ(prepare_run(c, ref, quiet()), RunStatus::Ok);
 
-    RunConfig every = RunConfig::from_string(std::string(kConfig) + "checkpoint_every = 500\n", "e");
+    RunConfig every =
+        RunConfig::from_string(std::string(kConfig) + "checkpoint_every = 500\n", "e");
     const fs::path dir = scratch("prep-cut");
     std::atomic<bool> stop{false};
     std::thread stopper([&] {  // as SIGTERM would, once a checkpoint of the preparation exists

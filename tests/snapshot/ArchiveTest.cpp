@@ -5,9 +5,8 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 
-#include <csignal>
-
 #include <algorithm>
+#include <csignal>
 #include <functional>
 #include <map>
 

@@ -123,7 +123,7 @@ TEST(AtomicFile, WriterInPiecesCommitsOnceAndLeavesTheOldFileIfAbandoned) {
         AtomicFileWriter w(target);
         w.write(bytes("new, "));
         EXPECT_EQ(entries(dir), 2u);  // the temporary file besides the old one
-    }  // abandoned (an exception on the way, say)
+    }                                 // abandoned (an exception on the way, say)
     EXPECT_EQ(entries(dir), 1u);
     EXPECT_EQ(test::read_bytes(target), std::vector<std::uint8_t>({'o', 'l', 'd'}));
     AtomicFileWriter w(target);
