@@ -7,6 +7,10 @@ namespace grainfork {
 
 void ThermoObserver::on_event(const Event& e, Simulation& sim) {
     if (e.kind != Event::Kind::Every && e.kind != Event::Kind::StageFinished) return;
+    if (e.kind == Event::Kind::StageFinished && skip_ > 0) {
+        --skip_;
+        return;
+    }
     const auto& xy = sim.dynamics().deformation.xy;
     csv_.write(sim.observe(), e.stage, xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0);
     if (e.kind == Event::Kind::StageFinished) csv_.flush();

@@ -10,16 +10,20 @@
 
 namespace grainfork {
 
-/// Writes a thermo row (with the stage column) every `every` steps and when a stage finishes.
+/// Writes a thermo row (with the stage column) every `every` steps and when a stage finishes,
+/// except for the first `skip_stage_ends` stage ends (a resumed run whose file already holds
+/// them).
 class ThermoObserver final : public Observer {
   public:
-    ThermoObserver(ThermoCsv& csv, std::uint64_t every) : csv_(csv), every_(every) {}
+    ThermoObserver(ThermoCsv& csv, std::uint64_t every, std::uint64_t skip_stage_ends = 0)
+        : csv_(csv), every_(every), skip_(skip_stage_ends) {}
     std::uint64_t every() const override { return every_; }
     void on_event(const Event& e, Simulation& sim) override;
 
   private:
     ThermoCsv& csv_;
     std::uint64_t every_;
+    std::uint64_t skip_;
 };
 
 /// Progress on stderr, at most once per `interval` of wall time: stage, strain or time,

@@ -31,14 +31,16 @@ Provenance provenance(const fs::path& dir, const std::string& parent_hash) {
 /// and every `checkpoint_minutes` of wall time.
 class Recorder {
   public:
+    /// `stage_ends`: rows of stages that ended at the resume point's step, kept in the file
+    /// (truncate_thermo): the resumed run does not write them again.
     Recorder(const fs::path& dir, const RunConfig& config, Manifest& m, bool append,
-             std::uint64_t rows_before, std::string parent)
+             std::uint64_t rows_before, std::string parent, std::uint64_t stage_ends = 0)
         : dir_(dir),
           m_(m),
           csv_(dir / layout::kThermo, true, append),
           rows_before_(rows_before),
           parent_(std::move(parent)),
-          thermo_(csv_, config.output.thermo_every),
+          thermo_(csv_, config.output.thermo_every, stage_ends),
           every_(
               Event::Kind::Every, [this](const Event&, Simulation& s) { periodic_checkpoint(s); },
               config.output.checkpoint_every),
@@ -62,13 +64,17 @@ class Recorder {
         csv_.flush();
         return rows_before_ + csv_.rows();
     }
-    /// checkpoint.gfsnap, listed in the manifest.
+    /// checkpoint.gfsnap, listed in the manifest. Written as checkpoint.next.gfsnap first and
+    /// renamed once the manifest lists it, so that a kill at any instant leaves a checkpoint
+    /// that the manifest describes (settle_checkpoint).
     void checkpoint(Simulation& s) {
-        save_snapshot(dir_ / layout::kCheckpoint, s.state(), provenance(dir_, parent_));
+        save_snapshot(dir_ / layout::kCheckpointNext, s.state(), provenance(dir_, parent_));
         m_.checkpoint_hash = state_hash(s.state());
         m_.checkpoint_step = s.step_count();
         m_.checkpoint_thermo_rows = rows();
         m_.write(dir_);
+        fs::rename(dir_ / layout::kCheckpointNext, dir_ / layout::kCheckpoint);
+        sync_directory(dir_);
         clock_.restart();
     }
     /// A checkpoint at the step interval or wall-clock interval, unless the stage has just
@@ -123,15 +129,36 @@ RunStatus stop(const RunOutcome& out, bool shear, Manifest& m, const fs::path& d
     return RunStatus::Interrupted;
 }
 
+/// Finishes or undoes the checkpoint a killed process was writing (Recorder::checkpoint): a
+/// checkpoint.next.gfsnap the manifest lists becomes checkpoint.gfsnap, one it does not list
+/// (the manifest was not written yet) is removed.
+void settle_checkpoint(const fs::path& dir, const Manifest& m) {
+    const fs::path next = dir / layout::kCheckpointNext;
+    if (!fs::exists(next)) return;
+    if (!m.checkpoint_hash.empty() && state_hash(load_snapshot(next).state) == m.checkpoint_hash)
+        fs::rename(next, dir / layout::kCheckpoint);
+    else
+        fs::remove(next);
+    sync_directory(dir);
+}
+
+/// Refuses a checkpoint.gfsnap (state hash `hash`) that is not the one the manifest lists.
+void check_checkpoint(const fs::path& dir, const Manifest& m, const std::string& hash) {
+    if (hash != m.checkpoint_hash)
+        throw Error((dir / layout::kCheckpoint).string() +
+                    ": state hash does not match manifest.json checkpoint_hash");
+}
+
 }  // namespace
 
-void truncate_thermo(const fs::path& file, std::uint64_t step, std::optional<std::uint64_t> rows) {
-    if (!fs::exists(file)) return;
+std::uint64_t truncate_thermo(const fs::path& file, std::uint64_t step,
+                              std::optional<std::uint64_t> rows) {
+    if (!fs::exists(file)) return 0;
     const std::string text = read_text(file);
     std::string out;
     std::size_t pos = 0;
-    std::uint64_t kept = 0;
-    bool header = true;
+    std::uint64_t kept = 0, stage_ends = 0;
+    bool header = true, right_after = true;
     while (pos < text.size()) {
         std::size_t end = text.find('\n', pos);
         if (end == std::string::npos) break;  // a partial last line is dropped
@@ -142,15 +169,24 @@ void truncate_thermo(const fs::path& file, std::uint64_t step, std::optional<std
             header = false;
             continue;
         }
-        if (rows ? kept < *rows : std::stoull(line.substr(0, line.find(','))) <= step) {
+        const std::uint64_t row_step = std::stoull(line.substr(0, line.find(',')));
+        if (!rows) {
+            if (row_step <= step) out += line;
+        } else if (kept < *rows) {
             out += line;
             ++kept;
+        } else if (right_after && row_step == step) {
+            out += line;  // the end row of a stage that ended at the resume point's step
+            ++stage_ends;
+        } else {
+            right_after = false;
         }
     }
     if (rows && kept < *rows)
         throw Error(file.string() + ": holds " + std::to_string(kept) + " rows, the manifest " +
                     std::to_string(*rows) + " before the resume point (was it edited?)");
     if (out != text) write_text_atomic(file, out);
+    return stage_ends;
 }
 
 bool holds_run_of(const RunConfig& config, const fs::path& dir) {
@@ -178,14 +214,15 @@ RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOpt
         }
     }
     // the starting point: the preparation's checkpoint, or the gas from the seed
+    settle_checkpoint(dir, m);
     const bool resume = !m.checkpoint_hash.empty() && fs::exists(dir / layout::kCheckpoint);
+    std::uint64_t stage_ends = 0;
     State s;
     if (resume) {
         s = load_snapshot(dir / layout::kCheckpoint).state;
-        if (state_hash(s) != m.checkpoint_hash)
-            throw Error((dir / layout::kCheckpoint).string() +
-                        ": state hash does not match manifest.json checkpoint_hash");
-        truncate_thermo(dir / layout::kThermo, m.checkpoint_step, m.checkpoint_thermo_rows);
+        check_checkpoint(dir, m, state_hash(s));
+        stage_ends =
+            truncate_thermo(dir / layout::kThermo, m.checkpoint_step, m.checkpoint_thermo_rows);
     } else {
         fs::create_directories(dir);
         if (!existing) write_text_atomic(dir / layout::kConfig, config.to_toml());
@@ -201,7 +238,8 @@ RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOpt
     m.message.clear();
     Simulation sim(std::move(s), SimulationOptions{options.skin});
     const Protocol protocol = config.preparation_protocol();
-    Recorder rec(dir, config, m, resume, resume ? m.checkpoint_thermo_rows.value_or(0) : 0, "");
+    Recorder rec(dir, config, m, resume,
+                 resume ? m.checkpoint_thermo_rows.value_or(0) + stage_ends : 0, "", stage_ends);
     const RunOutcome out =
         run_protocol(protocol, sim, rec.observers(protocol, options.quiet), options.stop);
     if (out.kind != RunOutcome::Kind::Finished)
@@ -231,6 +269,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         return RunStatus::Ok;
     }
     // the starting point: prepared state, or the latest resume point
+    settle_checkpoint(dir, m);
     fs::path start = dir / layout::kPrepared;
     std::uint64_t start_step = m.prepared_step;
     std::optional<std::uint64_t> start_rows = m.prepared_thermo_rows;
@@ -253,6 +292,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     }
     Snapshot snap = load_snapshot(start);
     const std::string start_hash = state_hash(snap.state);
+    if (start == dir / layout::kCheckpoint) check_checkpoint(dir, m, start_hash);
     if (fresh) {
         if (start_hash != m.prepared_hash)
             throw Error(start.string() + ": state hash does not match manifest.json prepared_hash");
@@ -263,7 +303,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         m.checkpoint_thermo_rows.reset();
         fs::remove(dir / layout::kCheckpoint);
     }
-    truncate_thermo(dir / layout::kThermo, start_step, start_rows);
+    const std::uint64_t stage_ends = truncate_thermo(dir / layout::kThermo, start_step, start_rows);
     // drop manifest entries the resumed run will write again
     std::erase_if(m.snapshots, [&](const SnapshotEntry& e) { return e.step > start_step; });
     m.shear_status = "running";
@@ -277,7 +317,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     // the rows the file holds now: counted, or (a manifest without counts) read back
     std::uint64_t rows = 0;
     if (start_rows) {
-        rows = *start_rows;
+        rows = *start_rows + stage_ends;
     } else if (fs::exists(dir / layout::kThermo)) {
         const std::string t = read_text(dir / layout::kThermo);
         rows = static_cast<std::uint64_t>(std::count(t.begin(), t.end(), '\n'));
@@ -285,7 +325,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     }
     Simulation sim(std::move(snap.state), SimulationOptions{options.skin});
     const Protocol protocol = config.shear_protocol();
-    Recorder rec(dir, config, m, true, rows, start_hash);
+    Recorder rec(dir, config, m, true, rows, start_hash, stage_ends);
     CallbackObserver snapshots(Event::Kind::StrainReached, [&](const Event& e, Simulation& s) {
         const std::string rel = layout::snapshot_file(e.index, e.target_strain);
         const State& st = s.state();

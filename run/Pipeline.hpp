@@ -42,9 +42,12 @@ RunStatus prepare_run(const RunConfig& config, const std::filesystem::path& dir,
 RunStatus shear_run(const std::filesystem::path& dir, bool resume, const RunOptions& options);
 
 /// Keeps the header and the first `rows` rows of thermo.csv, those written before the resume
-/// point (so rows written after it by a killed process are not duplicated); without a count
-/// (manifests of older versions), the rows whose step is <= `step`.
-void truncate_thermo(const std::filesystem::path& file, std::uint64_t step,
-                     std::optional<std::uint64_t> rows = std::nullopt);
+/// point at `step` (so rows written after it by a killed process are not duplicated), and the
+/// rows right after them that have its step: the end rows of stages that ended at that step,
+/// measured by the killed process at its last force evaluation, which a resumed run could not
+/// measure again. Returns how many of those it kept (the resumed run skips writing them).
+/// Without a count (manifests of older versions): the rows whose step is <= `step`, and 0.
+std::uint64_t truncate_thermo(const std::filesystem::path& file, std::uint64_t step,
+                              std::optional<std::uint64_t> rows = std::nullopt);
 
 }  // namespace grainfork

@@ -15,6 +15,8 @@ namespace grainfork {
 ///   prepared.gfsnap    state at the end of the preparation
 ///   checkpoint.gfsnap  latest resume point written between snapshots, or of the preparation
 ///                      (may be absent)
+///   checkpoint.next.gfsnap  a checkpoint being written (Recorder: this file, then the
+///                      manifest, then the rename to checkpoint.gfsnap); settled on resume
 ///   .lock              flock'ed by the process that prepares or shears the run (RunLock)
 ///   snapshots/         NN_gamma_<strain>.gfsnap at each snapshot strain, NN = event index
 ///   branches/          tests forked from snapshots
@@ -25,6 +27,7 @@ inline constexpr const char* kManifest = "manifest.json";
 inline constexpr const char* kThermo = "thermo.csv";
 inline constexpr const char* kPrepared = "prepared.gfsnap";
 inline constexpr const char* kCheckpoint = "checkpoint.gfsnap";
+inline constexpr const char* kCheckpointNext = "checkpoint.next.gfsnap";
 inline constexpr const char* kSnapshots = "snapshots";
 inline constexpr const char* kBranches = "branches";
 inline constexpr const char* kAnalysis = "analysis";

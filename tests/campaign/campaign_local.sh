@@ -49,7 +49,8 @@ grep -q "63 tasks, 63 already done" "$work/b.log" || { cat "$work/b.log"; fail "
 
 # From here on the figures are drawn by a stand-in (matplotlib's take longer than the tasks
 # they draw; the digests compared do not include figures, campaign A's are checked above).
-printf 'import pathlib, sys\nd = pathlib.Path(sys.argv[1]) / "figures"\nd.mkdir(parents=True, exist_ok=True)\n(d / "stand-in.png").write_bytes(b"")\n' > "$work/plot.py"
+source "$src/tests/cli/common.sh"
+stand_in_plot "$work/plot.py"
 export GRAINFORK_PLOT_SCRIPT="$work/plot.py"
 
 echo "== interrupted by SIGTERM, then resumed"

@@ -33,7 +33,8 @@ trap cleanup EXIT
 eval "$(SLURM_LOCAL_PORT=7817 "$src/scripts/slurm-local.sh" start "$slurm")"
 # the figures by a stand-in (the digests compared do not include figures; campaign.local
 # checks the real ones); sbatch passes the environment on to the tasks
-printf 'import pathlib, sys\nd = pathlib.Path(sys.argv[1]) / "figures"\nd.mkdir(parents=True, exist_ok=True)\n(d / "stand-in.png").write_bytes(b"")\n' > "$work/plot.py"
+source "$src/tests/cli/common.sh"
+stand_in_plot "$work/plot.py"
 export GRAINFORK_PLOT_SCRIPT="$work/plot.py"
 export SLURM_CONF
 fail() { echo "FAIL: $*" >&2; exit 1; }

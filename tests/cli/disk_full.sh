@@ -10,6 +10,7 @@
 # Usage: disk_full.sh GRAINFORK_BINARY
 set -euo pipefail
 gf="$(realpath "$1")"
+here="$(cd "$(dirname "$0")" && pwd)"
 work="$(mktemp -d)"
 mnt="$work/small"
 cleanup() {
@@ -26,44 +27,11 @@ if [ "$(id -u)" != 0 ] || ! mount -t tmpfs -o size=200k,mode=0755 tmpfs "$mnt" 2
     exit 77
 fi
 
-cat > cfg.toml <<'CFG'
-[system]
-n = 64
-seed = 3
-[preparation]
-compaction_rate = 4e-3
-relax_time = 50.0
-check_every = 250
-ke_per_grain = 1e-8
-[shear]
-dt = 5e-3
-rate = 1e-4
-gamma_max = 0.04
-[snapshots]
-strains = [0.0, 0.004, 0.02, 0.04]
-[branches]
-kinds = ["oscillatory-shear", "relaxation"]
-cycles = 10
-fit_cycles = 5
-relaxation_time = 20.0
-relaxation_samples = 20
-[output]
-thermo_every = 200
-CFG
-# figures by a stand-in (matplotlib's would not fit in 200 kB; they are not compared)
-printf 'import pathlib, sys\nd = pathlib.Path(sys.argv[1]) / "analysis" / "figures"\nd.mkdir(parents=True, exist_ok=True)\n(d / "stand-in.png").write_bytes(b"")\n' > plot.py
+source "$here/common.sh"
+small_run_config > cfg.toml
+stand_in_plot plot.py  # matplotlib's figures would not fit in 200 kB
 export GRAINFORK_PLOT_SCRIPT="$work/plot.py"
-bits() {
-    /usr/bin/python3 - "$1" <<'PY'
-import json, sys, hashlib
-d = sys.argv[1]
-m = json.load(open(d + "/manifest.json"))
-print(m["shear_status"], m["final_hash"], *[s["state_hash"] for s in m["snapshots"]])
-for f in ["thermo.csv", "analysis/moduli.csv", "analysis/relaxation.csv"]:
-    print(f, hashlib.sha256(open(d + "/" + f, "rb").read()).hexdigest())
-PY
-}
-hash_of() { "$gf" info --json "$1" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["state_hash"])'; }
+bits() { run_bits "$1"; }
 
 "$gf" run cfg.toml --out REF --quiet 2> ref.log || { cat ref.log; fail "reference run exited $?"; }
 ref="$(bits REF)"

@@ -13,12 +13,11 @@
 #  - wall-clock checkpoints (every 0.12 s in the killed runs) change no result: the reference
 #    run has none.
 # The instants are drawn at random (printed; KILL_SEED=N repeats a draw). The figures are drawn
-# by a stand-in script (GRAINFORK_PLOT_SCRIPT) that takes a moment and writes one file:
-# matplotlib's real figures cost more than the rest of this run (they are drawn in the
-# Quickstart test), and the figures are not among the bits compared.
+# by a stand-in script (common.sh) that takes a moment and writes one file.
 # Usage: kill_anywhere.sh GRAINFORK_BINARY
 set -euo pipefail
 gf="$(realpath "$1")"
+here="$(cd "$(dirname "$0")" && pwd)"
 work="$(mktemp -d)"
 pids_file="$work/started"
 cleanup() {  # nothing of ours may outlive the test, whatever happened
@@ -33,52 +32,12 @@ RANDOM=$seed
 echo "kill_anywhere: KILL_SEED=$seed"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-base='[system]
-n = 64
-seed = 3
-[preparation]
-compaction_rate = 4e-3
-relax_time = 50.0
-check_every = 250
-ke_per_grain = 1e-8
-[shear]
-dt = 5e-3
-rate = 1e-4
-gamma_max = 0.04
-[snapshots]
-strains = [0.0, 0.004, 0.02, 0.04]
-[branches]
-kinds = ["oscillatory-shear", "relaxation"]
-cycles = 10
-fit_cycles = 5
-relaxation_time = 20.0
-relaxation_samples = 20
-jobs = 2
-[output]
-thermo_every = 200'
-cat > plot.py <<'PY'
-import pathlib, sys, time
-time.sleep(0.3)
-d = pathlib.Path(sys.argv[1]) / "analysis" / "figures"
-d.mkdir(parents=True, exist_ok=True)
-(d / "stand-in.png").write_bytes(b"")
-PY
+source "$here/common.sh"
+stand_in_plot plot.py
 export GRAINFORK_PLOT_SCRIPT="$work/plot.py"
-printf '%s\ncheckpoint_minutes = 0.0\n' "$base" > ref.toml
-printf '%s\ncheckpoint_minutes = 0.002\n' "$base" > cfg.toml
-
-# the bits a finished run is compared on
-bits() {
-    /usr/bin/python3 - "$1" <<'PY'
-import json, sys, hashlib
-d = sys.argv[1]
-m = json.load(open(d + "/manifest.json"))
-print(m["shear_status"], m["final_hash"], *[s["state_hash"] for s in m["snapshots"]])
-print("figures", len(list(__import__("pathlib").Path(d, "analysis", "figures").glob("*.png"))))
-for f in ["thermo.csv", "analysis/moduli.csv", "analysis/relaxation.csv"]:
-    print(f, hashlib.sha256(open(d + "/" + f, "rb").read()).hexdigest())
-PY
-}
+{ small_run_config; echo "checkpoint_minutes = 0.0"; } > ref.toml
+{ small_run_config; echo "checkpoint_minutes = 0.002"; } > cfg.toml
+bits() { run_bits "$1"; }
 now_ms() { echo $(( $(date +%s%N) / 1000000 )); }
 secs() { printf '%d.%03d' $(($1 / 1000)) $(($1 % 1000)); }  # milliseconds as sleep's seconds
 instant() { secs $((T * ($1 + RANDOM % $2) / 100)); }           # a random instant, in % of T

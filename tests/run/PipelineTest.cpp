@@ -150,22 +150,74 @@ TEST(Pipeline, AResumeKeepsExactlyTheThermoRowsWrittenBeforeItsResumePoint) {
     ASSERT_EQ(shear_run(dir, true, quiet()), RunStatus::Ok);
     EXPECT_EQ(read_text(dir / "thermo.csv"), thermo);
 
-    // from the snapshot at the shear's last step, whose stage-end row shares its step: that row
-    // is written once (the final state is the same; the row's observables, measured at the
-    // step's force evaluation in the killed run, are measured on the reloaded state)
+    // from the snapshot at the shear's last step, whose stage-end row shares its step: the row
+    // the killed process wrote after the snapshot is kept (it was measured at the step's force
+    // evaluation, which the resumed run cannot measure again) and not written twice
     m = done;
     m.checkpoint_hash.clear();
     const std::string last = thermo.substr(thermo.rfind('\n', thermo.size() - 2) + 1);
     ASSERT_EQ(std::stoull(last.substr(0, last.find(','))), m.snapshots.back().step) << last;
     killed(m);
     ASSERT_EQ(shear_run(dir, true, quiet()), RunStatus::Ok);
+    EXPECT_EQ(read_text(dir / "thermo.csv"), thermo);
+    EXPECT_EQ(Manifest::read(dir).final_hash, done.final_hash);
+    // killed in the instant between that snapshot and its row: the row is written once, from
+    // the reloaded state (the final state is the same)
+    killed(m);
+    write_text_atomic(dir / "thermo.csv", thermo.substr(0, thermo.size() - last.size()));
+    ASSERT_EQ(shear_run(dir, true, quiet()), RunStatus::Ok);
     const std::string again = read_text(dir / "thermo.csv");
     EXPECT_EQ(lines(again), lines(thermo));
-    const auto all_but_last = [](const std::string& t) {
-        return t.substr(0, t.rfind('\n', t.size() - 2) + 1);
-    };
-    EXPECT_EQ(all_but_last(again), all_but_last(thermo));
+    EXPECT_EQ(again.substr(0, thermo.size() - last.size()),
+              thermo.substr(0, thermo.size() - last.size()));
     EXPECT_EQ(Manifest::read(dir).final_hash, done.final_hash);
+}
+
+TEST(Pipeline, ACheckpointKilledWhileBeingWrittenIsSettledOnResume) {
+    // Recorder::checkpoint writes checkpoint.next.gfsnap, then the manifest, then renames it:
+    // a kill between two of these leaves one of the two directories built here
+    const RunConfig c =
+        RunConfig::from_string(std::string(kConfig) + "checkpoint_every = 150\n", "c.toml");
+    const fs::path dir = scratch("settle");
+    ASSERT_EQ(prepare_run(c, dir, quiet()), RunStatus::Ok);
+    ASSERT_EQ(shear_run(dir, false, quiet()), RunStatus::Ok);
+    const std::string thermo = read_text(dir / "thermo.csv");
+    const Manifest done = Manifest::read(dir);
+    ASSERT_FALSE(done.checkpoint_hash.empty());
+    ASSERT_FALSE(fs::exists(dir / "checkpoint.next.gfsnap"));
+    Manifest m = done;  // killed after that checkpoint, before the next snapshot
+    m.shear_status = "running";
+    m.final_hash.clear();
+    std::erase_if(m.snapshots, [&](const SnapshotEntry& e) { return e.step > m.checkpoint_step; });
+    m.write(dir);
+    const std::string listed = read_text(dir / "checkpoint.gfsnap");
+    const std::string other = read_text(dir / "prepared.gfsnap");  // any other state
+
+    // killed before the manifest listed the new one: it is removed, the listed one used
+    write_text_atomic(dir / "checkpoint.next.gfsnap", other);
+    ASSERT_EQ(shear_run(dir, true, quiet()), RunStatus::Ok);
+    EXPECT_FALSE(fs::exists(dir / "checkpoint.next.gfsnap"));
+    EXPECT_EQ(Manifest::read(dir).final_hash, done.final_hash);
+    EXPECT_EQ(read_text(dir / "thermo.csv"), thermo);
+
+    // killed after the manifest listed it, before the rename: it replaces the old one
+    m.write(dir);
+    write_text_atomic(dir / "checkpoint.next.gfsnap", listed);
+    write_text_atomic(dir / "checkpoint.gfsnap", other);
+    ASSERT_EQ(shear_run(dir, true, quiet()), RunStatus::Ok);
+    EXPECT_FALSE(fs::exists(dir / "checkpoint.next.gfsnap"));
+    EXPECT_EQ(Manifest::read(dir).final_hash, done.final_hash);
+    EXPECT_EQ(read_text(dir / "thermo.csv"), thermo);
+
+    // a checkpoint.gfsnap the manifest does not list (edited by hand) is refused
+    m.write(dir);
+    write_text_atomic(dir / "checkpoint.gfsnap", other);
+    try {
+        shear_run(dir, true, quiet());
+        FAIL() << "a checkpoint of another state was used";
+    } catch (const Error& e) {
+        EXPECT_THAT(e.what(), HasSubstr("checkpoint.gfsnap: state hash does not match"));
+    }
 }
 
 TEST(Pipeline, WallClockObserverFiresAfterItsIntervalOnly) {
