@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <unsupported/Eigen/NonLinearOptimization>
 #include <vector>
@@ -100,6 +101,60 @@ double digamma(double x) {
     return (std::lgamma(x + h) - std::lgamma(x - h)) / (2.0 * h);
 }
 
+// The scaled problem with σ_c fixed: y_k = (σ_k − σ_c)/(σ_0 − σ_c) against τ_k = t_k/t_ref,
+// model y = exp(−(τ/ι̂)^β); variables x = (u, v) as in ScaledKww.
+struct ScaledDecay {
+    Eigen::VectorXd tau, y;
+    double log_beta_min = 0.0, log_beta_range = 0.0;
+
+    double beta(double u) const { return std::exp(log_beta_min + log_beta_range * logistic(u)); }
+    int values() const { return static_cast<int>(y.size()); }
+    int inputs() const { return 2; }
+
+    int operator()(const Eigen::VectorXd& x, Eigen::VectorXd& f) const {
+        const double b = beta(x[0]), iota = std::exp(x[1]);
+        for (Eigen::Index k = 0; k < y.size(); ++k) {
+            const double w = std::pow(tau[k] / iota, b);
+            f[k] = (w > kExpCutoff ? 0.0 : std::exp(-w)) - y[k];
+        }
+        return f.allFinite() ? 0 : -1;
+    }
+
+    int df(const Eigen::VectorXd& x, Eigen::MatrixXd& j) const {
+        const double b = beta(x[0]), iota = std::exp(x[1]);
+        const double s = logistic(x[0]);
+        const double dbeta_du = b * log_beta_range * s * (1.0 - s);
+        for (Eigen::Index k = 0; k < y.size(); ++k) {
+            const double q = tau[k] / iota;
+            const double w = std::pow(q, b);
+            const double wew = w > kExpCutoff ? 0.0 : w * std::exp(-w);
+            j(k, 0) = wew == 0.0 ? 0.0 : -wew * std::log(q) * dbeta_du;  // ∂/∂u
+            j(k, 1) = wew * b;                                            // ∂/∂v
+        }
+        return j.allFinite() ? 0 : -1;
+    }
+};
+
+// β and ι* of y = exp(−(t/ι*)^β) from the line ln(−ln y) = β ln t − β ln ι* through the samples
+// with y in (0.02, 0.98) (k from 1: sample 0 is at t = 0); NaN if there are fewer than two.
+std::pair<double, double> linearised_guess(std::span<const double> tp,
+                                           std::span<const double> y) {
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    int np = 0;
+    for (std::size_t k = 1; k < tp.size(); ++k)
+        if (y[k] > 0.02 && y[k] < 0.98) {
+            const double lx = std::log(tp[k]), ly = std::log(-std::log(y[k]));
+            sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
+            ++np;
+        }
+    if (np < 2) return {kNaN, kNaN};
+    const double den = np * sxx - sx * sx;
+    if (!(den > 0.0)) return {kNaN, kNaN};
+    const double beta = (np * sxy - sx * sy) / den;
+    const double intercept = (sy - beta * sx) / np;
+    return {beta, std::exp(-intercept / beta)};
+}
+
 }  // namespace
 
 double relaxation_time(double iota, double beta) {
@@ -175,27 +230,12 @@ RelaxationFit fit_relaxation(std::span<const double> t, std::span<const double> 
                              " >= |sigma_0| " + num(std::abs(sigma_0)) + "): not a relaxation");
 
     // Initial β, ι* from ln(−ln y) = β ln t − β ln ι* over y in (0.02, 0.98).
-    std::vector<double> tp(n);
-    for (std::size_t k = 0; k < n; ++k) tp[k] = t[k] - t[0];
-    double sx = 0, sy = 0, sxx = 0, sxy = 0;
-    int np = 0;
-    for (std::size_t k = 1; k < n; ++k) {
-        const double y = (sigma[k] - tail_mean) / amp;
-        if (y > 0.02 && y < 0.98) {
-            const double lx = std::log(tp[k]), ly = std::log(-std::log(y));
-            sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
-            ++np;
-        }
+    std::vector<double> tp(n), y0(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        tp[k] = t[k] - t[0];
+        y0[k] = (sigma[k] - tail_mean) / amp;
     }
-    double beta_guess = kNaN, iota_guess = kNaN;
-    if (np >= 2) {
-        const double den = np * sxx - sx * sx;
-        if (den > 0.0) {
-            beta_guess = (np * sxy - sx * sy) / den;
-            const double intercept = (sy - beta_guess * sx) / np;
-            iota_guess = std::exp(-intercept / beta_guess);
-        }
-    }
+    auto [beta_guess, iota_guess] = linearised_guess(tp, y0);
     if (!(beta_guess > 0.0) || !std::isfinite(beta_guess) || !(iota_guess > 0.0) ||
         !std::isfinite(iota_guess)) {
         // Fallback: exponential through the 1/e crossing (or the middle of the record).
@@ -312,6 +352,245 @@ RelaxationFit fit_relaxation(std::span<const double> t, std::span<const double> 
     if (!std::isfinite(r.t_star) || !std::isfinite(r.t_star_err) || !r.covariance.allFinite())
         return no_fit(r, "non-finite fit result");
     r.status = Status::ok;
+    return r;
+}
+
+}  // namespace grainfork::analysis
+
+namespace grainfork::analysis {
+
+const char* to_string(RelaxationStatus s) {
+    switch (s) {
+        case RelaxationStatus::ok:
+            return "ok";
+        case RelaxationStatus::no_decay:
+            return "no_decay";
+        case RelaxationStatus::no_fit:
+            return "no_fit";
+    }
+    return "?";
+}
+
+ResidualStress residual_stress(std::span<const double> t, std::span<const double> sigma,
+                               const ResidualStressOptions& options) {
+    if (t.size() != sigma.size())
+        throw std::invalid_argument("residual_stress: t and sigma differ in length");
+    if (!(options.window_start >= 0.0 && options.window_start <= 1.0))
+        throw std::invalid_argument("residual_stress: window_start must be in [0, 1]");
+    ResidualStress r;
+    for (double* v : {&r.value, &r.err, &r.scatter, &r.window_begin}) *v = kNaN;
+    const std::size_t n = t.size();
+    if (n == 0) return r;
+    const double t0 = t[0], start = t0 + options.window_start * (t[n - 1] - t0);
+    // The window: samples from the first one at or past `start`, widened backwards to at least
+    // min_samples (t is increasing in a record; a NaN time ends the window).
+    std::size_t first = n;
+    while (first > 0 && t[first - 1] >= start) --first;
+    first = std::min(first, n - std::min(n, std::max<std::size_t>(1, options.min_samples)));
+    double sum = 0.0;
+    std::size_t m = 0;
+    for (std::size_t k = first; k < n; ++k)
+        if (std::isfinite(sigma[k])) sum += sigma[k], ++m;
+    if (m == 0) return r;
+    r.samples = m;
+    r.value = sum / static_cast<double>(m);
+    r.window_begin = t[first] - t0;
+    if (m >= 2) {
+        double ss = 0.0;
+        for (std::size_t k = first; k < n; ++k)
+            if (std::isfinite(sigma[k])) ss += (sigma[k] - r.value) * (sigma[k] - r.value);
+        r.scatter = std::sqrt(ss / static_cast<double>(m - 1));
+        r.err = r.scatter / std::sqrt(static_cast<double>(m));
+    }
+    return r;
+}
+
+namespace {
+
+RelaxationAnalysis decay_not_fitted(RelaxationAnalysis r, RelaxationStatus status,
+                                    std::string reason) {
+    r.status = status;
+    r.reason = std::move(reason);
+    for (double* v : {&r.beta, &r.beta_err, &r.iota, &r.iota_err, &r.t_star, &r.t_star_err,
+                      &r.r_squared, &r.rms})
+        *v = kNaN;
+    r.covariance.setConstant(kNaN);
+    r.finished = false;
+    return r;
+}
+
+}  // namespace
+
+RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const double> sigma,
+                                      const RelaxationOptions& options) {
+    if (t.size() != sigma.size())
+        throw std::invalid_argument("analyze_relaxation: t and sigma differ in length");
+    if (!(options.beta_min > 0.0) || !(options.beta_max > options.beta_min) ||
+        !(options.significance >= 0.0) || !(options.finished_fraction > 0.0) ||
+        options.max_evaluations <= 0)
+        throw std::invalid_argument(
+            "analyze_relaxation: need 0 < beta_min < beta_max, significance >= 0, "
+            "finished_fraction > 0, max_evaluations > 0");
+
+    RelaxationAnalysis r;
+    const std::size_t n = t.size();
+    r.samples = n;
+    r.sigma_0 = n > 0 ? sigma[0] : kNaN;
+    r.duration = n > 0 ? t[n - 1] - t[0] : kNaN;
+    r.residual = residual_stress(t, sigma, options.residual);
+    r.free = fit_relaxation(t, sigma, options.free);
+    if (r.free.ok() && !(r.free.t_star <= r.duration)) {
+        // ι* inside the record is not enough for a very stretched fit (β ≪ 1): t*, the mean
+        // relaxation time, can still lie far beyond it, and σ_c is then an extrapolation.
+        r.free = no_fit(r.free, "t* = " + num(r.free.t_star) + " beyond the record duration " +
+                                    num(r.duration) + " (beta = " + num(r.free.beta) +
+                                    ", iota* = " + num(r.free.iota) +
+                                    "): the relaxation is not resolved");
+    }
+    r.free.sigma_0 = r.sigma_0;  // the first sample whatever the free fit's outcome
+
+    using S = RelaxationStatus;
+    if (n < 3) return decay_not_fitted(r, S::no_fit, "too few samples: " + std::to_string(n));
+    for (std::size_t k = 0; k < n; ++k)
+        if (!std::isfinite(t[k]) || !std::isfinite(sigma[k]))
+            return decay_not_fitted(r, S::no_fit,
+                                    "non-finite value in input at sample " + std::to_string(k));
+    for (std::size_t k = 1; k < n; ++k)
+        if (!(t[k] > t[k - 1]))
+            return decay_not_fitted(
+                r, S::no_fit, "times not strictly increasing at sample " + std::to_string(k));
+
+    const double sigma_0 = r.sigma_0, sigma_c = r.residual.value, err = r.residual.err;
+    const double decay = std::abs(sigma_0) - std::abs(sigma_c);
+    if (!(decay > options.significance * err) || !(decay > 0.0))
+        return decay_not_fitted(
+            r, S::no_decay,
+            "no significant decay: |sigma_0| - |sigma_c| = " + num(decay) + " <= " +
+                num(options.significance) + " x standard error " + num(err) + " of sigma_c");
+
+    // The normalised decay and the scaled problem over the samples after the first.
+    const double amp = sigma_0 - sigma_c;
+    std::vector<double> tp(n), y(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        tp[k] = t[k] - t[0];
+        y[k] = (sigma[k] - sigma_c) / amp;
+    }
+    auto [beta_guess, iota_guess] = linearised_guess(tp, y);
+    if (!(beta_guess > 0.0) || !std::isfinite(beta_guess) || !(iota_guess > 0.0) ||
+        !std::isfinite(iota_guess)) {
+        beta_guess = 1.0;  // an exponential through the 1/e crossing (or mid-record)
+        iota_guess = tp[n / 2];
+        for (std::size_t k = 1; k < n; ++k)
+            if (y[k] < std::exp(-1.0)) {
+                iota_guess = tp[k];
+                break;
+            }
+    }
+    const double beta_lo = std::max(1.5 * options.beta_min, 0.1);
+    const double beta_hi = std::min(options.beta_max / 1.5, 5.0);
+    beta_guess = std::clamp(beta_guess, beta_lo, beta_hi);
+    iota_guess = std::clamp(iota_guess, tp[1], tp[n - 1]);
+
+    ScaledDecay f;
+    const auto nf = static_cast<Eigen::Index>(n - 1);
+    f.tau.resize(nf);
+    f.y.resize(nf);
+    for (Eigen::Index k = 0; k < nf; ++k) {
+        f.tau[k] = tp[k + 1] / iota_guess;
+        f.y[k] = y[k + 1];
+    }
+    f.log_beta_min = std::log(options.beta_min);
+    f.log_beta_range = std::log(options.beta_max / options.beta_min);
+    auto u_of_beta = [&](double b) {
+        const double s = std::clamp((std::log(b) - f.log_beta_min) / f.log_beta_range, 0.02, 0.98);
+        return std::log(s / (1.0 - s));
+    };
+    Eigen::VectorXd best;
+    double best_norm = std::numeric_limits<double>::infinity();
+    int last_info = 0;
+    for (double b0 : {beta_guess, 0.6, 1.0, 2.0, 4.0}) {
+        Eigen::VectorXd x(2);
+        x << u_of_beta(std::clamp(b0, beta_lo, beta_hi)), 0.0;
+        Eigen::LevenbergMarquardt<ScaledDecay> lm(f);
+        lm.parameters.maxfev = options.max_evaluations;
+        lm.parameters.ftol = 1e-12;
+        lm.parameters.xtol = 1e-12;
+        const auto info = lm.minimize(x);
+        last_info = static_cast<int>(info);
+        if (!converged(info) || !x.allFinite()) continue;
+        if (lm.fnorm < best_norm) {
+            best_norm = lm.fnorm;
+            best = x;
+        }
+    }
+    if (best.size() == 0)
+        return decay_not_fitted(r, S::no_fit,
+                                "Levenberg-Marquardt did not converge from any start (last info " +
+                                    std::to_string(last_info) + ")");
+    const double s_beta = logistic(best[0]);
+    if (s_beta < 1e-3 || s_beta > 1.0 - 1e-3)
+        return decay_not_fitted(r, S::no_fit,
+                                "beta ran into its bound (beta = " + num(f.beta(best[0])) +
+                                    ", bounds " + num(options.beta_min) + ".." +
+                                    num(options.beta_max) + ")");
+    const double beta = f.beta(best[0]);
+    const double iota = iota_guess * std::exp(best[1]);
+    if (iota < tp[1])
+        return decay_not_fitted(r, S::no_fit,
+                                "iota* = " + num(iota) + " shorter than the first sampled time " +
+                                    num(tp[1]) + ": the decay is not resolved");
+
+    // Residuals and Jacobian in (β, ι*) at the solution, in stress units, and the derivative of
+    // the residuals with respect to the fixed σ_c (σ_0 − σ_c multiplies the decay).
+    Eigen::MatrixXd jac(nf, 2);
+    Eigen::VectorXd dres_dsc(nf);
+    double ssr = 0.0;
+    for (Eigen::Index k = 0; k < nf; ++k) {
+        const double q = tp[k + 1] / iota;
+        const double w = std::pow(q, beta);
+        const double ew = w > kExpCutoff ? 0.0 : std::exp(-w);
+        const double wew = w * ew;
+        const double res = sigma_c + amp * ew - sigma[k + 1];
+        ssr += res * res;
+        jac(k, 0) = wew == 0.0 ? 0.0 : -amp * wew * std::log(q);
+        jac(k, 1) = amp * wew * beta / iota;
+        dres_dsc[k] = 1.0 - ew;
+    }
+    if (nf <= 2)
+        return decay_not_fitted(r, S::no_fit,
+                                "too few samples for an error estimate: " + std::to_string(n));
+    const auto inv = least_squares_covariance(jac, 1.0);  // (JᵀJ)⁻¹
+    if (!inv)
+        return decay_not_fitted(r, S::no_fit,
+                                "parameters not determined by the data (singular J^T J)");
+    // cov = s²(JᵀJ)⁻¹ from the residual scatter, plus the uncertainty of the fixed σ_c carried
+    // through the solution's sensitivity dθ/dσ_c = −(JᵀJ)⁻¹Jᵀ ∂r/∂σ_c: at 1% noise, leaving
+    // it out understates the error of ι* by a third.
+    const Eigen::Vector2d dtheta = -(*inv) * (jac.transpose() * dres_dsc);
+    const double err_c = std::isfinite(err) ? err : 0.0;
+    const std::optional<Eigen::MatrixXd> cov =
+        (*inv) * (ssr / static_cast<double>(nf - 2)) + dtheta * dtheta.transpose() * err_c * err_c;
+    double mean = 0.0;
+    for (double v : sigma) mean += v;
+    mean /= static_cast<double>(n);
+    double sst = 0.0;
+    for (double v : sigma) sst += (v - mean) * (v - mean);
+
+    r.beta = beta;
+    r.iota = iota;
+    r.t_star = relaxation_time(iota, beta);
+    r.covariance = *cov;
+    r.beta_err = std::sqrt((*cov)(0, 0));
+    r.iota_err = std::sqrt((*cov)(1, 1));
+    const Eigen::Vector2d g(-r.t_star / beta * (1.0 + digamma(1.0 / beta) / beta),
+                            r.t_star / iota);
+    r.t_star_err = std::sqrt(g.dot(*cov * g));
+    r.r_squared = 1.0 - ssr / sst;
+    r.rms = std::sqrt(ssr / static_cast<double>(nf));
+    if (!std::isfinite(r.t_star) || !std::isfinite(r.t_star_err) || !r.covariance.allFinite())
+        return decay_not_fitted(r, S::no_fit, "non-finite fit result");
+    r.finished = r.t_star <= options.finished_fraction * r.duration;
+    r.status = S::ok;
     return r;
 }
 

@@ -91,4 +91,98 @@ double relaxation_time(double iota, double beta);
 /// The model σ(t) = σ_c + (σ_0 − σ_c)·exp(−(t/ι*)^β).
 double relaxation_model(double t, double sigma_0, double sigma_c, double beta, double iota);
 
+// ---------------------------------------------------------------------------------------------
+// The paper's relaxation: σ_c measured at the end of the record, β and ι* fitted with σ_c fixed.
+
+struct ResidualStressOptions {
+    /// The final window is t − t_0 ≥ window_start × (t_last − t_0), i.e. the second half of the
+    /// record by default. With t* ≤ T_r/10 (a finished decay) the window starts past 5 t*, where
+    /// a compressed or exponential decay (β ≥ 1) has less than 1% of its amplitude left; on the
+    /// log-spaced record of a relaxation test it holds ~9 (paper T_r) to ~13 (quickstart) of the
+    /// 200 samples. A window in time, not a count of rows, does not depend on the sampling.
+    double window_start = 0.5;
+    /// The window is widened backwards to at least this many samples (short records).
+    std::size_t min_samples = 3;
+};
+
+/// σ_c = mean of σ over the final window of the record, with its standard error s/sqrt(m) (s the
+/// sample standard deviation of the m window samples). Non-finite samples are skipped. `value` is
+/// finite for any record with a finite sample in its window; `err` and `scatter` need m ≥ 2.
+/// Note that successive samples of a slowly drifting record are correlated, so `err` is a lower
+/// bound on the uncertainty of σ_c as an estimate of the asymptote.
+struct ResidualStress {
+    double value = 0.0;         ///< σ_c, units of σ
+    double err = 0.0;           ///< standard error of the mean, units of σ
+    double scatter = 0.0;       ///< sample standard deviation s of the window, units of σ
+    std::size_t samples = 0;    ///< m, the finite samples averaged
+    double window_begin = 0.0;  ///< t − t_0 of the first window sample, units of t
+};
+
+/// Throws std::invalid_argument for mismatched lengths or window_start outside [0, 1].
+ResidualStress residual_stress(std::span<const double> t, std::span<const double> sigma,
+                               const ResidualStressOptions& options = {});
+
+/// Outcome of analyze_relaxation: `ok` (σ_c, β, ι*, t* finite), `no_decay` (the record does not
+/// decay: σ_c finite, β, ι*, t* NaN) or `no_fit` (it decays but the fit failed: σ_c finite, the
+/// rest NaN, the reason says why).
+enum class RelaxationStatus { ok, no_decay, no_fit };
+const char* to_string(RelaxationStatus s);
+
+struct RelaxationOptions {
+    ResidualStressOptions residual;
+    /// The record decays if |σ_0| − |σ_c| > significance × (standard error of σ_c); otherwise
+    /// (σ_c not significantly below σ_0 in magnitude, or above it) the status is no_decay.
+    double significance = 3.0;
+    /// The decay is finished within the record if t* ≤ finished_fraction × T_r (T_r = t_last −
+    /// t_0). The paper requires t* ≪ T_r; an unfinished decay keeps its fit (flagged).
+    double finished_fraction = 0.1;
+    /// Bounds on β (as for RelaxationFitOptions); a fit running into one is no_fit.
+    double beta_min = 0.05;
+    double beta_max = 10.0;
+    int max_evaluations = 2000;
+    /// The free-σ_c fit reported alongside (fit_relaxation); t* beyond the record makes it
+    /// no_fit there, since its σ_c would be an extrapolation.
+    RelaxationFitOptions free;
+};
+
+/// The relaxation as the paper defines it (its Eqs. for the normalised decay and the mean time):
+///
+///     (σ(t) − σ_c)/(σ_0 − σ_c) = exp(−(t/ι*)^β),     t* = (ι*/β)·Γ(1/β)
+///
+/// with σ_0 the first sample, σ_c = residual_stress(t, σ) (the final-window mean, always
+/// reported) and only β and ι* fitted (Levenberg–Marquardt on the stress, samples after the
+/// first, the same parameterisation and starts as fit_relaxation). 1-sigma errors: s²(JᵀJ)⁻¹
+/// from the Jacobian J in (β, ι*) with s² = Σr²/(n − 2), plus the standard error of σ_c carried
+/// through the solution's sensitivity to it (dθ/dσ_c = −(JᵀJ)⁻¹Jᵀ ∂r/∂σ_c); t*'s error
+/// propagated linearly from that covariance. `free` holds the three-parameter fit.
+struct RelaxationAnalysis {
+    RelaxationStatus status = RelaxationStatus::no_fit;
+    std::string reason;
+
+    std::size_t samples = 0;  ///< samples given, including the first
+    double sigma_0 = 0.0;     ///< the first sample
+    ResidualStress residual;  ///< σ_c with its error and window
+
+    double beta = 0.0, beta_err = 0.0;
+    double iota = 0.0, iota_err = 0.0;      ///< units of t
+    double t_star = 0.0, t_star_err = 0.0;  ///< units of t
+    Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  ///< of (β, ι*)
+    double r_squared = 0.0;  ///< 1 − Σr²/Σ(σ − mean σ)², over all samples
+    double rms = 0.0;        ///< sqrt(Σr²/n) over the samples after the first, units of σ
+    double duration = 0.0;   ///< T_r = t_last − t_0
+    /// t* ≤ finished_fraction × T_r (false without a fit).
+    bool finished = false;
+
+    RelaxationFit free;  ///< σ_c as a third free parameter
+
+    bool ok() const { return status == RelaxationStatus::ok; }
+    double sigma_c() const { return residual.value; }
+};
+
+/// Never throws for bad data: a record with fewer than 3 samples, a non-finite σ_0, times not
+/// strictly increasing or non-finite is no_fit (σ_c still reported if a finite window sample
+/// exists). Throws std::invalid_argument for mismatched lengths or inconsistent options.
+RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const double> sigma,
+                                      const RelaxationOptions& options = {});
+
 }  // namespace grainfork::analysis
