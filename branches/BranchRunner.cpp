@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "analysis/Oscillation.hpp"
+#include "analysis/RelaxationFit.hpp"
 #include "branches/FaultHook.hpp"
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
@@ -125,19 +126,22 @@ OscillationSummary summarize_oscillation(const std::vector<OscillationRow>& rows
 }
 
 RelaxationSummary summarize_relaxation(const std::vector<RelaxationRow>& rows) {
+    std::vector<double> t, p, tau;
+    for (const auto& r : rows) {
+        t.push_back(r.time);
+        p.push_back(r.pressure);
+        tau.push_back(r.tau);
+    }
     RelaxationSummary s;
     if (rows.empty()) return s;
-    s.p0 = rows.front().pressure;
-    s.tau0 = rows.front().tau;
-    const std::size_t n = rows.size();
-    s.tail_rows = std::max<std::size_t>(1, (n + 9) / 10);
-    double pc = 0.0, tc = 0.0;
-    for (std::size_t k = n - s.tail_rows; k < n; ++k) {
-        pc += rows[k].pressure;
-        tc += rows[k].tau;
-    }
-    s.pc = pc / static_cast<double>(s.tail_rows);
-    s.tauc = tc / static_cast<double>(s.tail_rows);
+    s.p0 = p.front();
+    s.tau0 = tau.front();
+    const analysis::ResidualStress pc = analysis::residual_stress(t, p);
+    const analysis::ResidualStress tc = analysis::residual_stress(t, tau);
+    s.pc = pc.value, s.pc_err = pc.err;
+    s.tauc = tc.value, s.tauc_err = tc.err;
+    s.tail_rows = pc.samples;
+    s.tail_start = t.front() + pc.window_begin;
     return s;
 }
 
@@ -229,7 +233,10 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
         summary["P_c"] = number(s.pc);
         summary["tau_0"] = number(s.tau0);
         summary["tau_c"] = number(s.tauc);
+        summary["P_c_err"] = number(s.pc_err);
+        summary["tau_c_err"] = number(s.tauc_err);
         summary["tail_rows"] = s.tail_rows;
+        summary["tail_start_time"] = number(s.tail_start);
         summary["samples"] = out.relaxation_rows.size();
         summary["steps"] = out.relaxation_rows.empty() ? 0 : out.relaxation_rows.back().step;
         summary["dt"] = sim.dynamics().dt;

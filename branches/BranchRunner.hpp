@@ -24,11 +24,14 @@ struct OscillationSummary {
 OscillationSummary summarize_oscillation(const std::vector<OscillationRow>& rows, BranchKind kind,
                                          const OscillationParams& p);
 
-/// Summary of a relaxation: σ_0 the value at t = 0, σ_c the mean over the last 10% of the
-/// record's rows (at least one), for P and τ.
+/// Summary of a relaxation: σ_0 the value at t = 0, σ_c the residual stress as the analysis
+/// defines it (analysis::residual_stress: the mean over the second half of the record, t ≥ T_r/2,
+/// with its standard error), for P and τ.
 struct RelaxationSummary {
     double p0 = 0.0, pc = 0.0, tau0 = 0.0, tauc = 0.0;
-    std::size_t tail_rows = 0;
+    double pc_err = 0.0, tauc_err = 0.0;
+    std::size_t tail_rows = 0;  ///< rows averaged
+    double tail_start = 0.0;    ///< time of the first of them
 };
 RelaxationSummary summarize_relaxation(const std::vector<RelaxationRow>& rows);
 

@@ -8,7 +8,10 @@
 #include <cmath>
 #include <numbers>
 
+#include <nlohmann/json.hpp>
+
 #include "analysis/Oscillation.hpp"
+#include "analysis/RelaxationFit.hpp"
 #include "branches/BranchRunner.hpp"
 #include "engine/Packing.hpp"
 #include "run/RunConfig.hpp"
@@ -228,6 +231,20 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     const Observables o0 = Simulation(parent).observe();
     EXPECT_EQ(out.relaxation_rows.front().pressure, o0.pressure);
     EXPECT_EQ(out.relaxation_rows.front().tau, o0.tau);
+
+    // result.json's P_c and tau_c are the analysis's σ_c of the same record (one definition)
+    std::vector<double> t, p, tau;
+    for (const auto& r : out.relaxation_rows)
+        t.push_back(r.time), p.push_back(r.pressure), tau.push_back(r.tau);
+    const auto summary = nlohmann::json::parse(out.result_json).at("summary");
+    const analysis::ResidualStress pc = analysis::residual_stress(t, p);
+    const analysis::ResidualStress tc = analysis::residual_stress(t, tau);
+    EXPECT_EQ(summary.at("P_c").get<double>(), pc.value);
+    EXPECT_EQ(summary.at("P_c_err").get<double>(), pc.err);
+    EXPECT_EQ(summary.at("tau_c").get<double>(), tc.value);
+    EXPECT_EQ(summary.at("tail_rows").get<std::size_t>(), pc.samples);
+    EXPECT_GE(summary.at("tail_start_time").get<double>(), 0.5 * t.back());
+    EXPECT_EQ(summary.at("P_0").get<double>(), p.front());
 }
 
 TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
