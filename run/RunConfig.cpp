@@ -1,11 +1,13 @@
 #include "run/RunConfig.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <set>
 #include <sstream>
 
 #include "engine/Error.hpp"
+#include "engine/Units.hpp"
 #include "io/TextFile.hpp"
 #include "run/TomlReader.hpp"
 
@@ -37,12 +39,13 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system",    "material", "preparation", "shear",
-                                         "snapshots", "branches", "output"};
+    const std::set<std::string> sections{"system",   "material", "preparation", "shear",
+                                         "snapshots", "branches", "output",      "units"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))
             p.fail("unknown section or key '" + std::string(k.str()) +
-                   "' (known: system, material, preparation, shear, snapshots, branches, output)");
+                   "' (known: system, material, preparation, shear, snapshots, branches, output, "
+                   "units)");
     RunConfig c;
     const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
     p.get(sys, "system", "n", c.system.n);
@@ -78,13 +81,19 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(prep, "preparation", "t_p", pr.t_p);
     p.get(prep, "preparation", "b_ref", pr.b_ref);
     auto& sh = c.shear;
-    const auto* shr = p.section(
-        root, "shear", {"dt", "rate", "inertial_number", "sigma_yy", "gamma_max", "t_p", "b_ref"});
-    bool has_rate = shr && shr->get("rate"), has_i = shr && shr->get("inertial_number");
-    if (has_rate && has_i) p.fail("give either shear.rate or shear.inertial_number, not both");
+    const auto* shr = p.section(root, "shear",
+                                {"dt", "rate", "inertial_number", "paper_inertial_number",
+                                 "sigma_yy", "gamma_max", "t_p", "b_ref"});
+    const bool has_rate = shr && shr->get("rate"), has_i = shr && shr->get("inertial_number"),
+               has_paper_i = shr && shr->get("paper_inertial_number");
+    if (int(has_rate) + int(has_i) + int(has_paper_i) > 1)
+        p.fail(
+            "give one of shear.rate, shear.inertial_number and shear.paper_inertial_number, not "
+            "several");
     p.get(shr, "shear", "dt", sh.dt);
     p.get(shr, "shear", "rate", sh.rate);
     p.get(shr, "shear", "inertial_number", sh.inertial_number);
+    p.get(shr, "shear", "paper_inertial_number", sh.paper_inertial_number);
     p.get(shr, "shear", "sigma_yy", sh.sigma_yy);
     p.get(shr, "shear", "gamma_max", sh.gamma_max);
     p.get(shr, "shear", "t_p", sh.t_p);
@@ -112,6 +121,18 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
+    // [units] is derived (to_toml writes it for the reader): its keys are type-checked and their
+    // values ignored, so that a resolved file with other [material] settings merged over it
+    // (campaign overrides, --set) stays valid; the values are always recomputed.
+    {
+        const auto* un =
+            p.section(root, "units", {"time_unit", "t_N", "t_N_mass", "mixture_mean_mass"});
+        std::string unit;
+        double ignored = 0.0;
+        p.get(un, "units", "time_unit", unit);
+        for (const char* key : {"t_N", "t_N_mass", "mixture_mean_mass"})
+            p.get(un, "units", key, ignored);
+    }
 
     // validation: every key, its value and the allowed range
     p.check(c.system.n >= 4 && c.system.n <= 100000000, "system.n", static_cast<double>(c.system.n),
@@ -153,11 +174,16 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.check(pos(sh.sigma_yy), "shear.sigma_yy", sh.sigma_yy, "> 0");
     if (has_i) {
         p.check(pos(sh.inertial_number), "shear.inertial_number", sh.inertial_number, "> 0");
-        sh.rate = sh.inertial_number * std::sqrt(sh.sigma_yy);  // γ̇ = I sqrt(P/ρ)/d̄, ρ = d̄ = 1
+        sh.rate = units::rate_from_inertial_number(sh.inertial_number, sh.sigma_yy);
+    } else if (has_paper_i) {
+        p.check(pos(sh.paper_inertial_number), "shear.paper_inertial_number",
+                sh.paper_inertial_number, "> 0");
+        sh.rate = units::rate_from_paper_inertial_number(sh.paper_inertial_number, sh.sigma_yy);
     } else {
-        sh.inertial_number = 0.0;
         p.check(pos(sh.rate), "shear.rate", sh.rate, "> 0");
     }
+    if (!has_i) sh.inertial_number = 0.0;
+    if (!has_paper_i) sh.paper_inertial_number = 0.0;
     p.check(pos(sh.gamma_max) && sh.gamma_max <= 100, "shear.gamma_max", sh.gamma_max,
             "in (0, 100]");
     p.check(pos(sh.t_p), "shear.t_p", sh.t_p, "> 0");
@@ -229,6 +255,8 @@ std::string RunConfig::to_toml() const {
       << "\nt_p = " << num(p.t_p) << "\nb_ref = " << num(p.b_ref) << "\n\n";
     o << "[shear]\ndt = " << num(shear.dt) << "\nrate = " << num(shear.rate);
     if (shear.inertial_number > 0) o << "  # from inertial_number = " << num(shear.inertial_number);
+    if (shear.paper_inertial_number > 0)
+        o << "  # from paper_inertial_number = " << num(shear.paper_inertial_number);
     o << "\nsigma_yy = " << num(shear.sigma_yy) << "\ngamma_max = " << num(shear.gamma_max)
       << "\nt_p = " << num(shear.t_p) << "\nb_ref = " << num(shear.b_ref) << "\n\n";
     o << "[snapshots]\nstrains = [";
@@ -247,8 +275,22 @@ std::string RunConfig::to_toml() const {
       << b.relaxation_start_velocity << "\"\njobs = " << b.jobs << "\nretries = " << b.retries
       << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
     o << "[output]\nthermo_every = " << output.thermo_every
-      << "\ncheckpoint_every = " << output.checkpoint_every << "\n";
+      << "\ncheckpoint_every = " << output.checkpoint_every << "\n\n";
+    o << "[units]  # derived, for the reader (ignored when read back: recomputed from [material])\n"
+      << "time_unit = \"tau\"  # every time above is in tau = d*sqrt(rho/E)\n"
+      << "t_N = " << num(units::normal_contact_period(material.params.kn))
+      << "  # the paper's time unit 2*pi*sqrt(m/(d*K_N)), in tau, with m = t_N_mass\n"
+      << "t_N_mass = " << num(units::kPaperMeanMass) << "  # the paper's mean grain mass, pi/4\n"
+      << "mixture_mean_mass = " << num(units::mixture_mean_mass(system.size_ratio))
+      << "  # the bidisperse mixture's mean mass\n";
     return o.str();
+}
+
+std::vector<double> RunConfig::default_strains() {
+    std::vector<double> g = default_snapshot_strains();
+    for (double named : {7.5e-5, 1.5e-3, 0.15})
+        g.insert(std::lower_bound(g.begin(), g.end(), named), named);
+    return g;
 }
 
 RunConfig RunConfig::with_settings(const std::vector<std::string>& settings,

@@ -40,14 +40,24 @@ struct RunConfig {
     } preparation;
     struct Shear {
         double dt = 1.4e-3;
-        double rate = 2.625e-5;        ///< γ̇; resolved from inertial_number if that was given
-        double inertial_number = 0.0;  ///< as given (0: the rate was given)
+        /// γ̇; resolved from inertial_number or paper_inertial_number if one was given
+        double rate = 2.625e-5;
+        double inertial_number = 0.0;  ///< as given (0: not given): γ̇ = I·sqrt(σ_yy/ρ)/d̄
+        /// one of the paper's I labels, as given (0: not given): γ̇ = (label/1.917)·sqrt(σ_yy/ρ)/d̄
+        /// (engine/Units.hpp, docs/analysis.md)
+        double paper_inertial_number = 0.0;
         double sigma_yy = 1.014e-4;
         double gamma_max = 0.3;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
-    std::vector<double> snapshot_strains = default_snapshot_strains();
+    std::vector<double> snapshot_strains = default_strains();
+
+    /// The default snapshot grid (docs/config.md): MODEL.md §7.5's 0 and 18 values log-spaced
+    /// from 1e-4 to 0.3, plus the strains the paper names: 7.5e-5 and 1.5e-3 (its oscillatory
+    /// loop, stated in its text and its caption respectively) and 0.15 (its micro-mechanics
+    /// state γ_2, the start of the stationary stage): 22 strains.
+    static std::vector<double> default_strains();
     /// Tests forked from every snapshot (MODEL.md §7.6–7.7, docs/branches.md); paper values
     /// by default.
     struct Branches {

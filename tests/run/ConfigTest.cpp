@@ -2,6 +2,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
 #include "engine/Error.hpp"
 #include "run/RunConfig.hpp"
 
@@ -25,13 +29,22 @@ TEST(Config, DefaultsAreThePapers) {
     EXPECT_EQ(c.material.params.mu, 0.7);
     EXPECT_EQ(c.shear.dt, 1.4e-3);
     EXPECT_EQ(c.preparation.dt, 1.4e-2);
-    ASSERT_EQ(c.snapshot_strains.size(), 19u);
+    // MODEL.md §7.5's 19 strains (0 and 18 log-spaced from 1e-4 to 0.3) and the paper's named
+    // 7.5e-5, 1.5e-3 and 0.15
+    ASSERT_EQ(c.snapshot_strains.size(), 22u);
     EXPECT_EQ(c.snapshot_strains.front(), 0.0);
-    EXPECT_DOUBLE_EQ(c.snapshot_strains[1], 1e-4);
+    EXPECT_EQ(c.snapshot_strains[1], 7.5e-5);
     EXPECT_EQ(c.snapshot_strains.back(), 0.3);
-    for (std::size_t k = 2; k < c.snapshot_strains.size(); ++k)  // log-spaced: constant ratio
-        EXPECT_NEAR(c.snapshot_strains[k] / c.snapshot_strains[k - 1],
-                    c.snapshot_strains[2] / c.snapshot_strains[1], 1e-12);
+    EXPECT_TRUE(std::is_sorted(c.snapshot_strains.begin(), c.snapshot_strains.end()));
+    std::vector<double> log_spaced;
+    for (double g : c.snapshot_strains)
+        if (g != 0.0 && g != 7.5e-5 && g != 1.5e-3 && g != 0.15) log_spaced.push_back(g);
+    ASSERT_EQ(log_spaced.size(), 18u);
+    EXPECT_DOUBLE_EQ(log_spaced.front(), 1e-4);
+    for (std::size_t k = 1; k < log_spaced.size(); ++k)  // log-spaced: constant ratio
+        EXPECT_NEAR(log_spaced[k] / log_spaced[k - 1], log_spaced[1] / log_spaced[0], 1e-12);
+    for (double g : {1.5e-3, 0.15})
+        EXPECT_EQ(std::count(c.snapshot_strains.begin(), c.snapshot_strains.end(), g), 1) << g;
     EXPECT_EQ(c.preparation_law().params.mu, 0.0);
     EXPECT_EQ(c.preparation_law().params.kt, 0.0);
 }
@@ -40,6 +53,60 @@ TEST(Config, InertialNumberGivesTheRate) {
     const RunConfig c =
         RunConfig::from_string("[shear]\ninertial_number = 1e-3\nsigma_yy = 1e-4\n", "c.toml");
     EXPECT_DOUBLE_EQ(c.shear.rate, 1e-3 * std::sqrt(1e-4));  // γ̇ = I sqrt(P/ρ)/d̄
+}
+
+// The paper's I labels (its Table 2, the three 10x typos of the σ_yy = 1e-4 column corrected
+// from its text and captions) give its listed rates, within 0.5% (the tolerance; the
+// factor 1.917 meets both columns within 0.06%).
+TEST(Config, PaperInertialNumberGivesThePapersRates) {
+    const double labels[5] = {5e-3, 1e-3, 5e-4, 1e-4, 5e-5};
+    const double rates_1e4[5] = {2.625e-5, 5.25e-6, 2.625e-6, 5.25e-7, 2.625e-7};
+    const double rates_18e4[5] = {3.5e-5, 7e-6, 3.5e-6, 7e-7, 3.5e-7};
+    for (int k = 0; k < 5; ++k) {
+        for (auto [syy, rate] : {std::pair{1.014e-4, rates_1e4[k]}, {1.8e-4, rates_18e4[k]}}) {
+            char text[128];
+            std::snprintf(text, sizeof text, "[shear]\npaper_inertial_number = %.17g\nsigma_yy = %.17g\n",
+                          labels[k], syy);
+            const RunConfig c = RunConfig::from_string(text, "c.toml");
+            EXPECT_NEAR(c.shear.rate / rate, 1.0, 5e-3) << labels[k] << " at " << syy;
+            EXPECT_NEAR(c.shear.rate / rate, 1.0, 6e-4) << labels[k] << " at " << syy;
+            EXPECT_EQ(c.shear.paper_inertial_number, labels[k]);
+            EXPECT_EQ(c.shear.inertial_number, 0.0);
+            // the formula's I of that rate is the label / 1.917
+            EXPECT_NEAR(c.shear.rate / std::sqrt(syy), labels[k] / 1.917, 1e-15);
+        }
+    }
+    // the resolved file gives the rate and says where it came from
+    const RunConfig c = RunConfig::from_string("[shear]\npaper_inertial_number = 5e-3\n", "c");
+    EXPECT_THAT(c.to_toml(), HasSubstr("# from paper_inertial_number = 0.005"));
+    EXPECT_EQ(RunConfig::from_string(c.to_toml(), "r").shear.rate, c.shear.rate);
+    EXPECT_THAT(error_of("[shear]\npaper_inertial_number = 5e-3\nrate = 1e-5\n"),
+                HasSubstr("give one of shear.rate, shear.inertial_number and "
+                          "shear.paper_inertial_number"));
+    EXPECT_THAT(error_of("[shear]\npaper_inertial_number = 5e-3\ninertial_number = 1e-3\n"),
+                HasSubstr("not several"));
+    EXPECT_THAT(error_of("[shear]\npaper_inertial_number = -1\n"),
+                HasSubstr("shear.paper_inertial_number = -1: must be > 0"));
+}
+
+TEST(Config, ResolvedConfigStatesTheTimeUnits) {
+    const RunConfig c = RunConfig::from_string("", "c.toml");
+    const std::string t = c.to_toml();
+    EXPECT_THAT(t, HasSubstr("[units]"));
+    EXPECT_THAT(t, HasSubstr("time_unit = \"tau\""));
+    // t_N = 2π sqrt((π/4)/2.2) = 3.7542 τ
+    const auto tn = t.find("t_N = ");
+    ASSERT_NE(tn, std::string::npos);
+    EXPECT_NEAR(std::stod(t.substr(tn + 6)), 3.7542, 1e-4);
+    EXPECT_THAT(t, HasSubstr("t_N_mass = 0.78539816339744"));
+    EXPECT_THAT(t, HasSubstr("mixture_mean_mass = 0.8072"));
+    // derived: read back, and ignored (a stale value after a change of K_N does no harm)
+    const RunConfig d = RunConfig::from_string(t + "\n", "resolved.toml");
+    EXPECT_EQ(d.to_toml(), t);
+    const RunConfig e = d.with_settings({"material.kn=8.8"}, "--set");
+    EXPECT_THAT(e.to_toml(), HasSubstr("t_N = 1.87"));  // half of 3.754: sqrt(1/4)
+    EXPECT_THAT(error_of("[units]\ntime = \"s\"\n"), HasSubstr("unknown key 'units.time'"));
+    EXPECT_THAT(error_of("[units]\nt_N = \"x\"\n"), HasSubstr("units.t_N"));
 }
 
 TEST(Config, ResolvedTomlRoundTrips) {
@@ -68,7 +135,7 @@ TEST(Config, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[shear]\ndt = 0\n"), HasSubstr("shear.dt = 0: must be > 0"));
     EXPECT_THAT(error_of("[preparation]\ndt = -1\n"), HasSubstr("preparation.dt = -1"));
     EXPECT_THAT(error_of("[shear]\nrate = 1e-5\ninertial_number = 1e-3\n"),
-                HasSubstr("either shear.rate or shear.inertial_number"));
+                HasSubstr("give one of shear.rate, shear.inertial_number"));
     EXPECT_THAT(error_of("[system]\nn = 2\n"), HasSubstr("system.n = 2"));
     EXPECT_THAT(error_of("[system]\nn = \"many\"\n"), HasSubstr("system.n must be an integer"));
     EXPECT_THAT(error_of("[snapshots]\nstrains = [0.1, 0.01]\n"),
