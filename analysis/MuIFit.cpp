@@ -68,8 +68,10 @@ MuIFit fit_mu_of_i(std::span<const double> inertial_number, std::span<const doub
     if (inertial_number.size() != mu.size() || (!sigma.empty() && sigma.size() != mu.size()))
         throw std::invalid_argument(
             "fit_mu_of_i: inertial_number, mu (and sigma if given) differ in length");
-    if (options.max_evaluations <= 0)
-        throw std::invalid_argument("fit_mu_of_i: max_evaluations must be > 0");
+    if (options.max_evaluations <= 0 || !(options.max_relative_error > 0.0) ||
+        !(options.plateau_factor >= 1.0))
+        throw std::invalid_argument(
+            "fit_mu_of_i: need max_evaluations > 0, max_relative_error > 0, plateau_factor >= 1");
 
     MuIFit r;
     const std::size_t n = mu.size();
@@ -88,6 +90,7 @@ MuIFit fit_mu_of_i(std::span<const double> inertial_number, std::span<const doub
     if (!(*hi - *lo > 1e-12 * std::max(std::abs(*lo), std::abs(*hi))))
         return no_fit(r, "mu does not vary with I");
     const auto [ilo, ihi] = std::minmax_element(inertial_number.begin(), inertial_number.end());
+    r.i_min = *ilo, r.i_max = *ihi;
     if (*ilo == *ihi) return no_fit(r, "all points at the same I");
 
     MuIResiduals f;
@@ -155,6 +158,12 @@ MuIFit fit_mu_of_i(std::span<const double> inertial_number, std::span<const doub
     r.rms = std::sqrt(ssr / static_cast<double>(n));
     if (!r.covariance.allFinite()) return no_fit(r, "non-finite fit result");
     r.status = Status::ok;
+    const auto precise = [&](double v, double err) {
+        return std::abs(err) < options.max_relative_error * std::abs(v);
+    };
+    r.mu_1_constrained = precise(r.mu_1, r.mu_1_err) && *ilo <= i0 / options.plateau_factor;
+    r.mu_2_constrained = precise(r.mu_2, r.mu_2_err) && *ihi >= i0 * options.plateau_factor;
+    r.i_0_constrained = precise(r.i_0, r.i_0_err) && *ilo < i0 && i0 < *ihi;
     return r;
 }
 

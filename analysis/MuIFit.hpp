@@ -19,6 +19,13 @@ struct MuIFitOptions {
     bool absolute_sigma = false;
     /// Function evaluations allowed to each Levenberg–Marquardt start.
     int max_evaluations = 2000;
+    /// "Constrained" flags (MuIFit::mu_1_constrained, ...): a parameter's relative 1-sigma error
+    /// must be below this, and the data must reach the regime it describes (see MuIFit).
+    double max_relative_error = 0.25;
+    /// μ(I) is within a quarter of its range from μ_1 for I < I_0/3 and from μ_2 for I > 3·I_0
+    /// (1/(I_0/I + 1) = 1/4 and 3/4): the data constrain μ_1 only with a point below
+    /// I_0/plateau_factor, μ_2 only with one above I_0·plateau_factor.
+    double plateau_factor = 3.0;
 };
 
 /// Fit of μ(I) = μ_1 + (μ_2 − μ_1)/(I_0/I + 1) to points (I_k, μ_k[, σ_k]) with Eigen's
@@ -35,6 +42,13 @@ struct MuIFit {
     double mu_1 = 0.0, mu_2 = 0.0, i_0 = 0.0;
     double mu_1_err = 0.0, mu_2_err = 0.0, i_0_err = 0.0;
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  ///< of (μ_1, μ_2, I_0)
+
+    /// Which parameters the data determine (with an ok fit): μ_1 if some I_k ≤ I_0/3, μ_2 if
+    /// some I_k ≥ 3·I_0, I_0 if min I_k < I_0 < max I_k, each also with a relative error below
+    /// max_relative_error. A fit over I ≪ I_0 (the paper's loading table alone) constrains μ_1
+    /// only: μ_2 and I_0 are then an extrapolation, however small their formal errors.
+    bool mu_1_constrained = false, mu_2_constrained = false, i_0_constrained = false;
+    double i_min = 0.0, i_max = 0.0;  ///< the range of the data
 
     double r_squared = 0.0;     ///< unweighted, 1 − Σ(μ − fit)²/Σ(μ − mean μ)²
     double rms = 0.0;           ///< unweighted RMS of μ − fit

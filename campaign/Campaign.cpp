@@ -113,7 +113,9 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         const std::string key = "loading[" + std::to_string(k) + "]";
         const toml::table* t = (*rows)[k].as_table();
         if (!t) p.fail(key + " must be a table ([[loading]])");
-        p.only_known_keys(*t, key + ".", {"id", "sigma_yy", "rate", "inertial_number", "pressure"});
+        p.only_known_keys(*t, key + ".",
+                          {"id", "sigma_yy", "rate", "inertial_number", "paper_inertial_number",
+                           "pressure", "n"});
         Loading l;
         l.id = "c" + std::to_string(k + 1);
         p.get(t, key, "id", l.id);
@@ -123,19 +125,27 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         if (!t->get("sigma_yy")) p.fail(key + ".sigma_yy: missing");
         p.get(t, key, "sigma_yy", l.sigma_yy);
         const bool has_rate = t->get("rate") != nullptr,
-                   has_i = t->get("inertial_number") != nullptr;
-        if (has_rate == has_i) p.fail(key + ": give exactly one of rate and inertial_number");
+                   has_i = t->get("inertial_number") != nullptr,
+                   has_paper_i = t->get("paper_inertial_number") != nullptr;
+        if (int(has_rate) + int(has_i) + int(has_paper_i) != 1)
+            p.fail(key + ": give exactly one of rate, inertial_number and paper_inertial_number");
         p.get(t, key, "rate", l.rate);
         p.get(t, key, "inertial_number", l.inertial_number);
+        p.get(t, key, "paper_inertial_number", l.paper_inertial_number);
         l.pressure = l.sigma_yy;
         p.get(t, key, "pressure", l.pressure);
+        p.get(t, key, "n", l.n);
         p.check(std::isfinite(l.sigma_yy) && l.sigma_yy > 0, key + ".sigma_yy", l.sigma_yy, "> 0");
-        if (has_rate)
-            p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
-        else
-            p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0,
-                    key + ".inertial_number", l.inertial_number, "> 0");
+        const auto positive = [&](const char* name, double v) {
+            p.check(std::isfinite(v) && v > 0, key + "." + name, v, "> 0");
+        };
+        if (has_rate) positive("rate", l.rate);
+        if (has_i) positive("inertial_number", l.inertial_number);
+        if (has_paper_i) positive("paper_inertial_number", l.paper_inertial_number);
         p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
+        if (t->get("n"))  // the run config checks the range again, naming the loading
+            p.check(l.n >= 4 && l.n <= 100000000, key + ".n", static_cast<double>(l.n),
+                    "in [4, 1e8]");
         c.loading.push_back(l);
     }
 
@@ -190,15 +200,19 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             r.seed = seed;
             toml::table t = base;
             toml::table& shear = subtable(t, "shear");
-            shear.erase("rate");
-            shear.erase("inertial_number");
+            for (const char* k : {"rate", "inertial_number", "paper_inertial_number"})
+                shear.erase(k);
             shear.insert_or_assign("sigma_yy", l.sigma_yy);
             if (l.rate > 0)
                 shear.insert_or_assign("rate", l.rate);
-            else
+            else if (l.inertial_number > 0)
                 shear.insert_or_assign("inertial_number", l.inertial_number);
+            else
+                shear.insert_or_assign("paper_inertial_number", l.paper_inertial_number);
             subtable(t, "preparation").insert_or_assign("pressure", l.pressure);
             subtable(t, "system").insert_or_assign("seed", static_cast<std::int64_t>(seed));
+            if (l.n > 0)
+                subtable(t, "system").insert_or_assign("n", static_cast<std::int64_t>(l.n));
             if (spec.kinds_given) {
                 toml::array kinds;
                 for (const auto& k : spec.kinds) kinds.push_back(k);
@@ -230,12 +244,18 @@ std::string CampaignPlan::to_json() const {
     j["ensembles"] = ensembles;
     j["mu_of_i"] = mu_of_i;
     j["conditions"] = json::array();
-    for (const auto& c : conditions)
-        j["conditions"].push_back({{"id", c.id},
-                                   {"sigma_yy", c.sigma_yy},
-                                   {"rate", c.rate},
-                                   {"inertial_number", c.inertial_number},
-                                   {"pressure", c.pressure}});
+    for (const auto& c : conditions) {
+        json cj = {{"id", c.id},
+                   {"sigma_yy", c.sigma_yy},
+                   {"rate", c.rate},
+                   {"inertial_number", c.inertial_number},
+                   {"pressure", c.pressure}};
+        // only when given, so that the plan of an existing campaign is unchanged (the driver
+        // compares plan.json to refuse a directory of another campaign)
+        if (c.paper_inertial_number > 0) cj["paper_inertial_number"] = c.paper_inertial_number;
+        if (c.n > 0) cj["n"] = c.n;
+        j["conditions"].push_back(std::move(cj));
+    }
     j["runs"] = json::array();
     for (const auto& r : runs)
         j["runs"].push_back({{"id", r.id},
@@ -257,10 +277,11 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.ensembles = j.at("ensembles").get<bool>();
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
-            p.conditions.push_back({c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
-                                    c.at("rate").get<double>(),
-                                    c.at("inertial_number").get<double>(),
-                                    c.at("pressure").get<double>()});
+            p.conditions.push_back(
+                {c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
+                 c.at("rate").get<double>(), c.at("inertial_number").get<double>(),
+                 c.value("paper_inertial_number", 0.0), c.at("pressure").get<double>(),
+                 c.value("n", std::uint64_t{0})});
         for (const auto& r : j.at("runs"))
             p.runs.push_back({r.at("id").get<std::string>(), r.at("condition").get<std::string>(),
                               r.at("seed").get<std::uint64_t>(),

@@ -132,5 +132,52 @@ TEST(MuIFit, MismatchedLengthsAreAProgrammerError) {
     EXPECT_THROW(fit_mu_of_i(a, a, b), std::invalid_argument);
 }
 
+// Which parameters the data constrain: the whole range (1e-3 … 10 around I_0 = 0.3) all three;
+// points far below I_0 (as the paper's loading table alone, I ≤ 2.6e-3) only μ_1; points far
+// above only μ_2. The formal errors alone would not say so: an extrapolated I_0 can come with
+// a modest error bar.
+TEST(MuIFit, ReportsWhichParametersTheDataConstrain) {
+    const Points all = make_points(0.003, 2024);
+    const MuIFit full = fit_mu_of_i(all.i, all.mu);
+    ASSERT_TRUE(full.ok()) << full.reason;
+    EXPECT_TRUE(full.mu_1_constrained && full.mu_2_constrained && full.i_0_constrained);
+    EXPECT_EQ(full.i_min, all.i.front());
+    EXPECT_EQ(full.i_max, all.i.back());
+
+    auto subset = [&](double lo, double hi) {
+        Points p;
+        for (int k = 0; k < 12; ++k) {
+            const double i = lo * std::pow(hi / lo, k / 11.0);
+            p.i.push_back(i);
+            p.mu.push_back(mu_of_i(i, kMu1, kMu2, kI0) + 1e-4 * std::sin(7.0 * k));
+        }
+        return fit_mu_of_i(p.i, p.mu);
+    };
+    // far below I_0 the fit usually does not converge (I_0 runs away); if it does, only μ_1
+    // may be flagged (the noise-free case below converges)
+    const MuIFit low = subset(5e-5, 3e-3);
+    if (low.ok()) {
+        EXPECT_FALSE(low.mu_2_constrained) << low.mu_2 << " +- " << low.mu_2_err;
+        EXPECT_FALSE(low.i_0_constrained) << low.i_0 << " +- " << low.i_0_err;
+    } else {
+        EXPECT_FALSE(low.mu_1_constrained || low.mu_2_constrained || low.i_0_constrained);
+    }
+    const MuIFit high = subset(2.0, 50.0);
+    ASSERT_TRUE(high.ok()) << high.reason;
+    EXPECT_FALSE(high.mu_1_constrained) << high.mu_1 << " +- " << high.mu_1_err;
+    EXPECT_TRUE(high.mu_2_constrained) << high.mu_2 << " +- " << high.mu_2_err;
+    EXPECT_FALSE(high.i_0_constrained);
+    // a parameter outside the data's regime but with a tiny error is still not constrained
+    MuIFitOptions loose;
+    loose.max_relative_error = 1e9;
+    const Points p = make_points(0.0, 1);
+    std::vector<double> i(p.i.begin(), p.i.begin() + 6), mu(p.mu.begin(), p.mu.begin() + 6);
+    const MuIFit r = fit_mu_of_i(i, mu, {}, loose);  // I ≤ 1.2e-2 ≪ I_0 = 0.3, no noise
+    ASSERT_TRUE(r.ok()) << r.reason;
+    EXPECT_TRUE(r.mu_1_constrained);
+    EXPECT_FALSE(r.mu_2_constrained);
+    EXPECT_FALSE(r.i_0_constrained);
+}
+
 }  // namespace
 }  // namespace grainfork::analysis

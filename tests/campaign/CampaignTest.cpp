@@ -89,6 +89,29 @@ TEST_F(CampaignFile, OverridesMergeKeyByKeyAndKindsReplaceTheBase) {
     EXPECT_EQ(q.kinds, std::vector<std::string>{"relaxation"});
 }
 
+TEST_F(CampaignFile, ConditionsMaySetNAndThePapersInertialNumber) {
+    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(
+        write("[campaign]\nname = \"size\"\nbase = \"base.toml\"\nseeds = [1]\n"
+              "[[loading]]\nid = \"n500\"\nsigma_yy = 1.014e-4\npaper_inertial_number = 5e-3\n"
+              "n = 500\n"
+              "[[loading]]\nid = \"base\"\nsigma_yy = 1.014e-4\nrate = 1e-4\n")));
+    ASSERT_EQ(p.runs.size(), 2u);
+    const gf::RunConfig a = gf::RunConfig::from_string(p.runs[0].config_toml, "a");
+    EXPECT_EQ(a.system.n, 500u);
+    EXPECT_NEAR(a.shear.rate / 2.625e-5, 1.0, 5e-3);  // the paper's rate for its label 5e-3
+    const gf::RunConfig b = gf::RunConfig::from_string(p.runs[1].config_toml, "b");
+    EXPECT_EQ(b.system.n, 100u);  // the base's
+    // the plan records them, and reads them back; a condition without them writes neither key
+    // (the plans of existing campaigns are unchanged)
+    const gf::CampaignPlan back = gf::CampaignPlan::from_json(p.to_json(), "plan");
+    EXPECT_EQ(back.conditions[0].n, 500u);
+    EXPECT_EQ(back.conditions[0].paper_inertial_number, 5e-3);
+    EXPECT_EQ(back.to_json(), p.to_json());
+    const gf::CampaignPlan old = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    EXPECT_EQ(old.to_json().find("\"n\""), std::string::npos);
+    EXPECT_EQ(old.to_json().find("paper_inertial_number"), std::string::npos);
+}
+
 TEST_F(CampaignFile, SeedRangeAndPlanJsonRoundTrip) {
     std::string text = kMinimal;
     text.replace(text.find("[1, 2]"), 6, "{ first = 5, count = 30 }");
@@ -144,7 +167,17 @@ TEST_F(CampaignFile, BadInputIsNamed) {
                 HasSubstr("campaign.name = \"a b\""));
     const std::string head = "[campaign]\nname = \"t\"\nbase = \"base.toml\"\nseeds = [1]\n";
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\n"),
-                HasSubstr("loading[0]: give exactly one of rate and inertial_number"));
+                HasSubstr("loading[0]: give exactly one of rate, inertial_number and "
+                          "paper_inertial_number"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n"
+                                "paper_inertial_number = 1e-3\n"),
+                HasSubstr("loading[0]: give exactly one of"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\npaper_inertial_number = 0\n"),
+                HasSubstr("loading[0].paper_inertial_number = 0: must be > 0"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\nn = 2\n"),
+                HasSubstr("loading[0].n = 2: must be in [4, 1e8]"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\nn = 1.5\n"),
+                HasSubstr("loading[0].n must be an integer"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = -1e-4\nrate = 1e-4\n"),
                 HasSubstr("loading[0].sigma_yy = -0.0001: must be > 0"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\npressure = 0\n"),
