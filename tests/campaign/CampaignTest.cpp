@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -110,6 +112,42 @@ TEST_F(CampaignFile, ConditionsMaySetNAndThePapersInertialNumber) {
     const gf::CampaignPlan old = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
     EXPECT_EQ(old.to_json().find("\"n\""), std::string::npos);
     EXPECT_EQ(old.to_json().find("paper_inertial_number"), std::string::npos);
+}
+
+// Every campaign file of examples/ expands into valid run configs; the μ(I) campaigns reach past
+// the paper's I_0 = 0.19 and the size campaigns vary N at one loading.
+TEST(ExampleCampaigns, ExpandIntoValidRuns) {
+    const fs::path ex = fs::path(GRAINFORK_SOURCE_DIR) / "examples";
+    auto plan = [&](const char* f) {
+        return gf::CampaignPlan::expand(gf::CampaignSpec::from_file(ex / f));
+    };
+    auto configs = [](const gf::CampaignPlan& p) {
+        std::vector<gf::RunConfig> v;
+        for (const auto& r : p.runs) v.push_back(gf::RunConfig::from_string(r.config_toml, r.id));
+        return v;
+    };
+    for (const char* f : {"quickstart/campaign.toml", "paper/campaign.toml"})
+        EXPECT_FALSE(plan(f).runs.empty()) << f;
+    for (const char* f : {"paper/mu_of_i.toml", "reduced/mu_of_i.toml"}) {
+        const auto p = plan(f);
+        double i_max = 0.0;
+        for (const auto& c : configs(p)) {
+            EXPECT_TRUE(c.branches.kinds.empty()) << f;
+            i_max = std::max(i_max, 1.917 * c.shear.rate / std::sqrt(c.shear.sigma_yy));
+        }
+        EXPECT_NEAR(i_max, 1.0, 1e-9) << f;  // the paper's label I = 1
+        EXPECT_TRUE(p.units().back().kind == gf::TaskKind::MuOfI) << f;
+    }
+    for (const char* f : {"paper/size.toml", "reduced/size.toml"}) {
+        std::set<std::uint64_t> n;
+        std::set<double> rates;
+        for (const auto& c : configs(plan(f))) n.insert(c.system.n), rates.insert(c.shear.rate);
+        EXPECT_EQ(n.size(), 4u) << f;
+        EXPECT_EQ(rates.size(), 1u) << f;
+    }
+    std::set<std::uint64_t> paper_n;
+    for (const auto& c : configs(plan("paper/size.toml"))) paper_n.insert(c.system.n);
+    EXPECT_EQ(paper_n, (std::set<std::uint64_t>{1000, 5000, 10000, 20000}));
 }
 
 TEST_F(CampaignFile, SeedRangeAndPlanJsonRoundTrip) {
