@@ -34,7 +34,9 @@ ShearCurveFeatures shear_curve_features(const ShearCurve& c, const ShearCurveOpt
     ShearCurveFeatures f;
     for (double* v : {&f.peak_tau, &f.peak_strain, &f.peak_pressure, &f.peak_z, &f.peak_phi,
                       &f.end_strain, &f.end_tau, &f.end_pressure, &f.end_z, &f.end_phi,
-                      &f.stationary_mu, &f.stationary_mu_std})
+                      &f.start_strain, &f.start_tau, &f.start_pressure, &f.start_z, &f.start_phi,
+                      &f.stationary_mu, &f.stationary_mu_std, &f.stationary_pressure,
+                      &f.stationary_z, &f.stationary_phi})
         *v = kNaN;
     if (n == 0) {
         f.reason = "empty curve";
@@ -64,16 +66,28 @@ ShearCurveFeatures shear_curve_features(const ShearCurve& c, const ShearCurveOpt
     f.end_pressure = c.pressure[n - 1];
     f.end_z = at(c.z, n - 1);
     f.end_phi = at(c.phi, n - 1);
+    f.start_strain = c.strain[0];
+    f.start_tau = c.tau[0];
+    f.start_pressure = c.pressure[0];
+    f.start_z = at(c.z, 0);
+    f.start_phi = at(c.phi, 0);
 
     const double tol = 1e-9 * std::max(1.0, std::abs(options.stationary_end));
-    std::vector<double> ratio;
+    std::vector<double> ratio, pressure, z, phi;
     for (std::size_t k = 0; k < n; ++k) {
         if (!(c.strain[k] >= options.stationary_begin - tol &&
               c.strain[k] <= options.stationary_end + tol))
             continue;
         const double mu = c.tau[k] / c.syy[k];
         if (std::isfinite(mu)) ratio.push_back(mu);
+        pressure.push_back(c.pressure[k]);
+        z.push_back(at(c.z, k));
+        phi.push_back(at(c.phi, k));
     }
+    // summarize() skips NaN: a window without a value gives NaN
+    f.stationary_pressure = summarize(pressure).mean;
+    f.stationary_z = summarize(z).mean;
+    f.stationary_phi = summarize(phi).mean;
     const EnsembleStats s = summarize(ratio);
     f.stationary_count = s.count;
     if (s.count == 0) {

@@ -38,8 +38,11 @@ struct ShearCurveFeatures {
 
     std::size_t peak_index = 0;  ///< sample of the largest finite τ (the first one if tied)
     double peak_tau = 0.0, peak_strain = 0.0, peak_pressure = 0.0, peak_z = 0.0, peak_phi = 0.0;
-    /// The last sample.
+    /// The last sample (at γ ≥ gamma_max: the paper's "plateau" values τ_plt, Z_plt at γ = 0.3).
     double end_strain = 0.0, end_tau = 0.0, end_pressure = 0.0, end_z = 0.0, end_phi = 0.0;
+    /// The first sample (the state at γ = 0 when the curve starts with the shear).
+    double start_strain = 0.0, start_tau = 0.0, start_pressure = 0.0, start_z = 0.0,
+           start_phi = 0.0;
 
     /// Stationary friction μ = mean(τ/σ_yy) over the stationary window, with the sample
     /// standard deviation of the per-sample ratios and their count (samples with a non-finite
@@ -49,6 +52,9 @@ struct ShearCurveFeatures {
     double stationary_mu = 0.0;
     double stationary_mu_std = 0.0;
     std::size_t stationary_count = 0;
+    /// Means of P, Z, φ over the samples of the stationary window with a finite value (NaN if
+    /// none): the plateau values of the stationary stage.
+    double stationary_pressure = 0.0, stationary_z = 0.0, stationary_phi = 0.0;
 
     bool ok() const { return status == Status::ok; }
 };

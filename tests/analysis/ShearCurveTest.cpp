@@ -62,6 +62,15 @@ TEST(ShearCurve, PeakEndAndStationaryFeatures) {
     EXPECT_EQ(f.stationary_count, 7u);
     EXPECT_NEAR(f.stationary_mu, 0.28, 1e-14);
     EXPECT_NEAR(f.stationary_mu_std, std::sqrt(1e-3 / 6), 1e-14);
+    // the start (γ = 0) and the means over the stationary window (k = 6 … 12)
+    EXPECT_EQ(f.start_strain, 0.0);
+    EXPECT_DOUBLE_EQ(f.start_z, 3.8);
+    EXPECT_DOUBLE_EQ(f.start_phi, 0.84);
+    EXPECT_DOUBLE_EQ(f.start_pressure, 1.1e-4);
+    EXPECT_EQ(f.start_tau, 0.0);
+    EXPECT_NEAR(f.stationary_z, 3.8 - 0.9, 1e-14);
+    EXPECT_NEAR(f.stationary_phi, 0.84 - 0.009, 1e-14);
+    EXPECT_NEAR(f.stationary_pressure, 1.1e-4 + 9e-6, 1e-18);
 }
 
 TEST(ShearCurve, ConfigurableWindowAndMissingColumns) {
@@ -74,6 +83,8 @@ TEST(ShearCurve, ConfigurableWindowAndMissingColumns) {
     const ShearCurveFeatures f = shear_curve_features(s.curve(), o);
     ASSERT_TRUE(f.ok());
     EXPECT_TRUE(std::isnan(f.peak_z));
+    EXPECT_TRUE(std::isnan(f.stationary_z));
+    EXPECT_TRUE(std::isnan(f.start_phi));
     EXPECT_EQ(f.stationary_count, 3u);
     EXPECT_NEAR(f.stationary_mu, 0.28, 1e-14);
     EXPECT_NEAR(f.stationary_mu_std, 0.01, 1e-14);
