@@ -129,7 +129,7 @@ struct ScaledDecay {
             const double w = std::pow(q, b);
             const double wew = w > kExpCutoff ? 0.0 : w * std::exp(-w);
             j(k, 0) = wew == 0.0 ? 0.0 : -wew * std::log(q) * dbeta_du;  // ∂/∂u
-            j(k, 1) = wew * b;                                            // ∂/∂v
+            j(k, 1) = wew * b;                                           // ∂/∂v
         }
         return j.allFinite() ? 0 : -1;
     }
@@ -137,8 +137,7 @@ struct ScaledDecay {
 
 // β and ι* of y = exp(−(t/ι*)^β) from the line ln(−ln y) = β ln t − β ln ι* through the samples
 // with y in (0.02, 0.98) (k from 1: sample 0 is at t = 0); NaN if there are fewer than two.
-std::pair<double, double> linearised_guess(std::span<const double> tp,
-                                           std::span<const double> y) {
+std::pair<double, double> linearised_guess(std::span<const double> tp, std::span<const double> y) {
     double sx = 0, sy = 0, sxx = 0, sxy = 0;
     int np = 0;
     for (std::size_t k = 1; k < tp.size(); ++k)
@@ -457,16 +456,16 @@ RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const
                                     "non-finite value in input at sample " + std::to_string(k));
     for (std::size_t k = 1; k < n; ++k)
         if (!(t[k] > t[k - 1]))
-            return decay_not_fitted(
-                r, S::no_fit, "times not strictly increasing at sample " + std::to_string(k));
+            return decay_not_fitted(r, S::no_fit,
+                                    "times not strictly increasing at sample " + std::to_string(k));
 
     const double sigma_0 = r.sigma_0, sigma_c = r.residual.value, err = r.residual.err;
     const double decay = std::abs(sigma_0) - std::abs(sigma_c);
     if (!(decay > options.significance * err) || !(decay > 0.0))
-        return decay_not_fitted(
-            r, S::no_decay,
-            "no significant decay: |sigma_0| - |sigma_c| = " + num(decay) + " <= " +
-                num(options.significance) + " x standard error " + num(err) + " of sigma_c");
+        return decay_not_fitted(r, S::no_decay,
+                                "no significant decay: |sigma_0| - |sigma_c| = " + num(decay) +
+                                    " <= " + num(options.significance) + " x standard error " +
+                                    num(err) + " of sigma_c");
 
     // The normalised decay and the scaled problem over the samples after the first.
     const double amp = sigma_0 - sigma_c;
@@ -582,8 +581,7 @@ RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const
     r.covariance = *cov;
     r.beta_err = std::sqrt((*cov)(0, 0));
     r.iota_err = std::sqrt((*cov)(1, 1));
-    const Eigen::Vector2d g(-r.t_star / beta * (1.0 + digamma(1.0 / beta) / beta),
-                            r.t_star / iota);
+    const Eigen::Vector2d g(-r.t_star / beta * (1.0 + digamma(1.0 / beta) / beta), r.t_star / iota);
     r.t_star_err = std::sqrt(g.dot(*cov * g));
     r.r_squared = 1.0 - ssr / sst;
     r.rms = std::sqrt(ssr / static_cast<double>(nf));

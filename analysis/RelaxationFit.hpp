@@ -164,8 +164,8 @@ struct RelaxationAnalysis {
     ResidualStress residual;  ///< σ_c with its error and window
 
     double beta = 0.0, beta_err = 0.0;
-    double iota = 0.0, iota_err = 0.0;      ///< units of t
-    double t_star = 0.0, t_star_err = 0.0;  ///< units of t
+    double iota = 0.0, iota_err = 0.0;                     ///< units of t
+    double t_star = 0.0, t_star_err = 0.0;                 ///< units of t
     Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();  ///< of (β, ι*)
     double r_squared = 0.0;  ///< 1 − Σr²/Σ(σ − mean σ)², over all samples
     double rms = 0.0;        ///< sqrt(Σr²/n) over the samples after the first, units of σ

@@ -32,11 +32,13 @@ ShearCurveFeatures shear_curve_features(const ShearCurve& c, const ShearCurveOpt
         throw std::invalid_argument("shear_curve_features: stationary_end < stationary_begin");
 
     ShearCurveFeatures f;
-    for (double* v : {&f.peak_tau, &f.peak_strain, &f.peak_pressure, &f.peak_z, &f.peak_phi,
-                      &f.end_strain, &f.end_tau, &f.end_pressure, &f.end_z, &f.end_phi,
-                      &f.start_strain, &f.start_tau, &f.start_pressure, &f.start_z, &f.start_phi,
-                      &f.stationary_mu, &f.stationary_mu_std, &f.stationary_pressure,
-                      &f.stationary_z, &f.stationary_phi})
+    for (double* v : {&f.peak_tau,       &f.peak_strain,       &f.peak_pressure,
+                      &f.peak_z,         &f.peak_phi,          &f.end_strain,
+                      &f.end_tau,        &f.end_pressure,      &f.end_z,
+                      &f.end_phi,        &f.start_strain,      &f.start_tau,
+                      &f.start_pressure, &f.start_z,           &f.start_phi,
+                      &f.stationary_mu,  &f.stationary_mu_std, &f.stationary_pressure,
+                      &f.stationary_z,   &f.stationary_phi})
         *v = kNaN;
     if (n == 0) {
         f.reason = "empty curve";

@@ -16,8 +16,8 @@ struct CampaignSpec {
     struct Loading {
         std::string id;  ///< "c1", "c2", ... in table order unless given
         double sigma_yy = 0.0;
-        double rate = 0.0;             ///< γ̇, or 0 if an inertial number is given
-        double inertial_number = 0.0;  ///< I, or 0 if not given
+        double rate = 0.0;                   ///< γ̇, or 0 if an inertial number is given
+        double inertial_number = 0.0;        ///< I, or 0 if not given
         double paper_inertial_number = 0.0;  ///< one of the paper's I labels, or 0 if not given
         double pressure = 0.0;  ///< preparation pressure P (default: sigma_yy, as in the paper)
         std::uint64_t n = 0;    ///< grains (0: the base config's [system] n)

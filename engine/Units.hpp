@@ -46,8 +46,8 @@ inline double hertz_normal_damping_ratio(double gamma_n, double kn, double m_eff
 
 /// The tangential counterpart: spring h·K_T, damping h·m_eff·Γ_T (below the Coulomb limit),
 ///     ζ_T = (Γ_T/2)·sqrt(m_eff·h/K_T).
-inline double hertz_tangential_damping_ratio(double gamma_t, double kt, double m_eff,
-                                             double r_eff, double overlap) {
+inline double hertz_tangential_damping_ratio(double gamma_t, double kt, double m_eff, double r_eff,
+                                             double overlap) {
     const double h = std::sqrt(overlap * r_eff);
     return 0.5 * gamma_t * std::sqrt(m_eff * h / kt);
 }
@@ -67,8 +67,8 @@ inline double rate_from_inertial_number(double inertial_number, double sigma, do
 }
 
 /// γ̇ for one of the paper's I labels: rate_from_inertial_number(label / 1.917, σ_yy).
-inline double rate_from_paper_inertial_number(double label, double sigma_yy,
-                                              double density = 1.0, double diameter = 1.0) {
+inline double rate_from_paper_inertial_number(double label, double sigma_yy, double density = 1.0,
+                                              double diameter = 1.0) {
     return rate_from_inertial_number(label / kPaperInertialNumberFactor, sigma_yy, density,
                                      diameter);
 }

@@ -39,7 +39,7 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system",   "material", "preparation", "shear",
+    const std::set<std::string> sections{"system",    "material", "preparation", "shear",
                                          "snapshots", "branches", "output",      "units"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))

@@ -109,7 +109,8 @@ TEST_F(CampaignFile, ConditionsMaySetNAndThePapersInertialNumber) {
     EXPECT_EQ(back.conditions[0].n, 500u);
     EXPECT_EQ(back.conditions[0].paper_inertial_number, 5e-3);
     EXPECT_EQ(back.to_json(), p.to_json());
-    const gf::CampaignPlan old = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    const gf::CampaignPlan old =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
     EXPECT_EQ(old.to_json().find("\"n\""), std::string::npos);
     EXPECT_EQ(old.to_json().find("paper_inertial_number"), std::string::npos);
 }

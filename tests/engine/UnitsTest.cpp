@@ -46,7 +46,9 @@ double measured_damping_ratio(double gamma_n, double delta0) {
     const double meff = ml * ms / (ml + ms), reff = rl * rs / (rl + rs), kn = 2.2;
     auto h = [&](double d) { return std::sqrt(std::max(d, 0.0) * reff); };
     const double f0 = h(delta0) * kn * delta0;
-    auto acc = [&](double d, double v) { return (f0 - h(d) * (kn * d + meff * gamma_n * v)) / meff; };
+    auto acc = [&](double d, double v) {
+        return (f0 - h(d) * (kn * d + meff * gamma_n * v)) / meff;
+    };
     const double omega = std::sqrt(1.5 * kn * h(delta0) / meff);
     const double dt = 2.0 * std::numbers::pi / omega / 2000.0;
     double d = 1.01 * delta0, v = 0.0;

@@ -65,8 +65,9 @@ TEST(Config, PaperInertialNumberGivesThePapersRates) {
     for (int k = 0; k < 5; ++k) {
         for (auto [syy, rate] : {std::pair{1.014e-4, rates_1e4[k]}, {1.8e-4, rates_18e4[k]}}) {
             char text[128];
-            std::snprintf(text, sizeof text, "[shear]\npaper_inertial_number = %.17g\nsigma_yy = %.17g\n",
-                          labels[k], syy);
+            std::snprintf(text, sizeof text,
+                          "[shear]\npaper_inertial_number = %.17g\nsigma_yy = %.17g\n", labels[k],
+                          syy);
             const RunConfig c = RunConfig::from_string(text, "c.toml");
             EXPECT_NEAR(c.shear.rate / rate, 1.0, 5e-3) << labels[k] << " at " << syy;
             EXPECT_NEAR(c.shear.rate / rate, 1.0, 6e-4) << labels[k] << " at " << syy;
