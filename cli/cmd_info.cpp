@@ -37,6 +37,8 @@ const char* component_name(StressComponent c) {
             return "yy";
         case StressComponent::Pressure:
             return "pressure";
+        case StressComponent::Shear:
+            return "shear";
     }
     return "?";
 }

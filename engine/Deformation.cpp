@@ -15,6 +15,8 @@ double measured(const StressSample& s, StressComponent c) {
             return s.xx;
         case StressComponent::YY:
             return s.yy;
+        case StressComponent::Shear:
+            return s.tau();
         case StressComponent::Pressure:
             break;
     }
@@ -39,10 +41,18 @@ double new_length(double L, const AxisDrive& d, const StressSample& s, double dt
     return L;
 }
 
-void check_axis(const AxisDrive& d, const std::string& name) {
+void check_axis(const AxisDrive& d, const std::string& name, bool tilt) {
     require(std::isfinite(d.rate), name + ".rate", d.rate, "finite");
     if (d.mode == AxisDrive::Mode::Stress) {
-        require(std::isfinite(d.target) && d.target > 0.0, name + ".target", d.target, "> 0");
+        if (tilt != (d.component == StressComponent::Shear))
+            throw Error(name + ".component: " +
+                        (tilt ? "the tilt follows the shear stress only"
+                              : "a length follows xx, yy or the pressure, not the shear stress"));
+        // a shear stress has either sign; a normal stress held by a length is compressive
+        if (tilt)
+            require(std::isfinite(d.target), name + ".target", d.target, "finite");
+        else
+            require(std::isfinite(d.target) && d.target > 0.0, name + ".target", d.target, "> 0");
         require(std::isfinite(d.t_p) && d.t_p > 0.0, name + ".t_p", d.t_p, "> 0");
         require(std::isfinite(d.b_ref) && d.b_ref > 0.0, name + ".b_ref", d.b_ref, "> 0");
     }
@@ -69,17 +79,17 @@ Box deform(const Box& box, const Deformation& d, const StressSample& s, double d
             out.xy = d.xy.ref + d.xy.amplitude * box.ly * phase(d.xy, t_end);
             break;
         case AxisDrive::Mode::Stress:
-            throw Error("deformation.xy: stress control of the tilt is not supported");
+            out.xy = box.xy + box.ly * (dt / d.xy.t_p) *
+                                  (d.xy.target - measured(s, d.xy.component)) / d.xy.b_ref;
+            break;
     }
     return out;
 }
 
 void validate(const Deformation& d) {
-    check_axis(d.x, "deformation.x");
-    check_axis(d.y, "deformation.y");
-    check_axis(d.xy, "deformation.xy");
-    if (d.xy.mode == AxisDrive::Mode::Stress)
-        throw Error("deformation.xy: stress control of the tilt is not supported");
+    check_axis(d.x, "deformation.x", false);
+    check_axis(d.y, "deformation.y", false);
+    check_axis(d.xy, "deformation.xy", true);
 }
 
 }  // namespace grainfork

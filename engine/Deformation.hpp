@@ -5,8 +5,9 @@
 
 namespace grainfork {
 
-/// Which measured stress a stress-controlled axis responds to (compressive positive).
-enum class StressComponent { XX, YY, Pressure };
+/// Which measured stress a stress-controlled drive responds to (compressive positive): σ_xx,
+/// σ_yy or P for the lengths, the shear stress τ = −σ_xy for the tilt.
+enum class StressComponent { XX, YY, Pressure, Shear };
 
 /// How one box degree of freedom (L_x, L_y or the tilt xy) evolves, applied once at the end of
 /// every step (MODEL.md §4–5). Times in τ, stresses in E·d̄ (2D: force per length).
@@ -16,7 +17,9 @@ struct AxisDrive {
     /// Rate: for L, the true strain rate (L ← L·(1 + rate·Δt)); for xy, the shear rate γ̇
     /// (xy ← xy + γ̇·L_y·Δt, so the accumulated strain grows by γ̇·Δt per step).
     double rate = 0.0;
-    /// Stress: first-order (Berendsen-like) feedback L ← L·(1 − (Δt/t_p)(σ_target − σ)/B_ref).
+    /// Stress: first-order (Berendsen-like) feedback L ← L·(1 − (Δt/t_p)(σ_target − σ)/B_ref);
+    /// for xy (component Shear) xy ← xy + L_y·(Δt/t_p)(τ_target − τ)/B_ref, so the strain grows
+    /// by (Δt/t_p)(τ_target − τ)/B_ref per step (τ rises with the strain in an elastic solid).
     double target = 0.0;
     StressComponent component = StressComponent::Pressure;
     double t_p = 0.0;
@@ -60,9 +63,12 @@ struct AxisDrive {
 /// (two Stress drives on the same component give coupled isotropic control).
 struct Deformation {
     AxisDrive x, y, xy;
+    /// L_x or L_y stress controlled (they need σ_xx and σ_yy).
     bool any_stress() const {
         return x.mode == AxisDrive::Mode::Stress || y.mode == AxisDrive::Mode::Stress;
     }
+    /// The tilt stress controlled (it needs σ_xy).
+    bool tilt_stress() const { return xy.mode == AxisDrive::Mode::Stress; }
     bool is_fixed() const {
         return x.mode == AxisDrive::Mode::Fixed && y.mode == AxisDrive::Mode::Fixed &&
                xy.mode == AxisDrive::Mode::Fixed;
@@ -73,7 +79,9 @@ struct Deformation {
 /// Stress components seen by the controllers (compressive positive).
 struct StressSample {
     double xx = 0.0, yy = 0.0;
+    double xy = 0.0;  ///< σ_xy; the shear stress is τ = −σ_xy
     double pressure() const { return 0.5 * (xx + yy); }
+    double tau() const { return -xy; }
 };
 
 /// The box after one step of deformation from `box` at time `t_end` (end of the step).

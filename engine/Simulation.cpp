@@ -457,7 +457,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     if (nsteps == 0) return {};
     size_slots(slots_);
     if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
-    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.is_fixed();
+    // a stress-controlled tilt needs σ_xy, which is not tallied: it takes stress_sample() instead
+    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.tilt_stress();
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
@@ -529,7 +530,9 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     if (def.is_fixed()) {
                         state_.box_rate = Box{0.0, 0.0, 0.0};
                     } else {
-                        const StressSample sigma = tally_ ? stress_tally() : StressSample{};
+                        const StressSample sigma = def.tilt_stress() ? stress_sample()
+                                                   : tally_          ? stress_tally()
+                                                                     : StressSample{};
                         const Box old = state_.box;
                         const Box nb = deform(old, def, sigma, dt, state_.time + dt);
                         state_.strain += (nb.xy - old.xy) / old.ly;
@@ -615,21 +618,23 @@ StressSample Simulation::stress_sample() const {
     // touching pairs in (id_i, id_j) order, grains in id order.
     const Particles& p = work_;
     refresh_touching();
-    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    double wxx = 0, wyy = 0, wxy = 0, kxx = 0, kyy = 0, kxy = 0;
     interleaved(
         touching_by_key_.size(), order_by_id_.size(),
         [&](std::size_t t) {
             const PairForce& f = pforce_[touching_by_key_[t]];
             wxx += f.lx * f.fx;
             wyy += f.ly * f.fy;
+            wxy += f.lx * f.fy;
         },
         [&](std::size_t t) {
             const std::uint32_t q = order_by_id_[t];
             kxx += p.mass[q] * p.vx[q] * p.vx[q];
             kyy += p.mass[q] * p.vy[q] * p.vy[q];
+            kxy += p.mass[q] * p.vx[q] * p.vy[q];
         });
     const double area = eval_box_.area();
-    return {(kxx + wxx) / area, (kyy + wyy) / area};
+    return {(kxx + wxx) / area, (kyy + wyy) / area, (kxy + wxy) / area};
 }
 
 StressSample Simulation::stress_tally() const {

@@ -289,6 +289,8 @@ schema::StressComponent to_schema(StressComponent c) {
             return schema::StressComponent::YY;
         case StressComponent::Pressure:
             return schema::StressComponent::PRESSURE;
+        case StressComponent::Shear:
+            return schema::StressComponent::SHEAR;
     }
     throw Error("snapshot: unknown stress component " + std::to_string(static_cast<int>(c)));
 }
@@ -497,6 +499,8 @@ StressComponent from_schema(schema::StressComponent c, const std::string& field)
             return StressComponent::YY;
         case schema::StressComponent::PRESSURE:
             return StressComponent::Pressure;
+        case schema::StressComponent::SHEAR:
+            return StressComponent::Shear;
     }
     throw Bad{enum_problem(field.c_str(), static_cast<std::uint16_t>(c))};
 }

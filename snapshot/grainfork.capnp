@@ -100,6 +100,8 @@ enum StressComponent {
   xx @0;
   yy @1;
   pressure @2;
+  shear @3;  # tau = -sigma_xy, for a stress-controlled tilt (added in schema version 1: an
+             # older reader refuses it as an unknown enumerant, it never misreads it)
 }
 
 struct ContactLaw {

@@ -10,6 +10,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     VirialStressTest.cpp
     NeighborListTest.cpp
     DeterminismTest.cpp
+    TiltStressTest.cpp
     SingleThreadEnvironment.cpp
   LIBS grainfork_engine
   LABELS engine)

@@ -82,9 +82,9 @@ TEST(SnapshotMalformedMessage, UnknownEnumerants) {
     expect_error(
         [](schema::Snapshot::Builder r) {
             r.getState().getDynamics().getDeformation().getY().setComponent(
-                static_cast<schema::StressComponent>(3));
+                static_cast<schema::StressComponent>(4));
         },
-        "dynamics.deformation.y.component has unknown value 3");
+        "dynamics.deformation.y.component has unknown value 4");
     expect_error(
         [](schema::Snapshot::Builder r) {
             r.getState().getParticles().getOmega().setCoding(static_cast<schema::Coding>(7));

@@ -90,8 +90,8 @@ TEST(SnapshotRoundTrip, AllEnumValues) {
         for (Kinematics kin : {Kinematics::Lammps, Kinematics::Consistent})
             for (AxisDrive::Mode m : {AxisDrive::Mode::Fixed, AxisDrive::Mode::Rate,
                                       AxisDrive::Mode::Stress, AxisDrive::Mode::Oscillate})
-                for (StressComponent c :
-                     {StressComponent::XX, StressComponent::YY, StressComponent::Pressure}) {
+                for (StressComponent c : {StressComponent::XX, StressComponent::YY,
+                                          StressComponent::Pressure, StressComponent::Shear}) {
                     s.dynamics.law.kind = k;
                     s.dynamics.kinematics = kin;
                     s.dynamics.deformation.y.mode = m;
