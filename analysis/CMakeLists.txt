@@ -10,7 +10,7 @@ target_link_libraries(grainfork_analysis PUBLIC Eigen3::Eigen)
 # ensembles over runs; the figure script launcher. Kept apart so the library above stays free
 # of I/O.
 add_library(grainfork_run_analysis CsvTable.cpp RunAnalysis.cpp EnsembleAnalysis.cpp Plot.cpp)
-target_link_libraries(grainfork_run_analysis PUBLIC grainfork_analysis grainfork_io
+target_link_libraries(grainfork_run_analysis PUBLIC grainfork_analysis grainfork_kinds grainfork_io
                       nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus)
 target_compile_definitions(grainfork_run_analysis PRIVATE
                            GRAINFORK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

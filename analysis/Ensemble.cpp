@@ -26,20 +26,6 @@ EnsembleStats summarize(std::span<const double> values) {
     return s;
 }
 
-std::vector<EnsembleStats> summarize_columns(const std::vector<std::vector<double>>& realizations) {
-    std::size_t width = 0;
-    for (const auto& row : realizations) width = std::max(width, row.size());
-    std::vector<EnsembleStats> out(width);
-    std::vector<double> column(realizations.size());
-    for (std::size_t j = 0; j < width; ++j) {
-        for (std::size_t i = 0; i < realizations.size(); ++i)
-            column[i] = j < realizations[i].size() ? realizations[i][j]
-                                                   : std::numeric_limits<double>::quiet_NaN();
-        out[j] = summarize(column);
-    }
-    return out;
-}
-
 std::vector<KeyedStats> summarize_by_key(std::span<const double> keys,
                                          std::span<const double> values) {
     if (keys.size() != values.size())

@@ -22,11 +22,6 @@ struct EnsembleStats {
 /// Statistics of `values`, ignoring NaN (two-pass: mean, then squared deviations).
 EnsembleStats summarize(std::span<const double> values);
 
-/// Per-key statistics of a table with one row per realization and one column per key (e.g. the
-/// 19 saved strains). Rows may be ragged: a missing entry counts as NaN. The result has as many
-/// entries as the longest row.
-std::vector<EnsembleStats> summarize_columns(const std::vector<std::vector<double>>& realizations);
-
 struct KeyedStats {
     double key = 0.0;
     EnsembleStats stats;

@@ -30,61 +30,8 @@ json jnum(double v) {
     return std::isfinite(v) ? json(v) : json(nullptr);
 }
 
-template <class Row>
-struct Quantity {
-    const char* name;
-    std::function<double(const RunAnalysis&, const Row&)> get;
-};
-
-using ModQ = Quantity<ModuliRow>;
-using RelQ = Quantity<RelaxationRow>;
-
-const std::vector<ModQ>& moduli_quantities() {
-    static const std::vector<ModQ> q = {
-        {"strain", [](const RunAnalysis&, const ModuliRow& r) { return r.strain; }},
-        {"G", [](const RunAnalysis&, const ModuliRow& r) { return r.G.storage(); }},
-        {"G_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.G.loss(); }},
-        {"G_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.G.axis(); }},
-        {"K", [](const RunAnalysis&, const ModuliRow& r) { return r.K.storage(); }},
-        {"K_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.K.loss(); }},
-        {"K_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.K.axis(); }},
-        {"G_s", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.storage(); }},
-        {"G_s_loss", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.loss(); }},
-        {"G_s_axis", [](const RunAnalysis&, const ModuliRow& r) { return r.G_s.axis(); }},
-        {"d_G", [](const RunAnalysis&, const ModuliRow& r) { return r.d_G; }},
-        {"d_K", [](const RunAnalysis&, const ModuliRow& r) { return r.d_K; }},
-        {"nu", [](const RunAnalysis&, const ModuliRow& r) { return r.nu; }},
-    };
-    return q;
-}
-
-const std::vector<RelQ>& relaxation_quantities() {
-    using R = RelaxationRow;
-    using A = RunAnalysis;
-    static const std::vector<RelQ> q = {
-        {"strain", [](const A&, const R& r) { return r.strain; }},
-        {"P_sigma_0", [](const A&, const R& r) { return r.P.sigma_0; }},
-        {"P_sigma_c", [](const A&, const R& r) { return r.P.sigma_c; }},
-        {"P_c_over_syy",
-         [](const A& a, const R& r) { return r.P.sigma_c / a.conditions.sigma_yy; }},
-        {"P_beta", [](const A&, const R& r) { return r.P.beta; }},
-        {"P_iota", [](const A&, const R& r) { return r.P.iota; }},
-        {"P_t_star", [](const A&, const R& r) { return r.P.t_star; }},
-        {"tau_sigma_0", [](const A&, const R& r) { return r.tau.sigma_0; }},
-        {"tau_sigma_c", [](const A&, const R& r) { return r.tau.sigma_c; }},
-        {"tau_c_over_syy",
-         [](const A& a, const R& r) { return r.tau.sigma_c / a.conditions.sigma_yy; }},
-        {"tau_beta", [](const A&, const R& r) { return r.tau.beta; }},
-        {"tau_iota", [](const A&, const R& r) { return r.tau.iota; }},
-        {"tau_t_star", [](const A&, const R& r) { return r.tau.t_star; }},
-        {"Z_0", [](const A&, const R& r) { return r.Z_0; }},
-        {"Z_end", [](const A&, const R& r) { return r.Z_end; }},
-    };
-    return q;
-}
-
 struct Scalar {
-    const char* name;
+    std::string name;
     std::function<double(const RunAnalysis&)> get;
 };
 
@@ -105,9 +52,21 @@ const std::vector<Scalar>& run_scalars() {
         {"end_P", [](const A& a) { return a.features.end_pressure; }},
         {"end_Z", [](const A& a) { return a.features.end_z; }},
         {"end_phi", [](const A& a) { return a.features.end_phi; }},
-        {"G_0", [](const A& a) { return a.G_0; }},
-        {"K_0", [](const A& a) { return a.K_0; }},
     };
+    return q;
+}
+
+// The fixed run scalars, then the tables' run values (G_0, K_0), named as in the first run.
+std::vector<Scalar> all_run_scalars(const EnsembleAnalysis& e) {
+    std::vector<Scalar> q = run_scalars();
+    if (e.runs.empty()) return q;
+    for (std::size_t t = 0; t < e.runs[0].tables.size(); ++t) {
+        const auto& values = e.runs[0].tables[t].result.run_values;
+        for (std::size_t v = 0; v < values.size(); ++v)
+            q.push_back({values[v].first, [t, v](const RunAnalysis& a) {
+                             return a.tables[t].result.run_values[v].second;
+                         }});
+    }
     return q;
 }
 
@@ -155,23 +114,26 @@ std::string stats_cells(const EnsembleStats& s) {
     return n(s.mean) + "," + n(s.stddev) + "," + std::to_string(s.count);
 }
 
-template <class Row>
-std::string per_strain_stats(
-    const EnsembleAnalysis& e, const std::vector<Quantity<Row>>& quantities,
-    const std::function<const std::vector<Row>&(const RunAnalysis&)>& rows) {
+// <table>_stats.csv: condition,target_strain,runs, then mean, std, n of the snapshot strain and
+// of every ensemble quantity of the table, per condition and target strain.
+std::string per_strain_stats(const EnsembleAnalysis& e, std::size_t table) {
+    std::vector<std::string> names{"strain"};
+    if (!e.runs.empty())
+        for (const auto& q : e.runs[0].tables[table].result.stat_names) names.push_back(q);
     std::string s = "condition,target_strain,runs";
-    for (const auto& q : quantities)
-        s += std::string(",") + q.name + "_mean," + q.name + "_std," + q.name + "_n";
+    for (const auto& q : names) s += "," + q + "_mean," + q + "_std," + q + "_n";
     s += "\n";
     for (const auto& c : e.conditions) {
         std::vector<double> keys;
-        std::vector<std::vector<double>> values(quantities.size());
+        std::vector<std::vector<double>> values(names.size());
         for (std::size_t m : c.members) {
             const RunAnalysis& a = e.runs[m];
-            for (const Row& r : rows(a)) {
-                keys.push_back(r.target_strain);
-                for (std::size_t q = 0; q < quantities.size(); ++q)
-                    values[q].push_back(quantities[q].get(a, r));
+            const TableResult& t = a.tables[table].result;
+            for (std::size_t r = 0; r < a.snapshots.size(); ++r) {
+                keys.push_back(a.snapshots[r].target_strain);
+                values[0].push_back(a.snapshots[r].strain);
+                for (std::size_t q = 1; q < names.size(); ++q)
+                    values[q].push_back(t.stats[r][q - 1]);
             }
         }
         std::vector<double> ones(keys.size(), 1.0);
@@ -185,6 +147,13 @@ std::string per_strain_stats(
         }
     }
     return s;
+}
+
+std::vector<std::string> stats_files(const EnsembleAnalysis& e) {
+    std::vector<std::string> f;
+    if (!e.runs.empty())
+        for (const auto& t : e.runs[0].tables) f.push_back(t.table->name + "_stats.csv");
+    return f;
 }
 
 std::string shear_stats_csv(const EnsembleAnalysis& e) {
@@ -221,7 +190,8 @@ std::string shear_stats_csv(const EnsembleAnalysis& e) {
 
 std::string runs_csv(const EnsembleAnalysis& e) {
     std::string s = "dir,condition,seed,n,shear_rate,sigma_yy,I_nominal,shear_status,mu_status";
-    for (const auto& q : run_scalars()) s += std::string(",") + q.name;
+    const std::vector<Scalar> scalars = all_run_scalars(e);
+    for (const auto& q : scalars) s += "," + q.name;
     s += "\n";
     for (const auto& c : e.conditions)
         for (std::size_t m : c.members) {
@@ -231,7 +201,7 @@ std::string runs_csv(const EnsembleAnalysis& e) {
                  n(a.conditions.shear_rate) + "," + n(a.conditions.sigma_yy) + "," +
                  n(a.conditions.inertial_number_nominal) + "," + csv_field(a.shear_status) + "," +
                  to_string(a.features.stationary_status);
-            for (const auto& q : run_scalars()) s += "," + n(q.get(a));
+            for (const auto& q : scalars) s += "," + n(q.get(a));
             s += "\n";
         }
     return s;
@@ -239,13 +209,13 @@ std::string runs_csv(const EnsembleAnalysis& e) {
 
 std::string conditions_csv(const EnsembleAnalysis& e) {
     std::string s = "condition,key,shear_rate,sigma_yy,I_nominal,runs";
-    for (const auto& q : run_scalars())
-        s += std::string(",") + q.name + "_mean," + q.name + "_std," + q.name + "_n";
+    const std::vector<Scalar> scalars = all_run_scalars(e);
+    for (const auto& q : scalars) s += "," + q.name + "_mean," + q.name + "_std," + q.name + "_n";
     s += "\n";
     for (const auto& c : e.conditions) {
         s += c.id + "," + c.key + "," + n(c.shear_rate) + "," + n(c.sigma_yy) + "," +
              n(c.inertial_number_nominal) + "," + std::to_string(c.members.size());
-        for (const auto& q : run_scalars()) {
+        for (const auto& q : scalars) {
             std::vector<double> v;
             for (std::size_t m : c.members) v.push_back(q.get(e.runs[m]));
             s += "," + stats_cells(summarize(v));
@@ -286,8 +256,12 @@ json ensemble_json(const EnsembleAnalysis& e) {
                     {"r2", jnum(f.ok() ? f.r_squared : kNaN)},
                     {"rms", jnum(f.ok() ? f.rms : kNaN)}};
     j["notes"] = e.notes;
-    j["files"] = {"ensemble.json",        "runs.csv",       "conditions.csv", "moduli_stats.csv",
-                  "relaxation_stats.csv", "shear_stats.csv"};
+    json files = {"ensemble.json", "runs.csv", "conditions.csv"};
+    for (const std::string& f : stats_files(e)) files.push_back(f);
+    files.push_back("shear_stats.csv");
+    j["files"] = files;
+    const json kinds = kinds_description(e.runs.empty() ? nullptr : &e.runs[0]);
+    for (const auto& [k, v] : kinds.items()) j[k] = v;
     return j;
 }
 
@@ -358,14 +332,9 @@ void write_ensemble_analysis(const EnsembleAnalysis& e, const fs::path& out) {
     if (ec) throw Error(out.string() + ": cannot create directory: " + ec.message());
     write_text_atomic(out / "runs.csv", runs_csv(e));
     write_text_atomic(out / "conditions.csv", conditions_csv(e));
-    write_text_atomic(
-        out / "moduli_stats.csv",
-        per_strain_stats<ModuliRow>(
-            e, moduli_quantities(), [](const RunAnalysis& a) -> const auto& { return a.moduli; }));
-    write_text_atomic(out / "relaxation_stats.csv",
-                      per_strain_stats<RelaxationRow>(
-                          e, relaxation_quantities(),
-                          [](const RunAnalysis& a) -> const auto& { return a.relaxation; }));
+    const std::vector<std::string> files = stats_files(e);
+    for (std::size_t t = 0; t < files.size(); ++t)
+        write_text_atomic(out / files[t], per_strain_stats(e, t));
     write_text_atomic(out / "shear_stats.csv", shear_stats_csv(e));
     write_text_atomic(out / "ensemble.json", ensemble_json(e).dump(2) + "\n");
 }

@@ -1,7 +1,9 @@
 #include "analysis/Oscillation.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
@@ -189,6 +191,30 @@ OscillationFit fit_oscillation(std::span<const double> t, std::span<const double
                                  std::span<const double>(ds.data(), n), scale_e, scale_s);
 
     r.status = Status::ok;
+    return r;
+}
+
+OscillationFit fit_last_cycles(std::span<const double> t, std::span<const double> strain,
+                               std::span<const double> stress, double period, double cycles,
+                               const OscillationOptions& options) {
+    if (t.size() != strain.size() || t.size() != stress.size())
+        throw std::invalid_argument("fit_last_cycles: t, strain and stress differ in length");
+    OscillationFit r;
+    if (t.empty()) return no_fit(r, "the record has no samples");
+    for (double x : t)
+        if (!std::isfinite(x)) return no_fit(r, "non-finite time in the record");
+    const SampleWindow w = select_last_cycles(t, period, cycles);
+    r.samples = w.size();
+    const auto ws = w.slice(stress);
+    if (w.size() >= 2 && std::all_of(ws.begin(), ws.end(), [&](double v) { return v == ws[0]; }))
+        return no_fit(r, "flat stress signal in the analysis window (no stress response)");
+    r = fit_oscillation(w.slice(t), w.slice(strain), ws, period, options);
+    if (r.ok() && r.cycles < cycles - 0.5) {
+        char buf[120];
+        std::snprintf(buf, sizeof buf, "record shorter than %.12g cycles: fitted on %.12g", cycles,
+                      r.cycles);
+        r.reason = buf;
+    }
     return r;
 }
 

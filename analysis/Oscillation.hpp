@@ -113,6 +113,18 @@ OscillationFit fit_oscillation(std::span<const double> t, std::span<const double
                                std::span<const double> stress, double period,
                                const OscillationOptions& options = {});
 
+/// The moduli of an oscillatory test from its whole record (t from the test start, strain and
+/// stress signed as fit_oscillation wants them): fit_oscillation on the samples of the last
+/// `cycles` periods (select_last_cycles). The one oscillation fit of grainfork: the branch's
+/// result.json and the analysis tables both come from it. `samples` is the window's size
+/// whatever the outcome. Besides fit_oscillation's reasons, no_fit for a record without samples,
+/// a non-finite time, or a stress that does not change in the window ("flat stress signal ...");
+/// an ok fit on a window shorter than `cycles` by more than half a period says so in `reason`.
+/// Throws std::invalid_argument as fit_oscillation and for cycles <= 0.
+OscillationFit fit_last_cycles(std::span<const double> t, std::span<const double> strain,
+                               std::span<const double> stress, double period, double cycles,
+                               const OscillationOptions& options = {});
+
 /// Slope of the major axis of the point cloud (x, y), made unit-free: each coordinate is
 /// divided by its scale (s_x, s_y > 0), the 2x2 covariance of the scaled, centred cloud is
 /// eigen-decomposed, and the major eigenvector's slope m̃ is mapped back as m = m̃·s_y/s_x.

@@ -14,6 +14,7 @@
 #include "engine/Error.hpp"
 #include "io/Sha256.hpp"
 #include "io/TextFile.hpp"
+#include "kinds/KindRegistry.hpp"
 
 namespace grainfork::analysis {
 
@@ -23,11 +24,6 @@ using json = nlohmann::ordered_json;
 namespace {
 
 constexpr double kNaN = kMissing;
-constexpr const char* kOscShear = "oscillatory-shear";
-constexpr const char* kOscBulk = "oscillatory-bulk";
-constexpr const char* kOscSimpleShear = "oscillatory-simple-shear";
-constexpr const char* kRelaxation = "relaxation";
-constexpr double kDefaultPeriod = 7.1e-4;  // T_p, docs/branches.md
 
 // A one-line, bounded message for a CSV cell.
 std::string one_line(std::string s, std::size_t max = 240) {
@@ -109,112 +105,37 @@ std::optional<std::string> branch_problem(const fs::path& dir, json& result) {
     return std::nullopt;
 }
 
-double json_number(const json& j, std::initializer_list<const char*> keys, double fallback) {
-    if (!j.is_object()) return fallback;
-    for (const char* k : keys) {
-        auto it = j.find(k);
-        if (it != j.end() && it->is_number()) return it->get<double>();
-    }
-    return fallback;
-}
-
-// T_p and the number of cycles to fit of an oscillatory branch, from spec.json params
-// (docs/branches.md: "period", "fit_cycles"; T_p also accepted as "T_p"), else the defaults.
-void branch_params(const fs::path& dir, double& period, double& cycles) {
-    period = kDefaultPeriod;
+// The kind's parameters from spec.json "params" (by their fields), the defaults for what it
+// lacks or gives with another type.
+ParamValues spec_params(const fs::path& dir, const BranchKind& kind) {
+    ParamValues p = params_of(kind, {});
     std::string problem;
     const auto spec = read_json(dir / "spec.json", problem);
-    if (!spec || !spec->contains("params")) return;
-    const json& p = (*spec)["params"];
-    const double t = json_number(p, {"period", "T_p", "t_p"}, kDefaultPeriod);
-    if (t > 0.0 && std::isfinite(t)) period = t;
-    const double c = json_number(p, {"fit_cycles"}, cycles);
-    if (c > 0.0 && std::isfinite(c)) cycles = c;
-}
-
-OscillationFit nan_oscillation() {
-    OscillationFit f;
-    for (double* v :
-         {&f.strain_amplitude, &f.stress_amplitude, &f.strain_phase, &f.stress_phase, &f.phase_lag,
-          &f.storage_modulus, &f.loss_modulus, &f.storage_modulus_stderr, &f.loss_modulus_stderr,
-          &f.strain_residual_rms, &f.stress_residual_rms, &f.principal_axis_slope, &f.cycles})
-        *v = kNaN;
-    return f;
-}
-
-RelaxationFit nan_relaxation(const std::string& reason) {
-    RelaxationFit f;
-    f.status = Status::no_fit;
-    f.reason = reason;
-    for (double* v : {&f.sigma_0, &f.sigma_c, &f.beta, &f.iota, &f.t_star, &f.sigma_c_err,
-                      &f.beta_err, &f.iota_err, &f.t_star_err, &f.r_squared, &f.rms})
-        *v = kNaN;
-    f.covariance.setConstant(kNaN);
-    return f;
-}
-
-BranchModulus modulus_no_fit(std::string reason) {
-    BranchModulus m;
-    m.fit = nan_oscillation();
-    m.status = Status::no_fit;
-    m.reason = std::move(reason);
-    return m;
-}
-
-void analyze_relaxation_branch(const fs::path& dir, RelaxationRow& row) {
-    json result;
-    if (const auto problem = branch_problem(dir, result)) {
-        row.P = nan_relaxation(*problem);
-        row.tau = nan_relaxation(*problem);
-        return;
+    if (!spec || !spec->contains("params") || !(*spec)["params"].is_object()) return p;
+    const json& j = (*spec)["params"];
+    for (const KindParam& k : kind.params) {
+        const auto it = j.find(k.field);
+        if (it == j.end()) continue;
+        if (std::holds_alternative<double>(k.fallback) && it->is_number())
+            p[k.key] = it->get<double>();
+        else if (std::holds_alternative<std::uint64_t>(k.fallback) && it->is_number_unsigned())
+            p[k.key] = it->get<std::uint64_t>();
+        else if (std::holds_alternative<std::string>(k.fallback) && it->is_string())
+            p[k.key] = it->get<std::string>();
     }
-    try {
-        const CsvTable t = CsvTable::read(dir / "timeseries.csv");
-        std::vector<double> time = t.numbers("time");
-        row.P_series = t.numbers("P");
-        row.tau_series = t.numbers("tau");
-        if (t.has("Z")) row.Z_series = t.numbers("Z");
-        // t from the first sample (the record starts at the snapshot state, docs/branches.md).
-        if (!time.empty()) {
-            const double t0 = time.front();
-            for (double& x : time) x -= t0;
-        }
-        row.t = time;
-    } catch (const std::exception& e) {
-        const std::string reason = "timeseries.csv unreadable: " + one_line(e.what(), 160);
-        row.P = nan_relaxation(reason);
-        row.tau = nan_relaxation(reason);
-        row.t.clear(), row.P_series.clear(), row.tau_series.clear(), row.Z_series.clear();
-        return;
-    }
-    const double record = row.t.empty() ? kNaN : row.t.back();
-    auto fit = [&](const std::vector<double>& s) {
-        RelaxationFit f = fit_relaxation(row.t, s);
-        // σ_0 is the first sample whatever the fit's outcome (the library leaves it unset when
-        // it rejects the data before reading it).
-        const double sigma_0 = s.empty() ? kNaN : s.front();
-        // ι* inside the record is not enough for a very stretched fit (β ≪ 1): t*, the mean
-        // relaxation time, can still lie far beyond the record, and σ_c is then an
-        // extrapolation (the paper requires t* ≪ T_r).
-        if (f.ok() && !(f.t_star <= record)) {
-            char buf[200];
-            std::snprintf(buf, sizeof buf,
-                          "t* = %.4g beyond the record duration %.4g (beta = %.3g, iota* = %.4g): "
-                          "the relaxation is not resolved",
-                          f.t_star, record, f.beta, f.iota);
-            f = nan_relaxation(buf);
-            f.samples = s.size();
-        }
-        f.sigma_0 = sigma_0;
-        return f;
-    };
-    row.P = fit(row.P_series);
-    row.tau = fit(row.tau_series);
-    if (!row.Z_series.empty()) {
-        row.Z_0 = row.Z_series.front();
-        row.Z_end = row.Z_series.back();
-    }
+    return p;
 }
+
+/// timeseries.csv as the kinds read it.
+class CsvColumns final : public Columns {
+  public:
+    explicit CsvColumns(const CsvTable& t) : t_(t) {}
+    bool has(std::string_view name) const override { return t_.has(name); }
+    std::vector<double> numbers(std::string_view name) const override { return t_.numbers(name); }
+
+  private:
+    const CsvTable& t_;
+};
 
 RunConditions read_conditions(const fs::path& dir, std::vector<std::string>& notes) {
     RunConditions c;
@@ -291,103 +212,27 @@ void shear_features(RunAnalysis& a) {
     a.inertial_number = inertial_number(a.conditions.shear_rate, 1.0, 1.0, a.stationary_pressure);
 }
 
-void damage(RunAnalysis& a) {
-    const ModuliRow* ref = nullptr;
-    for (const auto& r : a.moduli)
-        if (r.target_strain == 0.0) {
-            ref = &r;
-            break;
-        }
-    if (!ref) {
-        a.G_0_reason = a.K_0_reason = "no snapshot at target strain 0";
-    } else {
-        if (ref->G.status == Status::ok && ref->G.fit.storage_modulus > 0.0)
-            a.G_0 = ref->G.fit.storage_modulus;
-        else
-            a.G_0_reason =
-                "G at strain 0: " +
-                (ref->G.status == Status::ok ? std::string("not positive") : ref->G.reason);
-        if (ref->K.status == Status::ok && ref->K.fit.storage_modulus > 0.0)
-            a.K_0 = ref->K.fit.storage_modulus;
-        else
-            a.K_0_reason =
-                "K at strain 0: " +
-                (ref->K.status == Status::ok ? std::string("not positive") : ref->K.reason);
-    }
-    for (auto& r : a.moduli) {
-        const double g = r.G.storage(), k = r.K.storage();
-        r.d_G = 1.0 - g / a.G_0;  // NaN propagates from a missing G or G_0
-        r.d_K = 1.0 - k / a.K_0;
-        r.nu = (k - g) / (k + g);  // 2D Poisson ratio
-    }
-}
-
-void cross_check(RunAnalysis& a) {
-    auto check = [&](const ModuliRow& r, const BranchModulus& m, const char* name) {
-        if (m.status != Status::ok || !std::isfinite(m.reported_modulus)) return;
-        // The branch engine may fit differently (trend order, window); only a difference well
-        // beyond the statistical error of the refit is worth a note.
-        const double ours = m.fit.storage_modulus;
-        const double tol = 5.0 * m.fit.storage_modulus_stderr + 1e-9 * std::abs(ours);
-        if (std::abs(ours - m.reported_modulus) > tol)
-            a.notes.push_back(std::string(name) + " at snapshot " + std::to_string(r.index) +
-                              ": refit " + csv_number(ours) + " differs from result.json " +
-                              csv_number(m.reported_modulus) + " by more than 5 standard errors");
-    };
-    for (const auto& r : a.moduli) {
-        check(r, r.G, "G");
-        check(r, r.K, "K");
-        check(r, r.G_s, "G_s");
-    }
-}
-
 }  // namespace
 
-BranchModulus analyze_oscillatory_branch(const fs::path& dir, const std::string& kind,
-                                         double cycles) {
+KindCells analyze_branch(const fs::path& dir, const BranchKind& kind, const RunContext& run) {
     json result;
-    if (const auto problem = branch_problem(dir, result)) return modulus_no_fit(*problem);
-    BranchModulus m = modulus_no_fit("");
-    branch_params(dir, m.period, cycles);
-    m.cycles = cycles;
-    if (result.contains("summary"))
-        m.reported_modulus = json_number(result["summary"], {"modulus"}, kNaN);
-    std::vector<double> t, strain, stress;
+    if (const auto problem = branch_problem(dir, result)) return kind.no_result(*problem);
+    const ParamValues p = spec_params(dir, kind);
+    if (const std::string problem = param_problem(kind.params, p, "spec.json params: ");
+        !problem.empty())
+        return kind.no_result(problem);
     try {
-        const CsvTable ts = CsvTable::read(dir / "timeseries.csv");
-        t = ts.numbers("time");
-        strain = ts.numbers("strain");
-        stress = ts.numbers("stress");
+        const CsvTable t = CsvTable::read(dir / "timeseries.csv");
+        return kind.analyze(CsvColumns(t), p, run);
     } catch (const std::exception& e) {
-        m.reason = "timeseries.csv unreadable: " + one_line(e.what(), 160);
-        return m;
+        return kind.no_result("timeseries.csv unreadable: " + one_line(e.what(), 160));
     }
-    // Sign conventions of docs/branches.md: G = −slope (pure shear), K = −slope (bulk),
-    // G_s = +slope (simple shear). The fit gets the stress signed so its modulus is positive.
-    const double sign = kind == kOscSimpleShear ? 1.0 : -1.0;
-    for (double& s : stress) s *= sign;
-    if (t.empty()) {
-        m.reason = "timeseries.csv has no rows";
-        return m;
-    }
-    for (double x : t)
-        if (!std::isfinite(x)) {
-            m.reason = "non-finite time in timeseries.csv";
-            return m;
-        }
-    const SampleWindow w = select_last_cycles(t, m.period, cycles);
-    const auto ws = w.slice(stress);
-    if (w.size() >= 2 && std::all_of(ws.begin(), ws.end(), [&](double v) { return v == ws[0]; })) {
-        m.reason = "flat stress signal in the analysis window (no stress response)";
-        return m;
-    }
-    m.fit = fit_oscillation(w.slice(t), w.slice(strain), ws, m.period);
-    m.status = m.fit.status;
-    m.reason = m.fit.reason;
-    if (m.status == Status::ok && m.fit.cycles < cycles - 0.5)
-        m.reason = "record shorter than " + csv_number(cycles) + " cycles: fitted on " +
-                   csv_number(m.fit.cycles);
-    return m;
+}
+
+const TableResult& RunAnalysis::table(const std::string& name) const {
+    for (const RunTable& t : tables)
+        if (t.table->name == name) return t.result;
+    throw Error("run analysis: no table '" + name + "'");
 }
 
 RunAnalysis compute_run_analysis(const fs::path& dir) {
@@ -407,37 +252,56 @@ RunAnalysis compute_run_analysis(const fs::path& dir) {
     read_shear(dir, a);
     shear_features(a);
 
-    const json snaps = manifest.value("snapshots", json::array());
-    for (const auto& s : snaps) {
-        ModuliRow m;
-        RelaxationRow r;
+    for (const auto& s : manifest.value("snapshots", json::array())) {
+        SnapshotRow r;
         try {
-            m.index = s.at("index").get<std::size_t>();
-            m.target_strain = s.at("target_strain").get<double>();
-            m.strain = s.value("strain", kNaN);
-            m.stem = fs::path(s.at("file").get<std::string>()).stem().string();
+            r.index = s.at("index").get<std::size_t>();
+            r.target_strain = s.at("target_strain").get<double>();
+            r.strain = s.value("strain", kNaN);
+            r.stem = fs::path(s.at("file").get<std::string>()).stem().string();
         } catch (const json::exception& e) {
             throw Error(manifest_file.string() + ": malformed snapshot entry: " + e.what());
         }
-        const fs::path b = dir / "branches" / m.stem;
-        m.G = analyze_oscillatory_branch(b / kOscShear, kOscShear, a.cycles_analyzed);
-        m.K = analyze_oscillatory_branch(b / kOscBulk, kOscBulk, a.cycles_analyzed);
-        m.G_s = analyze_oscillatory_branch(b / kOscSimpleShear, kOscSimpleShear, a.cycles_analyzed);
-        r.index = m.index;
-        r.target_strain = m.target_strain;
-        r.strain = m.strain;
-        r.stem = m.stem;
-        analyze_relaxation_branch(b / kRelaxation, r);
-        a.moduli.push_back(std::move(m));
-        a.relaxation.push_back(std::move(r));
+        a.snapshots.push_back(std::move(r));
     }
-    std::stable_sort(a.moduli.begin(), a.moduli.end(),
-                     [](const ModuliRow& x, const ModuliRow& y) { return x.index < y.index; });
-    std::stable_sort(
-        a.relaxation.begin(), a.relaxation.end(),
-        [](const RelaxationRow& x, const RelaxationRow& y) { return x.index < y.index; });
-    damage(a);
-    cross_check(a);
+    std::stable_sort(a.snapshots.begin(), a.snapshots.end(),
+                     [](const SnapshotRow& x, const SnapshotRow& y) { return x.index < y.index; });
+
+    RunContext run;
+    run.sigma_yy = a.conditions.sigma_yy;
+    for (const AnalysisTable* table : analysis_tables()) {
+        RunTable rt{table, {}};
+        TableResult& t = rt.result;
+        const auto kinds = kinds_of(*table);
+        for (const BranchKind* k : kinds) {
+            for (const Column& c : k->columns()) t.header.push_back(c.name);
+            for (const std::string& q : k->stats()) t.stat_names.push_back(q);
+        }
+        for (const SnapshotRow& snap : a.snapshots) {
+            t.target_strain.push_back(snap.target_strain);
+            auto& row = t.rows.emplace_back();
+            auto& stats = t.stats.emplace_back();
+            for (const BranchKind* k : kinds) {
+                KindCells c = analyze_branch(dir / "branches" / snap.stem / k->name, *k, run);
+                row.insert(row.end(), c.cells.begin(), c.cells.end());
+                stats.insert(stats.end(), c.stats.begin(), c.stats.end());
+                for (auto& v : c.curve) {
+                    v.insert(v.begin(), {static_cast<double>(snap.index), snap.target_strain});
+                    t.curves.push_back(std::move(v));
+                }
+            }
+        }
+        table->finish(t);
+        // "<q>_ok": how many snapshots have an ok "<q>_status"
+        for (std::size_t c = 0; c < t.header.size(); ++c) {
+            const std::string& h = t.header[c];
+            if (h.size() < 7 || h.compare(h.size() - 7, 7, "_status") != 0) continue;
+            std::uint64_t ok = 0;
+            for (std::size_t r = 0; r < t.rows.size(); ++r) ok += t.text(r, h) == "ok";
+            t.summary.push_back({h.substr(0, h.size() - 7) + "_ok", ok});
+        }
+        a.tables.push_back(std::move(rt));
+    }
     return a;
 }
 
@@ -454,64 +318,54 @@ json jnum(double v) {
     return std::isfinite(v) ? json(v) : json(nullptr);  // JSON has no NaN: null
 }
 
-std::string moduli_csv(const RunAnalysis& a) {
-    std::string s =
-        "index,target_strain,strain,"
-        "G,G_err,G_loss,G_loss_err,G_axis,G_phase,G_strain_amp,G_stress_amp,G_samples,G_status,"
-        "G_reason,"
-        "K,K_err,K_loss,K_loss_err,K_axis,K_phase,K_strain_amp,K_stress_amp,K_samples,K_status,"
-        "K_reason,"
-        "G_s,G_s_err,G_s_loss,G_s_loss_err,G_s_axis,G_s_phase,G_s_strain_amp,G_s_stress_amp,"
-        "G_s_samples,G_s_status,G_s_reason,"
-        "d_G,d_K,nu\n";
-    auto mod = [](const BranchModulus& m) {
-        const bool ok = m.status == Status::ok;
-        const OscillationFit& f = m.fit;
-        auto v = [&](double x) { return n(ok ? x : kNaN); };
-        return v(f.storage_modulus) + "," + v(f.storage_modulus_stderr) + "," + v(f.loss_modulus) +
-               "," + v(f.loss_modulus_stderr) + "," + v(f.principal_axis_slope) + "," +
-               v(f.phase_lag) + "," + v(f.strain_amplitude) + "," + v(f.stress_amplitude) + "," +
-               std::to_string(ok ? f.samples : 0) + "," + to_string(m.status) + "," +
-               csv_field(m.reason) + ",";
-    };
-    for (const auto& r : a.moduli)
-        s += std::to_string(r.index) + "," + n(r.target_strain) + "," + n(r.strain) + "," +
-             mod(r.G) + mod(r.K) + mod(r.G_s) + n(r.d_G) + "," + n(r.d_K) + "," + n(r.nu) + "\n";
-    return s;
+std::string cell_text(const Cell& c) {
+    if (const double* d = std::get_if<double>(&c)) return n(*d);
+    if (const std::uint64_t* k = std::get_if<std::uint64_t>(&c)) return std::to_string(*k);
+    return csv_field(std::get<std::string>(c));
 }
 
-std::string relaxation_csv(const RunAnalysis& a) {
+json cell_json(const Cell& c) {
+    if (const double* d = std::get_if<double>(&c)) return jnum(*d);
+    if (const std::uint64_t* k = std::get_if<std::uint64_t>(&c)) return *k;
+    return std::get<std::string>(c);
+}
+
+// <table>.csv: index,target_strain,strain, then the table's columns.
+std::string table_csv(const RunAnalysis& a, const TableResult& t) {
     std::string s = "index,target_strain,strain";
-    for (const char* q : {"P", "tau"})
-        for (const char* c :
-             {"sigma_0", "sigma_c", "sigma_c_err", "beta", "beta_err", "iota", "iota_err", "t_star",
-              "t_star_err", "r2", "rms", "samples", "status", "reason"})
-            s += std::string(",") + q + "_" + c;
-    s += ",Z_0,Z_end\n";
-    auto fit = [](const RelaxationFit& f) {
-        return n(f.sigma_0) + "," + n(f.sigma_c) + "," + n(f.sigma_c_err) + "," + n(f.beta) + "," +
-               n(f.beta_err) + "," + n(f.iota) + "," + n(f.iota_err) + "," + n(f.t_star) + "," +
-               n(f.t_star_err) + "," + n(f.r_squared) + "," + n(f.rms) + "," +
-               std::to_string(f.samples) + "," + to_string(f.status) + "," + csv_field(f.reason);
-    };
-    for (const auto& r : a.relaxation)
-        s += std::to_string(r.index) + "," + n(r.target_strain) + "," + n(r.strain) + "," +
-             fit(r.P) + "," + fit(r.tau) + "," + n(r.Z_0) + "," + n(r.Z_end) + "\n";
+    for (const auto& h : t.header) s += "," + h;
+    s += "\n";
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+        const SnapshotRow& snap = a.snapshots[r];
+        s += std::to_string(snap.index) + "," + n(snap.target_strain) + "," + n(snap.strain);
+        for (const Cell& c : t.rows[r]) s += "," + cell_text(c);
+        s += "\n";
+    }
     return s;
 }
 
-std::string relaxation_curves_csv(const RunAnalysis& a) {
-    std::string s = "index,target_strain,t,P,tau,Z,P_fit,tau_fit\n";
-    auto model = [](const RelaxationFit& f, double t) {
-        return f.ok() ? relaxation_model(t, f.sigma_0, f.sigma_c, f.beta, f.iota) : kNaN;
-    };
-    for (const auto& r : a.relaxation)
-        for (std::size_t k = 0; k < r.t.size(); ++k)
-            s += std::to_string(r.index) + "," + n(r.target_strain) + "," + n(r.t[k]) + "," +
-                 n(r.P_series[k]) + "," + n(r.tau_series[k]) + "," +
-                 n(k < r.Z_series.size() ? r.Z_series[k] : kNaN) + "," + n(model(r.P, r.t[k])) +
-                 "," + n(model(r.tau, r.t[k])) + "\n";
+// <curves>.csv: index,target_strain, then the table's curve columns.
+std::string curves_csv(const AnalysisTable& table, const TableResult& t) {
+    std::string s = "index,target_strain";
+    for (const Column& c : table.curve_columns) s += "," + c.name;
+    s += "\n";
+    for (const auto& row : t.curves) {
+        s += std::to_string(static_cast<std::size_t>(row[0]));
+        for (std::size_t k = 1; k < row.size(); ++k) s += "," + n(row[k]);
+        s += "\n";
+    }
     return s;
+}
+
+std::vector<std::string> table_files(const AnalysisTable& t) {
+    std::vector<std::string> f{t.name + ".csv"};
+    if (!t.curves.empty()) f.push_back(t.curves + ".csv");
+    return f;
+}
+
+json texts_json(const Texts& texts, json j = json::object()) {
+    for (const auto& [k, v] : texts) j[k] = v;
+    return j;
 }
 
 json summary_json(const RunAnalysis& a) {
@@ -524,7 +378,7 @@ json summary_json(const RunAnalysis& a) {
                 {"n", c.n},
                 {"seed", c.seed},
                 {"shear_status", a.shear_status},
-                {"snapshots", a.moduli.size()}};
+                {"snapshots", a.snapshots.size()}};
     j["condition"] = {{"key", c.condition_key},
                       {"shear_rate", jnum(c.shear_rate)},
                       {"sigma_yy", jnum(c.sigma_yy)},
@@ -554,25 +408,19 @@ json summary_json(const RunAnalysis& a) {
                     {"mu_std", jnum(f.stationary_mu_std)},
                     {"P", jnum(a.stationary_pressure)},
                     {"inertial_number", jnum(a.inertial_number)}}}};
-    auto count = [&](auto get) {
-        std::size_t ok = 0;
-        for (const auto& r : a.moduli) ok += get(r) ? 1 : 0;
-        return ok;
-    };
-    std::size_t p_ok = 0, tau_ok = 0;
-    for (const auto& r : a.relaxation) p_ok += r.P.ok(), tau_ok += r.tau.ok();
-    j["moduli"] = {
-        {"cycles_analyzed", a.cycles_analyzed},
-        {"G_0", jnum(a.G_0)},
-        {"G_0_reason", a.G_0_reason},
-        {"K_0", jnum(a.K_0)},
-        {"K_0_reason", a.K_0_reason},
-        {"G_ok", count([](const ModuliRow& r) { return r.G.status == Status::ok; })},
-        {"K_ok", count([](const ModuliRow& r) { return r.K.status == Status::ok; })},
-        {"G_s_ok", count([](const ModuliRow& r) { return r.G_s.status == Status::ok; })}};
-    j["relaxation"] = {{"P_ok", p_ok}, {"tau_ok", tau_ok}};
+    for (const RunTable& t : a.tables) {
+        json section = json::object();
+        for (const auto& [name, c] : t.result.summary) section[name] = cell_json(c);
+        j[t.table->name] = section;
+    }
     j["notes"] = a.notes;
-    j["files"] = {"moduli.csv", "relaxation.csv", "relaxation_curves.csv", "summary.json"};
+    json files = json::array();
+    for (const RunTable& t : a.tables)
+        for (const std::string& f : table_files(*t.table)) files.push_back(f);
+    files.push_back("summary.json");
+    j["files"] = files;
+    const json kinds = kinds_description(&a);
+    for (const auto& [k, v] : kinds.items()) j[k] = v;
     return j;
 }
 
@@ -582,10 +430,63 @@ void write_run_analysis(const RunAnalysis& a, const fs::path& out) {
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec) throw Error(out.string() + ": cannot create directory: " + ec.message());
-    write_text_atomic(out / "moduli.csv", moduli_csv(a));
-    write_text_atomic(out / "relaxation.csv", relaxation_csv(a));
-    write_text_atomic(out / "relaxation_curves.csv", relaxation_curves_csv(a));
+    for (const RunTable& t : a.tables) {
+        write_text_atomic(out / (t.table->name + ".csv"), table_csv(a, t.result));
+        if (!t.table->curves.empty())
+            write_text_atomic(out / (t.table->curves + ".csv"), curves_csv(*t.table, t.result));
+    }
     write_text_atomic(out / "summary.json", summary_json(a).dump(2) + "\n");
+}
+
+json kinds_description(const RunAnalysis* a) {
+    json kinds = json::array();
+    for (const BranchKind* k : branch_kinds()) {
+        json params = json::array();
+        for (const KindParam& p : k->params) {
+            json d;
+            d["key"] = p.key;
+            d["field"] = p.field;
+            std::visit([&](const auto& v) { d["default"] = v; }, p.fallback);
+            d["unit"] = p.unit;
+            params.push_back(d);
+        }
+        json columns = json::array();
+        for (const Column& c : k->columns()) columns.push_back(c.name);
+        json figures = json::array();
+        for (const FigureRole& f : k->figures) {
+            json r = texts_json(f.text, {{"figure", f.figure},
+                                         {"renderer", f.renderer},
+                                         {"ensemble", f.ensemble},
+                                         {"order", f.order}});
+            json panels = json::array();
+            for (const Texts& p : f.panels) panels.push_back(texts_json(p));
+            r["panels"] = panels;
+            figures.push_back(r);
+        }
+        kinds.push_back({{"name", k->name},
+                         {"imposed", k->imposed},
+                         {"table", k->table().name},
+                         {"default", k->by_default},
+                         {"params", params},
+                         {"columns", columns},
+                         {"figures", figures}});
+    }
+    json tables = json::array();
+    const auto all = analysis_tables();
+    for (std::size_t i = 0; i < all.size(); ++i) {
+        const AnalysisTable& t = *all[i];
+        json d{{"name", t.name}, {"files", table_files(t)}, {"stats", t.name + "_stats.csv"}};
+        if (a && i < a->tables.size()) {
+            json header = {"index", "target_strain", "strain"};
+            for (const auto& h : a->tables[i].result.header) header.push_back(h);
+            d["columns"] = header;
+            json stats = {"strain"};
+            for (const auto& q : a->tables[i].result.stat_names) stats.push_back(q);
+            d["stat_columns"] = stats;
+        }
+        tables.push_back(d);
+    }
+    return {{"kinds", kinds}, {"tables", tables}};
 }
 
 RunAnalysis analyze_run(const fs::path& dir) {

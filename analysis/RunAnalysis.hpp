@@ -3,22 +3,23 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "analysis/Oscillation.hpp"
-#include "analysis/RelaxationFit.hpp"
 #include "analysis/ShearCurve.hpp"
 #include "analysis/Status.hpp"
+#include "kinds/BranchKind.hpp"
 
 namespace grainfork::analysis {
 
 /// The analysis of one run directory (docs/analysis.md): it reads manifest.json, config.toml,
-/// thermo.csv and branches/<stem>/<kind>/ (docs/branches.md), fits with the pure functions of
-/// this directory and writes analysis/moduli.csv, analysis/relaxation.csv,
-/// analysis/relaxation_curves.csv and analysis/summary.json. Every snapshot of the manifest gets a
-/// row; a branch that is missing, failed, incomplete or unreadable gives a no_fit entry with the
-/// reason, never an exception. Exceptions (grainfork::Error) only for a directory that is not a
+/// thermo.csv and branches/<stem>/<kind>/ (docs/branches.md), has every kind of the registry
+/// (kinds/KindRegistry.hpp) analyse its branches and writes one table per analysis table
+/// (analysis/moduli.csv, relaxation.csv, ...; curve files such as relaxation_curves.csv) and
+/// analysis/summary.json. Every snapshot of the manifest gets a row in every table; a branch
+/// that is missing, failed, incomplete or unreadable gives a no_fit entry with the reason,
+/// never an exception. Exceptions (grainfork::Error) only for a directory that is not a
 /// run (no manifest.json, malformed manifest) or an output that cannot be written.
 ///
 /// Units are those of the run (reduced: d̄ = 1, ρ = 1, E = 1; stress E·d̄, time d̄·sqrt(ρ/E)).
@@ -43,40 +44,18 @@ struct RunConditions {
     std::string condition_key;
 };
 
-/// Moduli from one oscillatory branch (docs/branches.md), on the last `cycles_analyzed` cycles.
-struct BranchModulus {
-    Status status = Status::no_fit;
-    std::string reason;
-    /// The library fit, with strain and stress signed so that the modulus is positive
-    /// (oscillatory-shear, oscillatory-bulk: stress negated; oscillatory-simple-shear: as is).
-    OscillationFit fit;
-    double period = kMissing;  ///< T_p used (spec.json params.period, default 7.1e-4)
-    double cycles = kMissing;  ///< last cycles fitted (spec.json params.fit_cycles, default 10)
-    double reported_modulus = kMissing;  ///< result.json summary.modulus, for a cross-check
-    double storage() const { return status == Status::ok ? fit.storage_modulus : kMissing; }
-    double loss() const { return status == Status::ok ? fit.loss_modulus : kMissing; }
-    double axis() const { return status == Status::ok ? fit.principal_axis_slope : kMissing; }
-};
-
-/// One snapshot's moduli: G from oscillatory-shear, K from oscillatory-bulk, G_s from
-/// oscillatory-simple-shear; damage against the snapshot at target strain 0.
-struct ModuliRow {
+/// A snapshot of manifest.json: one row of every table.
+struct SnapshotRow {
     std::size_t index = 0;
     double target_strain = kMissing, strain = kMissing;
     std::string stem;  ///< snapshot file name without .gfsnap
-    BranchModulus G, K, G_s;
-    double d_G = kMissing, d_K = kMissing, nu = kMissing;
 };
 
-/// One snapshot's relaxation test: fits of P(t) and τ(t).
-struct RelaxationRow {
-    std::size_t index = 0;
-    double target_strain = kMissing, strain = kMissing;
-    std::string stem;
-    RelaxationFit P, tau;  ///< status no_fit with the reason when the branch is unusable
-    double Z_0 = kMissing, Z_end = kMissing;  ///< coordination number at t = 0 and at the end
-    /// The record (t from the first sample), empty if the branch is unusable.
-    std::vector<double> t, P_series, tau_series, Z_series;
+/// One table of the run's analysis: which table (kinds/BranchKind.hpp) and what it holds, its
+/// rows aligned with RunAnalysis::snapshots.
+struct RunTable {
+    const AnalysisTable* table = nullptr;
+    TableResult result;
 };
 
 /// The shear rows of thermo.csv (stage == "shear").
@@ -95,13 +74,14 @@ struct RunAnalysis {
     double stationary_pressure = kMissing;  ///< mean P over the stationary strain window
     /// I = γ̇·d̄·sqrt(ρ/P) with P the stationary mean pressure (MODEL.md §1); NaN without it.
     double inertial_number = kMissing;
-    double cycles_analyzed = 10.0;  ///< default; a branch's spec.json fit_cycles wins
 
-    double G_0 = kMissing, K_0 = kMissing;  ///< storage moduli at target strain 0
-    std::string G_0_reason, K_0_reason;     ///< why G_0 / K_0 is not available ("" if it is)
-    std::vector<ModuliRow> moduli;
-    std::vector<RelaxationRow> relaxation;
-    std::vector<std::string> notes;  ///< warnings, e.g. a cross-check mismatch
+    std::vector<SnapshotRow> snapshots;  ///< in index order
+    /// One per analysis table of the kind registry (moduli, relaxation, ...), in its order.
+    std::vector<RunTable> tables;
+    std::vector<std::string> notes;  ///< warnings (no config.toml, an incomplete thermo.csv)
+
+    /// The table named `name` (grainfork::Error if there is none).
+    const TableResult& table(const std::string& name) const;
 };
 
 /// Reads and fits everything, writes nothing.
@@ -113,10 +93,14 @@ void write_run_analysis(const RunAnalysis& a, const std::filesystem::path& out);
 /// compute_run_analysis(dir), written to dir/analysis/. The last stage of `grainfork run`.
 RunAnalysis analyze_run(const std::filesystem::path& dir);
 
-/// The moduli of one oscillatory branch directory `branch` of kind `kind` (docs/branches.md),
-/// fitted on its last spec.json params.fit_cycles cycles (`cycles` if the spec does not say).
-/// Never throws for bad data: no_fit with the reason.
-BranchModulus analyze_oscillatory_branch(const std::filesystem::path& branch,
-                                         const std::string& kind, double cycles = 10.0);
+/// The cells of one branch directory `dir` of `kind` (docs/branches.md): its timeseries.csv
+/// analysed by the kind with the parameters of its spec.json (defaults for what it lacks).
+/// Never throws for bad data: the kind's no_result with the reason.
+KindCells analyze_branch(const std::filesystem::path& dir, const BranchKind& kind,
+                         const RunContext& run);
+
+/// The kinds and the tables of `a` (or, without one, of the registry) as summary.json and
+/// ensemble.json describe them for scripts/plot.py: {"kinds": [...], "tables": [...]}.
+nlohmann::ordered_json kinds_description(const RunAnalysis* a);
 
 }  // namespace grainfork::analysis

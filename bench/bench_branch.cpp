@@ -27,6 +27,8 @@
 #include "engine/Packing.hpp"
 #include "engine/Simulation.hpp"
 #include "io/TextFile.hpp"
+#include "kinds/KindRegistry.hpp"
+#include "run/RunConfig.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace gf = grainfork;
@@ -156,13 +158,12 @@ int main(int argc, char** argv) {
     const auto l2 = Clock::now();
     (void)h2;
 
-    gf::BranchSpec spec;
-    spec.kind = gf::BranchKind::OscillatoryShear;
-    spec.parent_snapshot = snap.string();
-    spec.parent_hash = hash;
-    spec.oscillation.cycles = 1;  // one short cycle: only the launch matters here
-    spec.oscillation.fit_cycles = 1;
-    spec.oscillation.period = 8 * spec.oscillation.dt;
+    gf::BranchSpec spec =
+        gf::make_spec(gf::find_kind("oscillatory-shear", "bench"),
+                      gf::RunConfig::from_string("", "(defaults)"), snap.string(), hash);
+    spec.params["cycles"] = std::uint64_t{1};  // one short cycle: only the launch matters here
+    spec.params["fit_cycles"] = std::uint64_t{1};
+    spec.params["period"] = 8 * gf::real_param(spec.params, "dt_oscillation");
     std::vector<gf::ExecJob> jobs;
     for (int k = 0; k < repeats + 1; ++k) {  // the first launch warms the page cache; not counted
         const fs::path jd = dir / ("job" + std::to_string(k));

@@ -12,7 +12,8 @@ namespace grainfork {
 
 namespace fs = std::filesystem;
 
-AtStrainState state_at_strain(const fs::path& run_dir, double gamma, double skin) {
+AtStrainState state_at_strain(const fs::path& run_dir, double gamma, double skin,
+                              const fs::path& out_dir) {
     require(std::isfinite(gamma) && gamma >= 0.0, "--at-strain", gamma, "finite and >= 0");
     const Manifest m = Manifest::read(run_dir);
     if (m.prepared_hash.empty())
@@ -28,8 +29,10 @@ AtStrainState state_at_strain(const fs::path& run_dir, double gamma, double skin
     char buf[64];
     const auto r = std::to_chars(buf, buf + sizeof buf, gamma, std::chars_format::scientific);
     out.stem = "at_gamma_" + std::string(buf, r.ptr);
-    out.file = std::string(layout::kBranches) + "/" + out.stem + "/state.gfsnap";
-    const fs::path target = run_dir / out.file;
+    out.file = out_dir.empty()
+                   ? std::string(layout::kBranches) + "/" + out.stem + "/state.gfsnap"
+                   : (fs::absolute(out_dir) / (out.stem + ".gfsnap")).lexically_normal().string();
+    const fs::path target = out_dir.empty() ? run_dir / out.file : fs::path(out.file);
     if (fs::exists(target)) {
         try {
             const Snapshot s = load_snapshot(target);

@@ -24,25 +24,37 @@ std::string snapshot_stem(const std::string& snapshot_file) {
 }
 
 BranchJob run_job(const fs::path& run_dir, const std::string& parent_file,
-                  const std::string& parent_hash, BranchKind kind, const RunConfig& config,
+                  const std::string& parent_hash, const BranchKind& kind, const RunConfig& config,
                   const std::string& stem_override) {
     BranchJob j;
     const std::string stem = stem_override.empty() ? snapshot_stem(parent_file) : stem_override;
     j.spec = make_spec(kind, config, parent_file, parent_hash);
-    j.dir = run_dir / layout::kBranches / stem / to_string(kind);
-    j.label = stem + "/" + to_string(kind);
+    j.dir = run_dir / layout::kBranches / stem / kind.name;
+    j.label = stem + "/" + kind.name;
+    return j;
+}
+
+BranchJob out_job(const fs::path& out, const std::string& parent_file,
+                  const std::string& parent_hash, const BranchKind& kind, const RunConfig& config,
+                  const std::string& stem) {
+    BranchJob j;
+    j.spec = make_spec(kind, config, parent_file, parent_hash);
+    j.dir = out / kind.name;
+    j.label = stem + "/" + kind.name;
     return j;
 }
 
 std::vector<BranchJob> snapshot_jobs(const fs::path& run_dir, const SnapshotEntry& e,
-                                     const std::vector<BranchKind>& kinds,
+                                     const std::vector<const BranchKind*>& kinds,
                                      const RunConfig& config) {
     std::vector<BranchJob> out;
-    for (BranchKind k : kinds) out.push_back(run_job(run_dir, e.file, e.state_hash, k, config));
+    for (const BranchKind* k : kinds)
+        out.push_back(run_job(run_dir, e.file, e.state_hash, *k, config));
     return out;
 }
 
-std::vector<BranchJob> run_jobs(const fs::path& run_dir, const std::vector<BranchKind>& kinds,
+std::vector<BranchJob> run_jobs(const fs::path& run_dir,
+                                const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config) {
     const Manifest m = Manifest::read(run_dir);
     std::vector<BranchJob> out;
@@ -117,7 +129,8 @@ JobStatus job_status(const BranchJob& job) {
     return s;
 }
 
-std::vector<JobStatus> run_status(const fs::path& run_dir, const std::vector<BranchKind>& kinds,
+std::vector<JobStatus> run_status(const fs::path& run_dir,
+                                  const std::vector<const BranchKind*>& kinds,
                                   const RunConfig& config) {
     std::vector<JobStatus> out;
     std::set<fs::path> seen;

@@ -23,16 +23,24 @@ std::string snapshot_stem(const std::string& snapshot_file);
 /// `parent_hash`, parameters from `config`: dir = run_dir/branches/<stem>/<kind>, the stem by
 /// default that of the parent file.
 BranchJob run_job(const std::filesystem::path& run_dir, const std::string& parent_file,
-                  const std::string& parent_hash, BranchKind kind, const RunConfig& config,
+                  const std::string& parent_hash, const BranchKind& kind, const RunConfig& config,
                   const std::string& stem = "");
+
+/// The job of `kind` for the state file `parent_file` (absolute) with hash `parent_hash`,
+/// outside a run directory: dir = out/<kind>, label "<stem>/<kind>".
+BranchJob out_job(const std::filesystem::path& out, const std::string& parent_file,
+                  const std::string& parent_hash, const BranchKind& kind, const RunConfig& config,
+                  const std::string& stem);
 
 /// All jobs of one snapshot of the manifest, in the order of `kinds`.
 std::vector<BranchJob> snapshot_jobs(const std::filesystem::path& run_dir, const SnapshotEntry& e,
-                                     const std::vector<BranchKind>& kinds, const RunConfig& config);
+                                     const std::vector<const BranchKind*>& kinds,
+                                     const RunConfig& config);
 
 /// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot.
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
-                                const std::vector<BranchKind>& kinds, const RunConfig& config);
+                                const std::vector<const BranchKind*>& kinds,
+                                const RunConfig& config);
 
 /// The job lock: DIR/.lock, flock'ed exclusively (non-blocking). Returns the descriptor
 /// (close-on-exec; the local executor hands it to the job's process as fd 3, so the lock lasts
@@ -62,6 +70,7 @@ JobStatus job_status(const BranchJob& job);
 /// Status of every job of run_jobs() plus any other job directory found under branches/ (e.g.
 /// the at_gamma_* ones), each read against its own spec.json.
 std::vector<JobStatus> run_status(const std::filesystem::path& run_dir,
-                                  const std::vector<BranchKind>& kinds, const RunConfig& config);
+                                  const std::vector<const BranchKind*>& kinds,
+                                  const RunConfig& config);
 
 }  // namespace grainfork

@@ -12,7 +12,6 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
-#include "analysis/Oscillation.hpp"
 #include "branches/FaultHook.hpp"
 #include "engine/Error.hpp"
 #include "grainfork/BuildInfo.hpp"
@@ -32,12 +31,6 @@ double seconds(Clock::duration d) {
     return std::chrono::duration<double>(d).count();
 }
 
-std::string g17(double v) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-}
-
 std::string utc_now() {
     const std::time_t now = std::time(nullptr);
     std::tm tm{};
@@ -53,9 +46,16 @@ std::int64_t monotonic_ns() {
     return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-/// A finite number, or JSON null (NaN from a fit that did not succeed).
-nlohmann::ordered_json number(double v) {
+/// A summary field for result.json: a finite number, JSON null (NaN from a fit that did not
+/// succeed), a count or a text.
+nlohmann::ordered_json json_cell(double v) {
     if (!std::isfinite(v)) return nullptr;
+    return v;
+}
+nlohmann::ordered_json json_cell(std::uint64_t v) {
+    return v;
+}
+nlohmann::ordered_json json_cell(const std::string& v) {
     return v;
 }
 
@@ -92,81 +92,11 @@ struct FirstStepClock final : Observer {
 
 }  // namespace
 
-OscillationSummary summarize_oscillation(const std::vector<OscillationRow>& rows, BranchKind kind,
-                                         const OscillationParams& p) {
-    std::vector<double> t, strain, stress;
-    t.reserve(rows.size());
-    strain.reserve(rows.size());
-    stress.reserve(rows.size());
-    for (const auto& r : rows) {
-        t.push_back(r.time);
-        strain.push_back(r.strain);
-        stress.push_back(r.stress);
-    }
-    OscillationSummary s;
-    const analysis::SampleWindow w =
-        analysis::select_last_cycles(t, p.period, static_cast<double>(p.fit_cycles));
-    const std::span<const double> ts(t), es(strain), ss(stress);
-    const analysis::OscillationFit f =
-        analysis::fit_oscillation(w.slice(ts), w.slice(es), w.slice(ss), p.period);
-    s.fit_samples = w.size();
-    s.fit_status = analysis::to_string(f.status);
-    s.fit_reason = f.reason;
-    const double nan = std::nan("");
-    s.storage_modulus = f.ok() ? f.storage_modulus : nan;
-    s.loss_modulus = f.ok() ? f.loss_modulus : nan;
-    s.principal_axis_slope = f.ok() ? f.principal_axis_slope : nan;
-    s.strain_amplitude = f.ok() ? f.strain_amplitude : nan;
-    s.stress_amplitude = f.ok() ? f.stress_amplitude : nan;
-    // positive moduli (docs/branches.md): G = −E' for pure shear, K = −E' for the bulk test,
-    // G_s = +E' for simple shear
-    s.modulus = kind == BranchKind::OscillatorySimpleShear ? s.storage_modulus : -s.storage_modulus;
-    return s;
-}
-
-RelaxationSummary summarize_relaxation(const std::vector<RelaxationRow>& rows) {
-    RelaxationSummary s;
-    if (rows.empty()) return s;
-    s.p0 = rows.front().pressure;
-    s.tau0 = rows.front().tau;
-    const std::size_t n = rows.size();
-    s.tail_rows = std::max<std::size_t>(1, (n + 9) / 10);
-    double pc = 0.0, tc = 0.0;
-    for (std::size_t k = n - s.tail_rows; k < n; ++k) {
-        pc += rows[k].pressure;
-        tc += rows[k].tau;
-    }
-    s.pc = pc / static_cast<double>(s.tail_rows);
-    s.tauc = tc / static_cast<double>(s.tail_rows);
-    return s;
-}
-
-std::string oscillation_csv(const std::vector<OscillationRow>& rows) {
-    std::string out = "step,time,strain,stress,sxx,syy,sxy,P,tau,Z,ke\n";
-    out.reserve(rows.size() * 220);
-    for (const auto& r : rows) {
-        out += std::to_string(r.step);
-        for (double v :
-             {r.time, r.strain, r.stress, r.sxx, r.syy, r.sxy, r.pressure, r.tau, r.z, r.ke}) {
-            out += ',';
-            out += g17(v);
-        }
-        out += '\n';
-    }
-    return out;
-}
-
-std::string relaxation_csv(const std::vector<RelaxationRow>& rows) {
-    std::string out = "step,time,P,tau,sxx,syy,sxy,Z,Z_nr,ke\n";
-    for (const auto& r : rows) {
-        out += std::to_string(r.step);
-        for (double v : {r.time, r.pressure, r.tau, r.sxx, r.syy, r.sxy, r.z, r.z_nr, r.ke}) {
-            out += ',';
-            out += g17(v);
-        }
-        out += '\n';
-    }
-    return out;
+State branch_start_state(State parent, const BranchSpec& spec) {
+    parent.protocol = ProtocolState{};
+    spec.kind->start(parent, spec.params);
+    parent.box_rate = Box{0.0, 0.0, 0.0};
+    return parent;
 }
 
 BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOptions& options) {
@@ -175,26 +105,9 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
     BranchOutput out;
     Simulation sim(branch_start_state(std::move(parent), spec), options);
     Protocol protocol;
+    protocol.push_back(spec.kind->stage(spec.params));
+    const std::unique_ptr<BranchRecorder> recorder = spec.kind->recorder(spec.params, sim);
     FirstStepClock clock;
-    std::unique_ptr<Observer> recorder;
-    OscillationRecorder* osc = nullptr;
-    RelaxationRecorder* rel = nullptr;
-    if (is_oscillatory(spec.kind)) {
-        auto st = std::make_unique<OscillationStage>();
-        st->kind = spec.kind;
-        st->params = spec.oscillation;
-        protocol.push_back(std::move(st));
-        auto r = std::make_unique<OscillationRecorder>(spec.kind);
-        osc = r.get();
-        recorder = std::move(r);
-    } else {
-        auto st = std::make_unique<RelaxationTestStage>();
-        st->params = spec.relaxation;
-        protocol.push_back(std::move(st));
-        auto r = std::make_unique<RelaxationRecorder>(spec.relaxation, sim.dynamics().dt);
-        rel = r.get();
-        recorder = std::move(r);
-    }
     const RunOutcome outcome = run_protocol(protocol, sim, {recorder.get(), &clock});
     out.setup_seconds = seconds(clock.at - t_start);
     out.first_step_monotonic_ns = clock.at_monotonic_ns;
@@ -204,38 +117,14 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
         return out;
     }
     out.final_state = sim.state();
-    nlohmann::ordered_json summary;
-    if (osc) {
-        out.oscillation_rows = osc->rows();
-        out.timeseries = oscillation_csv(out.oscillation_rows);
-        const OscillationSummary s =
-            summarize_oscillation(out.oscillation_rows, spec.kind, spec.oscillation);
-        summary["storage_modulus"] = number(s.storage_modulus);
-        summary["loss_modulus"] = number(s.loss_modulus);
-        summary["principal_axis_slope"] = number(s.principal_axis_slope);
-        summary["modulus"] = number(s.modulus);
-        summary["strain_amplitude"] = number(s.strain_amplitude);
-        summary["stress_amplitude"] = number(s.stress_amplitude);
-        summary["fit_status"] = s.fit_status;
-        summary["fit_reason"] = s.fit_reason;
-        summary["fit_cycles"] = spec.oscillation.fit_cycles;
-        summary["fit_samples"] = s.fit_samples;
-        summary["steps"] = spec.oscillation.steps();
-    } else {
-        out.relaxation_rows = rel->rows();
-        out.timeseries = relaxation_csv(out.relaxation_rows);
-        const RelaxationSummary s = summarize_relaxation(out.relaxation_rows);
-        summary["P_0"] = number(s.p0);
-        summary["P_c"] = number(s.pc);
-        summary["tau_0"] = number(s.tau0);
-        summary["tau_c"] = number(s.tauc);
-        summary["tail_rows"] = s.tail_rows;
-        summary["samples"] = out.relaxation_rows.size();
-        summary["steps"] = out.relaxation_rows.empty() ? 0 : out.relaxation_rows.back().step;
-        summary["dt"] = sim.dynamics().dt;
-    }
+    out.record = std::move(recorder->record());
+    out.timeseries = out.record.csv();
+    out.summary = spec.kind->summary(out.record, spec.params, sim.dynamics().dt);
+    nlohmann::ordered_json summary = nlohmann::ordered_json::object();
+    for (const auto& [name, v] : out.summary)
+        std::visit([&](const auto& x) { summary[name] = json_cell(x); }, v);
     nlohmann::ordered_json j;
-    j["kind"] = to_string(spec.kind);
+    j["kind"] = spec.kind->name;
     j["status"] = "ok";
     j["parent_hash"] = spec.parent_hash;
     j["spec_hash"] = spec.spec_hash();
@@ -268,7 +157,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     const std::string started = utc_now();
     const fs::path dir = spec_file.has_parent_path() ? spec_file.parent_path() : fs::path(".");
     const BranchSpec spec = BranchSpec::from_json(read_text(spec_file), spec_file.string());
-    apply_test_fault(spec.kind, fs::absolute(dir).lexically_normal().string(), attempt);
+    apply_test_fault(*spec.kind, fs::absolute(dir).lexically_normal().string(), attempt);
     const fs::path parent_file = resolve_parent(dir, spec);
     // the decoded state and the simulation's arrays take about ten times the file (measured at
     // N = 1e4: 0.8 MB file, ~8 MB touched before the first step)
@@ -286,7 +175,7 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     const auto t_checked = Clock::now();
     BranchOutput out = run_branch(std::move(parent.state), spec);
     if (!out.ok) {
-        std::fprintf(stderr, "grainfork: branch %s from %s: %s\n", to_string(spec.kind).c_str(),
+        std::fprintf(stderr, "grainfork: branch %s from %s: %s\n", spec.kind->name.c_str(),
                      parent_file.c_str(), out.message.c_str());
         return 3;
     }
@@ -329,7 +218,7 @@ bool has_valid_result(const fs::path& job_dir, const BranchSpec& spec) {
     try {
         const nlohmann::json j = nlohmann::json::parse(read_text(job_dir / job_files::kResult));
         if (j.at("status").get<std::string>() != "ok") return false;
-        if (j.at("kind").get<std::string>() != to_string(spec.kind)) return false;
+        if (j.at("kind").get<std::string>() != spec.kind->name) return false;
         if (j.at("parent_hash").get<std::string>() != spec.parent_hash) return false;
         if (j.at("spec_hash").get<std::string>() != spec.spec_hash()) return false;
         return j.at("timeseries_sha256").get<std::string>() ==

@@ -5,49 +5,28 @@
 #include <vector>
 
 #include "branches/BranchSpec.hpp"
-#include "branches/BranchStages.hpp"
 #include "engine/Simulation.hpp"
 
 namespace grainfork {
-
-/// Summary numbers of an oscillatory test (docs/branches.md): the fit of the recorded stress
-/// column against the recorded strain column over the last `fit_cycles` periods (so storage,
-/// loss and principal-axis slope carry the sign of that pairing, negative for -shear and -bulk),
-/// and `modulus`, the positive modulus (G, K or G_s) from the storage modulus.
-struct OscillationSummary {
-    double storage_modulus = 0.0, loss_modulus = 0.0, principal_axis_slope = 0.0;
-    double modulus = 0.0;
-    double strain_amplitude = 0.0, stress_amplitude = 0.0;
-    std::string fit_status, fit_reason;
-    std::size_t fit_samples = 0;
-};
-OscillationSummary summarize_oscillation(const std::vector<OscillationRow>& rows, BranchKind kind,
-                                         const OscillationParams& p);
-
-/// Summary of a relaxation: σ_0 the value at t = 0, σ_c the mean over the last 10% of the
-/// record's rows (at least one), for P and τ.
-struct RelaxationSummary {
-    double p0 = 0.0, pc = 0.0, tau0 = 0.0, tauc = 0.0;
-    std::size_t tail_rows = 0;
-};
-RelaxationSummary summarize_relaxation(const std::vector<RelaxationRow>& rows);
-
-/// The CSV texts of docs/branches.md (17 significant digits, "\n" line ends).
-std::string oscillation_csv(const std::vector<OscillationRow>& rows);
-std::string relaxation_csv(const std::vector<RelaxationRow>& rows);
 
 /// What one branch produced, before anything is written.
 struct BranchOutput {
     bool ok = true;  ///< false after a numerical blow-up (`message` says where)
     std::string message;
     State final_state;
-    std::string timeseries;   ///< timeseries.csv
-    std::string result_json;  ///< result.json (status "ok"), empty if !ok
-    std::vector<OscillationRow> oscillation_rows;
-    std::vector<RelaxationRow> relaxation_rows;
+    Record record;               ///< what the kind's recorder recorded
+    std::string timeseries;      ///< timeseries.csv (record.csv())
+    Fields summary;              ///< result.json "summary" (the kind's summary of the record)
+    std::string result_json;     ///< result.json (status "ok"), empty if !ok
     double setup_seconds = 0.0;  ///< from the call until the first step (start state + forces)
     std::int64_t first_step_monotonic_ns = 0;  ///< CLOCK_MONOTONIC when the first step began
 };
+
+/// The state a branch starts from, made from its parent: the protocol record is cleared (the
+/// branch is a one-stage protocol of its own), the kind adjusts it (BranchKind::start: e.g.
+/// velocities zeroed, forces marked stale) and the affine box rate is zeroed (the box stops
+/// moving with the parent's shear).
+State branch_start_state(State parent, const BranchSpec& spec);
 
 /// Runs one branch of `spec` from `parent` in this process (pure computation; the caller
 /// writes the files). `parent` must have the hash spec.parent_hash (not re-checked here); pass

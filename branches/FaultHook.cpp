@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "engine/Error.hpp"
+#include "kinds/KindRegistry.hpp"
 
 namespace grainfork {
 
@@ -17,7 +18,7 @@ std::string field(const std::string& rule, const std::string& what) {
 
 }  // namespace
 
-Fault fault_for(const std::string& rules, BranchKind kind, const std::string& job_dir,
+Fault fault_for(const std::string& rules, const BranchKind& kind, const std::string& job_dir,
                 int attempt) {
     std::size_t pos = 0;
     while (pos < rules.size()) {
@@ -53,8 +54,7 @@ Fault fault_for(const std::string& rules, BranchKind kind, const std::string& jo
             f = Fault::Fail;
         else
             throw Error(field(rule, "MODE must be crash, hang or fail"));
-        if (kind_name != "*" && branch_kind_from_string(kind_name, field(rule, "KIND")) != kind)
-            continue;
+        if (kind_name != "*" && &find_kind(kind_name, field(rule, "KIND")) != &kind) continue;
         if (!stem_part.empty() && job_dir.find(stem_part) == std::string::npos) continue;
         if (max_attempt > 0 && attempt > max_attempt) continue;
         return f;
@@ -62,7 +62,7 @@ Fault fault_for(const std::string& rules, BranchKind kind, const std::string& jo
     return Fault::None;
 }
 
-void apply_test_fault(BranchKind kind, const std::string& job_dir, int attempt) {
+void apply_test_fault(const BranchKind& kind, const std::string& job_dir, int attempt) {
     const char* v = std::getenv("GRAINFORK_TEST_BRANCH_FAULT");
     if (!v || !*v) return;
     switch (fault_for(v, kind, job_dir, attempt)) {
@@ -70,17 +70,17 @@ void apply_test_fault(BranchKind kind, const std::string& job_dir, int attempt) 
             return;
         case Fault::Crash:
             std::fprintf(stderr, "grainfork: test hook: crashing %s (attempt %d)\n",
-                         to_string(kind).c_str(), attempt);
+                         kind.name.c_str(), attempt);
             std::fflush(stderr);
             std::abort();
         case Fault::Hang:
             std::fprintf(stderr, "grainfork: test hook: hanging %s (attempt %d)\n",
-                         to_string(kind).c_str(), attempt);
+                         kind.name.c_str(), attempt);
             std::fflush(stderr);
             for (;;) ::pause();
         case Fault::Fail:
             std::fprintf(stderr, "grainfork: test hook: failing %s (attempt %d)\n",
-                         to_string(kind).c_str(), attempt);
+                         kind.name.c_str(), attempt);
             std::fflush(stderr);
             std::_Exit(1);
     }

@@ -1,7 +1,7 @@
 #pragma once
 #include <string>
 
-#include "branches/BranchSpec.hpp"
+#include "kinds/BranchKind.hpp"
 
 namespace grainfork {
 
@@ -17,9 +17,10 @@ enum class Fault { None, Crash, Hang, Fail };
 
 /// The fault the rules in `spec` (the variable's value) assign to this job (`job_dir`: its
 /// absolute directory).
-Fault fault_for(const std::string& rules, BranchKind kind, const std::string& job_dir, int attempt);
+Fault fault_for(const std::string& rules, const BranchKind& kind, const std::string& job_dir,
+                int attempt);
 
 /// Applies fault_for(getenv(GRAINFORK_TEST_BRANCH_FAULT), ...): aborts, hangs or exits(1).
-void apply_test_fault(BranchKind kind, const std::string& job_dir, int attempt);
+void apply_test_fault(const BranchKind& kind, const std::string& job_dir, int attempt);
 
 }  // namespace grainfork

@@ -21,12 +21,11 @@ class ShearBranches {
     void add_snapshot(const SnapshotEntry& e);
     /// Waits for every queued job.
     SchedulerReport finish();
-    bool enabled() const { return !kinds_.empty(); }
 
   private:
     std::filesystem::path run_dir_;
     RunConfig config_;
-    std::vector<BranchKind> kinds_;
+    std::vector<const BranchKind*> kinds_;
     std::unique_ptr<Scheduler> scheduler_;
 };
 

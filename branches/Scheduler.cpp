@@ -201,7 +201,7 @@ void Scheduler::handle(const ExecResult& r) {
         return;
     }
     nlohmann::ordered_json f;
-    f["kind"] = to_string(job.spec.kind);
+    f["kind"] = job.spec.kind->name;
     f["parent_hash"] = job.spec.parent_hash;
     f["spec_hash"] = job.spec.spec_hash();
     f["attempts"] = e.report.attempts;
@@ -212,7 +212,7 @@ void Scheduler::handle(const ExecResult& r) {
     f["timed_out"] = res.kind == ExecResult::Kind::TimedOut;
     f["stderr_tail"] = tail_of(job.dir / job_files::kStderr);
     nlohmann::ordered_json result;
-    result["kind"] = to_string(job.spec.kind);
+    result["kind"] = job.spec.kind->name;
     result["status"] = "failed";
     result["parent_hash"] = job.spec.parent_hash;
     result["spec_hash"] = job.spec.spec_hash();

@@ -20,13 +20,18 @@ namespace fs = std::filesystem;
 
 // One line per run on stdout: what was fitted and what was not.
 void report(const analysis::RunAnalysis& a) {
-    std::size_t g = 0, k = 0, p = 0, t = 0;
-    for (const auto& r : a.moduli)
-        g += r.G.status == analysis::Status::ok, k += r.K.status == analysis::Status::ok;
-    for (const auto& r : a.relaxation) p += r.P.ok(), t += r.tau.ok();
+    std::string fits;  // "G 19, K 19, ..., relaxation: P 19, tau 19" from the tables' "<q>_ok"
+    for (const auto& t : a.tables) {
+        std::string part;
+        for (const auto& [name, v] : t.result.summary)
+            if (name.size() > 3 && name.compare(name.size() - 3, 3, "_ok") == 0)
+                part += (part.empty() ? "" : ", ") + name.substr(0, name.size() - 3) + " " +
+                        std::to_string(std::get<std::uint64_t>(v));
+        if (!part.empty()) fits += (fits.empty() ? "" : "; ") + t.table->name + ": " + part;
+    }
     const auto& f = a.features;
-    std::printf("%s: %zu snapshots; fits G %zu, K %zu, relaxation P %zu, tau %zu; ",
-                a.dir.string().c_str(), a.moduli.size(), g, k, p, t);
+    std::printf("%s: %zu snapshots; fits %s; ", a.dir.string().c_str(), a.snapshots.size(),
+                fits.c_str());
     if (f.stationary_status == analysis::Status::ok)
         std::printf("stationary mu %.4g, I %.3g\n", f.stationary_mu, a.inertial_number);
     else

@@ -11,6 +11,7 @@
 #include "cli/Command.hpp"
 #include "cli/Signals.hpp"
 #include "engine/Error.hpp"
+#include "kinds/KindRegistry.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork::cli {
@@ -46,7 +47,8 @@ std::optional<fs::path> run_dir_of(const fs::path& snap) {
     return std::nullopt;
 }
 
-int print_status(const fs::path& dir, const std::vector<BranchKind>& kinds, const RunConfig& c) {
+int print_status(const fs::path& dir, const std::vector<const BranchKind*>& kinds,
+                 const RunConfig& c) {
     const auto rows = run_status(dir, kinds, c);
     std::size_t width = 3;
     for (const auto& r : rows) width = std::max(width, r.label.size());
@@ -73,10 +75,10 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
     if (!o.settings.empty()) {
         // A run directory's branches/ holds the tests of its own config: a job there with other
         // parameters would replace them.
-        if (dir_mode)
+        if (o.out.empty())
             throw Error(
-                "branch --set: use it with a snapshot file and --out OUTDIR (a run directory's "
-                "branches/ keeps the tests its config.toml describes)");
+                "branch --set: use it with --out OUTDIR (SNAP --out, or DIR --at-strain G --out): "
+                "a run directory's branches/ keeps the tests its config.toml describes");
         for (const std::string& s : o.settings)
             if (s.rfind("branches.", 0) != 0)
                 throw Error("--set " + s + ": only [branches] keys can be set for a branch");
@@ -84,9 +86,9 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
     }
     if (o.retries >= 0) config.branches.retries = static_cast<std::uint64_t>(o.retries);
     if (o.timeout >= 0) config.branches.timeout_seconds = o.timeout;
-    const std::vector<BranchKind> kinds = o.kinds.empty()
-                                              ? parse_kinds(config.branches.kinds, "branches.kinds")
-                                              : parse_kinds(o.kinds, "--kinds");
+    const std::vector<const BranchKind*> kinds =
+        o.kinds.empty() ? parse_kinds(config.branches.kinds, "branches.kinds")
+                        : parse_kinds(o.kinds, "--kinds");
     if (kinds.empty()) throw Error("branch: no kinds selected (--kinds or [branches] kinds)");
     if (o.status) {
         if (!dir_mode) throw Error("branch --status: INPUT must be a run directory");
@@ -95,20 +97,24 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
     }
     std::vector<BranchJob> jobs;
     if (dir_mode) {
-        if (!o.out.empty())
+        if (!o.out.empty() && !at)
             throw Error(
-                "branch: --out is for a single snapshot; a run directory's "
-                "branches go to DIR/branches/");
+                "branch DIR --out: only with --at-strain G; a run directory's branches go to "
+                "DIR/branches/");
         if (at) {
-            const AtStrainState s = state_at_strain(input, o.at_strain, o.skin);
+            // with --out, the replayed state and the jobs go there and the run is only read (it
+            // may be a colleague's unpacked archive that is not writable)
+            const AtStrainState s = state_at_strain(input, o.at_strain, o.skin, o.out);
             if (!o.quiet)
                 std::fprintf(stderr,
                              "grainfork: %s: step %llu, strain %.17g, state_hash %s (%s %s)\n",
                              s.file.c_str(), static_cast<unsigned long long>(s.step), s.strain,
                              s.state_hash.c_str(), s.reused ? "reused, made from" : "replayed from",
                              s.source.c_str());
-            for (BranchKind k : kinds)
-                jobs.push_back(run_job(input, s.file, s.state_hash, k, config, s.stem));
+            for (const BranchKind* k : kinds)
+                jobs.push_back(o.out.empty()
+                                   ? run_job(input, s.file, s.state_hash, *k, config, s.stem)
+                                   : out_job(o.out, s.file, s.state_hash, *k, config, s.stem));
         } else {
             jobs = run_jobs(input, kinds, config);
             if (jobs.empty()) throw Error(o.input + ": manifest.json lists no snapshots yet");
@@ -118,13 +124,8 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
         if (o.out.empty()) throw Error("branch SNAP: --out OUTDIR is required");
         const std::string hash = state_hash(load_snapshot(input).state);
         const std::string parent = fs::absolute(input).lexically_normal().string();
-        for (BranchKind k : kinds) {
-            BranchJob j;
-            j.spec = make_spec(k, config, parent, hash);
-            j.dir = fs::path(o.out) / to_string(k);
-            j.label = snapshot_stem(o.input) + "/" + to_string(k);
-            jobs.push_back(j);
-        }
+        for (const BranchKind* k : kinds)
+            jobs.push_back(out_job(o.out, parent, hash, *k, config, snapshot_stem(o.input)));
     }
     SchedulerOptions so;
     so.retries = static_cast<unsigned>(config.branches.retries);
@@ -150,21 +151,23 @@ void register_branch(CLI::App& app) {
         CLI::App* cmd = app.add_subcommand(
             "branch",
             "oscillatory and relaxation tests forked from snapshots, each in its own process: all "
-            "snapshots of a run directory, one snapshot (--out), or any strain (--at-strain)");
+            "snapshots of a run directory, one snapshot (--out), or any strain (--at-strain, "
+            "optionally --out)");
         cmd->add_option("INPUT", o->input, "run directory, or one snapshot file (with --out)")
             ->required();
         cmd->add_option("--kinds,--kind", o->kinds,
-                        "comma-separated kinds: oscillatory-shear, oscillatory-bulk, "
-                        "oscillatory-simple-shear, relaxation (default: [branches] kinds)")
+                        "comma-separated kinds: " + kind_names() + " (default: [branches] kinds)")
             ->delimiter(',');
         cmd->add_option("--jobs", o->jobs,
                         "processes at a time (default: [branches] jobs; 0: cores)");
-        cmd->add_option("--out", o->out, "with a snapshot file: write OUTDIR/<kind>/");
+        cmd->add_option("--out", o->out,
+                        "with a snapshot file or --at-strain: write OUTDIR/<kind>/ (the run "
+                        "directory is then only read)");
         cmd->add_option("--at-strain", o->at_strain,
                         "branch from the first shear step with strain >= G (replayed from the "
                         "nearest earlier snapshot; saved as branches/at_gamma_<G>/state.gfsnap)");
         cmd->add_option("--set", o->settings,
-                        "with SNAP --out: override a [branches] key of the run's config, "
+                        "with --out: override a [branches] key of the run's config, "
                         "branches.KEY=VALUE in TOML syntax (repeatable), e.g. "
                         "--set branches.relaxation_time=5700 --set "
                         "'branches.relaxation_start_velocity=\"streaming\"'");

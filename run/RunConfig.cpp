@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <set>
 #include <sstream>
+#include <variant>
 
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
@@ -92,20 +93,12 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* snp = p.section(root, "snapshots", {"strains"});
     p.get(snp, "snapshots", "strains", c.snapshot_strains);
     auto& br = c.branches;
-    const auto* brs =
-        p.section(root, "branches",
-                  {"kinds", "amplitude", "period", "cycles", "fit_cycles", "dt_oscillation",
-                   "relaxation_time", "relaxation_samples", "relaxation_start_velocity", "jobs",
-                   "retries", "timeout_seconds"});
+    std::set<std::string> branch_keys{"kinds", "jobs", "retries", "timeout_seconds"};
+    for (const KindParam& k : kind_params()) branch_keys.insert(k.key);
+    const auto* brs = p.section(root, "branches", branch_keys);
     p.get(brs, "branches", "kinds", br.kinds);
-    p.get(brs, "branches", "amplitude", br.amplitude);
-    p.get(brs, "branches", "period", br.period);
-    p.get(brs, "branches", "cycles", br.cycles);
-    p.get(brs, "branches", "fit_cycles", br.fit_cycles);
-    p.get(brs, "branches", "dt_oscillation", br.dt_oscillation);
-    p.get(brs, "branches", "relaxation_time", br.relaxation_time);
-    p.get(brs, "branches", "relaxation_samples", br.relaxation_samples);
-    p.get(brs, "branches", "relaxation_start_velocity", br.relaxation_start_velocity);
+    for (const KindParam& k : kind_params())
+        std::visit([&](auto& v) { p.get(brs, "branches", k.key.c_str(), v); }, br.params[k.key]);
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
@@ -170,35 +163,21 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             p.check(g > c.snapshot_strains[k - 1], key, g, "greater than the previous strain");
     }
     {
-        const std::set<std::string> known{"oscillatory-shear", "oscillatory-bulk",
-                                          "oscillatory-simple-shear", "relaxation"};
         std::set<std::string> seen;
         for (std::size_t k = 0; k < br.kinds.size(); ++k) {
             const std::string key = "branches.kinds[" + std::to_string(k) + "]";
-            if (!known.count(br.kinds[k]))
-                p.fail(key + " = \"" + br.kinds[k] +
-                       "\": must be one of oscillatory-shear, oscillatory-bulk, "
-                       "oscillatory-simple-shear, relaxation");
+            try {
+                find_kind(br.kinds[k], key);
+            } catch (const Error& e) {
+                p.fail(e.what());
+            }
             if (!seen.insert(br.kinds[k]).second)
                 p.fail(key + " = \"" + br.kinds[k] + "\": listed twice");
         }
     }
-    p.check(pos(br.amplitude) && br.amplitude <= 0.1, "branches.amplitude", br.amplitude,
-            "in (0, 0.1]");
-    p.check(pos(br.period), "branches.period", br.period, "> 0");
-    p.check(br.cycles >= 1 && br.cycles <= 1000000, "branches.cycles",
-            static_cast<double>(br.cycles), "in [1, 1e6]");
-    p.check(br.fit_cycles >= 1 && br.fit_cycles <= br.cycles, "branches.fit_cycles",
-            static_cast<double>(br.fit_cycles), "in [1, branches.cycles]");
-    p.check(pos(br.dt_oscillation) && br.dt_oscillation <= br.period / 4, "branches.dt_oscillation",
-            br.dt_oscillation, "> 0 and <= period/4 (at least 4 steps per cycle)");
-    p.check(pos(br.relaxation_time), "branches.relaxation_time", br.relaxation_time, "> 0");
-    p.check(br.relaxation_samples >= 2 && br.relaxation_samples <= 1000000,
-            "branches.relaxation_samples", static_cast<double>(br.relaxation_samples),
-            "in [2, 1e6]");
-    if (br.relaxation_start_velocity != "non-affine" && br.relaxation_start_velocity != "streaming")
-        p.fail("branches.relaxation_start_velocity = \"" + br.relaxation_start_velocity +
-               "\": must be \"non-affine\" or \"streaming\"");
+    if (const std::string problem = param_problem(kind_params(), br.params, "branches.");
+        !problem.empty())
+        p.fail(problem);
     p.check(br.jobs <= 4096, "branches.jobs", static_cast<double>(br.jobs),
             "in [0, 4096] (0: the core count)");
     p.check(br.retries <= 100, "branches.retries", static_cast<double>(br.retries), "in [0, 100]");
@@ -239,12 +218,10 @@ std::string RunConfig::to_toml() const {
     o << "[branches]\nkinds = [";
     for (std::size_t k = 0; k < b.kinds.size(); ++k)
         o << (k ? ", " : "") << '"' << b.kinds[k] << '"';
-    o << "]\namplitude = " << num(b.amplitude) << "\nperiod = " << num(b.period)
-      << "\ncycles = " << b.cycles << "\nfit_cycles = " << b.fit_cycles
-      << "\ndt_oscillation = " << num(b.dt_oscillation)
-      << "\nrelaxation_time = " << num(b.relaxation_time)
-      << "\nrelaxation_samples = " << b.relaxation_samples << "\nrelaxation_start_velocity = \""
-      << b.relaxation_start_velocity << "\"\njobs = " << b.jobs << "\nretries = " << b.retries
+    o << "]";
+    for (const KindParam& k : kind_params())
+        o << "\n" << k.key << " = " << param_toml(b.params.at(k.key));
+    o << "\njobs = " << b.jobs << "\nretries = " << b.retries
       << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
     o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every << "\n";

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "engine/protocol/Stages.hpp"
+#include "kinds/KindRegistry.hpp"
 
 namespace grainfork {
 
@@ -49,23 +50,13 @@ struct RunConfig {
     } shear;
     std::vector<double> snapshot_strains = default_snapshot_strains();
     /// Tests forked from every snapshot (MODEL.md §7.6–7.7, docs/branches.md); paper values
-    /// by default.
+    /// by default. The kinds and their parameters come from the kind registry
+    /// (kinds/KindRegistry.hpp): every parameter of every kind is a key of [branches].
     struct Branches {
-        /// Which kinds run per snapshot: oscillatory-shear, oscillatory-bulk,
-        /// oscillatory-simple-shear, relaxation.
-        std::vector<std::string> kinds{"oscillatory-shear", "oscillatory-bulk",
-                                       "oscillatory-simple-shear", "relaxation"};
-        double amplitude = 2e-7;         ///< strain amplitude γ_A = ε_A of the oscillations
-        double period = 7.1e-4;          ///< oscillation period T_p [τ]
-        std::uint64_t cycles = 40;       ///< cycles per oscillatory test
-        std::uint64_t fit_cycles = 10;   ///< last cycles the moduli are estimated on
-        double dt_oscillation = 1.4e-5;  ///< Δt_p [τ]; relaxation keeps the shear Δt
-        double relaxation_time = 5.7e3;  ///< T_r [τ]
-        /// log-spaced record times in (0, T_r], plus t = 0
-        std::uint64_t relaxation_samples = 200;
-        /// "non-affine" (the stored velocities, as LAMMPS `remap x`) or "streaming" (plus the
-        /// affine flow of the stopped shear); docs/branches.md
-        std::string relaxation_start_velocity = "non-affine";
+        /// Which kinds run per snapshot (default: every kind with by_default).
+        std::vector<std::string> kinds = default_kinds();
+        /// Every kind's parameters by [branches] key (default: their defaults).
+        ParamValues params = default_kind_params();
         std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
         std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
         double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)

@@ -370,49 +370,63 @@ def broken(sx, gammas, *ys):
     return (x, *ys)
 
 
-def fig_moduli(run, outdir, made):
+def fig_moduli(run, summ, name, roles, outdir, made):
+    """The moduli of the kinds with a "moduli" role (bulk, shear): each its storage modulus with
+    error bars and its loop's principal-axis slope vs γ; then the damages d = 1 − q/q_0 of the
+    kinds with damage, and ν if moduli.csv has it."""
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
-    if m is None or len(m) == 0 or not np.any(np.isfinite(np.concatenate([m["G"], m["K"]]))):
-        return empty_figure(outdir, "moduli", made, "Elastic moduli",
-                            "no oscillatory fit: " + first_reasons(m, ["G_reason", "K_reason"]))
+    syms = [r["symbol"] for r in roles]
+    if m is None or len(m) == 0 or not np.any(np.isfinite(np.concatenate([m[q] for q in syms]))):
+        return empty_figure(outdir, name, made, "Elastic moduli",
+                            "no oscillatory fit: " + first_reasons(m, [q + "_reason" for q in syms]))
     sx = StrainAxis(m["target_strain"])
-    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
-    for ax, q, name, color, sub in ((axes[0, 0], "K", "bulk modulus", "tab:red", "a"),
-                                    (axes[0, 1], "G", "shear modulus", "tab:blue", "b")):
+    damaged = [r for r in roles if r.get("damage") == "1"]
+    count = len(roles) + (1 if damaged else 0) + (1 if m.has("nu") else 0)
+    rows = (count + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(10.5, 3.8 * rows), squeeze=False)
+    panels = iter(axes.flat)
+    letters = iter("abcdefghijklmnop")
+    for r in roles:
+        ax, q = next(panels), r["symbol"]
         x, v, e, axis = broken(sx, m["target_strain"], m[q], m[q + "_err"], m[q + "_axis"])
-        h1 = ax.errorbar(x, v, yerr=e, fmt="o-", color=color, ms=4.5, capsize=2,
+        h1 = ax.errorbar(x, v, yerr=e, fmt="o-", color=r["color"], ms=4.5, capsize=2,
                          label=r"storage modulus $%s'$ (fit of trend + sin + cos)" % q)
         h2, = ax.plot(x, axis, "s", mfc="none", mec="k", mew=0.8, ms=7,
                       label="slope of the loop's principal axis")
-        ax.set_ylabel(r"%s $%s$ [%s]" % (name, q, STRESS))
+        ax.set_ylabel(r"%s $%s$ [%s]" % (r["label"], q, STRESS))
         sx.setup(ax)
         ax.set_ylim(bottom=0, top=np.nanmax(np.concatenate([v, axis, [0]])) * 1.18 or 1)
         ax.legend(handles=[h1, h2], loc="lower left", fontsize=8)
         status_note(ax, int(np.sum([st != "ok" for st in m.s(q + "_status")])))
-        ax.set_title("(%s) %s" % (sub, name), loc="left")
-    ax = axes[1, 0]
-    for q, color, mk in (("K", "tab:red", "o"), ("G", "tab:blue", "s")):
-        x, d = broken(sx, m["target_strain"], m["d_" + q])
-        ax.plot(x, d, mk + "-", color=color, ms=4.5, label=r"$d_%s = 1 - %s/%s_0$" % (q, q, q))
-    ax.axhline(PAPER_DC, color="0.5", ls=":", lw=0.9)
-    ax.text(1.0, PAPER_DC, r"paper's $d_c \approx 0.23$ ", transform=ax.get_yaxis_transform(),
-            fontsize=7.5, color="0.4", va="bottom", ha="right")
-    ax.axhline(0, color="0.5", lw=0.7)
-    ax.set_ylabel("damage $d$")
-    sx.setup(ax)
-    ax.legend(loc="upper left")
-    ax.set_title("(c) damage", loc="left")
-    ax = axes[1, 1]
-    x, nu = broken(sx, m["target_strain"], m["nu"])
-    ax.plot(x, nu, "o-", color="tab:olive", ms=4.5)
-    ax.set_ylabel(r"$\nu_{2D} = (K - G)/(K + G)$")
-    sx.setup(ax)
-    status_note(ax, int(np.sum(~np.isfinite(m["nu"]))))
-    ax.set_title(r"(d) 2D Poisson ratio", loc="left")
-    fig.suptitle("Elastic moduli from the oscillatory tests (last 10 of the cycles) at each saved strain",
-                 fontsize=11)
+        ax.set_title("(%s) %s" % (next(letters), r["label"]), loc="left")
+    if damaged:
+        ax = next(panels)
+        for r, mk in zip(damaged, "os^v"):
+            q = r["symbol"]
+            x, d = broken(sx, m["target_strain"], m["d_" + q])
+            ax.plot(x, d, mk + "-", color=r["color"], ms=4.5, label=r"$d_%s = 1 - %s/%s_0$" % (q, q, q))
+        ax.axhline(PAPER_DC, color="0.5", ls=":", lw=0.9)
+        ax.text(1.0, PAPER_DC, r"paper's $d_c \approx 0.23$ ", transform=ax.get_yaxis_transform(),
+                fontsize=7.5, color="0.4", va="bottom", ha="right")
+        ax.axhline(0, color="0.5", lw=0.7)
+        ax.set_ylabel("damage $d$")
+        sx.setup(ax)
+        ax.legend(loc="upper left")
+        ax.set_title("(%s) damage" % next(letters), loc="left")
+    if m.has("nu"):
+        ax = next(panels)
+        x, nu = broken(sx, m["target_strain"], m["nu"])
+        ax.plot(x, nu, "o-", color="tab:olive", ms=4.5)
+        ax.set_ylabel(r"$\nu_{2D} = (K - G)/(K + G)$")
+        sx.setup(ax)
+        status_note(ax, int(np.sum(~np.isfinite(m["nu"]))))
+        ax.set_title(r"(%s) 2D Poisson ratio" % next(letters), loc="left")
+    for ax in panels:
+        ax.axis("off")
+    fig.suptitle("Elastic moduli from the oscillatory tests (last %s of the cycles) at each saved strain"
+                 % kind_default(summ, roles[0]["_kind"], "fit_cycles", 10), fontsize=11)
     fig.tight_layout()
-    save(fig, outdir, "moduli", made)
+    save(fig, outdir, name, made)
 
 
 def gamma_colors(targets):
@@ -424,51 +438,62 @@ def gamma_colors(targets):
     return norm, cmap, (lambda g: "k" if g == 0 else cmap(norm(g)))
 
 
-def fig_relaxation_curves(run, summ, outdir, made):
-    c = read_table(os.path.join(run, "analysis", "relaxation_curves.csv"))
+def fig_curves(run, summ, name, roles, outdir, made):
+    """A kind's records with their fits: its curve file (e.g. relaxation_curves.csv), one panel per
+    role panel (column `y`, optional fit column `fit`, "stress" panels sharing one scale), against
+    the role's `x` column on a log axis, coloured by the snapshot strain."""
+    r = roles[0]
+    table = table_of(summ, r["_table"])
+    c = read_table(os.path.join(run, "analysis", table["files"][1]))
     if c is None or len(c) == 0:
-        r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
-        return empty_figure(outdir, "relaxation_curves", made, "Relaxation curves",
-                            "no relaxation record: " + first_reasons(r, ["P_reason"]))
+        t = read_table(os.path.join(run, "analysis", table["files"][0]))
+        reasons = [h for h in (t.header if t else []) if h.endswith("_reason")]
+        return empty_figure(outdir, name, made, r["title"], "no record: " + first_reasons(t, reasons[:1]))
     idx, targets = c["index"].astype(int), c["target_strain"]
     tmap = {int(i): tg for i, tg in zip(idx, targets)}
     norm, cmap, color = gamma_colors(list(tmap.values()))
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), layout="constrained")
-    fst, ust = scale_of(c["P"], c["tau"])
-    panels = (("P", unit_label("pressure $P$", ust), fst, "(a) pressure"),
-              ("tau", unit_label(r"shear stress $\tau$", ust), fst, "(b) shear stress"),
-              ("Z", r"coordination number $Z$", 1.0, "(c) coordination number"))
-    for ax, (q, label, f, title) in zip(axes, panels):
+    panels = r["panels"]
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.8), layout="constrained",
+                             squeeze=False)
+    axes = axes[0]
+    fst, ust = scale_of(*[c[p["y"]] for p in panels if p.get("stress") == "1"])
+    x = c[r["x"]]
+    logx = r.get("logx", "1") == "1"
+    for ax, p in zip(axes, panels):
+        f = fst if p.get("stress") == "1" else 1.0
+        label = unit_label(p["label"], ust) if p.get("stress") == "1" else p["label"]
         for i in sorted(tmap):
-            m = (idx == i) & (c["t"] > 0)
-            ax.plot(c["t"][m], c[q][m] / f, color=color(tmap[i]), lw=2.0, alpha=0.55)
-            if q != "Z":
-                fit = c[q + "_fit"][m] / f
+            m = (idx == i) & ((x > 0) if logx else np.isfinite(x))
+            ax.plot(x[m], c[p["y"]][m] / f, color=color(tmap[i]), lw=2.0, alpha=0.55)
+            if p.get("fit"):
+                fit = c[p["fit"]][m] / f
                 if np.any(np.isfinite(fit)):
-                    ax.plot(c["t"][m], fit, color="k", lw=0.8, ls=(0, (4, 2)))
-        ax.set_xscale("log")
-        ax.set_xlabel(r"time $t$ since the start of the test [%s]" % TIME)
+                    ax.plot(x[m], fit, color="k", lw=0.8, ls=(0, (4, 2)))
+        if logx:
+            ax.set_xscale("log")
+        if p.get("logy") == "1":
+            ax.set_yscale("log")
+        ax.set_xlabel(r["xlabel"])
         ax.set_ylabel(label)
-        ax.set_title(title, loc="left")
+        ax.set_title(p["title"], loc="left")
+        if p.get("fit"):
+            nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c[p["fit"]][idx == i])))
+            status_note(ax, nbad, "curve%s without a fit" % ("s" if nbad != 1 else ""))
     axes[0].plot([], [], color="0.3", lw=2.0, alpha=0.55, label="simulation")
-    axes[0].plot([], [], color="k", lw=0.8, ls=(0, (4, 2)),
-                 label=r"fit $\sigma_c + (\sigma_0-\sigma_c)\,e^{-(t/\iota^*)^\beta}$")
+    if r.get("fit_label"):
+        axes[0].plot([], [], color="k", lw=0.8, ls=(0, (4, 2)), label=r["fit_label"])
     axes[0].legend(loc="lower left", fontsize=8)
-    nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["P_fit"][idx == i])))
-    status_note(axes[0], nbad, "curve%s without a fit" % ("s" if nbad != 1 else ""))
-    nbad = sum(1 for i in sorted(tmap) if not np.any(np.isfinite(c["tau_fit"][idx == i])))
-    status_note(axes[1], nbad, "curve%s without a fit" % ("s" if nbad != 1 else ""))
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.02)
     cb.set_label(r"strain $\gamma$ of the snapshot (black: $\gamma = 0$)")
-    fig.suptitle("Relaxation at fixed box, started from each snapshot", fontsize=11)
-    save(fig, outdir, "relaxation_curves", made)
+    fig.suptitle(r["title"], fontsize=11)
+    save(fig, outdir, name, made)
 
 
-def fig_relaxation_parameters(run, summ, outdir, made):
+def fig_relaxation_parameters(run, summ, figure, roles, outdir, made):
     r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
     if r is None or len(r) == 0 or not any(st == "ok" for st in r.s("P_status") + r.s("tau_status")):
-        return empty_figure(outdir, "relaxation_parameters", made, "Relaxation fits",
+        return empty_figure(outdir, figure, made, "Relaxation fits",
                             "no relaxation fit: " + first_reasons(r, ["P_reason", "tau_reason"]))
     syy = num(summ["condition"]["sigma_yy"])
     norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
@@ -517,14 +542,14 @@ def fig_relaxation_parameters(run, summ, outdir, made):
     fig.suptitle(r"Relaxation fits $(\sigma - \sigma_c)/(\sigma_0 - \sigma_c) = "
                  r"\exp[-(t/\iota^*)^\beta]$ at each snapshot", fontsize=11)
     fig.tight_layout()
-    save(fig, outdir, "relaxation_parameters", made)
+    save(fig, outdir, figure, made)
 
 
-def fig_residual_vs_damage(run, summ, outdir, made):
+def fig_residual_vs_damage(run, summ, name, roles, outdir, made):
     r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
     if r is None or m is None or len(r) == 0:
-        return empty_figure(outdir, "residual_vs_damage", made, "Residual stresses vs damage",
+        return empty_figure(outdir, name, made, "Residual stresses vs damage",
                             "no snapshots")
     syy = num(summ["condition"]["sigma_yy"])
     norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
@@ -556,7 +581,7 @@ def fig_residual_vs_damage(run, summ, outdir, made):
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=axes, pad=0.01, fraction=0.03)
     cb.set_label(r"strain $\gamma$ of the snapshot (black: $\gamma = 0$)")
-    save(fig, outdir, "residual_vs_damage", made)
+    save(fig, outdir, name, made)
 
 
 def detrended_loop(t, strain, stress, period, cycles=10):
@@ -579,23 +604,25 @@ def detrended_loop(t, strain, stress, period, cycles=10):
     return e[keep] - e_mean, s[keep] - s_mean
 
 
-def fig_loops(run, outdir, made):
+def fig_loops(run, summ, name, roles, outdir, made):
+    """One panel per kind with a "loops" role: its detrended stress–strain loops (recorded stress
+    against recorded strain) at three snapshots with fits, and their principal axes (slope =
+    the role's sign × the tabulated axis slope)."""
     from matplotlib import patheffects
 
     m = read_table(os.path.join(run, "analysis", "moduli.csv"))
     man = os.path.join(run, "manifest.json")
     if m is None or len(m) == 0 or not os.path.exists(man):
-        return empty_figure(outdir, "oscillation_loops", made, "Oscillation loops", "no snapshots")
+        return empty_figure(outdir, name, made, "Oscillation loops", "no snapshots")
     stems = {int(s["index"]): os.path.splitext(os.path.basename(s["file"]))[0]
              for s in read_json(man).get("snapshots", [])}
     index = list(m["index"].astype(int))
     norm, cmap, color = gamma_colors(list(m["target_strain"]))
-    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.6))
+    fig, axes = plt.subplots(1, len(roles), figsize=(5.25 * len(roles), 4.6), squeeze=False)
     any_loop = False
-    for ax, kind, q, xl, yl, sub in (
-            (axes[0], "oscillatory-bulk", "K", r"volumetric strain $\epsilon$", r"$P$", "(a) biaxial compression"),
-            (axes[1], "oscillatory-shear", "G", r"pure-shear strain $\gamma$",
-             r"$(\sigma_{xx} - \sigma_{yy})/2$", "(b) pure shear")):
+    cycles = kind_default(summ, roles[0]["_kind"], "fit_cycles", 10)
+    for ax, r in zip(axes[0], roles):
+        kind, q, sign = r["kind"], r["symbol"], float(r["sign"])
         ok = [i for i, st in zip(index, m.s(q + "_status")) if st == "ok"]
         picks = sorted(set([ok[0], ok[len(ok) // 2], ok[-1]])) if ok else []
         loops = []
@@ -604,12 +631,12 @@ def fig_loops(run, outdir, made):
             ts = read_table(os.path.join(d, "timeseries.csv"))
             if ts is None:
                 continue
-            period = 7.1e-4
+            period = kind_default(summ, kind, "period", math.nan)
             try:
                 period = float(read_json(os.path.join(d, "spec.json"))["params"].get("period", period))
             except Exception:
                 pass
-            loop = detrended_loop(ts["time"], ts["strain"], ts["stress"], period)
+            loop = detrended_loop(ts["time"], ts["strain"], ts["stress"], period, cycles)
             if loop is not None:
                 loops.append((i, loop))
         if not loops:
@@ -623,40 +650,69 @@ def fig_loops(run, outdir, made):
             col = color(g)
             ax.plot(e / fe, sg / fsg, color=col, lw=0.7, alpha=0.75)
             ee = np.linspace(e.min(), e.max(), 2)
-            ax.plot(ee / fe, -m[q + "_axis"][row] * ee / fsg, color=col, lw=1.6, ls="--",
+            ax.plot(ee / fe, sign * m[q + "_axis"][row] * ee / fsg, color=col, lw=1.6, ls="--",
                     path_effects=[patheffects.withStroke(linewidth=3.2, foreground="white")],
                     label=r"$\gamma = $" + fmt(g) + r":  $%s' = $" % q + fmt(m[q][row]) +
                     ", axis " + fmt(m[q + "_axis"][row]))
             any_loop = True
-        ax.set_xlabel(unit_label(xl, ue, unit=None))
-        ax.set_ylabel(unit_label(yl + r" $-$ drift", us))
+        ax.set_xlabel(unit_label(r["strain"], ue, unit=None))
+        ax.set_ylabel(unit_label(r["stress"] + r" $-$ drift", us))
         if loops:
             ax.legend(loc="upper right", fontsize=7.5, title="dashed: principal axis of the loop",
                       title_fontsize=7.5)
-        ax.set_title(sub, loc="left")
+        ax.set_title(r["title"], loc="left")
     if not any_loop:
         plt.close(fig)
-        return empty_figure(outdir, "oscillation_loops", made, "Oscillation loops",
-                            "no oscillatory fit: " + first_reasons(m, ["G_reason", "K_reason"]))
-    fig.suptitle("Stress–strain loops of the last 10 oscillation cycles (drift removed by a one-period "
-                 "running mean; compressive stress\npositive, so the slopes are $-K$ and $-G$)",
+        return empty_figure(outdir, name, made, "Oscillation loops",
+                            "no oscillatory fit: " + first_reasons(m, [r["symbol"] + "_reason" for r in roles]))
+    slopes = " and ".join("$%s%s$" % ("-" if float(r["sign"]) < 0 else "+", r["symbol"]) for r in roles)
+    fig.suptitle("Stress–strain loops of the last %s oscillation cycles (drift removed by a one-period "
+                 "running mean; compressive stress\npositive, so the slopes are %s)" % (cycles, slopes),
                  fontsize=10.5)
     fig.tight_layout()
-    save(fig, outdir, "oscillation_loops", made)
+    save(fig, outdir, name, made)
+
+
+def figure_roles(summ, ensemble):
+    """{figure name: [the roles of the kinds drawn in it, by order]} from the "kinds" of
+    summary.json / ensemble.json, each role with its kind's name and table as "_kind", "_table"."""
+    if "kinds" not in summ:
+        sys.stderr.write("grainfork plot: the analysis has no \"kinds\" description (written by an "
+                         "older grainfork): run `grainfork analyze` again\n")
+        sys.exit(2)
+    figures = {}
+    for k in summ["kinds"]:
+        for r in k["figures"]:
+            if bool(r["ensemble"]) == ensemble:
+                figures.setdefault(r["figure"], []).append(dict(r, _kind=k["name"], _table=k["table"]))
+    for roles in figures.values():
+        roles.sort(key=lambda r: r["order"])
+    return figures
+
+
+def table_of(summ, name):
+    return next(t for t in summ["tables"] if t["name"] == name)
+
+
+def kind_default(summ, kind, key, fallback):
+    """The default of a kind's parameter (from summary.json "kinds" "params")."""
+    for k in summ.get("kinds", []):
+        if k["name"] == kind:
+            for p in k["params"]:
+                if p["key"] == key:
+                    return p["default"]
+    return fallback
 
 
 def plot_run(run):
     summ = read_json(os.path.join(run, "analysis", "summary.json"))
     outdir = os.path.join(run, "analysis", "figures")
     made = []
-    for f in (lambda: fig_shear_curves(run, summ, outdir, made),
-              lambda: fig_moduli(run, outdir, made),
-              lambda: fig_relaxation_curves(run, summ, outdir, made),
-              lambda: fig_relaxation_parameters(run, summ, outdir, made),
-              lambda: fig_residual_vs_damage(run, summ, outdir, made),
-              lambda: fig_loops(run, outdir, made)):
-        f()
+    fig_shear_curves(run, summ, outdir, made)
+    for name, roles in figure_roles(summ, ensemble=False).items():
+        RENDERERS[roles[0]["renderer"]](run, summ, name, roles, outdir, made)
     return outdir, made
+
 
 
 # --------------------------------------------------------------------------------------------
@@ -742,36 +798,63 @@ def fig_ensemble_shear(adir, info, outdir, made):
     save(fig, outdir, "ensemble_shear", made)
 
 
-def per_strain_panels(adir, info, table, panels, title, name, outdir, made, logy=(), extra=()):
-    t = read_table(os.path.join(adir, table))
+def fig_per_strain(d, summ, name, roles, outdir, made, info=None):
+    """Panels of columns against the snapshot strain: the panels of every role (sorted by their
+    "order"), each with up to two columns (solid, dashed) of the role's table; a run's table
+    (<table>.csv, error bars from <column>_err) or, for an ensemble, the condition bands of
+    <table>.csv (<column>_mean ± <column>_std)."""
+    r = roles[0]
+    table = r["table"] + ".csv"
+    t = read_table(os.path.join(d, table) if info is not None else os.path.join(d, "analysis", table))
     if t is None or len(t) == 0:
-        return empty_figure(outdir, name, made, title, "no snapshots in " + table)
+        return empty_figure(outdir, name, made, r["title"], "no snapshots in " + table)
+    panels = sorted((p for role in roles for p in role["panels"]), key=lambda p: int(p["order"]))
     sx = StrainAxis(t["target_strain"])
-    cid = t.s("condition")
     rows = (len(panels) + 1) // 2
     fig, axes = plt.subplots(rows, 2, figsize=(10.5, 3.8 * rows), squeeze=False)
-    for k, (ax, (cols, label, sub)) in enumerate(zip(axes.flat, panels)):
-        for c, ci in info.items():
-            m = np.array([x == c for x in cid])
-            for col, ls in zip(cols, ("-", "--")):
-                x, mean, std = broken(sx, t["target_strain"][m], t[col + "_mean"][m], t[col + "_std"][m])
-                band(ax, x, mean, std, ci["color"], marker="o" if ls == "-" else "s", ls=ls)
-        ax.set_ylabel(label)
-        ax.set_title(sub, loc="left")
+    for ax, p in zip(axes.flat, panels):
+        cols = p["columns"].split(",")
+        if info is not None:
+            cid = t.s("condition")
+            for c, ci in info.items():
+                m = np.array([x == c for x in cid])
+                for col, ls in zip(cols, ("-", "--")):
+                    x, mean, std = broken(sx, t["target_strain"][m], t[col + "_mean"][m], t[col + "_std"][m])
+                    band(ax, x, mean, std, ci["color"], marker="o" if ls == "-" else "s", ls=ls)
+        else:
+            for col, ls, color in zip(cols, ("-", "--"), ("tab:purple", "tab:green")):
+                x, v, e = broken(sx, t["target_strain"], t[col], t[col + "_err"])
+                ax.errorbar(x, v, yerr=e, fmt=("o" if ls == "-" else "s") + ls, color=color, ms=4.5,
+                            capsize=2, mfc=color if ls == "-" else "none")
+            status = cols[0].split("_")[0] + "_status"
+            if t.has(status):
+                status_note(ax, int(np.sum([st != "ok" for st in t.s(status)])))
+        ax.set_ylabel(p["label"])
+        ax.set_title(p["title"], loc="left")
         sx.setup(ax)
-        if k in logy:
+        if p.get("logy") == "1":
             ax.set_yscale("log")
-    fig.suptitle(title, fontsize=11)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(r["title"], fontsize=11)
     fig.tight_layout()
-    condition_legend(fig, info, extra)
+    extra = []
+    if r.get("series"):  # what the solid and the dashed line of a two-column panel are
+        solid, dashed = r["series"].split("|")
+        extra = [(plt.Line2D([], [], color="0.3", marker="o", ms=3.5), solid),
+                 (plt.Line2D([], [], color="0.3", ls="--", marker="s", mfc="none", ms=3.5), dashed)]
+    if info is not None:
+        condition_legend(fig, info, extra)
+    elif extra:
+        fig.legend(*zip(*extra), loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False)
     save(fig, outdir, name, made)
 
 
-def fig_ensemble_residual_vs_damage(adir, info, outdir, made):
+def fig_ensemble_residual_vs_damage(adir, summ, name, roles, outdir, made, info=None):
     m = read_table(os.path.join(adir, "moduli_stats.csv"))
     r = read_table(os.path.join(adir, "relaxation_stats.csv"))
     if m is None or r is None or len(m) == 0:
-        return empty_figure(outdir, "ensemble_residual_vs_damage", made,
+        return empty_figure(outdir, name, made,
                             "Residual stresses vs damage", "no snapshots")
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4))
     for ax, dq, sq, lab in ((axes[0], "d_K", "P_c_over_syy", "P_c"), (axes[1], "d_G", "tau_c_over_syy", r"\tau_c")):
@@ -798,7 +881,7 @@ def fig_ensemble_residual_vs_damage(adir, info, outdir, made):
                  fontsize=11)
     fig.tight_layout()
     condition_legend(fig, info, title=r"loading conditions (error bars: mean $\pm$ std over the seeds)")
-    save(fig, outdir, "ensemble_residual_vs_damage", made)
+    save(fig, outdir, name, made)
 
 
 def fig_mu_of_i(adir, info, ens, outdir, made):
@@ -847,26 +930,23 @@ def plot_ensemble(adir):
     made = []
     info = cond_info(adir)
     fig_ensemble_shear(adir, info, outdir, made)
-    per_strain_panels(adir, info, "moduli_stats.csv",
-                      [(["K"], r"bulk modulus $K$ [%s]" % STRESS, "(a) bulk modulus"),
-                       (["G"], r"shear modulus $G$ [%s]" % STRESS, "(b) shear modulus"),
-                       (["d_K"], r"bulk damage $d_K = 1 - K/K_0$", "(c) bulk damage"),
-                       (["d_G"], r"shear damage $d_G = 1 - G/G_0$", "(d) shear damage")],
-                      r"Elastic moduli and damage at the saved strains", "ensemble_moduli", outdir, made)
-    dashed = [(plt.Line2D([], [], color="0.3", marker="o", ms=3.5), r"shear stress $\tau$"),
-              (plt.Line2D([], [], color="0.3", ls="--", marker="s", mfc="none", ms=3.5), "pressure $P$")]
-    per_strain_panels(adir, info, "relaxation_stats.csv",
-                      [(["tau_beta", "P_beta"], r"exponent $\beta$", r"(a) relaxation exponent"),
-                       (["tau_t_star", "P_t_star"], r"$t^* = (\iota^*/\beta)\,\Gamma(1/\beta)$ [%s]" % TIME,
-                        "(b) characteristic relaxation time"),
-                       (["P_c_over_syy"], r"residual pressure $P_c/\sigma_{yy}$", "(c) residual pressure"),
-                       (["tau_c_over_syy"], r"residual shear stress $\tau_c/\sigma_{yy}$",
-                        "(d) residual shear stress")],
-                      r"Relaxation fits at the saved strains", "ensemble_relaxation", outdir, made,
-                      logy=(1,), extra=dashed)
-    fig_ensemble_residual_vs_damage(adir, info, outdir, made)
+    for name, roles in figure_roles(ens, ensemble=True).items():
+        RENDERERS[roles[0]["renderer"]](adir, ens, name, roles, outdir, made, info=info)
     fig_mu_of_i(adir, info, ens, outdir, made)
     return outdir, made
+
+
+# The figure functions the kinds name in their figure roles (kinds/*.cpp, FigureRole::renderer):
+# fn(dir, summary_or_ensemble_json, figure_name, roles, outdir, made[, info=conditions]).
+RENDERERS = {
+    "moduli": fig_moduli,
+    "loops": fig_loops,
+    "curves": fig_curves,
+    "per_strain": fig_per_strain,
+    "relaxation_parameters": fig_relaxation_parameters,
+    "residual_vs_damage": fig_residual_vs_damage,
+    "ensemble_residual_vs_damage": fig_ensemble_residual_vs_damage,
+}
 
 
 def main(argv):

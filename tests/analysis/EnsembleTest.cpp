@@ -53,23 +53,6 @@ TEST(Ensemble, TwoPassIsAccurateForLargeOffsets) {
     EXPECT_DOUBLE_EQ(summarize(v).stddev, 1.0);
 }
 
-TEST(Ensemble, PerColumnOverRaggedRealizations) {
-    // Three realizations at keys (strains) 0, 1, 2; the third stopped after key 0; the second
-    // has a NaN at key 1.
-    const std::vector<std::vector<double>> rows{{1, 10, 100}, {3, kNaN, 300}, {5}};
-    const auto s = summarize_columns(rows);
-    ASSERT_EQ(s.size(), 3u);
-    EXPECT_EQ(s[0].count, 3u);
-    EXPECT_DOUBLE_EQ(s[0].mean, 3.0);
-    EXPECT_DOUBLE_EQ(s[0].stddev, 2.0);  // deviations −2, 0, 2: sqrt(8/2)
-    EXPECT_EQ(s[1].count, 1u);
-    EXPECT_DOUBLE_EQ(s[1].mean, 10.0);
-    EXPECT_EQ(s[2].count, 2u);
-    EXPECT_DOUBLE_EQ(s[2].mean, 200.0);
-    EXPECT_DOUBLE_EQ(s[2].stddev, std::sqrt(20000.0));  // deviations ±100: sqrt(2e4/1)
-    EXPECT_DOUBLE_EQ(s[2].sem, 100.0);
-}
-
 TEST(Ensemble, GroupedByKey) {
     const std::vector<double> keys{0.3, 1e-4, 0.3, kNaN, 1e-4, 0.3};
     const std::vector<double> vals{1.0, 7.0, 2.0, 99.0, kNaN, 3.0};

@@ -10,6 +10,7 @@
 #include "analysis/CsvTable.hpp"
 #include "analysis/EnsembleAnalysis.hpp"
 #include "analysis/MuIFit.hpp"
+#include "analysis/RelaxationFit.hpp"
 #include "analysis/RunAnalysis.hpp"
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
@@ -27,6 +28,33 @@ double cell_number(const CsvTable& t, std::size_t row, const std::string& col) {
 }
 std::string cell(const CsvTable& t, std::size_t row, const std::string& col) {
     return std::string(t.cell(row, *t.find(col)));
+}
+
+// One row of a table of a run's analysis, read by column name ("G", "G_status", "P_beta").
+struct Row {
+    const TableResult& t;
+    std::size_t r;
+    double operator[](const std::string& c) const { return t.number(r, c); }
+    std::string text(const std::string& c) const { return t.text(r, c); }
+    bool ok(const std::string& q) const { return text(q + "_status") == "ok"; }
+    std::string reason(const std::string& q) const { return text(q + "_reason"); }
+};
+Row moduli(const RunAnalysis& a, std::size_t i) {
+    return {a.table("moduli"), i};
+}
+Row relaxation(const RunAnalysis& a, std::size_t i) {
+    return {a.table("relaxation"), i};
+}
+// A summary.json field of a table, as a number or a text.
+double summary_number(const RunAnalysis& a, const std::string& table, const std::string& name) {
+    for (const auto& [k, v] : a.table(table).summary)
+        if (k == name) return std::get<double>(v);
+    return -1.0;
+}
+std::string summary_text(const RunAnalysis& a, const std::string& table, const std::string& name) {
+    for (const auto& [k, v] : a.table(table).summary)
+        if (k == name) return std::get<std::string>(v);
+    return "(none)";
 }
 
 // Every "ok" entry has finite numbers, every "no_fit" entry has a reason (the issue's
@@ -131,85 +159,88 @@ TEST_F(SyntheticRun, WritesEveryTable) {
 
 TEST_F(SyntheticRun, ModuliMatchTheTruth) {
     const auto& t = *truth_;
-    for (const auto& row : analysis_->moduli) {
-        const std::size_t i = row.index;
+    const double G_0 = summary_number(*analysis_, "moduli", "G_0");
+    for (std::size_t i = 0; i < analysis_->snapshots.size(); ++i) {
+        const Row row = moduli(*analysis_, i);
         if (i == test::kFailedShear || i == test::kTooShort) continue;
-        ASSERT_TRUE(row.G.status == Status::ok) << i << " " << row.G.reason;
+        ASSERT_TRUE(row.ok("G")) << i << " " << row.reason("G");
         // 1% stress noise over ~500 samples: E' to ~1e-3 relative.
-        EXPECT_NEAR(row.G.storage(), t.G[i], 3e-3 * t.G[i]) << i;
-        EXPECT_NEAR(row.G.loss(), t.G_loss[i], 3e-3 * t.G[i]) << i;
+        EXPECT_NEAR(row["G"], t.G[i], 3e-3 * t.G[i]) << i;
+        EXPECT_NEAR(row["G_loss"], t.G_loss[i], 3e-3 * t.G[i]) << i;
         // principal axis (scale-invariant, std-normalised): |G*| = G sqrt(1 + (G''/G)²).
-        EXPECT_NEAR(row.G.axis(), std::hypot(t.G[i], t.G_loss[i]), 5e-3 * t.G[i]) << i;
+        EXPECT_NEAR(row["G_axis"], std::hypot(t.G[i], t.G_loss[i]), 5e-3 * t.G[i]) << i;
         if (i == test::kMissingBranches || i == test::kFlat) continue;
-        ASSERT_TRUE(row.K.status == Status::ok) << i << " " << row.K.reason;
-        EXPECT_NEAR(row.K.storage(), t.K[i], 3e-3 * t.K[i]) << i;
-        EXPECT_NEAR(row.K.loss(), t.K_loss[i], 3e-3 * t.K[i]) << i;
-        const double d_G = 1 - row.G.storage() / analysis_->G_0;
-        EXPECT_DOUBLE_EQ(row.d_G, d_G);
-        EXPECT_NEAR(row.d_G, 1 - t.G[i] / t.G[0], 5e-3);
-        EXPECT_NEAR(row.d_K, 1 - t.K[i] / t.K[0], 5e-3);
-        EXPECT_NEAR(row.nu, (t.K[i] - t.G[i]) / (t.K[i] + t.G[i]), 5e-3);
+        ASSERT_TRUE(row.ok("K")) << i << " " << row.reason("K");
+        EXPECT_NEAR(row["K"], t.K[i], 3e-3 * t.K[i]) << i;
+        EXPECT_NEAR(row["K_loss"], t.K_loss[i], 3e-3 * t.K[i]) << i;
+        const double d_G = 1 - row["G"] / G_0;
+        EXPECT_DOUBLE_EQ(row["d_G"], d_G);
+        EXPECT_NEAR(row["d_G"], 1 - t.G[i] / t.G[0], 5e-3);
+        EXPECT_NEAR(row["d_K"], 1 - t.K[i] / t.K[0], 5e-3);
+        EXPECT_NEAR(row["nu"], (t.K[i] - t.G[i]) / (t.K[i] + t.G[i]), 5e-3);
     }
-    EXPECT_NEAR(analysis_->G_0, t.G[0], 3e-3 * t.G[0]);
-    EXPECT_NEAR(analysis_->K_0, t.K[0], 3e-3 * t.K[0]);
-    EXPECT_DOUBLE_EQ(analysis_->moduli[0].d_G, 0.0);
+    EXPECT_NEAR(G_0, t.G[0], 3e-3 * t.G[0]);
+    EXPECT_NEAR(summary_number(*analysis_, "moduli", "K_0"), t.K[0], 3e-3 * t.K[0]);
+    EXPECT_DOUBLE_EQ(moduli(*analysis_, 0)["d_G"], 0.0);
 }
 
 TEST_F(SyntheticRun, DegenerateBranchesAreNoFitWithAReason) {
-    const auto& m = analysis_->moduli;
-    const auto& r = analysis_->relaxation;
+    const RunAnalysis& a = *analysis_;
     auto starts = [](const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; };
     // failed branch: the failure.json detail is passed on
-    EXPECT_EQ(m[test::kFailedShear].G.status, Status::no_fit);
-    EXPECT_TRUE(starts(m[test::kFailedShear].G.reason, "branch failed"))
-        << m[test::kFailedShear].G.reason;
-    EXPECT_NE(m[test::kFailedShear].G.reason.find("blow-up"), std::string::npos);
-    EXPECT_TRUE(std::isnan(m[test::kFailedShear].d_G));
+    const Row failed = moduli(a, test::kFailedShear);
+    EXPECT_FALSE(failed.ok("G"));
+    EXPECT_TRUE(starts(failed.reason("G"), "branch failed")) << failed.reason("G");
+    EXPECT_NE(failed.reason("G").find("blow-up"), std::string::npos);
+    EXPECT_TRUE(std::isnan(failed["d_G"]));
     // missing branches
-    EXPECT_EQ(m[test::kMissingBranches].K.reason, "branch missing");
-    EXPECT_EQ(r[test::kMissingBranches].P.reason, "branch missing");
-    EXPECT_EQ(r[test::kMissingBranches].tau.reason, "branch missing");
-    EXPECT_TRUE(std::isnan(m[test::kMissingBranches].nu));
-    for (const auto& row : m) EXPECT_EQ(row.G_s.reason, "branch missing");  // never written
+    EXPECT_EQ(moduli(a, test::kMissingBranches).reason("K"), "branch missing");
+    EXPECT_EQ(relaxation(a, test::kMissingBranches).reason("P"), "branch missing");
+    EXPECT_EQ(relaxation(a, test::kMissingBranches).reason("tau"), "branch missing");
+    EXPECT_TRUE(std::isnan(moduli(a, test::kMissingBranches)["nu"]));
+    for (std::size_t i = 0; i < a.snapshots.size(); ++i)
+        EXPECT_EQ(moduli(a, i).reason("G_s"), "branch missing");  // never written
     // flat signals
-    EXPECT_EQ(m[test::kFlat].K.status, Status::no_fit);
-    EXPECT_NE(m[test::kFlat].K.reason.find("flat"), std::string::npos) << m[test::kFlat].K.reason;
-    EXPECT_EQ(r[test::kFlat].tau.reason, "flat signal");
-    EXPECT_NE(r[test::kFlat].P.reason.find("no relaxation"), std::string::npos)
-        << r[test::kFlat].P.reason;
+    const Row flat = moduli(a, test::kFlat);
+    EXPECT_FALSE(flat.ok("K"));
+    EXPECT_NE(flat.reason("K").find("flat"), std::string::npos) << flat.reason("K");
+    EXPECT_EQ(relaxation(a, test::kFlat).reason("tau"), "flat signal");
+    EXPECT_NE(relaxation(a, test::kFlat).reason("P").find("no relaxation"), std::string::npos)
+        << relaxation(a, test::kFlat).reason("P");
     // too few points, NaN
-    EXPECT_NE(m[test::kTooShort].G.reason.find("too few samples"), std::string::npos)
-        << m[test::kTooShort].G.reason;
-    EXPECT_NE(r[test::kTooShort].P.reason.find("non-finite"), std::string::npos)
-        << r[test::kTooShort].P.reason;
-    EXPECT_TRUE(r[test::kTooShort].tau.ok()) << r[test::kTooShort].tau.reason;
+    EXPECT_NE(moduli(a, test::kTooShort).reason("G").find("too few samples"), std::string::npos)
+        << moduli(a, test::kTooShort).reason("G");
+    EXPECT_NE(relaxation(a, test::kTooShort).reason("P").find("non-finite"), std::string::npos)
+        << relaxation(a, test::kTooShort).reason("P");
+    EXPECT_TRUE(relaxation(a, test::kTooShort).ok("tau"))
+        << relaxation(a, test::kTooShort).reason("tau");
     // a relaxation still running (no result.json)
-    EXPECT_TRUE(starts(r[test::kIncomplete].P.reason, "branch incomplete"));
+    EXPECT_TRUE(starts(relaxation(a, test::kIncomplete).reason("P"), "branch incomplete"));
     // no relaxation of τ from the unsheared state (τ_0 = 0)
-    EXPECT_EQ(r[0].tau.status, Status::no_fit);
+    EXPECT_FALSE(relaxation(a, 0).ok("tau"));
 }
 
 TEST_F(SyntheticRun, RelaxationFitsMatchTheTruth) {
     const auto& t = *truth_;
     int checked = 0;
-    for (const auto& row : analysis_->relaxation) {
-        const std::size_t i = row.index;
+    for (std::size_t i = 0; i < analysis_->snapshots.size(); ++i) {
+        const Row row = relaxation(*analysis_, i);
         if (i == test::kMissingBranches || i == test::kFlat || i == test::kIncomplete) continue;
         if (i != test::kTooShort) {
-            ASSERT_TRUE(row.P.ok()) << i << " " << row.P.reason;
-            EXPECT_NEAR(row.P.beta, t.P_beta[i], 0.02 * t.P_beta[i]) << i;
-            EXPECT_NEAR(row.P.iota, t.P_iota[i], 0.01 * t.P_iota[i]) << i;
-            EXPECT_NEAR(row.P.sigma_c, t.P_c[i], 1e-3 * t.P_0[i]) << i;
-            EXPECT_NEAR(row.P.t_star, relaxation_time(t.P_iota[i], t.P_beta[i]),
-                        0.01 * row.P.t_star);
-            EXPECT_DOUBLE_EQ(row.P.sigma_0, t.P_0[i]);
+            ASSERT_TRUE(row.ok("P")) << i << " " << row.reason("P");
+            EXPECT_NEAR(row["P_beta"], t.P_beta[i], 0.02 * t.P_beta[i]) << i;
+            EXPECT_NEAR(row["P_iota"], t.P_iota[i], 0.01 * t.P_iota[i]) << i;
+            EXPECT_NEAR(row["P_sigma_c"], t.P_c[i], 1e-3 * t.P_0[i]) << i;
+            EXPECT_NEAR(row["P_t_star"], relaxation_time(t.P_iota[i], t.P_beta[i]),
+                        0.01 * row["P_t_star"]);
+            EXPECT_DOUBLE_EQ(row["P_sigma_0"], t.P_0[i]);
             ++checked;
         }
         if (i == 0) continue;
-        ASSERT_TRUE(row.tau.ok()) << i << " " << row.tau.reason;
-        EXPECT_NEAR(row.tau.beta, t.tau_beta[i], 0.02 * t.tau_beta[i]) << i;
-        EXPECT_NEAR(row.tau.iota, t.tau_iota[i], 0.01 * t.tau_iota[i]) << i;
-        EXPECT_NEAR(row.tau.sigma_c, t.tau_c[i], 1e-3 * t.tau_0[i] + 1e-12) << i;
+        ASSERT_TRUE(row.ok("tau")) << i << " " << row.reason("tau");
+        EXPECT_NEAR(row["tau_beta"], t.tau_beta[i], 0.02 * t.tau_beta[i]) << i;
+        EXPECT_NEAR(row["tau_iota"], t.tau_iota[i], 0.01 * t.tau_iota[i]) << i;
+        EXPECT_NEAR(row["tau_sigma_c"], t.tau_c[i], 1e-3 * t.tau_0[i] + 1e-12) << i;
     }
     EXPECT_GE(checked, 12);
     // the fitted curves are in relaxation_curves.csv next to the data
@@ -265,7 +296,7 @@ TEST(RunAnalysis, MissingThermoAndConfigAreReportedNotFatal) {
     EXPECT_EQ(a.features.reason, "thermo.csv missing");
     EXPECT_TRUE(std::isnan(a.inertial_number));
     EXPECT_FALSE(a.notes.empty());
-    EXPECT_TRUE(a.moduli[1].G.status == Status::ok);
+    EXPECT_TRUE(moduli(a, 1).ok("G"));
     const auto j = nlohmann::json::parse(read_text(d / "analysis" / "summary.json"));
     EXPECT_TRUE(j["shear"]["peak"]["tau"].is_null());
     EXPECT_EQ(j["shear"]["stationary"]["status"], "no_fit");
@@ -277,25 +308,11 @@ TEST(RunAnalysis, NoSnapshotAtZeroStrainLeavesDamageUndefined) {
     test::write_run_fixture(d);
     fs::remove_all(d / "branches" / "00_gamma_0.0000e+00");
     const RunAnalysis a = compute_run_analysis(d);
-    EXPECT_TRUE(std::isnan(a.G_0));
-    EXPECT_EQ(a.G_0_reason, "G at strain 0: branch missing");
-    for (const auto& r : a.moduli) EXPECT_TRUE(std::isnan(r.d_G));
-    EXPECT_TRUE(std::isfinite(a.moduli[1].nu));
-    fs::remove_all(d.parent_path());
-}
-
-TEST(RunAnalysis, CrossCheckFlagsAResultJsonThatDisagrees) {
-    const fs::path d = test::fresh_dir("cross") / "run";
-    test::write_run_fixture(d);
-    char stem[64];
-    std::snprintf(stem, sizeof stem, "02_gamma_%.4e", test::fixture_strains()[2]);
-    const fs::path r = d / "branches" / stem / "oscillatory-bulk" / "result.json";
-    ASSERT_TRUE(fs::exists(r));
-    grainfork::write_text_atomic(
-        r, R"({"kind": "oscillatory-bulk", "status": "ok", "summary": {"modulus": 1.0}})");
-    const RunAnalysis a = compute_run_analysis(d);
-    ASSERT_EQ(a.notes.size(), 1u);
-    EXPECT_NE(a.notes[0].find("K at snapshot 2"), std::string::npos) << a.notes[0];
+    EXPECT_TRUE(std::isnan(summary_number(a, "moduli", "G_0")));
+    EXPECT_EQ(summary_text(a, "moduli", "G_0_reason"), "G at strain 0: branch missing");
+    for (std::size_t i = 0; i < a.snapshots.size(); ++i)
+        EXPECT_TRUE(std::isnan(moduli(a, i)["d_G"]));
+    EXPECT_TRUE(std::isfinite(moduli(a, 1)["nu"]));
     fs::remove_all(d.parent_path());
 }
 
@@ -319,12 +336,13 @@ TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsNoFit) {
     }
     grainfork::write_text_atomic(ts, csv);
     const RunAnalysis a = compute_run_analysis(d);
-    const RelaxationRow& r = a.relaxation[8];
-    EXPECT_TRUE(r.P.ok()) << r.P.reason;
-    EXPECT_EQ(r.tau.status, Status::no_fit);
-    EXPECT_NE(r.tau.reason.find("beyond the record duration"), std::string::npos) << r.tau.reason;
-    EXPECT_TRUE(std::isnan(r.tau.sigma_c));
-    EXPECT_DOUBLE_EQ(r.tau.sigma_0, 1e-6 + 3e-5);
+    const Row r = relaxation(a, 8);
+    EXPECT_TRUE(r.ok("P")) << r.reason("P");
+    EXPECT_FALSE(r.ok("tau"));
+    EXPECT_NE(r.reason("tau").find("beyond the record duration"), std::string::npos)
+        << r.reason("tau");
+    EXPECT_TRUE(std::isnan(r["tau_sigma_c"]));
+    EXPECT_DOUBLE_EQ(r["tau_sigma_0"], 1e-6 + 3e-5);
     fs::remove_all(d.parent_path());
 }
 

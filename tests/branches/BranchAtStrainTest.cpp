@@ -2,6 +2,7 @@
 // snapshot, is bitwise the state an uninterrupted run had at that step.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "BranchTestUtil.hpp"
@@ -92,4 +93,57 @@ TEST(BranchAtStrain, CommandLineBranchesFromTheReplayedState) {
     EXPECT_NE(status.find("at_gamma_1.7e-03/relaxation"), std::string::npos) << status;
     EXPECT_NE(status.find("14 jobs: 2 done, 0 running, 0 failed, 12 missing"), std::string::npos)
         << status;
+}
+
+// A run that must not be written to (a colleague's unpacked archive): with --out the replayed
+// state and the jobs go to OUTDIR and the run directory is left exactly as it was; the results
+// are those of the same test inside the run.
+TEST(BranchAtStrain, OutDirectoryLeavesTheRunUntouched) {
+    GRAINFORK_REQUIRE_BINARY();
+    TempDir dir("at-strain-out");
+    const fs::path run = dir / "run";
+    make_tiny_run(run);
+    auto listing = [&] {
+        std::vector<std::string> files;
+        for (const auto& e : fs::recursive_directory_iterator(run))
+            files.push_back(e.path().string() + " " +
+                            (e.is_regular_file() ? std::to_string(fs::file_size(e.path())) : "/"));
+        std::sort(files.begin(), files.end());
+        return files;
+    };
+    const auto before = listing();
+    const fs::path out = dir / "out";
+    ASSERT_EQ(
+        run_grainfork("branch '" + run.string() + "' --at-strain 1.7e-3 --kind relaxation --out '" +
+                          out.string() + "' --set branches.relaxation_samples=10",
+                      "", dir / "log"),
+        0)
+        << slurp(dir / "log");
+    EXPECT_EQ(listing(), before);
+    const std::string state = (out / "at_gamma_1.7e-03.gfsnap").string();
+    ASSERT_TRUE(fs::exists(state));
+    const auto spec = nlohmann::json::parse(slurp(out / "relaxation/spec.json"));
+    EXPECT_EQ(spec["parent_snapshot"], state);
+    EXPECT_EQ(spec["params"]["samples"], 10);
+    EXPECT_EQ(nlohmann::json::parse(slurp(out / "relaxation/result.json"))["status"], "ok");
+    // the same state, and with the run's own parameters the same result, as inside the run
+    ASSERT_EQ(run_grainfork("branch '" + run.string() + "' --at-strain 1.7e-3 --kind relaxation",
+                            "", dir / "log2"),
+              0)
+        << slurp(dir / "log2");
+    const fs::path in_run = run / "branches/at_gamma_1.7e-03";
+    EXPECT_EQ(state_hash(load_snapshot(state).state),
+              state_hash(load_snapshot(in_run / "state.gfsnap").state));
+    ASSERT_EQ(
+        run_grainfork("branch '" + run.string() + "' --at-strain 1.7e-3 --kind relaxation --out '" +
+                          (dir / "out2").string() + "'",
+                      "", dir / "log3"),
+        0)
+        << slurp(dir / "log3");
+    EXPECT_EQ(slurp(dir / "out2/relaxation/timeseries.csv"),
+              slurp(in_run / "relaxation/timeseries.csv"));
+    EXPECT_EQ(slurp(dir / "out2/relaxation/result.json"),
+              slurp(in_run / "relaxation/result.json"));  // no paths in it
+    // --out without --at-strain is still refused for a run directory (its branches go there)
+    EXPECT_EQ(run_grainfork("branch '" + run.string() + "' --out '" + out.string() + "'"), 2);
 }

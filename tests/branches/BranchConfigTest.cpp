@@ -5,9 +5,11 @@
 #include <cmath>
 
 #include "branches/BranchSpec.hpp"
-#include "branches/BranchStages.hpp"
 #include "branches/FaultHook.hpp"
 #include "engine/Error.hpp"
+#include "kinds/KindRegistry.hpp"
+#include "kinds/Oscillation.hpp"
+#include "kinds/Relaxation.hpp"
 #include "run/RunConfig.hpp"
 
 using namespace grainfork;
@@ -23,6 +25,15 @@ std::string error_of(const std::string& text) {
     return "";
 }
 const std::string kHash(64, 'a');
+const BranchKind& kind(const std::string& name) {
+    return find_kind(name, "test");
+}
+double real(const RunConfig& c, const std::string& key) {
+    return real_param(c.branches.params, key);
+}
+std::uint64_t count(const RunConfig& c, const std::string& key) {
+    return count_param(c.branches.params, key);
+}
 }  // namespace
 
 TEST(BranchConfig, DefaultsAreThePapers) {
@@ -30,18 +41,18 @@ TEST(BranchConfig, DefaultsAreThePapers) {
     const auto& b = c.branches;
     EXPECT_EQ(b.kinds, (std::vector<std::string>{"oscillatory-shear", "oscillatory-bulk",
                                                  "oscillatory-simple-shear", "relaxation"}));
-    EXPECT_EQ(b.amplitude, 2e-7);
-    EXPECT_EQ(b.period, 7.1e-4);
-    EXPECT_EQ(b.cycles, 40u);
-    EXPECT_EQ(b.fit_cycles, 10u);
-    EXPECT_EQ(b.dt_oscillation, 1.4e-5);
-    EXPECT_EQ(b.relaxation_time, 5.7e3);
-    EXPECT_EQ(b.relaxation_samples, 200u);
+    EXPECT_EQ(real(c, "amplitude"), 2e-7);
+    EXPECT_EQ(real(c, "period"), 7.1e-4);
+    EXPECT_EQ(count(c, "cycles"), 40u);
+    EXPECT_EQ(count(c, "fit_cycles"), 10u);
+    EXPECT_EQ(real(c, "dt_oscillation"), 1.4e-5);
+    EXPECT_EQ(real(c, "relaxation_time"), 5.7e3);
+    EXPECT_EQ(count(c, "relaxation_samples"), 200u);
     EXPECT_EQ(b.jobs, 0u);
     EXPECT_EQ(b.retries, 1u);
     EXPECT_EQ(b.timeout_seconds, 0.0);
     // 40 cycles of 7.1e-4 at 1.4e-5: 2028.57… → 2029 whole steps
-    EXPECT_EQ(oscillation_params(c).steps(), 2029u);
+    EXPECT_EQ(OscillationParams::from(c.branches.params).steps(), 2029u);
 }
 
 TEST(BranchConfig, ResolvedTomlRoundTrips) {
@@ -54,11 +65,11 @@ TEST(BranchConfig, ResolvedTomlRoundTrips) {
     const RunConfig d = RunConfig::from_string(c.to_toml(), "resolved.toml");
     EXPECT_EQ(d.to_toml(), c.to_toml());
     EXPECT_EQ(d.branches.kinds, (std::vector<std::string>{"relaxation", "oscillatory-bulk"}));
-    EXPECT_EQ(d.branches.amplitude, 1e-6);
-    EXPECT_EQ(d.branches.cycles, 20u);
-    EXPECT_EQ(d.branches.fit_cycles, 5u);
-    EXPECT_EQ(d.branches.relaxation_time, 200.0);
-    EXPECT_EQ(d.branches.relaxation_samples, 50u);
+    EXPECT_EQ(real(d, "amplitude"), 1e-6);
+    EXPECT_EQ(count(d, "cycles"), 20u);
+    EXPECT_EQ(count(d, "fit_cycles"), 5u);
+    EXPECT_EQ(real(d, "relaxation_time"), 200.0);
+    EXPECT_EQ(count(d, "relaxation_samples"), 50u);
     EXPECT_EQ(d.branches.jobs, 3u);
     EXPECT_EQ(d.branches.retries, 2u);
     EXPECT_EQ(d.branches.timeout_seconds, 600.0);
@@ -69,8 +80,8 @@ TEST(BranchConfig, ResolvedTomlRoundTrips) {
 
 TEST(BranchConfig, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[branches]\nperiodd = 1\n"), HasSubstr("unknown key 'branches.periodd'"));
-    EXPECT_THAT(error_of("[branches]\nkinds = [\"creep\"]\n"),
-                HasSubstr("branches.kinds[0] = \"creep\": must be one of oscillatory-shear"));
+    EXPECT_THAT(error_of("[branches]\nkinds = [\"squeeze\"]\n"),
+                HasSubstr("branches.kinds[0] = \"squeeze\": must be one of oscillatory-shear"));
     EXPECT_THAT(error_of("[branches]\nkinds = [\"relaxation\", \"relaxation\"]\n"),
                 HasSubstr("branches.kinds[1] = \"relaxation\": listed twice"));
     EXPECT_THAT(error_of("[branches]\nkinds = \"relaxation\"\n"),
@@ -95,63 +106,49 @@ TEST(BranchConfig, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[branch]\n"), HasSubstr("unknown section or key 'branch'"));
 }
 
-TEST(BranchSpec, JsonRoundTripsAndHashAddressesContentOnly) {
+TEST(BranchSpec, HashAddressesContentOnly) {
     const RunConfig c = RunConfig::from_string("", "empty.toml");
-    for (BranchKind k : all_branch_kinds()) {
-        const BranchSpec s = make_spec(k, c, "snapshots/01_gamma_1.0000e-04.gfsnap", kHash);
-        const BranchSpec t = BranchSpec::from_json(s.to_json(), "spec.json");
-        EXPECT_EQ(t.kind, k);
-        EXPECT_EQ(t.parent_snapshot, s.parent_snapshot);
-        EXPECT_EQ(t.parent_hash, kHash);
-        EXPECT_EQ(t.spec_hash(), s.spec_hash());
-        EXPECT_EQ(t.to_json(), s.to_json());
-        // where the parent lies does not change what the job computes
-        BranchSpec moved = s;
-        moved.parent_snapshot = "/elsewhere/x.gfsnap";
-        EXPECT_EQ(moved.spec_hash(), s.spec_hash());
-    }
-    const BranchSpec a = make_spec(BranchKind::OscillatoryShear, c, "p", kHash);
+    const BranchSpec a = make_spec(kind("oscillatory-shear"), c, "p", kHash);
     BranchSpec b = a;
-    b.oscillation.amplitude *= 2;
+    b.params["amplitude"] = 2 * real_param(a.params, "amplitude");
     EXPECT_NE(a.spec_hash(), b.spec_hash());
     b = a;
-    b.kind = BranchKind::OscillatoryBulk;
+    b.kind = &kind("oscillatory-bulk");
     EXPECT_NE(a.spec_hash(), b.spec_hash());
     // a relaxation does not depend on the oscillation parameters, and vice versa
-    BranchSpec r = make_spec(BranchKind::Relaxation, c, "p", kHash), r2 = r;
-    r2.oscillation.amplitude = 1e-3;
-    EXPECT_EQ(r.spec_hash(), r2.spec_hash());
-    r2.relaxation.duration = 1.0;
+    RunConfig other = c;
+    other.branches.params["amplitude"] = 1e-3;
+    const BranchSpec r = make_spec(kind("relaxation"), c, "p", kHash);
+    EXPECT_EQ(make_spec(kind("relaxation"), other, "p", kHash).spec_hash(), r.spec_hash());
+    BranchSpec r2 = r;
+    r2.params["relaxation_time"] = 1.0;
     EXPECT_NE(r.spec_hash(), r2.spec_hash());
     // the hash of a default spec is pinned: changing the canonical form invalidates every
     // stored result, so it must be a deliberate change (bump the tag in BranchSpec.cpp)
     EXPECT_EQ(a.spec_hash().size(), 64u);
-    const std::pair<BranchKind, const char*> pinned[] = {
-        {BranchKind::OscillatoryShear,
-         "1e810f610e4c96105a5545cd5e8ff70574f6866244e9047fccf2ca630cc98ad8"},
-        {BranchKind::OscillatoryBulk,
-         "431066f41b412646e2946aa0b8f3e8267b83f5de09d039a81402a91fe8cfea05"},
-        {BranchKind::OscillatorySimpleShear,
+    const std::pair<const char*, const char*> pinned[] = {
+        {"oscillatory-shear", "1e810f610e4c96105a5545cd5e8ff70574f6866244e9047fccf2ca630cc98ad8"},
+        {"oscillatory-bulk", "431066f41b412646e2946aa0b8f3e8267b83f5de09d039a81402a91fe8cfea05"},
+        {"oscillatory-simple-shear",
          "bff7dd96d81c511bd7284295637eb1f8592198f2bfff334e8078de5cf435184b"},
-        {BranchKind::Relaxation,
-         "cbcc4a38ad2044fec86ae8f580c7ccc71c3d62386b3e529733ebafd3df0c0b21"},
+        {"relaxation", "cbcc4a38ad2044fec86ae8f580c7ccc71c3d62386b3e529733ebafd3df0c0b21"},
     };
     // (the relaxation and oscillatory-shear values were also computed independently: SHA-256 of
     // the tag + {"kind":"relaxation","params":{"duration":5700.0,"samples":200}} etc.)
     for (const auto& [k, h] : pinned)
-        EXPECT_EQ(make_spec(k, c, "p", kHash).spec_hash(), h) << to_string(k);
+        EXPECT_EQ(make_spec(kind(k), c, "p", kHash).spec_hash(), h) << k;
 }
 
 TEST(BranchSpec, RelaxationStartVelocityIsPartOfTheSpecOnlyWhenNotTheDefault) {
     const RunConfig c = RunConfig::from_string("", "empty.toml");
-    EXPECT_EQ(c.branches.relaxation_start_velocity, "non-affine");
-    const BranchSpec plain = make_spec(BranchKind::Relaxation, c, "p", kHash);
-    EXPECT_EQ(plain.relaxation.start, RelaxationStart::NonAffine);
+    EXPECT_EQ(name_param(c.branches.params, "relaxation_start_velocity"), "non-affine");
+    const BranchSpec plain = make_spec(kind("relaxation"), c, "p", kHash);
+    EXPECT_EQ(RelaxationParams::from(plain.params).start, "non-affine");
     EXPECT_EQ(plain.to_json().find("start_velocity"), std::string::npos);
     const RunConfig s = RunConfig::from_string(
         "[branches]\nrelaxation_start_velocity = \"streaming\"\n", "streaming.toml");
-    const BranchSpec streaming = make_spec(BranchKind::Relaxation, s, "p", kHash);
-    EXPECT_EQ(streaming.relaxation.start, RelaxationStart::Streaming);
+    const BranchSpec streaming = make_spec(kind("relaxation"), s, "p", kHash);
+    EXPECT_EQ(RelaxationParams::from(streaming.params).start, "streaming");
     EXPECT_NE(streaming.spec_hash(), plain.spec_hash());
     const BranchSpec back = BranchSpec::from_json(streaming.to_json(), "spec.json");
     EXPECT_EQ(back, streaming);
@@ -165,8 +162,8 @@ TEST(BranchConfig, SettingsOverrideKeysAndAreValidated) {
     const RunConfig d = c.with_settings(
         {"branches.relaxation_time=5700", "branches.relaxation_start_velocity=\"streaming\""},
         "--set");
-    EXPECT_EQ(d.branches.relaxation_time, 5700.0);
-    EXPECT_EQ(d.branches.relaxation_start_velocity, "streaming");
+    EXPECT_EQ(real(d, "relaxation_time"), 5700.0);
+    EXPECT_EQ(name_param(d.branches.params, "relaxation_start_velocity"), "streaming");
     EXPECT_EQ(d.system.n, 123u);  // everything else kept
     auto error = [&](const std::string& s) {
         try {
@@ -184,19 +181,19 @@ TEST(BranchConfig, SettingsOverrideKeysAndAreValidated) {
 
 TEST(BranchSpec, DamagedSpecsAreRejected) {
     const RunConfig c = RunConfig::from_string("", "empty.toml");
-    std::string j = make_spec(BranchKind::Relaxation, c, "p", kHash).to_json();
+    std::string j = make_spec(kind("relaxation"), c, "p", kHash).to_json();
     const auto at = j.find("\"samples\": 200");
     ASSERT_NE(at, std::string::npos);
     std::string edited = j;
     edited.replace(at, 14, "\"samples\": 201");
     EXPECT_THROW(BranchSpec::from_json(edited, "spec.json"), Error);  // spec_hash mismatch
     EXPECT_THROW(BranchSpec::from_json(j.substr(0, j.size() / 2), "spec.json"), Error);
-    EXPECT_THROW(BranchSpec::from_json("{\"kind\": \"creep\"}", "spec.json"), Error);
+    EXPECT_THROW(BranchSpec::from_json("{\"kind\": \"squeeze\"}", "spec.json"), Error);
 }
 
 TEST(BranchSpec, KindListsParse) {
     EXPECT_EQ(parse_kinds({"relaxation,oscillatory-bulk", "relaxation"}, "--kinds"),
-              (std::vector<BranchKind>{BranchKind::Relaxation, BranchKind::OscillatoryBulk}));
+              (std::vector<const BranchKind*>{&kind("relaxation"), &kind("oscillatory-bulk")}));
     EXPECT_THROW(parse_kinds({"relax"}, "--kinds"), Error);
 }
 
@@ -204,7 +201,7 @@ TEST(BranchStages, WholeStepsAndLogSpacedRelaxationSamples) {
     EXPECT_EQ(whole_steps(5.7e3, 1.4e-3), 4071429u);  // 4071428.57… → rounded up
     EXPECT_EQ(whole_steps(1.0, 0.1), 10u);
     EXPECT_EQ(whole_steps(0.3, 0.1), 3u);  // 2.9999999999999996 is 3
-    const auto s = relaxation_sample_steps({5.7e3, 200}, 1.4e-3);
+    const auto s = relaxation_sample_steps({5.7e3, 200, "non-affine"}, 1.4e-3);
     ASSERT_GE(s.size(), 150u);
     EXPECT_LE(s.size(), 201u);
     EXPECT_EQ(s.front(), 0u);
@@ -216,24 +213,23 @@ TEST(BranchStages, WholeStepsAndLogSpacedRelaxationSamples) {
     EXPECT_NEAR(static_cast<double>(s[s.size() - 2]) / static_cast<double>(s[s.size() - 3]), ratio,
                 1e-3);
     // fewer steps than samples: every step once
-    const auto few = relaxation_sample_steps({5.0, 200}, 1.0);
+    const auto few = relaxation_sample_steps({5.0, 200, "non-affine"}, 1.0);
     EXPECT_EQ(few, (std::vector<std::uint64_t>{0, 1, 2, 3, 4, 5}));
 }
 
 TEST(FaultHook, RulesSelectKindStemAndAttempts) {
-    EXPECT_EQ(fault_for("", BranchKind::Relaxation, "00_gamma", 1), Fault::None);
-    EXPECT_EQ(fault_for("crash:relaxation", BranchKind::Relaxation, "00_gamma", 5), Fault::Crash);
-    EXPECT_EQ(fault_for("crash:relaxation", BranchKind::OscillatoryBulk, "00_gamma", 1),
-              Fault::None);
-    EXPECT_EQ(fault_for("crash:relaxation:1", BranchKind::Relaxation, "00", 1), Fault::Crash);
-    EXPECT_EQ(fault_for("crash:relaxation:1", BranchKind::Relaxation, "00", 2), Fault::None);
-    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "01_gamma_1e-3", 1),
+    EXPECT_EQ(fault_for("", kind("relaxation"), "00_gamma", 1), Fault::None);
+    EXPECT_EQ(fault_for("crash:relaxation", kind("relaxation"), "00_gamma", 5), Fault::Crash);
+    EXPECT_EQ(fault_for("crash:relaxation", kind("oscillatory-bulk"), "00_gamma", 1), Fault::None);
+    EXPECT_EQ(fault_for("crash:relaxation:1", kind("relaxation"), "00", 1), Fault::Crash);
+    EXPECT_EQ(fault_for("crash:relaxation:1", kind("relaxation"), "00", 2), Fault::None);
+    EXPECT_EQ(fault_for("hang:*@01_gamma", kind("oscillatory-shear"), "01_gamma_1e-3", 1),
               Fault::Hang);
-    EXPECT_EQ(fault_for("hang:*@01_gamma", BranchKind::OscillatoryShear, "02_gamma_1e-3", 1),
+    EXPECT_EQ(fault_for("hang:*@01_gamma", kind("oscillatory-shear"), "02_gamma_1e-3", 1),
               Fault::None);
-    EXPECT_EQ(fault_for("fail:oscillatory-bulk,crash:*", BranchKind::OscillatoryBulk, "x", 1),
+    EXPECT_EQ(fault_for("fail:oscillatory-bulk,crash:*", kind("oscillatory-bulk"), "x", 1),
               Fault::Fail);
-    EXPECT_THROW(fault_for("explode:relaxation", BranchKind::Relaxation, "x", 1), Error);
-    EXPECT_THROW(fault_for("crash", BranchKind::Relaxation, "x", 1), Error);
-    EXPECT_THROW(fault_for("crash:relaxation:0", BranchKind::Relaxation, "x", 1), Error);
+    EXPECT_THROW(fault_for("explode:relaxation", kind("relaxation"), "x", 1), Error);
+    EXPECT_THROW(fault_for("crash", kind("relaxation"), "x", 1), Error);
+    EXPECT_THROW(fault_for("crash:relaxation:0", kind("relaxation"), "x", 1), Error);
 }

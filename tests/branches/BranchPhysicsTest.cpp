@@ -11,6 +11,9 @@
 #include "analysis/Oscillation.hpp"
 #include "branches/BranchRunner.hpp"
 #include "engine/Packing.hpp"
+#include "kinds/KindRegistry.hpp"
+#include "kinds/Oscillation.hpp"
+#include "kinds/Relaxation.hpp"
 #include "run/RunConfig.hpp"
 #include "snapshot/StateHash.hpp"
 
@@ -87,9 +90,18 @@ Moduli affine_moduli(const State& s) {
     return {-0.5 * (ps.xx - ps.yy), -0.5 * (bu.xx + bu.yy), -ss.xy};
 }
 
-BranchSpec spec_for(BranchKind k, const State& parent) {
+const OscillationKind& oscillation(const std::string& name) {
+    return dynamic_cast<const OscillationKind&>(find_kind(name, "test"));
+}
+
+BranchSpec spec_for(const std::string& kind, const State& parent) {
     const RunConfig c = RunConfig::from_string("", "paper defaults");
-    return make_spec(k, c, "crystal", state_hash(parent));
+    return make_spec(find_kind(kind, "test"), c, "crystal", state_hash(parent));
+}
+
+/// The recorded column `name` of a branch's output.
+std::vector<double> column(const BranchOutput& out, const std::string& name) {
+    return out.record.numbers(name);
 }
 
 }  // namespace
@@ -115,73 +127,75 @@ TEST(BranchPhysics, OscillatoryTestsRecoverTheAffineModuli) {
         const State s = crystal(tilt);
         const Moduli m = affine_moduli(s);
         struct Case {
-            BranchKind kind;
+            const char* kind;
             double expected;
         };
-        for (const Case& c :
-             {Case{BranchKind::OscillatoryShear, m.g}, Case{BranchKind::OscillatoryBulk, m.k},
-              Case{BranchKind::OscillatorySimpleShear, m.gs}}) {
-            SCOPED_TRACE(to_string(c.kind));
+        for (const Case& c : {Case{"oscillatory-shear", m.g}, Case{"oscillatory-bulk", m.k},
+                              Case{"oscillatory-simple-shear", m.gs}}) {
+            SCOPED_TRACE(c.kind);
             const BranchSpec spec = spec_for(c.kind, s);
+            const OscillationParams op = OscillationParams::from(spec.params);
             const BranchOutput out = run_branch(s, spec);
             ASSERT_TRUE(out.ok) << out.message;
-            const OscillationSummary sum =
-                summarize_oscillation(out.oscillation_rows, c.kind, spec.oscillation);
-            ASSERT_EQ(sum.fit_status, "ok") << sum.fit_reason;
+            const analysis::OscillationFit fit = oscillation(c.kind).fit(out.record, op);
+            ASSERT_TRUE(fit.ok()) << fit.reason;
             // Stated tolerance 1e-6 relative (measured: 2e-10 … 8e-9). The response is affine by
             // symmetry and the stress is paired with the strain of its own configuration, so
             // what is left is the Hertz nonlinearity at γ_A/δ = 2e-4, second order in γ_A.
-            EXPECT_NEAR(sum.modulus, c.expected, 1e-6 * c.expected);
-            EXPECT_LT(std::abs(sum.loss_modulus), 1e-6 * c.expected);  // no non-affine motion
-            EXPECT_NEAR(std::abs(sum.principal_axis_slope), c.expected, 1e-6 * c.expected);
-            EXPECT_NEAR(sum.strain_amplitude, spec.oscillation.amplitude,
-                        1e-9 * spec.oscillation.amplitude);
+            EXPECT_NEAR(fit.storage_modulus, c.expected, 1e-6 * c.expected);
+            EXPECT_LT(std::abs(fit.loss_modulus), 1e-6 * c.expected);  // no non-affine motion
+            EXPECT_NEAR(fit.principal_axis_slope, c.expected, 1e-6 * c.expected);
+            EXPECT_NEAR(fit.strain_amplitude, op.amplitude, 1e-9 * op.amplitude);
+            // result.json's summary is that fit: the positive modulus, and the storage modulus
+            // with the sign of the recorded stress against the recorded strain
+            const double sign = oscillation(c.kind).sign;
+            for (const auto& [name, v] : out.summary) {
+                if (name == "modulus") {
+                    EXPECT_EQ(std::get<double>(v), fit.storage_modulus);
+                }
+                if (name == "storage_modulus") {
+                    EXPECT_EQ(std::get<double>(v), sign * fit.storage_modulus);
+                }
+            }
             // 2029 steps + the start state; whole steps covering 40 periods
-            ASSERT_EQ(out.oscillation_rows.size(), spec.oscillation.steps() + 1);
-            EXPECT_GE(out.oscillation_rows.back().time, 40 * spec.oscillation.period);
-            if (c.kind != BranchKind::OscillatoryShear) continue;
+            ASSERT_EQ(out.record.rows(), op.steps() + 1);
+            EXPECT_GE(column(out, "time").back(), 40 * op.period);
+            if (std::string(c.kind) != "oscillatory-shear") continue;
             // Pure shear of a tilted cell is diagonal: the tilt follows L_x, so σ_xy (which a
             // spurious simple-shear component −ε_xx·xy0/L_y0 would drive at ~7% of the stress
             // amplitude) stays flat.
-            std::vector<double> t, e, sxy;
-            for (const auto& r : out.oscillation_rows) {
-                t.push_back(r.time);
-                e.push_back(r.strain);
-                sxy.push_back(r.sxy);
-            }
-            const auto w = analysis::select_last_cycles(t, spec.oscillation.period, 10);
-            const std::span<const double> ts(t), es(e), ss(sxy);
-            const auto fit = analysis::fit_oscillation(w.slice(ts), w.slice(es), w.slice(ss),
-                                                       spec.oscillation.period);
-            EXPECT_LT(fit.stress_amplitude, 1e-6 * sum.stress_amplitude);
+            const auto sxy = analysis::fit_last_cycles(column(out, "time"), column(out, "strain"),
+                                                       column(out, "sxy"), op.period, 10);
+            EXPECT_LT(sxy.stress_amplitude, 1e-6 * fit.stress_amplitude);
         }
     }
 }
 
 TEST(BranchPhysics, RecordedStrainIsTheImposedSine) {
     const State s = crystal(1);
-    for (BranchKind k : {BranchKind::OscillatoryShear, BranchKind::OscillatoryBulk,
-                         BranchKind::OscillatorySimpleShear}) {
-        SCOPED_TRACE(to_string(k));
+    for (const char* k : {"oscillatory-shear", "oscillatory-bulk", "oscillatory-simple-shear"}) {
+        SCOPED_TRACE(k);
         const BranchSpec spec = spec_for(k, s);
+        const OscillationParams op = OscillationParams::from(spec.params);
         const BranchOutput out = run_branch(s, spec);
         ASSERT_TRUE(out.ok) << out.message;
-        const auto& rows = out.oscillation_rows;
-        const double a = spec.oscillation.amplitude, tp = spec.oscillation.period;
-        EXPECT_EQ(rows[0].step, 0u);
-        EXPECT_EQ(rows[0].time, 0.0);
-        EXPECT_EQ(rows[0].strain, 0.0);
+        const Record& r = out.record;
+        const auto time = column(out, "time"), strain = column(out, "strain");
+        const double a = op.amplitude, tp = op.period;
+        EXPECT_EQ(r.step(0), 0u);
+        EXPECT_EQ(time[0], 0.0);
+        EXPECT_EQ(strain[0], 0.0);
         double worst = 0.0;
-        for (std::size_t i = 1; i < rows.size(); ++i) {
-            EXPECT_EQ(rows[i].step, i);
-            EXPECT_NEAR(rows[i].time, static_cast<double>(i) * spec.oscillation.dt, 1e-12);
+        for (std::size_t i = 1; i < r.rows(); ++i) {
+            EXPECT_EQ(r.step(i), i);
+            EXPECT_NEAR(time[i], static_cast<double>(i) * op.dt, 1e-12);
             // the box a stress was computed on was deformed at the end of the previous step
-            const double imposed = a * std::sin(2.0 * std::numbers::pi * rows[i - 1].time / tp);
-            worst = std::max(worst, std::abs(rows[i].strain - imposed));
+            const double imposed = a * std::sin(2.0 * std::numbers::pi * time[i - 1] / tp);
+            worst = std::max(worst, std::abs(strain[i] - imposed));
         }
         EXPECT_LT(worst, 1e-8 * a);  // rounding of L/L0 ratios only (measured ~1e-9·γ_A)
         // velocities and spins were zeroed at the start: the start state has no kinetic energy
-        EXPECT_EQ(rows[0].ke, 0.0);
+        EXPECT_EQ(column(out, "ke")[0], 0.0);
     }
 }
 
@@ -203,18 +217,18 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
               parent.particles.vy[i] * parent.particles.vy[i];
     ASSERT_GT(v2, 0.0);
 
-    BranchSpec spec = spec_for(BranchKind::Relaxation, parent);
-    spec.relaxation.duration = 200.5 * parent.dynamics.dt;  // 200.5 steps: 201 whole steps
-    spec.relaxation.samples = 30;
+    BranchSpec spec = spec_for("relaxation", parent);
+    spec.params["relaxation_time"] = 200.5 * parent.dynamics.dt;  // 200.5 steps: 201 whole steps
+    spec.params["relaxation_samples"] = std::uint64_t{30};
     const BranchOutput out = run_branch(parent, spec);
     ASSERT_TRUE(out.ok) << out.message;
     EXPECT_EQ(out.final_state.box, parent.box);  // bitwise: Box == compares the doubles
     EXPECT_EQ(out.final_state.step - parent.step, 201u);
     EXPECT_EQ(out.final_state.dynamics.dt, parent.dynamics.dt);
     EXPECT_TRUE(out.final_state.dynamics.deformation.is_fixed());
-    ASSERT_FALSE(out.relaxation_rows.empty());
-    EXPECT_EQ(out.relaxation_rows.front().step, 0u);
-    EXPECT_EQ(out.relaxation_rows.back().step, 201u);
+    ASSERT_GT(out.record.rows(), 0u);
+    EXPECT_EQ(out.record.step(0), 0u);
+    EXPECT_EQ(out.record.step(out.record.rows() - 1), 201u);
 
     // The same steps taken directly, with the parent's velocities and a frozen box.
     State direct = parent;
@@ -226,8 +240,8 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
 
     // the t = 0 sample is the parent's own last force evaluation
     const Observables o0 = Simulation(parent).observe();
-    EXPECT_EQ(out.relaxation_rows.front().pressure, o0.pressure);
-    EXPECT_EQ(out.relaxation_rows.front().tau, o0.tau);
+    EXPECT_EQ(column(out, "P").front(), o0.pressure);
+    EXPECT_EQ(column(out, "tau").front(), o0.tau);
 }
 
 TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
@@ -270,11 +284,11 @@ TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
     Simulation shear(sheared);
     ASSERT_TRUE(shear.run(50));
     const State p2 = shear.state();
-    BranchSpec spec = spec_for(BranchKind::Relaxation, p2);
-    spec.relaxation.duration = 20 * p2.dynamics.dt;
-    spec.relaxation.samples = 5;
+    BranchSpec spec = spec_for("relaxation", p2);
+    spec.params["relaxation_time"] = 20 * p2.dynamics.dt;
+    spec.params["relaxation_samples"] = std::uint64_t{5};
     const BranchOutput plain = run_branch(p2, spec);
-    spec.relaxation.start = RelaxationStart::Streaming;
+    spec.params["relaxation_start_velocity"] = std::string("streaming");
     const BranchOutput streaming = run_branch(p2, spec);
     ASSERT_TRUE(plain.ok && streaming.ok);
     EXPECT_NE(plain.final_state.particles, streaming.final_state.particles);
@@ -286,16 +300,4 @@ TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
     Simulation sim(direct);
     ASSERT_TRUE(sim.run(20));
     EXPECT_EQ(sim.state().particles, streaming.final_state.particles);
-}
-
-TEST(BranchPhysics, SameBranchTwiceIsBitwiseIdentical) {
-    const State s = crystal(1);
-    for (BranchKind k : all_branch_kinds()) {
-        BranchSpec spec = spec_for(k, s);
-        spec.relaxation.duration = 100 * s.dynamics.dt;
-        const BranchOutput a = run_branch(s, spec), b = run_branch(s, spec);
-        EXPECT_EQ(a.timeseries, b.timeseries);
-        EXPECT_EQ(a.result_json, b.result_json);
-        EXPECT_EQ(state_hash(a.final_state), state_hash(b.final_state));
-    }
 }

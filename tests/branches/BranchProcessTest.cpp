@@ -108,9 +108,9 @@ TEST(BranchProcess, ResultsAreBitwiseReproducibleAcrossRunsAndJobCounts) {
         << slurp(dir / "j2.log");
     int compared = 0;
     for (const char* snap : kSnaps)
-        for (BranchKind k : all_branch_kinds())
+        for (const std::string& k : default_kinds())
             for (const std::string& f : data_files()) {
-                const std::string rel = std::string(snap) + "/" + to_string(k) + "/" + f;
+                const std::string rel = std::string(snap) + "/" + k + "/" + f;
                 EXPECT_EQ(slurp(dir / "branches-j1" / rel), slurp(run / "branches" / rel)) << rel;
                 ++compared;
             }

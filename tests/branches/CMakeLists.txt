@@ -2,9 +2,9 @@
 # BranchAtStrainTest.cpp) spawn the real grainfork binary, build/cli/grainfork: they depend on
 # that target and skip if it is missing.
 grainfork_add_test(NAME test_branches
-  SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp SchedulerTest.cpp BranchProcessTest.cpp
-          BranchAtStrainTest.cpp
-  LIBS grainfork_branches grainfork_analysis
+  SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp KindRegistryTest.cpp SchedulerTest.cpp
+          BranchProcessTest.cpp BranchAtStrainTest.cpp
+  LIBS grainfork_branches grainfork_run_analysis
   LABELS branches)
 if(TARGET grainfork)
   add_dependencies(test_branches grainfork)

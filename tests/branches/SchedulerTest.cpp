@@ -76,7 +76,7 @@ class FakeExecutor final : public Executor {
             case Act::Ok: {
                 const BranchSpec s = BranchSpec::from_json(slurp(spec_file), "spec");
                 const std::string csv = "step,time\n0,0\n";
-                nlohmann::json j{{"kind", to_string(s.kind)},
+                nlohmann::json j{{"kind", s.kind->name},
                                  {"status", "ok"},
                                  {"parent_hash", s.parent_hash},
                                  {"spec_hash", s.spec_hash()},
@@ -108,14 +108,15 @@ class FakeExecutor final : public Executor {
 };
 
 /// Jobs of three fake snapshots × the given kinds (only their directories and specs matter).
-std::vector<BranchJob> fake_jobs(const fs::path& root, const std::vector<BranchKind>& kinds) {
+std::vector<BranchJob> fake_jobs(const fs::path& root, const std::vector<std::string>& kinds) {
     const RunConfig c = RunConfig::from_string("", "defaults");
     std::vector<BranchJob> out;
     for (int snap = 0; snap < 3; ++snap)
-        for (BranchKind k : kinds) {
+        for (const std::string& k : kinds) {
             const std::string stem = "0" + std::to_string(snap) + "_gamma";
             out.push_back(run_job(root, "snapshots/" + stem + ".gfsnap",
-                                  std::string(63, 'a') + std::to_string(snap), k, c));
+                                  std::string(63, 'a') + std::to_string(snap), find_kind(k, "test"),
+                                  c));
         }
     return out;
 }
@@ -142,7 +143,7 @@ TEST(Scheduler, AddNeverWaitsForRunningJobs) {
     auto exec = std::make_unique<FakeExecutor>([](const std::string&, int) { return Act::Ok; }, 1,
                                                std::chrono::milliseconds(60));
     Scheduler s(std::move(exec), quiet());
-    const auto jobs = fake_jobs(dir.path(), {BranchKind::Relaxation, BranchKind::OscillatoryBulk});
+    const auto jobs = fake_jobs(dir.path(), {"relaxation", "oscillatory-bulk"});
     const auto t0 = Clock::now();
     for (const auto& j : jobs) s.add(j);  // six jobs of 60 ms on one slot: ~0.36 s to run
     const double add_s = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -156,8 +157,8 @@ TEST(Scheduler, AddNeverWaitsForRunningJobs) {
 
 TEST(Scheduler, RetriesCrashesRecordsFailuresAndRerunsOnlyWhatIsMissing) {
     TempDir dir("sched-retry");
-    const auto jobs = fake_jobs(dir.path(), {BranchKind::OscillatoryShear,
-                                             BranchKind::OscillatoryBulk, BranchKind::Relaxation});
+    const auto jobs =
+        fake_jobs(dir.path(), {"oscillatory-shear", "oscillatory-bulk", "relaxation"});
     // 00/oscillatory-shear crashes once; 01/oscillatory-bulk always crashes; 02/relaxation
     // blows up (deterministic: not retried); 01/relaxation hangs (timed out) every time.
     auto script = [](const std::string& l, int attempt) {
@@ -225,7 +226,7 @@ TEST(Scheduler, RetriesCrashesRecordsFailuresAndRerunsOnlyWhatIsMissing) {
 
 TEST(Scheduler, LockedJobsAreLeftToTheirHolder) {
     TempDir dir("sched-lock");
-    const auto jobs = fake_jobs(dir.path(), {BranchKind::Relaxation});
+    const auto jobs = fake_jobs(dir.path(), {"relaxation"});
     fs::create_directories(jobs[1].dir);
     const int fd = try_lock_job(jobs[1].dir);  // "another process" runs 01
     ASSERT_GE(fd, 0);
@@ -251,7 +252,7 @@ TEST(Scheduler, StopFlagCancelsRunningJobs) {
     SchedulerOptions o = quiet();
     o.stop = &stop;
     Scheduler s(std::move(exec), o);
-    s.add(fake_jobs(dir.path(), {BranchKind::Relaxation}));
+    s.add(fake_jobs(dir.path(), {"relaxation"}));
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     stop = true;
     const auto t0 = Clock::now();

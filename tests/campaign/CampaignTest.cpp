@@ -80,7 +80,7 @@ TEST_F(CampaignFile, OverridesMergeKeyByKeyAndKindsReplaceTheBase) {
     const gf::RunConfig c = gf::RunConfig::from_string(p.runs[1].config_toml, "run");
     EXPECT_EQ(c.system.n, 64u);
     EXPECT_EQ(c.system.size_ratio, 1.4);  // untouched keys of an overridden section stay
-    EXPECT_EQ(c.branches.cycles, 20u);
+    EXPECT_EQ(gf::count_param(c.branches.params, "cycles"), 20u);
     EXPECT_EQ(c.shear.gamma_max, 0.2);
 
     std::string text = kMinimal;
