@@ -3,5 +3,6 @@
 # no formats; run/ (config keys), branches/ (specs, jobs, processes) and the run analysis
 # (tables, figures) derive everything from it (docs/architecture.md).
 add_library(grainfork_kinds
-  KindParam.cpp Record.cpp BranchKind.cpp KindRegistry.cpp Oscillation.cpp Relaxation.cpp)
+  KindParam.cpp Record.cpp BranchKind.cpp KindRegistry.cpp Oscillation.cpp Relaxation.cpp
+  Creep.cpp)
 target_link_libraries(grainfork_kinds PUBLIC grainfork_engine grainfork_analysis)

@@ -11,6 +11,7 @@ const BranchKind& oscillatory_shear();
 const BranchKind& oscillatory_bulk();
 const BranchKind& oscillatory_simple_shear();
 const BranchKind& relaxation();
+const BranchKind& creep();
 
 const std::vector<const BranchKind*>& branch_kinds() {
     static const std::vector<const BranchKind*> all{
@@ -18,6 +19,7 @@ const std::vector<const BranchKind*>& branch_kinds() {
         &oscillatory_bulk(),
         &oscillatory_simple_shear(),
         &relaxation(),
+        &creep(),
     };
     return all;
 }

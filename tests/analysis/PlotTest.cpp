@@ -23,12 +23,14 @@ bool have_matplotlib() {
     return std::system(cmd.c_str()) == 0;
 }
 
+// (the fixture has no creep branches: its figures say so)
 const std::vector<std::string> kRunFigures = {"shear_curves",       "moduli",
                                               "relaxation_curves",  "relaxation_parameters",
-                                              "residual_vs_damage", "oscillation_loops"};
-const std::vector<std::string> kEnsembleFigures = {"ensemble_shear", "ensemble_moduli",
-                                                   "ensemble_relaxation",
-                                                   "ensemble_residual_vs_damage", "mu_of_I"};
+                                              "residual_vs_damage", "oscillation_loops",
+                                              "creep_curves",       "creep_parameters"};
+const std::vector<std::string> kEnsembleFigures = {
+    "ensemble_shear", "ensemble_moduli", "ensemble_relaxation", "ensemble_residual_vs_damage",
+    "ensemble_creep", "mu_of_I"};
 
 void expect_figures(const fs::path& dir, const std::vector<std::string>& names) {
     for (const auto& n : names)

@@ -65,8 +65,8 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     ASSERT_EQ(run(exe.string() + " analyze " + dir.string()), 0);
 
     const fs::path a = dir / "analysis";
-    for (const char* f : {"moduli.csv", "relaxation.csv", "relaxation_curves.csv", "summary.json"})
-        ASSERT_TRUE(fs::exists(a / f)) << f;
+    const auto s = nlohmann::json::parse(read_text(a / "summary.json"));
+    for (const auto& f : s["files"]) ASSERT_TRUE(fs::exists(a / f.get<std::string>())) << f;
     const auto manifest = nlohmann::json::parse(read_text(dir / "manifest.json"));
     const CsvTable m = CsvTable::read(a / "moduli.csv");
     const CsvTable r = CsvTable::read(a / "relaxation.csv");
@@ -77,7 +77,6 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     for (const char* q : {"P", "tau"})
         expect_ok_rows_finite(r, q, {"_sigma_0", "_sigma_c", "_beta", "_iota", "_t_star", "_r2"});
 
-    const auto s = nlohmann::json::parse(read_text(a / "summary.json"));
     EXPECT_EQ(s["shear"]["status"], "ok") << s["shear"]["reason"];
     EXPECT_EQ(s["shear"]["stationary"]["status"], "ok") << s["shear"]["stationary"]["reason"];
     EXPECT_TRUE(s["shear"]["stationary"]["mu"].is_number());
@@ -87,10 +86,12 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     if (!have_matplotlib())
         GTEST_SKIP() << plot_python() << " lacks matplotlib: figures not checked";
     ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
-    std::vector<std::string> figures = {"shear_curves", "moduli", "relaxation_curves",
-                                        "relaxation_parameters", "residual_vs_damage"};
-    if (s["moduli"]["G_ok"].get<int>() + s["moduli"]["K_ok"].get<int>() > 0)
-        figures.push_back("oscillation_loops");
+    // the shear curves and every run figure a kind names
+    std::vector<std::string> figures = {"shear_curves"};
+    for (const auto& k : s["kinds"])
+        for (const auto& f : k["figures"])
+            if (!f["ensemble"].get<bool>()) figures.push_back(f["figure"].get<std::string>());
+    EXPECT_GE(figures.size(), 9u);
     for (const auto& f : figures)
         for (const char* ext : {".png", ".pdf"})
             EXPECT_TRUE(fs::exists(a / "figures" / (f + ext))) << f << ext;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/Packing.hpp"
+#include "engine/Simulation.hpp"
 #include "io/TextFile.hpp"
 #include "run/Pipeline.hpp"
 #include "run/RunConfig.hpp"
@@ -59,6 +62,28 @@ inline void make_tiny_run(const fs::path& dir, const std::string& extra_branches
     o.quiet = true;
     ASSERT_EQ(prepare_run(c, dir, o), RunStatus::Ok);
     ASSERT_EQ(shear_run(dir, false, o), RunStatus::Ok);
+}
+
+/// A frictionless Hertz crystal (8 × 8 unit disks at overlap 1e-3, Δt = 1.4e-3), sheared affinely
+/// by `gamma` (so τ ≠ 0: the crystal is centrosymmetric, its response affine), grains moving by
+/// `speed`, σ_yy stress-controlled (t_p = 1, B_ref = 1e-2) as in a shear snapshot; forces valid.
+inline State sheared_crystal(double gamma, double speed = 0.0) {
+    State s = hexagonal_crystal(8, 8, 1.0, 0.999);
+    ContactParams p;
+    p.kt = 0.0;
+    p.mu = 0.0;
+    s.dynamics.law = ContactLawSpec{LawKind::Hertz, p};
+    s.dynamics.dt = 1.4e-3;
+    s.box.xy += gamma * s.box.ly;
+    for (std::size_t i = 0; i < s.particles.size(); ++i) {
+        s.particles.x[i] += gamma * s.particles.y[i];
+        s.particles.vx[i] = speed * std::sin(1.0 + 3.0 * static_cast<double>(i));
+        s.particles.vy[i] = speed * std::cos(2.0 + 5.0 * static_cast<double>(i));
+    }
+    s.forces_valid = false;
+    const double syy = Simulation(s).observe().syy;
+    s.dynamics.deformation.y = AxisDrive::stress(syy, StressComponent::YY, 1.0, 1e-2);
+    return Simulation(std::move(s)).state();
 }
 
 /// build/cli/grainfork (cmake --build builds it with the tests).

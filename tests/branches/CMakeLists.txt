@@ -2,8 +2,8 @@
 # BranchAtStrainTest.cpp) spawn the real grainfork binary, build/cli/grainfork: they depend on
 # that target and skip if it is missing.
 grainfork_add_test(NAME test_branches
-  SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp KindRegistryTest.cpp SchedulerTest.cpp
-          BranchProcessTest.cpp BranchAtStrainTest.cpp
+  SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp CreepTest.cpp KindRegistryTest.cpp
+          SchedulerTest.cpp BranchProcessTest.cpp BranchAtStrainTest.cpp
   LIBS grainfork_branches grainfork_run_analysis
   LABELS branches)
 if(TARGET grainfork)

@@ -15,7 +15,6 @@
 #include "analysis/RunAnalysis.hpp"
 #include "branches/BranchRunner.hpp"
 #include "engine/Error.hpp"
-#include "engine/Packing.hpp"
 #include "kinds/KindRegistry.hpp"
 #include "snapshot/StateHash.hpp"
 
@@ -25,26 +24,9 @@ using ::testing::HasSubstr;
 
 namespace {
 
-/// A frictionless Hertz crystal (8 × 8 unit disks at overlap 1e-3), sheared affinely by
-/// γ = 1e-4 (so τ ≠ 0), grains moving a little, σ_yy stress-controlled as in a shear snapshot.
+/// A parent in mid-shear: the crystal sheared by 1e-4, grains moving a little.
 State parent_state() {
-    State s = hexagonal_crystal(8, 8, 1.0, 0.999);
-    ContactParams p;
-    p.kt = 0.0;
-    p.mu = 0.0;
-    s.dynamics.law = ContactLawSpec{LawKind::Hertz, p};
-    s.dynamics.dt = 1.4e-3;
-    const double gamma = 1e-4;
-    s.box.xy += gamma * s.box.ly;
-    for (std::size_t i = 0; i < s.particles.size(); ++i) {
-        s.particles.x[i] += gamma * s.particles.y[i];
-        s.particles.vx[i] = 1e-6 * std::sin(1.0 + 3.0 * static_cast<double>(i));
-        s.particles.vy[i] = 1e-6 * std::cos(2.0 + 5.0 * static_cast<double>(i));
-    }
-    s.forces_valid = false;
-    const double syy = Simulation(s).observe().syy;
-    s.dynamics.deformation.y = AxisDrive::stress(syy, StressComponent::YY, 1.0, 1e-2);
-    return Simulation(std::move(s)).state();
+    return sheared_crystal(1e-4, 1e-6);
 }
 
 /// Short-run values for the parameters that set a test's length (a new kind whose defaults
