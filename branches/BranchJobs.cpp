@@ -49,7 +49,8 @@ std::vector<BranchJob> snapshot_jobs(const fs::path& run_dir, const SnapshotEntr
                                      const RunConfig& config) {
     std::vector<BranchJob> out;
     for (const BranchKind* k : kinds)
-        out.push_back(run_job(run_dir, e.file, e.state_hash, *k, config));
+        if (config.branches.runs_at(k->name, e.target_strain))
+            out.push_back(run_job(run_dir, e.file, e.state_hash, *k, config));
     return out;
 }
 

@@ -113,7 +113,9 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         const std::string key = "loading[" + std::to_string(k) + "]";
         const toml::table* t = (*rows)[k].as_table();
         if (!t) p.fail(key + " must be a table ([[loading]])");
-        p.only_known_keys(*t, key + ".", {"id", "sigma_yy", "rate", "inertial_number", "pressure"});
+        p.only_known_keys(*t, key + ".",
+                          {"id", "sigma_yy", "rate", "inertial_number", "paper_inertial_number",
+                           "pressure", "n"});
         Loading l;
         l.id = "c" + std::to_string(k + 1);
         p.get(t, key, "id", l.id);
@@ -123,19 +125,27 @@ CampaignSpec CampaignSpec::from_file(const fs::path& file) {
         if (!t->get("sigma_yy")) p.fail(key + ".sigma_yy: missing");
         p.get(t, key, "sigma_yy", l.sigma_yy);
         const bool has_rate = t->get("rate") != nullptr,
-                   has_i = t->get("inertial_number") != nullptr;
-        if (has_rate == has_i) p.fail(key + ": give exactly one of rate and inertial_number");
+                   has_i = t->get("inertial_number") != nullptr,
+                   has_paper_i = t->get("paper_inertial_number") != nullptr;
+        if (int(has_rate) + int(has_i) + int(has_paper_i) != 1)
+            p.fail(key + ": give exactly one of rate, inertial_number and paper_inertial_number");
         p.get(t, key, "rate", l.rate);
         p.get(t, key, "inertial_number", l.inertial_number);
+        p.get(t, key, "paper_inertial_number", l.paper_inertial_number);
         l.pressure = l.sigma_yy;
         p.get(t, key, "pressure", l.pressure);
+        p.get(t, key, "n", l.n);
         p.check(std::isfinite(l.sigma_yy) && l.sigma_yy > 0, key + ".sigma_yy", l.sigma_yy, "> 0");
-        if (has_rate)
-            p.check(std::isfinite(l.rate) && l.rate > 0, key + ".rate", l.rate, "> 0");
-        else
-            p.check(std::isfinite(l.inertial_number) && l.inertial_number > 0,
-                    key + ".inertial_number", l.inertial_number, "> 0");
+        const auto positive = [&](const char* name, double v) {
+            p.check(std::isfinite(v) && v > 0, key + "." + name, v, "> 0");
+        };
+        if (has_rate) positive("rate", l.rate);
+        if (has_i) positive("inertial_number", l.inertial_number);
+        if (has_paper_i) positive("paper_inertial_number", l.paper_inertial_number);
         p.check(std::isfinite(l.pressure) && l.pressure > 0, key + ".pressure", l.pressure, "> 0");
+        if (t->get("n"))  // the run config checks the range again, naming the loading
+            p.check(l.n >= 4 && l.n <= 100000000, key + ".n", static_cast<double>(l.n),
+                    "in [4, 1e8]");
         c.loading.push_back(l);
     }
 
@@ -190,15 +200,19 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             r.seed = seed;
             toml::table t = base;
             toml::table& shear = subtable(t, "shear");
-            shear.erase("rate");
-            shear.erase("inertial_number");
+            for (const char* k : {"rate", "inertial_number", "paper_inertial_number"})
+                shear.erase(k);
             shear.insert_or_assign("sigma_yy", l.sigma_yy);
             if (l.rate > 0)
                 shear.insert_or_assign("rate", l.rate);
-            else
+            else if (l.inertial_number > 0)
                 shear.insert_or_assign("inertial_number", l.inertial_number);
+            else
+                shear.insert_or_assign("paper_inertial_number", l.paper_inertial_number);
             subtable(t, "preparation").insert_or_assign("pressure", l.pressure);
             subtable(t, "system").insert_or_assign("seed", static_cast<std::int64_t>(seed));
+            if (l.n > 0)
+                subtable(t, "system").insert_or_assign("n", static_cast<std::int64_t>(l.n));
             if (spec.kinds_given) {
                 toml::array kinds;
                 for (const auto& k : spec.kinds) kinds.push_back(k);
@@ -212,6 +226,9 @@ CampaignPlan CampaignPlan::expand(const CampaignSpec& spec) {
             if (first) {
                 plan.kinds = c.branches.kinds;
                 plan.snapshots_per_run = c.snapshot_strains.size();
+                for (double g : c.snapshot_strains)
+                    for (const std::string& k : c.branches.kinds)
+                        plan.branch_jobs_per_run += c.branches.runs_at(k, g) ? 1 : 0;
                 first = false;
             }
             r.config_toml = c.to_toml();
@@ -227,15 +244,22 @@ std::string CampaignPlan::to_json() const {
     j["name"] = name;
     j["kinds"] = kinds;
     j["snapshots_per_run"] = snapshots_per_run;
+    j["branch_jobs_per_run"] = branch_jobs_per_run;
     j["ensembles"] = ensembles;
     j["mu_of_i"] = mu_of_i;
     j["conditions"] = json::array();
-    for (const auto& c : conditions)
-        j["conditions"].push_back({{"id", c.id},
-                                   {"sigma_yy", c.sigma_yy},
-                                   {"rate", c.rate},
-                                   {"inertial_number", c.inertial_number},
-                                   {"pressure", c.pressure}});
+    for (const auto& c : conditions) {
+        json cj = {{"id", c.id},
+                   {"sigma_yy", c.sigma_yy},
+                   {"rate", c.rate},
+                   {"inertial_number", c.inertial_number},
+                   {"pressure", c.pressure}};
+        // only when given, so that the plan of an existing campaign is unchanged (the driver
+        // compares plan.json to refuse a directory of another campaign)
+        if (c.paper_inertial_number > 0) cj["paper_inertial_number"] = c.paper_inertial_number;
+        if (c.n > 0) cj["n"] = c.n;
+        j["conditions"].push_back(std::move(cj));
+    }
     j["runs"] = json::array();
     for (const auto& r : runs)
         j["runs"].push_back({{"id", r.id},
@@ -254,13 +278,15 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
         p.name = j.at("name").get<std::string>();
         p.kinds = j.at("kinds").get<std::vector<std::string>>();
         p.snapshots_per_run = j.at("snapshots_per_run").get<std::size_t>();
+        p.branch_jobs_per_run = j.at("branch_jobs_per_run").get<std::size_t>();
         p.ensembles = j.at("ensembles").get<bool>();
         p.mu_of_i = j.at("mu_of_i").get<bool>();
         for (const auto& c : j.at("conditions"))
-            p.conditions.push_back({c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
-                                    c.at("rate").get<double>(),
-                                    c.at("inertial_number").get<double>(),
-                                    c.at("pressure").get<double>()});
+            p.conditions.push_back(
+                {c.at("id").get<std::string>(), c.at("sigma_yy").get<double>(),
+                 c.at("rate").get<double>(), c.at("inertial_number").get<double>(),
+                 c.value("paper_inertial_number", 0.0), c.at("pressure").get<double>(),
+                 c.value("n", std::uint64_t{0})});
         for (const auto& r : j.at("runs"))
             p.runs.push_back({r.at("id").get<std::string>(), r.at("condition").get<std::string>(),
                               r.at("seed").get<std::uint64_t>(),
@@ -294,7 +320,7 @@ std::vector<const CampaignRun*> CampaignPlan::runs_of(const std::string& conditi
 
 std::vector<TaskUnit> CampaignPlan::units() const {
     std::vector<TaskUnit> u;
-    const bool branches = !kinds.empty() && snapshots_per_run > 0;
+    const bool branches = branch_jobs_per_run > 0;
     std::map<std::string, std::string>
         last_of_run;  // run id → its last unit (what analysis waits for)
     for (const auto& r : runs) {
@@ -304,7 +330,7 @@ std::vector<TaskUnit> CampaignPlan::units() const {
             u.push_back({"branches/" + r.id,
                          TaskKind::Branch,
                          r.id,
-                         snapshots_per_run * kinds.size(),
+                         branch_jobs_per_run,
                          {"shear/" + r.id},
                          true});
             last_of_run[r.id] = u.back().id;

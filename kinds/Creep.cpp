@@ -226,6 +226,15 @@ const BranchKind& creep() {
         k.params = creep_params();
         k.by_default = false;
         const std::string compliance = "1/(E$\\,\\bar{d}$)";
+        // the panels of the run's and the ensemble's per-strain figures: J and dγ/dt at the end
+        const std::vector<Texts> end_panels{{{"order", "0"},
+                                             {"columns", "J_end"},
+                                             {"label", "$J$ at the end [" + compliance + "]"},
+                                             {"title", "(a) creep compliance"}},
+                                            {{"order", "1"},
+                                             {"columns", "gamma_rate"},
+                                             {"label", "$d\\gamma/dt$ at the end [$t_0^{-1}$]"},
+                                             {"title", "(b) strain rate"}}};
         k.figures = {
             {"creep_curves",
              "curves",
@@ -252,14 +261,8 @@ const BranchKind& creep() {
              {{"table", "creep"},
               {"title", "Creep at each snapshot: compliance and strain rate at the end"},
               {"series", "held $\\tau_{hold}$|measured mean"}},
-             {{{"order", "0"},
-               {"columns", "J_end"},
-               {"label", "$J$ at the end [" + compliance + "]"},
-               {"title", "(a) creep compliance"}},
-              {{"order", "1"},
-               {"columns", "gamma_rate"},
-               {"label", "$d\\gamma/dt$ at the end [$t_0^{-1}$]"},
-               {"title", "(b) strain rate"}},
+             {end_panels[0],
+              end_panels[1],
               {{"order", "2"},
                {"columns", "tau_hold,tau_mean"},
                {"label", "shear stress $\\tau$ [E$\\,\\bar{d}$]"},
@@ -269,14 +272,7 @@ const BranchKind& creep() {
              true,
              0,
              {{"table", "creep_stats"}, {"title", "Creep at the saved strains"}},
-             {{{"order", "0"},
-               {"columns", "J_end"},
-               {"label", "$J$ at the end [" + compliance + "]"},
-               {"title", "(a) creep compliance"}},
-              {{"order", "1"},
-               {"columns", "gamma_rate"},
-               {"label", "$d\\gamma/dt$ at the end [$t_0^{-1}$]"},
-               {"title", "(b) strain rate"}}}},
+             {end_panels[0], end_panels[1]}},
         };
         return k;
     }();

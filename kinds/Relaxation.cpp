@@ -147,28 +147,30 @@ class RelaxationKind final : public BranchKind {
                                              const Simulation& sim) const override {
         return std::make_unique<RelaxationRecorder>(RelaxationParams::from(p), sim.dynamics().dt);
     }
-    /// σ_0 at t = 0, σ_c the mean over the last 10% of the rows (at least one), for P and τ.
+    /// σ_0 at t = 0, σ_c the residual stress as the analysis defines it
+    /// (analysis::residual_stress: the mean over the second half of the record, t ≥ T_r/2, with
+    /// its standard error), for P and τ.
     Fields summary(const Record& r, const ParamValues&, double dt) const override {
-        const std::vector<double> P = r.numbers("P"), tau = r.numbers("tau");
+        const std::vector<double> t = r.numbers("time"), P = r.numbers("P"),
+                                  tau = r.numbers("tau");
         const std::size_t n = r.rows();
-        std::size_t tail = 0;
-        double p0 = 0.0, tau0 = 0.0, pc = 0.0, tauc = 0.0;
+        double p0 = 0.0, tau0 = 0.0, tail_start = 0.0;
+        analysis::ResidualStress pc, tc;
         if (n > 0) {
             p0 = P.front();
             tau0 = tau.front();
-            tail = std::max<std::size_t>(1, (n + 9) / 10);
-            for (std::size_t k = n - tail; k < n; ++k) {
-                pc += P[k];
-                tauc += tau[k];
-            }
-            pc /= static_cast<double>(tail);
-            tauc /= static_cast<double>(tail);
+            pc = analysis::residual_stress(t, P);
+            tc = analysis::residual_stress(t, tau);
+            tail_start = t.front() + pc.window_begin;
         }
         return {{"P_0", p0},
-                {"P_c", pc},
+                {"P_c", pc.value},
                 {"tau_0", tau0},
-                {"tau_c", tauc},
-                {"tail_rows", std::uint64_t{tail}},
+                {"tau_c", tc.value},
+                {"P_c_err", pc.err},
+                {"tau_c_err", tc.err},
+                {"tail_rows", std::uint64_t{pc.samples}},
+                {"tail_start_time", tail_start},
                 {"samples", std::uint64_t{n}},
                 {"steps", n == 0 ? std::uint64_t{0} : r.step(n - 1)},
                 {"dt", dt}};

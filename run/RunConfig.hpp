@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,14 +42,24 @@ struct RunConfig {
     } preparation;
     struct Shear {
         double dt = 1.4e-3;
-        double rate = 2.625e-5;        ///< γ̇; resolved from inertial_number if that was given
-        double inertial_number = 0.0;  ///< as given (0: the rate was given)
+        /// γ̇; resolved from inertial_number or paper_inertial_number if one was given
+        double rate = 2.625e-5;
+        double inertial_number = 0.0;  ///< as given (0: not given): γ̇ = I·sqrt(σ_yy/ρ)/d̄
+        /// one of the paper's I labels, as given (0: not given): γ̇ = (label/1.917)·sqrt(σ_yy/ρ)/d̄
+        /// (engine/Units.hpp, docs/analysis.md)
+        double paper_inertial_number = 0.0;
         double sigma_yy = 1.014e-4;
         double gamma_max = 0.3;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
-    std::vector<double> snapshot_strains = default_snapshot_strains();
+    std::vector<double> snapshot_strains = default_strains();
+
+    /// The default snapshot grid (docs/config.md): MODEL.md §7.5's 0 and 18 values log-spaced
+    /// from 1e-4 to 0.3, plus the strains the paper names: 7.5e-5 and 1.5e-3 (its oscillatory
+    /// loop, stated in its text and its caption respectively) and 0.15 (its micro-mechanics
+    /// state γ_2, the start of the stationary stage): 22 strains.
+    static std::vector<double> default_strains();
     /// Tests forked from every snapshot (MODEL.md §7.6–7.7, docs/branches.md); paper values
     /// by default. The kinds and their parameters come from the kind registry
     /// (kinds/KindRegistry.hpp): every parameter of every kind is a key of [branches].
@@ -60,6 +71,11 @@ struct RunConfig {
         std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
         std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
         double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)
+        /// `[branches.at]`: a kind listed here runs only from the snapshots at these target
+        /// strains (each one of snapshots.strains); kinds not listed run from every snapshot.
+        std::map<std::string, std::vector<double>> at;
+        /// Whether `kind` runs from the snapshot at `target_strain`.
+        bool runs_at(const std::string& kind, double target_strain) const;
     } branches;
     struct Output {
         std::uint64_t thermo_every = 1000;

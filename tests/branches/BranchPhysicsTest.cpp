@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <numbers>
 
 #include "analysis/Oscillation.hpp"
+#include "analysis/RelaxationFit.hpp"
 #include "branches/BranchRunner.hpp"
 #include "engine/Packing.hpp"
 #include "kinds/KindRegistry.hpp"
@@ -242,6 +244,19 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     const Observables o0 = Simulation(parent).observe();
     EXPECT_EQ(column(out, "P").front(), o0.pressure);
     EXPECT_EQ(column(out, "tau").front(), o0.tau);
+
+    // result.json's P_c and tau_c are the analysis's σ_c of the same record (one definition)
+    const std::vector<double> t = column(out, "time"), p = column(out, "P"),
+                              tau = column(out, "tau");
+    const auto summary = nlohmann::json::parse(out.result_json).at("summary");
+    const analysis::ResidualStress pc = analysis::residual_stress(t, p);
+    const analysis::ResidualStress tc = analysis::residual_stress(t, tau);
+    EXPECT_EQ(summary.at("P_c").get<double>(), pc.value);
+    EXPECT_EQ(summary.at("P_c_err").get<double>(), pc.err);
+    EXPECT_EQ(summary.at("tau_c").get<double>(), tc.value);
+    EXPECT_EQ(summary.at("tail_rows").get<std::size_t>(), pc.samples);
+    EXPECT_GE(summary.at("tail_start_time").get<double>(), 0.5 * t.back());
+    EXPECT_EQ(summary.at("P_0").get<double>(), p.front());
 }
 
 TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {

@@ -11,6 +11,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     NeighborListTest.cpp
     DeterminismTest.cpp
     TiltStressTest.cpp
+    UnitsTest.cpp
     SingleThreadEnvironment.cpp
   LIBS grainfork_engine
   LABELS engine)
