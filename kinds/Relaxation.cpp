@@ -151,8 +151,7 @@ class RelaxationKind final : public BranchKind {
     /// (analysis::residual_stress: the mean over the second half of the record, t ≥ T_r/2, with
     /// its standard error), for P and τ.
     Fields summary(const Record& r, const ParamValues&, double dt) const override {
-        const std::vector<double> t = r.numbers("time"), P = r.numbers("P"),
-                                  tau = r.numbers("tau");
+        const std::vector<double> t = r.numbers("time"), P = r.numbers("P"), tau = r.numbers("tau");
         const std::size_t n = r.rows();
         double p0 = 0.0, tau0 = 0.0, tail_start = 0.0;
         analysis::ResidualStress pc, tc;

@@ -181,7 +181,7 @@ TEST(BranchConfig, AtRestrictsAKindToListedSnapshotStrains) {
         return k;
     };
     EXPECT_EQ(kinds_of(c), (std::vector<std::string>{"oscillatory-shear", "oscillatory-bulk",
-                                                      "oscillatory-simple-shear", "creep"}));
+                                                     "oscillatory-simple-shear", "creep"}));
     e.target_strain = 0.3;
     std::vector<std::string> every;
     for (const BranchKind* k : branch_kinds()) every.push_back(k->name);
