@@ -25,7 +25,7 @@ class ShearBranches {
   private:
     std::filesystem::path run_dir_;
     RunConfig config_;
-    std::vector<BranchKind> kinds_;
+    std::vector<const BranchKind*> kinds_;
     std::unique_ptr<Scheduler> scheduler_;
 };
 
