@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <set>
 #include <sstream>
 #include <variant>
@@ -122,9 +123,11 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             p.get(at, "branches.at", kind.c_str(), br.at[kind]);
         }
     }
-    const auto* out = p.section(root, "output", {"thermo_every", "checkpoint_every"});
+    const auto* out =
+        p.section(root, "output", {"thermo_every", "checkpoint_every", "checkpoint_minutes"});
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
+    p.get(out, "output", "checkpoint_minutes", c.output.checkpoint_minutes);
     // [units] is derived (to_toml writes it for the reader): its keys are type-checked and their
     // values ignored, so that a resolved file with other [material] settings merged over it
     // (campaign overrides, --set) stays valid; the values are always recomputed.
@@ -231,6 +234,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             ">= 0 (0: no limit)");
     p.check(c.output.thermo_every >= 1, "output.thermo_every",
             static_cast<double>(c.output.thermo_every), ">= 1");
+    p.check(nonneg(c.output.checkpoint_minutes) && c.output.checkpoint_minutes <= 1e6,
+            "output.checkpoint_minutes", c.output.checkpoint_minutes, "in [0, 1e6] (0: none)");
     return c;
 }
 
@@ -282,7 +287,8 @@ std::string RunConfig::to_toml() const {
         o << "\n";
     }
     o << "[output]\nthermo_every = " << output.thermo_every
-      << "\ncheckpoint_every = " << output.checkpoint_every << "\n\n";
+      << "\ncheckpoint_every = " << output.checkpoint_every
+      << "\ncheckpoint_minutes = " << num(output.checkpoint_minutes) << "\n\n";
     o << "[units]  # derived, for the reader (ignored when read back: recomputed from [material])\n"
       << "time_unit = \"tau\"  # every time above is in tau = d*sqrt(rho/E)\n"
       << "t_N = " << num(units::normal_contact_period(material.params.kn))
@@ -291,6 +297,39 @@ std::string RunConfig::to_toml() const {
       << "mixture_mean_mass = " << num(units::mixture_mean_mass(system.size_ratio))
       << "  # the bidisperse mixture's mean mass\n";
     return o.str();
+}
+
+std::vector<RunConfig::Difference> RunConfig::differences(const RunConfig& other) const {
+    // "section.key" → value, in file order, from the resolved TOML (one key per line)
+    const auto keys = [](const std::string& toml) {
+        std::vector<std::pair<std::string, std::string>> out;
+        std::istringstream in(toml);
+        std::string line, section;
+        while (std::getline(in, line)) {
+            if (!line.empty() && line.front() == '[') {
+                section = line.substr(1, line.find(']') - 1);
+                continue;
+            }
+            const std::size_t eq = line.find(" = ");
+            if (eq == std::string::npos || line.front() == '#') continue;
+            std::string value = line.substr(eq + 3);
+            value = value.substr(0, value.find("  #"));
+            out.emplace_back(section + "." + line.substr(0, eq), value);
+        }
+        return out;
+    };
+    const auto mine = keys(to_toml()), theirs = keys(other.to_toml());
+    const std::map<std::string, std::string> mine_map(mine.begin(), mine.end()),
+        theirs_map(theirs.begin(), theirs.end());
+    std::vector<Difference> d;
+    for (const auto& [k, v] : mine) {
+        const auto it = theirs_map.find(k);
+        if (it == theirs_map.end() || it->second != v)
+            d.push_back({k, v, it == theirs_map.end() ? "(absent)" : it->second});
+    }
+    for (const auto& [k, v] : theirs)
+        if (!mine_map.count(k)) d.push_back({k, "(absent)", v});
+    return d;
 }
 
 std::vector<double> RunConfig::default_strains() {
