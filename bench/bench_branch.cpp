@@ -45,10 +45,10 @@ void check(const gf::StepStatus& st, const char* what) {
 /// Dense packing near P = 1e-4 with tangential history (fidelity irrelevant for a launch test).
 gf::State prepare(std::size_t n) {
     gf::State s = gf::random_gas(n, 0.40, 7);
-    gf::ContactParams frictionless;
+    gf::HertzHistory::Params frictionless;
     frictionless.kt = 0.0;
     frictionless.mu = 0.0;
-    s.dynamics.law = gf::ContactLawSpec{gf::LawKind::Hertz, frictionless};
+    s.dynamics.law = frictionless;
     s.dynamics.dt = 0.02;
     auto compress = [](gf::Dynamics d, double rate) {
         d.deformation = gf::Deformation{};
@@ -69,7 +69,7 @@ gf::State prepare(std::size_t n) {
     sim.set_dynamics(d);
     check(sim.run(200), "relaxation");
     // frictional simple shear at σ_yy control, paper law and Δt: the snapshot a branch starts from
-    d.law = gf::ContactLawSpec{gf::LawKind::Hertz, gf::ContactParams{}};
+    d.law = gf::HertzHistory::Params{};
     d.dt = 1.4e-3;
     d.deformation = gf::Deformation{};
     d.deformation.y = gf::AxisDrive::stress(1e-4, gf::StressComponent::YY, 1.0, 1e-2);

@@ -85,11 +85,11 @@ Prepared prepare(std::size_t n, std::uint64_t seed) {
     const auto t0 = Clock::now();
     Prepared out;
     gf::State s = gf::random_gas(n, 0.45, seed);
-    gf::ContactParams prep;
+    gf::HertzHistory::Params prep;
     prep.kt = 0.0;
     prep.mu = 0.0;
     prep.gamma_n = 10.0;
-    s.dynamics.law = gf::ContactLawSpec{gf::LawKind::Hertz, prep};
+    s.dynamics.law = prep;
     s.dynamics.dt = 0.04;
     gf::Simulation sim(std::move(s));
     auto compress = [&](double phi_from, double phi_to, double rate) {
@@ -118,7 +118,7 @@ Prepared prepare(std::size_t n, std::uint64_t seed) {
 
 gf::Dynamics shear_dynamics(double sigma_yy) {
     gf::Dynamics d;
-    d.law = gf::ContactLawSpec{gf::LawKind::Hertz, gf::ContactParams{}};  // paper table
+    d.law = gf::HertzHistory::Params{};  // paper table
     d.dt = 1.4e-3;
     d.deformation.xy = gf::AxisDrive::with_rate(2.625e-5);
     d.deformation.y = gf::AxisDrive::stress(sigma_yy, gf::StressComponent::YY, 2.0, 1e-2);
@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
         omp_set_num_threads(all);
         // warm up under the measured dynamics (the run-start evaluation happens here)
         gf::State start = prep.state;
-        start.dynamics.law = gf::ContactLawSpec{gf::LawKind::Hertz, gf::ContactParams{}};
+        start.dynamics.law = gf::HertzHistory::Params{};
         start.contacts.clear();  // the frictionless stage leaves unloaded springs: start fresh
         start.forces_valid = false;
         const double sigma_yy = gf::Simulation(start).stress_sample().yy;

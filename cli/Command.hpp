@@ -27,5 +27,6 @@ void register_branch(CLI::App& app);
 void register_replay(CLI::App& app);
 void register_import(CLI::App& app);
 void register_campaign(CLI::App& app);
+void register_laws(CLI::App& app);
 
 }  // namespace grainfork::cli

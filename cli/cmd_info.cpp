@@ -94,13 +94,9 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes,
                   {"start_strain", s.protocol.stage_start_strain},
                   {"next_event", s.protocol.next_event},
                   {"aux", s.protocol.aux}};
-    j["dynamics"] = {{"law",
-                      {{"kind", to_string(d.law.kind)},
-                       {"kn", d.law.params.kn},
-                       {"kt", d.law.params.kt},
-                       {"gamma_n", d.law.params.gamma_n},
-                       {"gamma_t", d.law.params.gamma_t},
-                       {"mu", d.law.params.mu}}},
+    nlohmann::json law = {{"kind", law_name(d.law)}};
+    for_each_param(d.law, [&](const ParamInfo& q, double v) { law[q.key] = v; });
+    j["dynamics"] = {{"law", law},
                      {"dt", d.dt},
                      {"kinematics", to_string(d.kinematics)},
                      {"max_overlap_fraction", d.max_overlap_fraction},
@@ -161,9 +157,13 @@ void print_human(const std::string& file, std::uintmax_t bytes, const Snapshot& 
                     ", t %.10g, strain %.10g; next event %u; aux %.10g\n",
                     q.stage.c_str(), q.stage_index, q.stage_start_step, q.stage_start_time,
                     q.stage_start_strain, q.next_event, q.aux);
-    std::printf("contact law  %s: kn %.10g, kt %.10g, gamma_n %.10g, gamma_t %.10g, mu %.10g\n",
-                to_string(d.law.kind).c_str(), d.law.params.kn, d.law.params.kt,
-                d.law.params.gamma_n, d.law.params.gamma_t, d.law.params.mu);
+    std::string law;
+    for_each_param(d.law, [&](const ParamInfo& q, double v) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%s %s %.10g", law.empty() ? ":" : ",", q.key, v);
+        law += buf;
+    });
+    std::printf("contact law  %s%s\n", law_name(d.law), law.c_str());
     std::printf(
         "dynamics     dt %.10g, kinematics %s, max overlap fraction %.6g, forces %s, seed %" PRIu64
         "\n",

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
     cli::register_info(app);
     cli::register_archive(app);
     cli::register_campaign(app);
+    cli::register_laws(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

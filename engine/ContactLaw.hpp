@@ -1,196 +1,149 @@
 #pragma once
-#include <cmath>
+// The registry of contact laws: one explicit list (`Laws` below) from which everything that names
+// a law is derived — the parameter-set type stored in State (ContactLawSpec), the evaluator
+// variant the pair loop visits (ContactLaw), names and schema ids for the snapshot codec and the
+// state hash, the [material] keys of the run config, the md/import flags, the docs table and the
+// typed tests. Adding a law: docs/architecture.md, "Adding a contact law".
+#include <concepts>
+#include <cstdint>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <variant>
+#include <vector>
 
-#include "engine/Lanes.hpp"
+#include "engine/laws/HertzHistory.hpp"
+#include "engine/laws/HookeHistory.hpp"
 
 namespace grainfork {
 
-/// Parameters of the frictional contact laws (MODEL.md §3), in reduced units.
-struct ContactParams {
-    double kn = 2.2;        ///< normal stiffness K_N
-    double kt = 1.81;       ///< tangential stiffness K_T
-    double gamma_n = 99.8;  ///< normal damping Γ_N (per unit effective mass)
-    double gamma_t = 94.2;  ///< tangential damping Γ_T
-    double mu = 0.7;        ///< Coulomb friction coefficient μ_g
-    bool operator==(const ContactParams&) const = default;
-
-    /// Throws grainfork::Error naming the first field out of range.
-    void validate() const;
+/// What the registry asks of a law (engine/laws/*.hpp).
+template <class L>
+concept ContactLawType = requires(const L& law, const typename L::Params& p,
+                                  const ContactGeometry& g, const ContactGeometryT<lanes::D2>& g2,
+                                  lanes::D2 s2) {
+    { L::name } -> std::convertible_to<const char*>;
+    { L::schema_id } -> std::convertible_to<unsigned>;
+    { L::summary } -> std::convertible_to<const char*>;
+    { L::params[0] } -> std::convertible_to<LawParam<typename L::Params>>;
+    {L(p)};
+    { law.force(g, 0.0, 0.0, true, 0.0) } -> std::same_as<ContactForce>;
+    { law.force(g2, s2, s2, true, 0.0) } -> std::same_as<ContactForceT<lanes::D2>>;
+    { law.normal_energy(0.0, 0.0, 0.0) } -> std::same_as<double>;
+    // every built-in law has the shared tangential part: the preparation switches it off
+    { p.kt } -> std::convertible_to<double>;
+    { p.mu } -> std::convertible_to<double>;
+    requires std::equality_comparable<typename L::Params>;
 };
 
-/// Geometry and kinematics of one touching pair (i = lower id, j = higher id). `V` is double, or
-/// lanes::D2 for two pairs at once.
-template <class V>
-struct ContactGeometryT {
-    V lx, ly;    ///< branch vector l = x_i − x_j (minimum image)
-    V rsq;       ///< |l|², strictly below (r_i + r_j)²
-    V ri, rj;    ///< radii
-    V meff;      ///< m_i m_j / (m_i + m_j)
-    V vrx, vry;  ///< relative velocity v_i − v_j (plus the affine part in "consistent" mode)
-    V wsum;      ///< r_i ω_i + r_j ω_j
-};
-using ContactGeometry = ContactGeometryT<double>;
+/// A list of laws: the variants and the compile-time checks of the whole table.
+template <ContactLawType... L>
+struct LawList {
+    static constexpr std::size_t size = sizeof...(L);
+    /// The evaluators, with their derived constants (what the pair loop visits).
+    using Law = std::variant<L...>;
+    /// The parameter sets (what State stores); alternative k belongs to law k.
+    using Spec = std::variant<typename L::Params...>;
+    /// `T<L...>`, e.g. ::testing::Types for the typed tests.
+    template <template <class...> class T>
+    using Apply = T<L...>;
 
-/// What a law returns for one pair: the force on i (j gets the opposite), the torque factor
-/// (torque on i is r_i·tq and on j is r_j·tq, same sign), the updated spring, whether the
-/// Coulomb limit was hit, and the overlap δ = r_i + r_j − r it computed (for the caller's
-/// blow-up test, which would otherwise take the square root again).
-template <class V>
-struct ContactForceT {
-    V fx, fy;
-    V tq;
-    V sx, sy;
-    lanes::Mask<V> sliding;
-    V delta;
-};
-using ContactForce = ContactForceT<double>;
-
-/// The history law of MODEL.md §3 (LAMMPS gran/*/history, dampflag 1), parameterised by the
-/// normal shape factor h(δ): Hertz h = sqrt(δ r_i r_j/(r_i + r_j)), Hooke h = 1.
-/// `advance` = false is the evaluation that starts a run: the spring is not incremented nor
-/// rotated (only the Coulomb rescale applies), as LAMMPS does in its setup.
-template <class Shape>
-struct HistoryLaw {
-    ContactParams p;
-    double gt_over_kt;  ///< Γ_T/K_T, used by the Coulomb rescale of the spring (0 if K_T = 0)
-
-    explicit HistoryLaw(const ContactParams& params)
-        : p(params), gt_over_kt(params.kt > 0.0 ? params.gamma_t / params.kt : 0.0) {}
-
-    static double shape(double delta, double ri, double rj) { return Shape::h(delta, ri, rj); }
-
-    /// Elastic energy stored in the normal spring at overlap δ (for conservation checks).
-    double normal_energy(double delta, double ri, double rj) const {
-        return Shape::energy(p.kn, delta, ri, rj);
+    /// f(std::type_identity<L>{}) for every law, in list order.
+    template <class F>
+    static void for_each(F&& f) {
+        (f(std::type_identity<L>{}), ...);
     }
 
-    ContactForce force(const ContactGeometry& g, double sx, double sy, bool advance,
-                       double dt) const {
-        return force_lanes<double>(g, sx, sy, advance, dt);
+    // Every double of a law's Params is in its table (so the codec, hash and config miss none);
+    // the only per-contact history State stores is the tangential spring.
+    static_assert(((sizeof(typename L::Params) == L::params.size() * sizeof(double)) && ...),
+                  "a law's Params must hold exactly the doubles listed in its params table");
+    static_assert((std::is_same_v<typename L::History, TangentialSpring> && ...),
+                  "State, snapshots and the pair arrays store only a TangentialSpring per "
+                  "contact: extend ContactRecord and the codec before registering this law");
+    static constexpr bool unique() {
+        const unsigned ids[] = {L::schema_id...};
+        const std::string_view names[] = {L::name...};
+        for (std::size_t a = 0; a < size; ++a)
+            for (std::size_t b = a + 1; b < size; ++b)
+                if (ids[a] == ids[b] || names[a] == names[b]) return false;
+        return true;
     }
+    static_assert(unique(), "two laws share a name or a schema id");
 
-    /// force() for one pair (V = double) or two side by side (V = lanes::D2), with the same
-    /// operations in the same order per pair, so the lanes agree with the scalar bit for bit.
-    /// The Coulomb branch is a per-lane select; selecting between the results of identical
-    /// operations gives the bits the branch would.
-    template <class V>
-    ContactForceT<V> force_lanes(const ContactGeometryT<V>& g, V sx, V sy, bool advance,
-                                 double dt) const {
-        using namespace lanes;
-        using M = Mask<V>;
-        const V r = sqrt(g.rsq);
-        const V rinv = V(1.0) / r;
-        const V rsqinv = V(1.0) / g.rsq;
-        const V delta = (g.ri + g.rj) - r;
-        // normal: F_n = h (K_N δ/r − m_eff Γ_N (v_r·l)/r²) l
-        const V vnnr = g.vrx * g.lx + g.vry * g.ly;
-        const V vtx = g.vrx - g.lx * vnnr * rsqinv;
-        const V vty = g.vry - g.ly * vnnr * rsqinv;
-        const V h = Shape::h(delta, g.ri, g.rj);
-        const V ccel = h * (V(p.kn) * delta * rinv - g.meff * V(p.gamma_n) * vnnr * rsqinv);
-        // sliding velocity of the contact point: u = v_t − w (ẑ × l), w = (r_i ω_i + r_j ω_j)/r
-        const V w = g.wsum * rinv;
-        const V ux = vtx + g.ly * w;
-        const V uy = vty - g.lx * w;
-        if (advance) {
-            sx = sx + ux * V(dt);
-            sy = sy + uy * V(dt);
-        }
-        // |s|² before the projection: the Coulomb branch only asks whether |s| = 0, and
-        // sqrt(a) != 0 exactly when a != 0, so the square root is not taken.
-        const V smag2 = sx * sx + sy * sy;
-        if (advance) {  // keep the spring in the tangent plane of the current normal
-            const V proj = (sx * g.lx + sy * g.ly) * rsqinv;
-            sx = sx - proj * g.lx;
-            sy = sy - proj * g.ly;
-        }
-        const V mg = g.meff * V(p.gamma_t);
-        V ftx = -h * (V(p.kt) * sx + mg * ux);
-        V fty = -h * (V(p.kt) * sy + mg * uy);
-        const V ft = sqrt(ftx * ftx + fty * fty);
-        const V fn = V(p.mu) * abs(ccel * r);
-        const M sliding = ft > fn;
-        if (any(sliding)) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
-            const M scaled = sliding & (smag2 != V(0.0));  // |s| = 0: F_t = 0 instead
-            const V scale = fn / ft;
-            // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
-            // divide by zero here).
-            if (p.kt > 0.0) {
-                const V dx = g.meff * V(gt_over_kt) * ux;
-                const V dy = g.meff * V(gt_over_kt) * uy;
-                sx = select(scaled, scale * (sx + dx) - dx, sx);
-                sy = select(scaled, scale * (sy + dy) - dy, sy);
-            }
-            ftx = select(scaled, ftx * scale, select(sliding, V(0.0), ftx));
-            fty = select(scaled, fty * scale, select(sliding, V(0.0), fty));
-        }
-        if (p.kt == 0.0) {
-            // No tangential spring (K_T = 0: the preparation's "tangential force off"), so no
-            // memory either. Otherwise the sliding distance accumulated while the spring carried
-            // no force (~0.2 d̄ after a compaction) would load nearly every contact to the
-            // Coulomb limit the moment friction is switched on, in a packing at rest.
-            sx = V(0.0);
-            sy = V(0.0);
-        }
-        return {g.lx * ccel + ftx,
-                g.ly * ccel + fty,
-                -(g.lx * fty - g.ly * ftx) * rinv,
-                sx,
-                sy,
-                sliding,
-                delta};
+    /// The position of the law whose Params is P.
+    template <class P>
+    static constexpr std::size_t index_of() {
+        constexpr bool match[] = {std::is_same_v<P, typename L::Params>...};
+        std::size_t found = size;
+        for (std::size_t k = 0; k < size; ++k)
+            if (match[k]) found = found == size ? k : size + 1;
+        return found;
+    }
+    static_assert(((index_of<typename L::Params>() < size) && ...),
+                  "every law needs a Params type of its own");
+
+    /// f(std::type_identity<L>{}, params) with the law L the spec's parameters belong to (params
+    /// const or not, as the spec).
+    template <class S, class F>
+    static decltype(auto) visit(S&& spec, F&& f) {
+        return std::visit(
+            [&](auto&& p) -> decltype(auto) {
+                using P = std::remove_cvref_t<decltype(p)>;
+                using Law = std::variant_alternative_t<index_of<P>(), std::variant<L...>>;
+                return f(std::type_identity<Law>{}, p);
+            },
+            std::forward<S>(spec));
     }
 };
 
-struct HertzShape {
-    template <class V>
-    static V h(V delta, V ri, V rj) {
-        using lanes::sqrt;
-        return sqrt(delta * ri * rj / (ri + rj));
-    }
-    /// ∫ K_N sqrt(R) δ^{3/2} dδ = (2/5) K_N sqrt(R) δ^{5/2}, R = r_i r_j/(r_i + r_j)
-    static double energy(double kn, double delta, double ri, double rj) {
-        return 0.4 * kn * std::sqrt(ri * rj / (ri + rj)) * delta * delta * std::sqrt(delta);
-    }
-};
-struct HookeShape {
-    template <class V>
-    static V h(V, V, V) {
-        return V(1.0);
-    }
-    static double energy(double kn, double delta, double, double) {
-        return 0.5 * kn * delta * delta;
-    }
-};
+/// THE registry: one line per law. A schema id, once released, is never reused.
+using Laws = LawList<HertzHistory, HookeHistory>;
 
-using HertzHistory = HistoryLaw<HertzShape>;
-using HookeHistory = HistoryLaw<HookeShape>;
+/// Which law with which parameters: the serializable description of the contact model. The
+/// default is the paper's (Hertz/history with the paper's table).
+using ContactLawSpec = Laws::Spec;
+/// The evaluator of a ContactLawSpec (make_law), with its derived constants.
+using ContactLaw = Laws::Law;
 
-enum class LawKind { Hertz, Hooke };
-std::string to_string(LawKind kind);
-/// "hertz" or "hooke"; throws grainfork::Error naming `field` otherwise.
-LawKind law_kind_from_string(const std::string& name, const std::string& field);
+/// The name of the law `spec` belongs to ("hertz").
+const char* law_name(const ContactLawSpec& spec);
+/// Its stable schema id (snapshots, state hash).
+unsigned law_schema_id(const ContactLawSpec& spec);
+/// The names of all laws, in registry order.
+std::vector<std::string> law_names();
+/// The law called `name` with its default parameters; grainfork::Error naming `field` and the
+/// known names otherwise.
+ContactLawSpec law_spec(std::string_view name, const std::string& field);
+/// The law with schema id `id` with its default parameters, or false if there is none.
+bool law_spec_for_schema_id(unsigned id, ContactLawSpec& out);
 
-/// Which law with which parameters: the serializable description of the contact model.
-struct ContactLawSpec {
-    LawKind kind = LawKind::Hertz;
-    ContactParams params;
-    bool operator==(const ContactLawSpec&) const = default;
-};
-
-/// The registry of built-in laws: one explicit table, here.
-using ContactLaw = std::variant<HertzHistory, HookeHistory>;
-inline ContactLaw make_law(const ContactLawSpec& spec) {
-    spec.params.validate();
-    switch (spec.kind) {
-        case LawKind::Hooke:
-            return HookeHistory(spec.params);
-        case LawKind::Hertz:
-            break;
-    }
-    return HertzHistory(spec.params);
+/// f(const ParamInfo&, double value) for every parameter of the spec's law, in table order.
+template <class F>
+void for_each_param(const ContactLawSpec& spec, F&& f) {
+    Laws::visit(spec, [&](auto law, const auto& p) {
+        for (const auto& e : decltype(law)::type::params) f(e.info, p.*e.field);
+    });
 }
+/// The same with the values writable.
+template <class F>
+void for_each_param(ContactLawSpec& spec, F&& f) {
+    Laws::visit(spec, [&](auto law, auto& p) {
+        for (const auto& e : decltype(law)::type::params) f(e.info, p.*e.field);
+    });
+}
+
+/// True if `v` is an allowed value of `param` (finite and within its range).
+bool in_range(const ParamInfo& param, double v);
+/// The allowed range in words (finiteness implied): "> 0", ">= 0", "in [0, 1]".
+std::string range_text(const ParamInfo& param);
+/// Throws grainfork::Error "<prefix><key> = <value>: must be <range>" for the first parameter out
+/// of range.
+void validate(const ContactLawSpec& spec, const std::string& prefix = "");
+/// The same law with the tangential force off (K_T = 0, μ_g = 0): the preparation's law
+/// (MODEL.md §3, §7.2).
+ContactLawSpec without_friction(ContactLawSpec spec);
+/// The evaluator of a validated spec.
+ContactLaw make_law(const ContactLawSpec& spec);
 
 }  // namespace grainfork

@@ -285,16 +285,18 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
         g.wsum = st.ri * om[i] + st.rj * om[j];
         return g;
     };
-    auto finish = [&](std::uint32_t k, const ContactGeometry& g, const ContactForce& f) {
-        pforce_[k] = PairForce{f.fx, f.fy, f.tq, g.lx, g.ly};
-        if (tally) vir_[k] = Tally{g.lx * f.fx, g.ly * f.fy};
-        pstate_[k].sx = f.sx;
-        pstate_[k].sy = f.sy;
+    // stores one pair's result: force on i, torque factor, spring, sliding flag, overlap
+    auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
+                      double sx, double sy, bool sliding, double delta) {
+        pforce_[k] = PairForce{fx, fy, tq, g.lx, g.ly};
+        if (tally) vir_[k] = Tally{g.lx * fx, g.ly * fy};
+        pstate_[k].sx = sx;
+        pstate_[k].sy = sy;
         changed = changed || !ptouch_[k];
         ptouch_[k] = 1;
-        pslide_[k] = f.sliding ? 1 : 0;
-        // f.delta is (r_i + r_j) − sqrt(rsq), the very value rad − sqrt(rsq) (rad = r_i + r_j)
-        if (!(f.delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(f.fx + f.fy + f.tq))
+        pslide_[k] = sliding ? 1 : 0;
+        // delta is (r_i + r_j) − sqrt(rsq), the very value rad − sqrt(rsq) (rad = r_i + r_j)
+        if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
             bad = std::min<std::size_t>(bad, k);
     };
     // The contact law on two pairs at a time (SSE2 lanes: same bits as one at a time, about
@@ -315,19 +317,19 @@ std::size_t Simulation::compute_pairs(const Law& law, bool advance) {
         g2.vry = D2::of(a.vry, b.vry);
         g2.wsum = D2::of(a.wsum, b.wsum);
         const PairState &sa = pstate_[ta.k], &sb = pstate_[tb.k];
-        const ContactForceT<D2> f = law.template force_lanes<D2>(g2, D2::of(sa.sx, sb.sx),
-                                                                 D2::of(sa.sy, sb.sy), advance, dt);
-        finish(ta.k, a,
-               ContactForce{f.fx.lane0(), f.fy.lane0(), f.tq.lane0(), f.sx.lane0(), f.sy.lane0(),
-                            lanes::lane0(f.sliding), f.delta.lane0()});
-        finish(tb.k, b,
-               ContactForce{f.fx.lane1(), f.fy.lane1(), f.tq.lane1(), f.sx.lane1(), f.sy.lane1(),
-                            lanes::lane1(f.sliding), f.delta.lane1()});
+        const ContactForceT<D2> f =
+            law.force(g2, D2::of(sa.sx, sb.sx), D2::of(sa.sy, sb.sy), advance, dt);
+        const D2 fx = f.fx(), fy = f.fy();
+        finish(ta.k, a, fx.lane0(), fy.lane0(), f.tq.lane0(), f.sx.lane0(), f.sy.lane0(),
+               lanes::lane0(f.sliding), f.delta.lane0());
+        finish(tb.k, b, fx.lane1(), fy.lane1(), f.tq.lane1(), f.sx.lane1(), f.sy.lane1(),
+               lanes::lane1(f.sliding), f.delta.lane1());
     }
     if (u < nt) {
         const ContactGeometry g = geometry(touch[u]);
-        finish(touch[u].k, g,
-               law.force(g, pstate_[touch[u].k].sx, pstate_[touch[u].k].sy, advance, dt));
+        const ContactForce f =
+            law.force(g, pstate_[touch[u].k].sx, pstate_[touch[u].k].sy, advance, dt);
+        finish(touch[u].k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding, f.delta);
     }
     ThreadSlot& mine = slots_[static_cast<std::size_t>(omp_get_thread_num())];
     mine.bad_pair = bad;

@@ -17,7 +17,7 @@ Kinematics kinematics_from_string(const std::string& name, const std::string& fi
 }
 
 void Dynamics::validate() const {
-    law.params.validate();
+    grainfork::validate(law);
     require(std::isfinite(dt) && dt > 0.0, "dt", dt, "a finite number > 0");
     require(max_overlap_fraction > 0.0 && max_overlap_fraction <= 1.0, "max_overlap_fraction",
             max_overlap_fraction, "in (0, 1]");

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <sstream>
 
@@ -28,6 +29,50 @@ std::string num(double v) {
     return s;
 }
 
+/// [material]: `law` picks the law, then only that law's parameter keys are read (a key of
+/// another law is named as such); ranges are checked with the other keys.
+void read_material(const TomlReader& p, const toml::table& root, RunConfig::Material& m) {
+    const std::set<std::string> general{"law", "kinematics", "max_overlap_fraction"};
+    std::set<std::string> keys = general;
+    Laws::for_each([&](auto law) {
+        for (const auto& e : decltype(law)::type::params) keys.insert(e.info.key);
+    });
+    const auto* mat = p.section(root, "material", keys);
+    std::string name = law_name(m.law);
+    p.get(mat, "material", "law", name);
+    try {
+        m.law = law_spec(name, "material.law");
+    } catch (const Error& e) {
+        p.fail(e.what());
+    }
+    std::set<std::string> own;
+    std::string list;
+    for_each_param(m.law, [&](const ParamInfo& q, double& v) {
+        p.get(mat, "material", q.key, v);
+        own.insert(q.key);
+        list += (list.empty() ? "" : ", ") + std::string(q.key);
+    });
+    if (mat)
+        for (const auto& [k, v] : *mat) {
+            const std::string key(k.str());
+            if (!general.count(key) && !own.count(key))
+                p.fail("material." + key + " is not a parameter of law \"" + name +
+                       "\" (its parameters: " + list + ")");
+        }
+    p.get(mat, "material", "kinematics", m.kinematics);
+    p.get(mat, "material", "max_overlap_fraction", m.max_overlap_fraction);
+}
+
+/// The shortest decimal that reads back as v ("2.2", not "2.2000000000000002").
+std::string shortest(double v) {
+    char buf[64];
+    for (int digits = 1; digits <= 17; ++digits) {
+        std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+        if (std::strtod(buf, nullptr) == v) break;
+    }
+    return buf;
+}
+
 }  // namespace
 
 RunConfig RunConfig::from_file(const std::filesystem::path& file) {
@@ -44,21 +89,11 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             p.fail("unknown section or key '" + std::string(k.str()) +
                    "' (known: system, material, preparation, shear, snapshots, branches, output)");
     RunConfig c;
+    read_material(p, root, c.material);
     const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
     p.get(sys, "system", "n", c.system.n);
     p.get(sys, "system", "seed", c.system.seed);
     p.get(sys, "system", "size_ratio", c.system.size_ratio);
-    const auto* mat = p.section(
-        root, "material",
-        {"law", "kn", "kt", "gamma_n", "gamma_t", "mu", "kinematics", "max_overlap_fraction"});
-    p.get(mat, "material", "law", c.material.law);
-    p.get(mat, "material", "kn", c.material.params.kn);
-    p.get(mat, "material", "kt", c.material.params.kt);
-    p.get(mat, "material", "gamma_n", c.material.params.gamma_n);
-    p.get(mat, "material", "gamma_t", c.material.params.gamma_t);
-    p.get(mat, "material", "mu", c.material.params.mu);
-    p.get(mat, "material", "kinematics", c.material.kinematics);
-    p.get(mat, "material", "max_overlap_fraction", c.material.max_overlap_fraction);
     auto& pr = c.preparation;
     const auto* prep = p.section(
         root, "preparation",
@@ -116,17 +151,12 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             "in [4, 1e8]");
     p.check(c.system.size_ratio >= 1.0 && c.system.size_ratio <= 10.0, "system.size_ratio",
             c.system.size_ratio, "in [1, 10]");
-    if (c.material.law != "hertz" && c.material.law != "hooke")
-        p.fail("material.law = \"" + c.material.law + "\": must be \"hertz\" or \"hooke\"");
     if (c.material.kinematics != "lammps" && c.material.kinematics != "consistent")
         p.fail("material.kinematics = \"" + c.material.kinematics +
                "\": must be \"lammps\" or \"consistent\"");
-    const auto& mp = c.material.params;
-    p.check(pos(mp.kn), "material.kn", mp.kn, "> 0");
-    p.check(nonneg(mp.kt), "material.kt", mp.kt, ">= 0");
-    p.check(nonneg(mp.gamma_n), "material.gamma_n", mp.gamma_n, ">= 0");
-    p.check(nonneg(mp.gamma_t), "material.gamma_t", mp.gamma_t, ">= 0");
-    p.check(nonneg(mp.mu), "material.mu", mp.mu, ">= 0");
+    for_each_param(c.material.law, [&](const ParamInfo& q, double v) {
+        p.check(in_range(q, v), std::string("material.") + q.key, v, range_text(q));
+    });
     p.check(c.material.max_overlap_fraction > 0 && c.material.max_overlap_fraction <= 1,
             "material.max_overlap_fraction", c.material.max_overlap_fraction, "in (0, 1]");
     p.check(pos(pr.dt), "preparation.dt", pr.dt, "> 0");
@@ -209,10 +239,11 @@ std::string RunConfig::to_toml() const {
     o << "# grainfork run configuration, resolved: every default filled in.\n\n"
       << "[system]\nn = " << system.n << "\nseed = " << system.seed
       << "\nsize_ratio = " << num(system.size_ratio) << "\n\n"
-      << "[material]\nlaw = \"" << material.law << "\"\nkn = " << num(material.params.kn)
-      << "\nkt = " << num(material.params.kt) << "\ngamma_n = " << num(material.params.gamma_n)
-      << "\ngamma_t = " << num(material.params.gamma_t) << "\nmu = " << num(material.params.mu)
-      << "\nkinematics = \"" << material.kinematics
+      << "[material]\nlaw = \"" << law_name(material.law) << '"';
+    for_each_param(material.law, [&](const ParamInfo& q, double v) {
+        o << "\n" << q.key << " = " << num(v);
+    });
+    o << "\nkinematics = \"" << material.kinematics
       << "\"\nmax_overlap_fraction = " << num(material.max_overlap_fraction) << "\n\n";
     const auto& p = preparation;
     o << "[preparation]\ndt = " << num(p.dt) << "\nphi_initial = " << num(p.phi_initial)
@@ -245,15 +276,25 @@ std::string RunConfig::to_toml() const {
     return o.str();
 }
 
-ContactLawSpec RunConfig::material_law() const {
-    return {law_kind_from_string(material.law, "material.law"), material.params};
+ContactLawSpec RunConfig::preparation_law() const {
+    return without_friction(material.law);
 }
 
-ContactLawSpec RunConfig::preparation_law() const {
-    ContactLawSpec s = material_law();
-    s.params.mu = 0.0;
-    s.params.kt = 0.0;
-    return s;
+std::string contact_laws_markdown() {
+    std::ostringstream o;
+    Laws::for_each([&](auto law) {
+        using L = typename decltype(law)::type;
+        const typename L::Params defaults{};
+        o << "\n### `law = \"" << L::name << "\"`\n\n"
+          << L::summary << ".\n\n"
+          << "| key | symbol | default | allowed | unit | meaning |\n"
+          << "| --- | --- | --- | --- | --- | --- |\n";
+        for (const auto& e : L::params)
+            o << "| `" << e.info.key << "` | " << e.info.symbol << " | "
+              << shortest(defaults.*e.field) << " | " << range_text(e.info) << " | " << e.info.unit
+              << " | " << e.info.help << " |\n";
+    });
+    return o.str();
 }
 
 Kinematics RunConfig::kinematics() const {

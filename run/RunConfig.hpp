@@ -18,8 +18,9 @@ struct RunConfig {
         double size_ratio = 1.4;
     } system;
     struct Material {
-        std::string law = "hertz";
-        ContactParams params;
+        /// `law = "<name>"` and that law's parameter keys (engine/ContactLaw.hpp); the paper's
+        /// Hertz/history law and table by default.
+        ContactLawSpec law;
         std::string kinematics = "lammps";
         double max_overlap_fraction = 0.5;
     } material;
@@ -81,7 +82,7 @@ struct RunConfig {
     /// back the same configuration.
     std::string to_toml() const;
 
-    ContactLawSpec material_law() const;
+    const ContactLawSpec& material_law() const { return material.law; }
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).
     ContactLawSpec preparation_law() const;
     Kinematics kinematics() const;
@@ -90,5 +91,9 @@ struct RunConfig {
     Protocol preparation_protocol() const;
     Protocol shear_protocol() const;
 };
+
+/// docs/config.md's table of the contact laws and their `[material]` keys, generated from the
+/// law registry (a test checks that the file holds it; `grainfork laws --markdown` prints it).
+std::string contact_laws_markdown();
 
 }  // namespace grainfork

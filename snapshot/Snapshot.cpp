@@ -261,8 +261,41 @@ void put_column(schema::Column::Builder col, const std::vector<T>& v, schema::Co
               [&v](std::size_t i) { return std::bit_cast<std::uint64_t>(v[i]); });
 }
 
-schema::LawKind to_schema(LawKind k) {
-    return k == LawKind::Hooke ? schema::LawKind::HOOKE : schema::LawKind::HERTZ;
+/// The ContactLaw fields of schema version 1, by the key of the parameter they hold.
+struct LawField {
+    const char* key;
+    double (schema::ContactLaw::Reader::*get)() const;
+    void (schema::ContactLaw::Builder::*set)(double);
+};
+constexpr LawField kLawFields[] = {
+    {"kn", &schema::ContactLaw::Reader::getKn, &schema::ContactLaw::Builder::setKn},
+    {"kt", &schema::ContactLaw::Reader::getKt, &schema::ContactLaw::Builder::setKt},
+    {"gamma_n", &schema::ContactLaw::Reader::getGammaN, &schema::ContactLaw::Builder::setGammaN},
+    {"gamma_t", &schema::ContactLaw::Reader::getGammaT, &schema::ContactLaw::Builder::setGammaT},
+    {"mu", &schema::ContactLaw::Reader::getMu, &schema::ContactLaw::Builder::setMu},
+};
+const LawField* law_field(std::string_view key) {
+    for (const LawField& f : kLawFields)
+        if (key == f.key) return &f;
+    return nullptr;
+}
+
+/// The law's schema id, then each parameter in the field of its key or else in `params`.
+void put_law(schema::ContactLaw::Builder b, const ContactLawSpec& law) {
+    b.setKind(static_cast<schema::LawKind>(law_schema_id(law)));
+    std::vector<std::pair<const char*, double>> rest;
+    for_each_param(law, [&](const ParamInfo& q, double v) {
+        if (const LawField* f = law_field(q.key))
+            (b.*(f->set))(v);
+        else
+            rest.emplace_back(q.key, v);
+    });
+    if (rest.empty()) return;  // a schema-v1 law: nothing but the v1 fields
+    auto list = b.initParams(static_cast<unsigned>(rest.size()));
+    for (unsigned k = 0; k < rest.size(); ++k) {
+        list[k].setKey(rest[k].first);
+        list[k].setValue(rest[k].second);
+    }
 }
 schema::Kinematics to_schema(Kinematics k) {
     return k == Kinematics::Consistent ? schema::Kinematics::CONSISTENT
@@ -354,13 +387,7 @@ void put_state(schema::State::Builder b, const State& s, const EncodeOptions& o)
 
     auto db = b.initDynamics();
     const Dynamics& d = s.dynamics;
-    auto lb = db.initLaw();
-    lb.setKind(to_schema(d.law.kind));
-    lb.setKn(d.law.params.kn);
-    lb.setKt(d.law.params.kt);
-    lb.setGammaN(d.law.params.gamma_n);
-    lb.setGammaT(d.law.params.gamma_t);
-    lb.setMu(d.law.params.mu);
+    put_law(db.initLaw(), d.law);
     db.setDt(d.dt);
     db.setKinematics(to_schema(d.kinematics));
     auto defb = db.initDeformation();
@@ -458,14 +485,36 @@ std::string enum_problem(const char* field, std::uint16_t raw) {
            " (written by a newer grainfork?)";
 }
 
-LawKind from_schema(schema::LawKind k) {
-    switch (k) {
-        case schema::LawKind::HERTZ:
-            return LawKind::Hertz;
-        case schema::LawKind::HOOKE:
-            return LawKind::Hooke;
-    }
-    throw Bad{enum_problem("dynamics.law.kind", static_cast<std::uint16_t>(k))};
+/// put_law's inverse. An unknown schema id is an error (never another law), and so is a
+/// parameter in `params` that the law lacks, has twice or is missing from it.
+ContactLawSpec get_law(schema::ContactLaw::Reader b) {
+    const auto raw = static_cast<std::uint16_t>(b.getKind());
+    ContactLawSpec law;
+    if (!law_spec_for_schema_id(raw, law)) throw Bad{enum_problem("dynamics.law.kind", raw)};
+    const auto list = b.getParams();
+    std::vector<bool> used(list.size(), false);
+    for_each_param(law, [&](const ParamInfo& q, double& v) {
+        if (const LawField* f = law_field(q.key)) {
+            v = (b.*(f->get))();
+            return;
+        }
+        bool found = false;
+        for (unsigned k = 0; k < list.size(); ++k)
+            if (str(list[k].getKey()) == q.key) {
+                if (found)
+                    throw Bad{std::string("dynamics.law.params: '") + q.key + "' appears twice"};
+                v = list[k].getValue();
+                used[k] = found = true;
+            }
+        if (!found)
+            throw Bad{std::string("dynamics.law.params: law \"") + law_name(law) + "\" needs '" +
+                      q.key + "', which is missing"};
+    });
+    for (unsigned k = 0; k < list.size(); ++k)
+        if (!used[k])
+            throw Bad{"dynamics.law.params: '" + str(list[k].getKey()) +
+                      "' is not a parameter of law \"" + law_name(law) + "\""};
+    return law;
 }
 Kinematics from_schema(schema::Kinematics k) {
     switch (k) {
@@ -565,13 +614,7 @@ State get_state(schema::State::Reader b) {
 
     auto db = b.getDynamics();
     Dynamics& d = s.dynamics;
-    auto lb = db.getLaw();
-    d.law.kind = from_schema(lb.getKind());
-    d.law.params.kn = lb.getKn();
-    d.law.params.kt = lb.getKt();
-    d.law.params.gamma_n = lb.getGammaN();
-    d.law.params.gamma_t = lb.getGammaT();
-    d.law.params.mu = lb.getMu();
+    d.law = get_law(db.getLaw());
     d.dt = db.getDt();
     d.kinematics = from_schema(db.getKinematics());
     auto defb = db.getDeformation();

@@ -24,8 +24,7 @@ static_assert(std::endian::native == std::endian::little,
     [[maybe_unused]] const auto& [lx, ly, xy] = s.box;
     [[maybe_unused]] const auto& [lo, hi, sx, sy] = ContactRecord{};
     [[maybe_unused]] const auto& [law, dt, kinematics, deformation, max_overlap] = s.dynamics;
-    [[maybe_unused]] const auto& [kind, params] = s.dynamics.law;
-    [[maybe_unused]] const auto& [kn, kt, gamma_n, gamma_t, mu] = s.dynamics.law.params;
+    // The law's parameters are covered by its table (checked in engine/ContactLaw.hpp).
     [[maybe_unused]] const auto& [dx, dy, dxy] = s.dynamics.deformation;
     [[maybe_unused]] const auto& [mode, rate, target, component, t_p, b_ref, amplitude, period, t0,
                                   ref] = s.dynamics.deformation.x;
@@ -98,12 +97,8 @@ class Canonical {
         f64(s.strain);
         u8(s.forces_valid ? 1 : 0);
         const Dynamics& d = s.dynamics;
-        enumerator(d.law.kind);
-        f64(d.law.params.kn);
-        f64(d.law.params.kt);
-        f64(d.law.params.gamma_n);
-        f64(d.law.params.gamma_t);
-        f64(d.law.params.mu);
+        u32(law_schema_id(d.law));
+        for_each_param(d.law, [this](const ParamInfo&, double v) { f64(v); });
         f64(d.dt);
         enumerator(d.kinematics);
         drive(d.deformation.x);

@@ -79,6 +79,9 @@ struct Box {
   xy @2 :Float64;
 }
 
+# A contact law's stable schema id (`schema_id` in engine/laws/*.hpp, registered in
+# engine/ContactLaw.hpp). The enumerants name the laws of schema version 1; a law registered
+# later is stored by its number alone, which a reader that does not know it refuses by name.
 enum LawKind {
   hertz @0;
   hooke @1;
@@ -102,13 +105,22 @@ enum StressComponent {
   pressure @2;
 }
 
+# A law's parameters: each one named like a field below (its config key) is stored there, every
+# other one in `params` by its key. So hertz and hooke files are what schema version 1 wrote,
+# and a new law needs no schema change.
 struct ContactLaw {
   kind @0 :LawKind;
   kn @1 :Float64;
   kt @2 :Float64;
-  gammaN @3 :Float64;
-  gammaT @4 :Float64;
+  gammaN @3 :Float64;       # key gamma_n
+  gammaT @4 :Float64;       # key gamma_t
   mu @5 :Float64;
+  params @6 :List(LawParam);
+}
+
+struct LawParam {
+  key @0 :Text;             # the parameter's config key
+  value @1 :Float64;
 }
 
 struct AxisDrive {

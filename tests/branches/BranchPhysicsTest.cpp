@@ -20,8 +20,8 @@ namespace {
 
 constexpr double kSpacing = 0.999;  // overlap δ = 1e-3 of unit disks
 
-ContactParams frictionless() {
-    ContactParams p;  // paper K_N and damping
+HertzHistory::Params frictionless() {
+    HertzHistory::Params p;  // paper K_N and damping
     p.kt = 0.0;
     p.mu = 0.0;
     return p;
@@ -33,7 +33,7 @@ ContactParams frictionless() {
 State crystal(int tilt_sites = 0) {
     State s = hexagonal_crystal(8, 8, 1.0, kSpacing);
     s.box.xy = tilt_sites * kSpacing;
-    s.dynamics.law = ContactLawSpec{LawKind::Hertz, frictionless()};
+    s.dynamics.law = frictionless();
     s.dynamics.dt = 1.4e-3;
     s.forces_valid = false;
     return Simulation(std::move(s)).state();
@@ -50,7 +50,7 @@ struct Tensor {
 /// and Δσ = (1/A) Σ Δ(l F) − σ tr ε (the area grows by tr ε).
 Tensor affine_response(const State& s, const Tensor& e) {
     const Particles& p = s.particles;
-    const double kn = s.dynamics.law.params.kn;
+    const double kn = std::get<HertzHistory::Params>(s.dynamics.law).kn;
     Tensor d, sigma;
     for (std::size_t i = 0; i < p.size(); ++i)
         for (std::size_t j = i + 1; j < p.size(); ++j) {
@@ -99,7 +99,8 @@ TEST(BranchPhysics, AffineModuliOfTheCrystalMatchTheClosedForm) {
     // the per-bond form G = (3N/8A)k r² − (3/4)P, K = (3N/4A)k r² + P/2, G_s = G (isotropy).
     const State s = crystal();
     const Moduli m = affine_moduli(s);
-    const double delta = 1.0 - kSpacing, reff = 0.25, kn = s.dynamics.law.params.kn;
+    const double delta = 1.0 - kSpacing, reff = 0.25,
+                 kn = std::get<HertzHistory::Params>(s.dynamics.law).kn;
     const double f = kn * std::sqrt(reff * delta) * delta, k = 1.5 * f / delta, r = kSpacing;
     const double n_over_a = static_cast<double>(s.particles.size()) / s.box.area();
     const double p = 1.5 * n_over_a * f * r;  // P = (1/2A) Σ f r, three bonds per grain

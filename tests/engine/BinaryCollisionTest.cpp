@@ -79,8 +79,7 @@ struct Reference1D {
 /// v0; returns the contact duration and restitution measured on the simulated trajectory.
 /// Crossings of r = r_1 + r_2 are located by linear interpolation of r between steps: exact in
 /// free flight, and within a step the drift is linear in time by construction of Verlet.
-Collision simulate(LawKind kind, const ContactParams& p, double v0, double dt,
-                   double expected_duration) {
+Collision simulate(const ContactLawSpec& law, double v0, double dt, double expected_duration) {
     State s;
     s.box = Box{30.0, 30.0, 0.0};
     const double rsum = kRl + kRs;
@@ -89,7 +88,7 @@ Collision simulate(LawKind kind, const ContactParams& p, double v0, double dt,
     s.particles.add(2, kRs, 10.0 + rsum + gap, 15.0);
     s.particles.vx[0] = v0 * kMs / (kMl + kMs);  // zero total momentum
     s.particles.vx[1] = -v0 * kMl / (kMl + kMs);
-    s.dynamics.law = ContactLawSpec{kind, p};
+    s.dynamics.law = law;
     s.dynamics.dt = dt;
     s.dynamics.max_overlap_fraction = 0.5;
     Simulation sim(std::move(s));
@@ -156,7 +155,7 @@ class HertzCollision : public ::testing::TestWithParam<HertzCase> {};
 
 TEST_P(HertzCollision, MatchesHighResolutionReference) {
     const HertzCase c = GetParam();
-    ContactParams p = test::paper_params();
+    test::PaperParams p = test::paper_params();
     p.gamma_n = c.gamma_n;
     const Reference1D ref{true, p.kn, p.gamma_n};
     // Reference step t_c/2e5. RK4 is fourth order away from δ = 0 but only low order at the
@@ -172,7 +171,7 @@ TEST_P(HertzCollision, MatchesHighResolutionReference) {
         << "reference not converged";
 
     const double dt = c.dt > 0.0 ? c.dt : r2.duration / kStepsPerCollision;
-    const Collision sim = simulate(LawKind::Hertz, p, c.v0, dt, r2.duration);
+    const Collision sim = simulate(p, c.v0, dt, r2.duration);
     SCOPED_TRACE(c.why);
     EXPECT_NEAR(sim.duration, r2.duration, c.tol_duration * r2.duration);
     EXPECT_NEAR(sim.restitution, r2.restitution, c.tol_restitution * r2.restitution);
@@ -233,7 +232,7 @@ class HookeCollision : public ::testing::TestWithParam<HookeCase> {};
 
 TEST_P(HookeCollision, MatchesDampedOscillator) {
     const HookeCase c = GetParam();
-    ContactParams p = test::paper_params();
+    HookeHistory::Params p;  // the paper's table
     p.gamma_n = c.gamma_n;
     const double w0 = std::sqrt(p.kn / kMeff);
     const double zeta = p.gamma_n / (2.0 * w0);
@@ -241,7 +240,7 @@ TEST_P(HookeCollision, MatchesDampedOscillator) {
     const double wd = w0 * std::sqrt(1.0 - zeta * zeta);
     const double tc = std::numbers::pi / wd;
     const double e = std::exp(-std::numbers::pi * zeta / std::sqrt(1.0 - zeta * zeta));
-    const Collision sim = simulate(LawKind::Hooke, p, c.v0, tc / kStepsPerCollision, tc);
+    const Collision sim = simulate(p, c.v0, tc / kStepsPerCollision, tc);
     EXPECT_NEAR(sim.duration, tc, c.tol_duration * tc);
     EXPECT_NEAR(sim.restitution, e, c.tol_restitution * e);
     test::report("restitution", sim.restitution);

@@ -5,6 +5,7 @@ grainfork_add_test(NAME grainfork_engine_tests
   SOURCES
     BinaryCollisionTest.cpp
     CoulombTest.cpp
+    ContactLawTest.cpp
     ConservationTest.cpp
     PeriodicImageTest.cpp
     VirialStressTest.cpp

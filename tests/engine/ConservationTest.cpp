@@ -184,7 +184,7 @@ AngularMomentum angular_momentum(const State& s, double cx, double cy) {
     return a;
 }
 
-double torque_arm_defect(const State& s, const ContactParams& cp) {
+double torque_arm_defect(const State& s, const test::PaperParams& cp) {
     const Particles& p = s.particles;
     const auto idx = test::index_by_id(p);
     double d = 0.0;
@@ -202,14 +202,14 @@ double torque_arm_defect(const State& s, const ContactParams& cp) {
 }
 
 TEST(Conservation, AngularMomentumBalanceIsolatedFrictionalCluster) {
-    ContactParams cp = test::paper_params();
+    test::PaperParams cp = test::paper_params();
     cp.gamma_n = 0.0;
     cp.gamma_t = 0.0;
     cp.mu = 0.4;
     const double L = 60.0, c = 30.0;
     State s;
     s.box = Box{L, L, 0.0};
-    s.dynamics.law = ContactLawSpec{LawKind::Hertz, cp};
+    s.dynamics.law = cp;
     s.dynamics.dt = 4e-3;  // Hertz contact time at these speeds is ~4 τ: ~1000 steps each
     // 8 grains at random non-overlapping positions within 2.2 of the centre, converging
     // (v = −0.02 (x − c)) with random extra velocities and spins, zero total momentum.

@@ -1,9 +1,8 @@
-// Unit tests of HistoryLaw::force (MODEL.md §3): Coulomb threshold, the spring rescale while
-// sliding, the projection of the spring when the contact normal rotates, torques.
+// Unit tests of the paper's law, HertzHistory::force (MODEL.md §3): Coulomb threshold, the spring
+// rescale while sliding, the projection of the spring when the contact normal rotates, torques.
 // Expected values are recomputed here from the formulas of MODEL.md, written out independently.
 #include <gtest/gtest.h>
 
-#include <bit>
 #include <cmath>
 #include <cstdint>
 
@@ -49,7 +48,7 @@ double hertz_h(const ContactGeometry& g) {
 }
 
 /// Normal force along l̂ (signed, > 0 repulsive): h (K_N δ − m Γ_N (v_r·l)/r); Hertz h by default.
-double normal_force(const ContactParams& p, const ContactGeometry& g, double h = -1.0) {
+double normal_force(const test::PaperParams& p, const ContactGeometry& g, double h = -1.0) {
     if (h < 0.0) h = hertz_h(g);
     const double r = std::sqrt(g.rsq);
     return h * (p.kn * (g.ri + g.rj - r) - g.meff * p.gamma_n * (g.vrx * g.lx + g.vry * g.ly) / r);
@@ -58,7 +57,7 @@ double normal_force(const ContactParams& p, const ContactGeometry& g, double h =
 TEST(Coulomb, SlidingStartsExactlyAtMuFn) {
     // Constant normal overlap, a constant tangential sliding velocity: the spring grows by u Δt
     // per call, |F_t| = h K_T |s| until it reaches μ|F_n|; from then on it is held there.
-    ContactParams p = test::paper_params();
+    test::PaperParams p = test::paper_params();
     p.gamma_t = 0.0;  // pure spring: |F_t| = h K_T |s| exactly before sliding
     const HertzHistory law(p);
     const double theta = 0.7;
@@ -79,8 +78,8 @@ TEST(Coulomb, SlidingStartsExactlyAtMuFn) {
         ey -= proj * g.ly;
         const double trial = h * p.kt * std::hypot(ex, ey);
         const ContactForce f = law.force(g, sx, sy, true, dt);
-        const Vec ft{f.fx - normal_force(p, g) * g.lx / std::sqrt(g.rsq),
-                     f.fy - normal_force(p, g) * g.ly / std::sqrt(g.rsq)};
+        const Vec ft{f.fx() - normal_force(p, g) * g.lx / std::sqrt(g.rsq),
+                     f.fy() - normal_force(p, g) * g.ly / std::sqrt(g.rsq)};
         ASSERT_EQ(f.sliding, trial > fn_lim)
             << "call " << n << ": trial |F_t| = " << trial << ", mu|F_n| = " << fn_lim;
         if (!f.sliding) {
@@ -109,7 +108,7 @@ TEST(Coulomb, RescaleFormulaWithTangentialDamping) {
     // Random geometries, velocities, spins and springs; whenever the law slides, the spring must
     // be s' = k (s + m Γ_T u/K_T) − m Γ_T u/K_T with k = μ|F_n|/|F_t|, and then the returned
     // force equals −h (K_T s' + m Γ_T u) and lies on the Coulomb circle.
-    const ContactParams p = test::paper_params();
+    const test::PaperParams p = test::paper_params();
     const HertzHistory law(p);
     const Philox rng(42, 1);
     int sliding = 0, sticking = 0;
@@ -159,11 +158,11 @@ TEST(Coulomb, RescaleFormulaWithTangentialDamping) {
         ASSERT_EQ(f.sliding, slides) << "case " << k;
         EXPECT_NEAR(f.sx, s.x, stol) << "case " << k;
         EXPECT_NEAR(f.sy, s.y, stol) << "case " << k;
-        EXPECT_NEAR(f.fx, fn * l.x / r + ft.x, ftol) << "case " << k;
-        EXPECT_NEAR(f.fy, fn * l.y / r + ft.y, ftol) << "case " << k;
+        EXPECT_NEAR(f.fx(), fn * l.x / r + ft.x, ftol) << "case " << k;
+        EXPECT_NEAR(f.fy(), fn * l.y / r + ft.y, ftol) << "case " << k;
         if (slides) {
             ++sliding;
-            const Vec fl{f.fx - fn * l.x / r, f.fy - fn * l.y / r};
+            const Vec fl{f.fx() - fn * l.x / r, f.fy() - fn * l.y / r};
             EXPECT_NEAR(norm(fl), lim, ftol) << "case " << k;
             // the returned spring carries exactly the returned force
             EXPECT_NEAR(-h * (p.kt * f.sx + mg * u.x), fl.x, ftol) << "case " << k;
@@ -183,7 +182,7 @@ TEST(Coulomb, ZeroSpringSlidingGivesNoTangentialForce) {
     // MODEL.md §3: if |F_t| > μ|F_n| with |s| = 0, F_t = 0. With advance = false (run-start
     // evaluation) and s = 0, a tangential velocity alone makes a damping force that exceeds the
     // limit.
-    const ContactParams p = test::paper_params();
+    const test::PaperParams p = test::paper_params();
     const HertzHistory law(p);
     ContactGeometry g = pair_at(0.3);
     g.vrx = -1.0 * std::sin(0.3);
@@ -192,8 +191,8 @@ TEST(Coulomb, ZeroSpringSlidingGivesNoTangentialForce) {
     EXPECT_TRUE(f.sliding);
     const double fn = normal_force(p, g);
     const double r = std::sqrt(g.rsq);
-    EXPECT_NEAR(f.fx, fn * g.lx / r, kRel * std::abs(fn));
-    EXPECT_NEAR(f.fy, fn * g.ly / r, kRel * std::abs(fn));
+    EXPECT_NEAR(f.fx(), fn * g.lx / r, kRel * std::abs(fn));
+    EXPECT_NEAR(f.fy(), fn * g.ly / r, kRel * std::abs(fn));
     EXPECT_EQ(f.tq, 0.0);
     EXPECT_EQ(f.sx, 0.0);
     EXPECT_EQ(f.sy, 0.0);
@@ -201,7 +200,7 @@ TEST(Coulomb, ZeroSpringSlidingGivesNoTangentialForce) {
 
 TEST(Coulomb, AttractiveDampedNormalForceUsesMagnitude) {
     // Separating fast: the damping term makes F_n attractive; the Coulomb limit uses |F_n|.
-    ContactParams p = test::paper_params();
+    test::PaperParams p = test::paper_params();
     p.gamma_t = 0.0;
     const HertzHistory law(p);
     ContactGeometry g = pair_at(0.0);
@@ -212,7 +211,7 @@ TEST(Coulomb, AttractiveDampedNormalForceUsesMagnitude) {
     const double s_big = 2.0 * lim / (h * p.kt);  // spring force twice the limit
     const ContactForce f = law.force(g, 0.0, s_big, false, 1e-3);
     EXPECT_TRUE(f.sliding);
-    EXPECT_NEAR(std::abs(f.fy), lim, kRel * lim);
+    EXPECT_NEAR(std::abs(f.fy()), lim, kRel * lim);
     EXPECT_NEAR(f.sy, 0.5 * s_big, kRel * s_big);
 }
 
@@ -221,7 +220,7 @@ TEST(Coulomb, SpringProjectedWhenNormalRotates) {
     // advanced spring is s − (s·l̂)l̂ (MODEL.md §3; note it shrinks by cos θ, it is not rotated),
     // and the force uses the projected spring. The run-start evaluation neither projects nor
     // increments.
-    ContactParams p = test::paper_params();
+    test::PaperParams p = test::paper_params();
     p.mu = 1e6;  // never slide here
     const HertzHistory law(p);
     const double theta0 = 0.4;
@@ -238,21 +237,21 @@ TEST(Coulomb, SpringProjectedWhenNormalRotates) {
         EXPECT_NEAR(cross(l, s) / r, cross(l, s0) / r, kRel * norm(s0));  // tangential part kept
         const double h = hertz_h(g);
         const double fn = normal_force(p, g);
-        EXPECT_NEAR(f.fx, fn * l.x / r - h * p.kt * s.x, kRel * std::abs(fn));
-        EXPECT_NEAR(f.fy, fn * l.y / r - h * p.kt * s.y, kRel * std::abs(fn));
+        EXPECT_NEAR(f.fx(), fn * l.x / r - h * p.kt * s.x, kRel * std::abs(fn));
+        EXPECT_NEAR(f.fy(), fn * l.y / r - h * p.kt * s.y, kRel * std::abs(fn));
 
         const ContactForce f0 = law.force(g, s0.x, s0.y, false, 1e-3);
         EXPECT_EQ(f0.sx, s0.x);
         EXPECT_EQ(f0.sy, s0.y);
-        EXPECT_NEAR(f0.fx, fn * l.x / r - h * p.kt * s0.x, kRel * std::abs(fn));
+        EXPECT_NEAR(f0.fx(), fn * l.x / r - h * p.kt * s0.x, kRel * std::abs(fn));
     }
 }
 
 TEST(Coulomb, SpinOnlyGivesOpposingTorquesOfSameSign) {
     // Grain i spins counter-clockwise against a non-spinning j, no translation: the friction
     // torque opposes ω_i, and j receives a torque of the same sign (gear-like), T_k = r_k tq.
-    ContactParams p = test::paper_params();
-    const HookeHistory law(p);
+    test::PaperParams p = test::paper_params();
+    const HookeHistory law(test::params_like<HookeHistory>(p));
     ContactGeometry g = pair_at(1.1);
     const double omega_i = 0.02;
     g.wsum = g.ri * omega_i;
@@ -264,7 +263,7 @@ TEST(Coulomb, SpinOnlyGivesOpposingTorquesOfSameSign) {
         // for a spring grown along u, F_t points along ẑ × l
         const Vec zxl{-g.ly, g.lx};
         const double fn = normal_force(p, g, 1.0);  // Hooke: h = 1
-        const Vec ft{f.fx - fn * g.lx / std::sqrt(g.rsq), f.fy - fn * g.ly / std::sqrt(g.rsq)};
+        const Vec ft{f.fx() - fn * g.lx / std::sqrt(g.rsq), f.fy() - fn * g.ly / std::sqrt(g.rsq)};
         EXPECT_GT(dot(ft, zxl), 0.0);
         sx = f.sx;
         sy = f.sy;
@@ -274,7 +273,7 @@ TEST(Coulomb, SpinOnlyGivesOpposingTorquesOfSameSign) {
 TEST(Coulomb, NoSpringMemoryWithoutTangentialStiffness) {
     // K_T = 0 (preparation: tangential force off) keeps no spring: a later switch to friction
     // must find fresh springs, not the sliding distance accumulated meanwhile.
-    ContactParams p = test::frictionless_params();
+    test::PaperParams p = test::frictionless_params();
     const HertzHistory law(p);
     ContactGeometry g = pair_at(0.9);
     g.vrx = 0.05;
@@ -286,8 +285,8 @@ TEST(Coulomb, NoSpringMemoryWithoutTangentialStiffness) {
         EXPECT_EQ(f.sy, 0.0);
         EXPECT_EQ(f.tq, 0.0);  // μ = 0: no tangential force at all
         const double fn = normal_force(p, g), r = std::sqrt(g.rsq);
-        EXPECT_NEAR(f.fx, fn * g.lx / r, kRel * std::abs(fn));
-        EXPECT_NEAR(f.fy, fn * g.ly / r, kRel * std::abs(fn));
+        EXPECT_NEAR(f.fx(), fn * g.lx / r, kRel * std::abs(fn));
+        EXPECT_NEAR(f.fy(), fn * g.ly / r, kRel * std::abs(fn));
     }
 }
 
@@ -316,10 +315,10 @@ TEST(Coulomb, FrictionSwitchedOnAfterFrictionlessPreparationStartsFromRest) {
 TEST(Coulomb, HookeAndHertzDifferOnlyByShapeFactor) {
     // Same geometry: every force component of Hertz is h(δ) times that of Hooke when neither
     // slides (the law is the same with h = 1, MODEL.md §3).
-    ContactParams p = test::paper_params();
+    test::PaperParams p = test::paper_params();
     p.mu = 1e6;
     const HertzHistory hz(p);
-    const HookeHistory hk(p);
+    const HookeHistory hk(test::params_like<HookeHistory>(p));
     ContactGeometry g = pair_at(2.0);
     g.vrx = 3e-3;
     g.vry = -1e-3;
@@ -327,95 +326,11 @@ TEST(Coulomb, HookeAndHertzDifferOnlyByShapeFactor) {
     const ContactForce a = hz.force(g, 1e-3, 2e-3, true, 1e-2);
     const ContactForce b = hk.force(g, 1e-3, 2e-3, true, 1e-2);
     const double h = hertz_h(g);
-    EXPECT_NEAR(a.fx, h * b.fx, kRel * std::abs(a.fx));
-    EXPECT_NEAR(a.fy, h * b.fy, kRel * std::abs(a.fy));
+    EXPECT_NEAR(a.fx(), h * b.fx(), kRel * std::abs(a.fx()));
+    EXPECT_NEAR(a.fy(), h * b.fy(), kRel * std::abs(a.fy()));
     EXPECT_NEAR(a.tq, h * b.tq, kRel * std::abs(a.tq));
     EXPECT_EQ(a.sx, b.sx);
     EXPECT_EQ(a.sy, b.sy);
-}
-
-}  // namespace
-}  // namespace grainfork
-
-namespace grainfork {
-namespace {
-
-std::uint64_t bits(double v) {
-    return std::bit_cast<std::uint64_t>(v);
-}
-
-// The force loop evaluates the law on two pairs at a time (HistoryLaw::force_lanes<lanes::D2>);
-// each lane must be force() bit for bit: sticking and sliding contacts, |s| = 0 while sliding,
-// no advance, K_T = 0, both shapes, lanes that disagree on the Coulomb branch.
-TEST(ContactLanes, TwoLanesBitwiseEqualScalar) {
-    std::uint64_t state = 0x2545F4914F6CDD1Dull;
-    auto uniform = [&](double lo, double hi) {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        return lo + (hi - lo) * static_cast<double>(state >> 11) * 0x1.0p-53;
-    };
-    ContactParams frictionless = test::frictionless_params();
-    ContactParams slippery = test::paper_params();
-    slippery.mu = 0.05;
-    int sliding = 0, sticking = 0;
-    for (const ContactParams& prm : {test::paper_params(), slippery, frictionless}) {
-        const HertzHistory hz(prm);
-        const HookeHistory hk(prm);
-        for (int k = 0; k < 20000; ++k) {
-            ContactGeometry g[2];
-            double sx[2], sy[2];
-            for (int l = 0; l < 2; ++l) {
-                g[l].ri = uniform(0.4, 0.6);
-                g[l].rj = uniform(0.4, 0.6);
-                const double dist = (g[l].ri + g[l].rj) * uniform(0.85, 0.9999);
-                const double th = uniform(-3.2, 3.2);
-                g[l].lx = dist * std::cos(th);
-                g[l].ly = dist * std::sin(th);
-                g[l].rsq = g[l].lx * g[l].lx + g[l].ly * g[l].ly;
-                g[l].meff = uniform(0.1, 0.5);
-                g[l].vrx = uniform(-1e-2, 1e-2);
-                g[l].vry = uniform(-1e-2, 1e-2);
-                g[l].wsum = uniform(-1e-2, 1e-2);
-                const bool zero_spring = (k + l) % 7 == 0;
-                sx[l] = zero_spring ? 0.0 : uniform(-0.05, 0.05);
-                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : uniform(-0.05, 0.05);
-            }
-            const bool advance = k % 3 != 0;
-            using lanes::D2;
-            ContactGeometryT<D2> g2;
-            g2.lx = D2::of(g[0].lx, g[1].lx);
-            g2.ly = D2::of(g[0].ly, g[1].ly);
-            g2.rsq = D2::of(g[0].rsq, g[1].rsq);
-            g2.ri = D2::of(g[0].ri, g[1].ri);
-            g2.rj = D2::of(g[0].rj, g[1].rj);
-            g2.meff = D2::of(g[0].meff, g[1].meff);
-            g2.vrx = D2::of(g[0].vrx, g[1].vrx);
-            g2.vry = D2::of(g[0].vry, g[1].vry);
-            g2.wsum = D2::of(g[0].wsum, g[1].wsum);
-            auto check = [&](const auto& law) {
-                const auto f2 = law.template force_lanes<D2>(g2, D2::of(sx[0], sx[1]),
-                                                             D2::of(sy[0], sy[1]), advance, 1e-3);
-                for (int l = 0; l < 2; ++l) {
-                    const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
-                    auto lane = [&](const D2& v) { return l == 0 ? v.lane0() : v.lane1(); };
-                    ASSERT_EQ(bits(f.fx), bits(lane(f2.fx)));
-                    ASSERT_EQ(bits(f.fy), bits(lane(f2.fy)));
-                    ASSERT_EQ(bits(f.tq), bits(lane(f2.tq)));
-                    ASSERT_EQ(bits(f.sx), bits(lane(f2.sx)));
-                    ASSERT_EQ(bits(f.sy), bits(lane(f2.sy)));
-                    ASSERT_EQ(bits(f.delta), bits(lane(f2.delta)));
-                    ASSERT_EQ(f.sliding,
-                              l == 0 ? lanes::lane0(f2.sliding) : lanes::lane1(f2.sliding));
-                    (f.sliding ? sliding : sticking) += 1;
-                }
-            };
-            check(hz);
-            check(hk);
-        }
-    }
-    EXPECT_GT(sliding, 10000);
-    EXPECT_GT(sticking, 10000);
 }
 
 }  // namespace

@@ -20,14 +20,17 @@
 
 namespace grainfork::test {
 
+/// The parameters of the paper's law (Hertz/history); the helpers below derive from them.
+using PaperParams = HertzHistory::Params;
+
 /// Paper table parameters (MODEL.md §3).
-inline ContactParams paper_params() {
-    return ContactParams{};
+inline PaperParams paper_params() {
+    return PaperParams{};
 }
 
 /// Tangential force off (μ_g = 0, K_T = 0, as in the preparation of MODEL.md §3), paper normal law.
-inline ContactParams frictionless_params() {
-    ContactParams p;
+inline PaperParams frictionless_params() {
+    PaperParams p;
     p.kt = 0.0;
     p.mu = 0.0;
     return p;
@@ -38,24 +41,60 @@ inline ContactParams frictionless_params() {
 /// compression or shear leaves rate-driven overlaps (up to 15% of a diameter after shear_to);
 /// with Γ_N = 10 that time is ~2 τ, close to the elastic one, and the overlaps are set by
 /// φ − φ_J instead (at φ = 0.86: mean 2%, largest 5% of a diameter; 3% and 7% after shear_to).
-inline ContactParams preparation_params() {
-    ContactParams p = frictionless_params();
+inline PaperParams preparation_params() {
+    PaperParams p = frictionless_params();
     p.gamma_n = 10.0;
     return p;
 }
 
 /// No dissipation at all and no tangential force: a Hamiltonian pair potential.
-inline ContactParams conservative_params() {
-    ContactParams p = frictionless_params();
+inline PaperParams conservative_params() {
+    PaperParams p = frictionless_params();
     p.gamma_n = 0.0;
     p.gamma_t = 0.0;
     return p;
 }
 
 /// Replaces the contact law; the stored forces no longer belong to it.
-inline void set_law(State& s, const ContactParams& p, LawKind kind = LawKind::Hertz) {
-    s.dynamics.law = ContactLawSpec{kind, p};
+inline void set_law(State& s, const ContactLawSpec& law) {
+    s.dynamics.law = law;
     s.forces_valid = false;
+}
+
+/// Law L's parameters with the values of the parameters of `from` that L has too (by key),
+/// L's defaults for the others: e.g. Hooke/history with the paper's table.
+inline ContactLawSpec params_like_named(const std::string& law, const ContactLawSpec& from);
+template <class L>
+typename L::Params params_like(const ContactLawSpec& from) {
+    return std::get<typename L::Params>(params_like_named(L::name, from));
+}
+
+/// The same by law name.
+inline ContactLawSpec params_like_named(const std::string& law, const ContactLawSpec& from) {
+    ContactLawSpec to = law_spec(law, "law");
+    for_each_param(to, [&](const ParamInfo& q, double& v) {
+        for_each_param(from, [&](const ParamInfo& f, double w) {
+            if (std::string(f.key) == q.key) v = w;
+        });
+    });
+    return to;
+}
+
+/// The law with friction off and every damping parameter at its undamped value: a
+/// Hamiltonian pair potential whose energy is normal_energy().
+inline ContactLawSpec conservative(ContactLawSpec law) {
+    law = without_friction(law);
+    for_each_param(law, [](const ParamInfo& q, double& v) {
+        if (!std::isnan(q.undamped)) v = q.undamped;
+    });
+    return law;
+}
+
+/// A law name as a test-name identifier ("hertz-tsuji" -> "hertz_tsuji").
+inline std::string identifier(std::string name) {
+    for (char& c : name)
+        if (c == '-') c = '_';
+    return name;
 }
 
 /// Zeroes velocities and spins; forces are recomputed by the next Simulation.

@@ -57,12 +57,19 @@ double minus_dU_over_A(const State& s, Mode mode) {
 }
 
 struct StressCase {
-    LawKind law;
-    double strain;  // pre-shear of the packing (0: isotropic compression only)
+    std::string law;  // a registered law, with its damping and friction off
+    double strain;    // pre-shear of the packing (0: isotropic compression only)
 };
 
 void PrintTo(const StressCase& c, std::ostream* os) {
-    *os << to_string(c.law) << ", pre-shear " << c.strain;
+    *os << c.law << ", pre-shear " << c.strain;
+}
+
+/// The paper's law on an isotropic packing, and every registered law on a sheared one.
+std::vector<StressCase> stress_cases() {
+    std::vector<StressCase> out{{"hertz", 0.0}};
+    for (const std::string& law : law_names()) out.push_back({law, 0.2});
+    return out;
 }
 
 class VirialStress : public ::testing::TestWithParam<StressCase> {};
@@ -74,7 +81,7 @@ TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
     spec.seed = 31;
     State s = test::dense_packing(spec);
     if (c.strain > 0.0) s = test::shear_to(std::move(s), c.strain);
-    test::set_law(s, test::conservative_params(), c.law);
+    test::set_law(s, test::conservative(test::params_like_named(c.law, test::paper_params())));
     test::zero_motion(s);
     Simulation sim(s);
     const Observables o = sim.observe();
@@ -98,12 +105,9 @@ TEST_P(VirialStress, EqualsStrainDerivativeOfEnergy) {
     test::report("sxy_over_pressure", o.sxy / o.pressure);
 }
 
-INSTANTIATE_TEST_SUITE_P(Laws, VirialStress,
-                         ::testing::Values(StressCase{LawKind::Hertz, 0.0},
-                                           StressCase{LawKind::Hertz, 0.2},
-                                           StressCase{LawKind::Hooke, 0.2}),
+INSTANTIATE_TEST_SUITE_P(Laws, VirialStress, ::testing::ValuesIn(stress_cases()),
                          [](const auto& info) {
-                             return to_string(info.param.law) +
+                             return test::identifier(info.param.law) +
                                     (info.param.strain > 0.0 ? "_sheared" : "_isotropic");
                          });
 

@@ -2,8 +2,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <set>
+
 #include "engine/Error.hpp"
+#include "io/TextFile.hpp"
 #include "run/RunConfig.hpp"
+#include "tests/TypedLaws.hpp"
 
 using namespace grainfork;
 using ::testing::HasSubstr;
@@ -21,8 +26,7 @@ std::string error_of(const std::string& text) {
 
 TEST(Config, DefaultsAreThePapers) {
     const RunConfig c = RunConfig::from_string("", "empty.toml");
-    EXPECT_EQ(c.material.params.kn, 2.2);
-    EXPECT_EQ(c.material.params.mu, 0.7);
+    EXPECT_EQ(c.material.law, ContactLawSpec(HertzHistory::Params{2.2, 1.81, 99.8, 94.2, 0.7}));
     EXPECT_EQ(c.shear.dt, 1.4e-3);
     EXPECT_EQ(c.preparation.dt, 1.4e-2);
     ASSERT_EQ(c.snapshot_strains.size(), 19u);
@@ -32,8 +36,7 @@ TEST(Config, DefaultsAreThePapers) {
     for (std::size_t k = 2; k < c.snapshot_strains.size(); ++k)  // log-spaced: constant ratio
         EXPECT_NEAR(c.snapshot_strains[k] / c.snapshot_strains[k - 1],
                     c.snapshot_strains[2] / c.snapshot_strains[1], 1e-12);
-    EXPECT_EQ(c.preparation_law().params.mu, 0.0);
-    EXPECT_EQ(c.preparation_law().params.kt, 0.0);
+    EXPECT_EQ(c.preparation_law(), ContactLawSpec(HertzHistory::Params{2.2, 0.0, 99.8, 94.2, 0.0}));
 }
 
 TEST(Config, InertialNumberGivesTheRate) {
@@ -79,4 +82,64 @@ TEST(Config, EachBadKeyHasItsOwnMessage) {
     EXPECT_THAT(error_of("[preparation]\nphi_compact = 0.1\n"),
                 HasSubstr("preparation.phi_compact"));
     EXPECT_THAT(error_of("[output]\nthermo_every = 0\n"), HasSubstr("output.thermo_every = 0"));
+}
+
+// [material] for every registered law: its keys, and only its keys, are read and written back.
+template <class L>
+class ConfigLaw : public ::testing::Test {};
+TYPED_TEST_SUITE(ConfigLaw, test::AllLaws, test::LawName);
+
+TYPED_TEST(ConfigLaw, EveryParameterIsReadAndWrittenBack) {
+    using L = TypeParam;
+    typename L::Params expected{};
+    std::string text = "[material]\nlaw = \"" + std::string(L::name) + "\"\n";
+    for (const auto& e : L::params) {  // a distinct value inside the allowed range
+        double& v = expected.*e.field;
+        v = std::min(e.info.max, 0.7 * v + 0.013 * static_cast<double>(&e - L::params.data() + 1));
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        text += std::string(e.info.key) + " = " + buf + "\n";
+    }
+    const RunConfig c = RunConfig::from_string(text, "law.toml");
+    EXPECT_EQ(c.material.law, ContactLawSpec(expected));
+    const std::string toml = c.to_toml();
+    EXPECT_THAT(toml, HasSubstr("law = \"" + std::string(L::name) + "\""));
+    EXPECT_EQ(RunConfig::from_string(toml, "resolved.toml").material.law, c.material.law);
+    // the preparation's law is the same law without friction
+    typename L::Params prep = expected;
+    prep.kt = 0.0;
+    prep.mu = 0.0;
+    EXPECT_EQ(c.preparation_law(), ContactLawSpec(prep));
+}
+
+TYPED_TEST(ConfigLaw, KeysOfOtherLawsAndValuesOutOfRangeAreNamed) {
+    using L = TypeParam;
+    const std::string head = "[material]\nlaw = \"" + std::string(L::name) + "\"\n";
+    std::set<std::string> own;
+    for (const auto& e : L::params) own.insert(e.info.key);
+    Laws::for_each([&](auto other) {
+        for (const auto& e : decltype(other)::type::params) {
+            if (own.count(e.info.key)) continue;
+            EXPECT_THAT(error_of(head + e.info.key + " = 0.5\n"),
+                        HasSubstr(std::string("material.") + e.info.key +
+                                  " is not a parameter of law \"" + L::name + "\""));
+        }
+    });
+    for (const auto& e : L::params)
+        EXPECT_THAT(error_of(head + e.info.key + " = -1\n"),
+                    HasSubstr(std::string("material.") + e.info.key + " = -1: must be " +
+                              range_text(e.info)));
+}
+
+TEST(Config, DocsListEveryLawAndItsKeys) {
+    // docs/config.md holds the table `grainfork laws --markdown` prints, between its markers
+    const std::string doc = read_text(std::string(GRAINFORK_SOURCE_DIR) + "/docs/config.md");
+    const std::string begin = "<!-- contact-laws: begin -->\n", end = "<!-- contact-laws: end -->";
+    const auto a = doc.find(begin), b = doc.find(end);
+    ASSERT_NE(a, std::string::npos);
+    ASSERT_NE(b, std::string::npos);
+    EXPECT_EQ(doc.substr(a + begin.size(), b - a - begin.size()), contact_laws_markdown() + "\n")
+        << "regenerate the table with: grainfork laws --markdown";
+    for (const std::string& name : law_names())
+        EXPECT_THAT(contact_laws_markdown(), HasSubstr("`law = \"" + name + "\"`"));
 }

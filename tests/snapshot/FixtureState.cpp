@@ -55,8 +55,7 @@ State fixture_state() {
     s.strain = 0.0421;
     s.forces_valid = true;
     Dynamics& d = s.dynamics;
-    d.law.kind = LawKind::Hertz;
-    d.law.params = ContactParams{2.5, 2.0, 50.0, 25.0, 0.5};
+    d.law = HertzHistory::Params{2.5, 2.0, 50.0, 25.0, 0.5};
     d.dt = 1.4e-3;
     d.kinematics = Kinematics::Consistent;
     d.deformation.x = AxisDrive::stress(0.01, StressComponent::Pressure, 5.0, 0.2);

@@ -176,8 +176,7 @@ TEST(SnapshotFixture, V1LoadsFieldByField) {
     EXPECT_EQ(s.strain, 0.0421);
     EXPECT_TRUE(s.forces_valid);
     const Dynamics& d = s.dynamics;
-    EXPECT_EQ(d.law.kind, LawKind::Hertz);
-    EXPECT_EQ(d.law.params, (ContactParams{2.5, 2.0, 50.0, 25.0, 0.5}));
+    EXPECT_EQ(d.law, ContactLawSpec(HertzHistory::Params{2.5, 2.0, 50.0, 25.0, 0.5}));
     EXPECT_EQ(d.dt, 1.4e-3);
     EXPECT_EQ(d.kinematics, Kinematics::Consistent);
     expect_drive(d.deformation.x, AxisDrive::Mode::Stress, 0.0, 0.01, StressComponent::Pressure,

@@ -4,19 +4,22 @@
 #include <capnp/serialize.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <functional>
 
 #include "snapshot/Snapshot.hpp"
 #include "snapshot/grainfork.capnp.h"
+#include "tests/TypedLaws.hpp"
 #include "tests/snapshot/TestStates.hpp"
 
 namespace grainfork {
 namespace {
 
-/// Decodes the sample state's message after `edit`, framed as a valid file; returns the error.
-std::string decode_edited(const std::function<void(schema::Snapshot::Builder)>& edit) {
-    const State s = test::sample_state(12, 7);
+/// Decodes the message of `s` (by default the sample state) after `edit`, framed as a valid file;
+/// returns the error.
+std::string decode_edited(const std::function<void(schema::Snapshot::Builder)>& edit,
+                          const State& s = test::sample_state(12, 7)) {
     const std::vector<std::uint8_t> msg = encode_snapshot_message(s, current_provenance());
     kj::Array<capnp::word> words = kj::heapArray<capnp::word>(msg.size() / 8);
     std::memcpy(words.begin(), msg.data(), msg.size());
@@ -36,8 +39,8 @@ std::string decode_edited(const std::function<void(schema::Snapshot::Builder)>& 
 }
 
 void expect_error(const std::function<void(schema::Snapshot::Builder)>& edit,
-                  const std::string& part) {
-    const std::string e = decode_edited(edit);
+                  const std::string& part, const State& s = test::sample_state(12, 7)) {
+    const std::string e = decode_edited(edit, s);
     EXPECT_NE(e.find("edited.gfsnap: "), std::string::npos) << e;
     EXPECT_NE(e.find(part), std::string::npos) << "expected \"" << part << "\" in: " << e;
 }
@@ -90,6 +93,61 @@ TEST(SnapshotMalformedMessage, UnknownEnumerants) {
             r.getState().getParticles().getOmega().setCoding(static_cast<schema::Coding>(7));
         },
         "particles.omega.coding has unknown value 7");
+}
+
+// The law's parameters in the message (docs/snapshot-format.md §2), for every registered law: a
+// parameter named like a schema-v1 field is stored there, every other one in `params` by key.
+template <class L>
+class SnapshotLawParams : public ::testing::Test {};
+TYPED_TEST_SUITE(SnapshotLawParams, test::AllLaws, test::LawName);
+
+TYPED_TEST(SnapshotLawParams, ParamsListHoldsExactlyTheLawsOtherParameters) {
+    using L = TypeParam;
+    State s = test::sample_state(12, 7);
+    s.dynamics.law = typename L::Params{};
+    const std::vector<std::string> v1{"kn", "kt", "gamma_n", "gamma_t", "mu"};
+    std::vector<std::string> listed;
+    for (const auto& e : L::params)
+        if (std::find(v1.begin(), v1.end(), e.info.key) == v1.end()) listed.push_back(e.info.key);
+    EXPECT_EQ(decode_edited(
+                  [&](schema::Snapshot::Builder r) {
+                      auto list = r.getState().getDynamics().getLaw().getParams();
+                      ASSERT_EQ(list.size(), listed.size());  // none for the schema-v1 laws
+                      for (unsigned k = 0; k < list.size(); ++k)
+                          EXPECT_EQ(std::string(list[k].getKey().cStr()), listed[k]);
+                  },
+                  s),
+              "");
+    // a parameter the law lacks is refused by name, and so is one of its own twice or missing
+    expect_error(
+        [&](schema::Snapshot::Builder r) {
+            auto law = r.getState().getDynamics().getLaw();
+            auto list = law.initParams(static_cast<unsigned>(listed.size() + 1));
+            for (unsigned k = 0; k < listed.size(); ++k) {
+                list[k].setKey(listed[k]);
+                list[k].setValue(1.0);
+            }
+            list[static_cast<unsigned>(listed.size())].setKey("bogus");
+        },
+        std::string("dynamics.law.params: 'bogus' is not a parameter of law \"") + L::name, s);
+    for (std::size_t drop = 0; drop < listed.size(); ++drop) {
+        expect_error(
+            [&](schema::Snapshot::Builder r) {
+                auto list = r.getState().getDynamics().getLaw().initParams(
+                    static_cast<unsigned>(listed.size() - 1));
+                for (unsigned k = 0, o = 0; k < listed.size(); ++k)
+                    if (k != drop) list[o++].setKey(listed[k]);
+            },
+            "needs '" + listed[drop] + "', which is missing", s);
+        expect_error(
+            [&](schema::Snapshot::Builder r) {
+                auto list = r.getState().getDynamics().getLaw().initParams(
+                    static_cast<unsigned>(listed.size() + 1));
+                for (unsigned k = 0; k < listed.size(); ++k) list[k].setKey(listed[k]);
+                list[static_cast<unsigned>(listed.size())].setKey(listed[drop]);
+            },
+            "'" + listed[drop] + "' appears twice", s);
+    }
 }
 
 TEST(SnapshotMalformedMessage, AnyCodingDecodesAnyColumn) {

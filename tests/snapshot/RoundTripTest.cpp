@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "snapshot/Snapshot.hpp"
+#include "tests/TypedLaws.hpp"
 #include "tests/snapshot/TestStates.hpp"
 
 namespace grainfork {
@@ -84,15 +85,49 @@ TEST(SnapshotRoundTrip, SparseAndUnorderedIds) {
     EXPECT_TRUE(back.state == s);
 }
 
+// Every registered law round-trips with every parameter off its default, and the state hash
+// tells laws apart even when their parameter values coincide.
+template <class L>
+class SnapshotRoundTripLaw : public ::testing::Test {};
+TYPED_TEST_SUITE(SnapshotRoundTripLaw, test::AllLaws, test::LawName);
+
+TYPED_TEST(SnapshotRoundTripLaw, EveryParameterSurvives) {
+    using L = TypeParam;
+    State s = sample_state(10, 3);
+    typename L::Params p{};
+    for (const auto& e : L::params) {  // a distinct value inside the allowed range
+        double& v = p.*e.field;
+        v = std::min(e.info.max, 0.7 * v + 0.013 * static_cast<double>(&e - L::params.data() + 1));
+    }
+    s.dynamics.law = p;
+    const Snapshot back = decode_snapshot(encode_snapshot(s, Provenance{}), "mem");
+    EXPECT_TRUE(back.state == s);
+    EXPECT_EQ(state_hash(back.state), state_hash(s));
+    Laws::for_each([&](auto other) {  // the same values under another law hash differently
+        using O = typename decltype(other)::type;
+        if constexpr (!std::is_same_v<O, L>) {
+            State t = s;
+            ContactLawSpec o = typename O::Params{};
+            for_each_param(o, [&](const ParamInfo& q, double& v) {
+                for_each_param(s.dynamics.law, [&](const ParamInfo& r, double w) {
+                    if (std::string(q.key) == r.key) v = w;
+                });
+            });
+            t.dynamics.law = o;
+            EXPECT_NE(state_hash(t), state_hash(s)) << O::name;
+        }
+    });
+}
+
 TEST(SnapshotRoundTrip, AllEnumValues) {
     State s = sample_state(10, 2);
-    for (LawKind k : {LawKind::Hertz, LawKind::Hooke})
+    for (const std::string& law : law_names())
         for (Kinematics kin : {Kinematics::Lammps, Kinematics::Consistent})
             for (AxisDrive::Mode m : {AxisDrive::Mode::Fixed, AxisDrive::Mode::Rate,
                                       AxisDrive::Mode::Stress, AxisDrive::Mode::Oscillate})
                 for (StressComponent c :
                      {StressComponent::XX, StressComponent::YY, StressComponent::Pressure}) {
-                    s.dynamics.law.kind = k;
+                    s.dynamics.law = law_spec(law, "law");
                     s.dynamics.kinematics = kin;
                     s.dynamics.deformation.y.mode = m;
                     s.dynamics.deformation.xy.component = c;

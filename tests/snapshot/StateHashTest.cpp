@@ -64,12 +64,18 @@ std::vector<Mutation> single_field_mutations() {
     add("time", [](State& s) { nudge(s.time); });
     add("strain", [](State& s) { nudge(s.strain); });
     add("forces_valid", [](State& s) { s.forces_valid = !s.forces_valid; });
-    add("law.kind", [](State& s) { s.dynamics.law.kind = LawKind::Hertz; });
-    add("law.kn", [](State& s) { nudge(s.dynamics.law.params.kn); });
-    add("law.kt", [](State& s) { nudge(s.dynamics.law.params.kt); });
-    add("law.gamma_n", [](State& s) { nudge(s.dynamics.law.params.gamma_n); });
-    add("law.gamma_t", [](State& s) { nudge(s.dynamics.law.params.gamma_t); });
-    add("law.mu", [](State& s) { nudge(s.dynamics.law.params.mu); });
+    // another law with the same parameter values (the sample state's law is Hooke/history)
+    add("law.kind", [](State& s) {
+        s.dynamics.law = HertzHistory::Params{2.5, 2.0, 50.0, 25.0, 0.5};
+    });
+    for_each_param(test::sample_state(2, 1).dynamics.law, [&](const ParamInfo& q, double) {
+        const std::string key = q.key;
+        add("law." + key, [key](State& s) {
+            for_each_param(s.dynamics.law, [&](const ParamInfo& r, double& v) {
+                if (key == r.key) nudge(v);
+            });
+        });
+    });
     add("dt", [](State& s) { nudge(s.dynamics.dt); });
     add("kinematics", [](State& s) { s.dynamics.kinematics = Kinematics::Lammps; });
     add("max_overlap_fraction", [](State& s) { nudge(s.dynamics.max_overlap_fraction); });
