@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "engine/laws/HertzHistory.hpp"
+#include "engine/laws/HertzTsuji.hpp"
 #include "engine/laws/HookeHistory.hpp"
 
 namespace grainfork {
@@ -98,7 +99,7 @@ struct LawList {
 };
 
 /// THE registry: one line per law. A schema id, once released, is never reused.
-using Laws = LawList<HertzHistory, HookeHistory>;
+using Laws = LawList<HertzHistory, HookeHistory, HertzTsuji>;
 
 /// Which law with which parameters: the serializable description of the contact model. The
 /// default is the paper's (Hertz/history with the paper's table).

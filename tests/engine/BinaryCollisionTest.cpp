@@ -32,8 +32,11 @@ struct Collision {
 struct Reference1D {
     bool hertz;
     double kn, gn;
+    double tsuji_alpha = -1.0;  ///< >= 0: Tsuji damping α sqrt(2 m_eff K_N h), not m_eff Γ_N h
     double accel(double d, double v) const {
         const double h = hertz ? std::sqrt(std::max(d, 0.0) * kReff) : 1.0;
+        if (tsuji_alpha >= 0.0)
+            return -(h * kn * d + tsuji_alpha * std::sqrt(2.0 * kMeff * kn * h) * v) / kMeff;
         return -h * (kn * d + kMeff * gn * v) / kMeff;
     }
     /// Integrates from touch to the next δ = 0 crossing; the crossing is located by cubic
@@ -259,6 +262,37 @@ INSTANTIATE_TEST_SUITE_P(
         // bias: O(ζ Δt/t_c) ~ 1e-4 relative.
         HookeCase{1.0, 0.1, 5e-4, 1e-3}, HookeCase{3.0, 0.05, 5e-4, 3e-3}),
     [](const auto& info) { return hooke_case_name(info.index); });
+
+// Hertz with Tsuji damping (engine/laws/HertzTsuji.hpp). The 1D equation
+//   m δ'' = −k δ^{3/2} − α sqrt(2 m k) δ^{1/4} δ',   k = K_N sqrt(R),
+// is invariant under δ → λ δ, t → λ^{-1/4} t, so the restitution depends on α(e) alone, not on the
+// impact velocity (unlike the paper's law, whose damping m Γ_N h makes slow impacts stickier);
+// LAMMPS's fit α(e) makes it e to within the fit's accuracy. The engine follows the RK4 reference
+// to the Verlet half-step bias (~1e-4, see kStepsPerCollision).
+TEST(TsujiCollision, RestitutionIsTheCoefficientWhateverTheImpactVelocity) {
+    double worst_fit = 0.0;
+    for (double e : {0.2, 0.5, 0.8, 0.95}) {
+        HertzTsuji::Params p;
+        p.restitution = e;
+        const Reference1D ref{true, p.kn, 0.0, HertzTsuji::alpha(e)};
+        double e_ref[2];
+        int k = 0;
+        for (double v0 : {1e-3, 1e-1}) {
+            const Collision coarse = ref.solve(v0, 1e-3);
+            const Collision r = ref.solve(v0, coarse.duration / 2e5);
+            e_ref[k++] = r.restitution;
+            const Collision sim = simulate(p, v0, r.duration / kStepsPerCollision, r.duration);
+            SCOPED_TRACE("e = " + std::to_string(e) + ", v0 = " + std::to_string(v0));
+            EXPECT_NEAR(sim.restitution, r.restitution, 1e-3 * r.restitution);
+            EXPECT_NEAR(sim.duration, r.duration, 1e-3 * r.duration);
+        }
+        // a factor 100 in v0: the same restitution (RK4 with 2e5 steps: ~1e-7)
+        EXPECT_NEAR(e_ref[0], e_ref[1], 1e-5) << "e = " << e;
+        worst_fit = std::max(worst_fit, std::abs(e_ref[1] - e));
+        EXPECT_NEAR(e_ref[1], e, 5e-3) << "α(e) fit";  // measured: within 1.1e-3
+    }
+    test::report("max_abs_restitution_minus_e", worst_fit);
+}
 
 }  // namespace
 }  // namespace grainfork

@@ -271,6 +271,8 @@ TEST(ContactLawRegistry, SchemaIdsOfReleasedLawsNeverChange) {
     EXPECT_STREQ(law_name(s), "hertz");
     ASSERT_TRUE(law_spec_for_schema_id(1, s));
     EXPECT_STREQ(law_name(s), "hooke");
+    ASSERT_TRUE(law_spec_for_schema_id(2, s));
+    EXPECT_STREQ(law_name(s), "hertz-tsuji");
     EXPECT_FALSE(law_spec_for_schema_id(9999, s));
     EXPECT_STREQ(law_name(ContactLawSpec{}), "hertz");  // the default is the paper's law
     EXPECT_THROW(law_spec("lj", "material.law"), Error);
