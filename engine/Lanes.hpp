@@ -59,9 +59,6 @@ inline M2 operator!=(D2 a, D2 b) {
 inline M2 operator&(M2 a, M2 b) {
     return {_mm_and_pd(a.m, b.m)};
 }
-inline M2 operator!(M2 a) {
-    return {_mm_xor_pd(a.m, _mm_castsi128_pd(_mm_set1_epi32(-1)))};
-}
 inline bool any(M2 a) {
     return _mm_movemask_pd(a.m) != 0;
 }
@@ -119,9 +116,6 @@ inline M2 operator!=(D2 x, D2 y) {
 }
 inline M2 operator&(M2 x, M2 y) {
     return M2{x.a && y.a, x.b && y.b};
-}
-inline M2 operator!(M2 x) {
-    return M2{!x.a, !x.b};
 }
 inline bool any(M2 x) {
     return x.a || x.b;

@@ -165,13 +165,4 @@ NeighborList::Validity NeighborList::validity(const Box& box) const {
     return v;
 }
 
-bool NeighborList::still_valid(const Particles& p, const Box& box) const {
-    if (p.size() != xb_.size()) return false;
-    const Validity v = validity(box);
-    if (!v.possible) return false;
-    for (std::size_t i = 0; i < p.size(); ++i)
-        if (!valid(v, box, i, p.x[i], p.y[i])) return false;
-    return true;
-}
-
 }  // namespace grainfork

@@ -52,11 +52,8 @@ class NeighborList {
         box.minimum_image(dx, dy);
         return dx * dx + dy * dy < v.dlim2;
     }
-    /// All grains at once (serial; for tests and callers outside the step loop).
-    bool still_valid(const Particles& p, const Box& box) const;
 
     const std::vector<Pair>& pairs() const { return pairs_; }
-    std::size_t size() const { return pairs_.size(); }
     /// Adjacency entries of grain p: entry e encodes pair index e >> 1, and e & 1 = 1 if p is the
     /// pair's j (higher id), so the pair's force on p is −F (F is the force on i).
     std::uint32_t adj_begin(std::size_t p) const { return adj_start_[p]; }
@@ -64,7 +61,6 @@ class NeighborList {
     std::uint32_t adj(std::uint32_t e) const { return adj_[e]; }
     const std::vector<std::uint32_t>& key_order() const { return key_order_; }
     std::uint64_t builds() const { return builds_; }
-    double skin() const { return skin_; }
 
   private:
     struct Grid {

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "engine/Box.hpp"
+#include "engine/Constants.hpp"
 #include "engine/ContactHistory.hpp"
 #include "engine/ContactLaw.hpp"
 #include "engine/Deformation.hpp"
@@ -20,12 +21,12 @@ Kinematics kinematics_from_string(const std::string& name, const std::string& fi
 /// Everything the next step's physics depends on besides the configuration.
 struct Dynamics {
     ContactLawSpec law;
-    double dt = 1.4e-3;  ///< time step Δt in τ
+    double dt = kPaperDt;  ///< time step Δt in τ
     Kinematics kinematics = Kinematics::Lammps;
     Deformation deformation;
     /// A step stops with a blow-up status if an overlap exceeds this fraction of the smaller
     /// radius.
-    double max_overlap_fraction = 0.5;
+    double max_overlap_fraction = kDefaultMaxOverlapFraction;
     bool operator==(const Dynamics&) const = default;
     void validate() const;
 };

@@ -22,15 +22,15 @@ struct RunConfig {
         /// Hertz/history law and table by default.
         ContactLawSpec law;
         std::string kinematics = "lammps";
-        double max_overlap_fraction = 0.5;
+        double max_overlap_fraction = kDefaultMaxOverlapFraction;
     } material;
     struct Preparation {
-        double dt = 1.4e-2;
+        double dt = kPaperPreparationDt;
         double phi_initial = 0.23;
         double phi_compact = 0.8;
         double compaction_rate = 1e-3;
         double relax_time = 7e4;
-        double pressure = 1.014e-4;
+        double pressure = kPaperPressure;
         double tolerance = 0.01;
         double ke_per_grain = 1e-9;
         std::uint64_t check_every = 1000;
@@ -40,11 +40,11 @@ struct RunConfig {
         double b_ref = 1e-2;
     } preparation;
     struct Shear {
-        double dt = 1.4e-3;
+        double dt = kPaperDt;
         double rate = 2.625e-5;        ///< γ̇; resolved from inertial_number if that was given
         double inertial_number = 0.0;  ///< as given (0: the rate was given)
-        double sigma_yy = 1.014e-4;
-        double gamma_max = 0.3;
+        double sigma_yy = kPaperPressure;
+        double gamma_max = kPaperGammaMax;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;

@@ -2,6 +2,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "engine/Constants.hpp"
 #include "engine/protocol/Protocol.hpp"
 
 namespace grainfork {
@@ -13,7 +14,7 @@ namespace grainfork {
 struct CompactionStage final : Stage {
     ContactLawSpec law;  ///< frictionless during preparation (μ_g = 0, K_T = 0)
     Kinematics kinematics = Kinematics::Lammps;
-    double dt = 1.4e-2;
+    double dt = kPaperPreparationDt;
     double rate = 1e-3;  ///< compression rate |ε̇| [1/τ] of each axis
     double phi_target = 0.8;
     std::string name() const override { return "compaction"; }
@@ -26,7 +27,7 @@ struct CompactionStage final : Stage {
 struct RelaxationStage final : Stage {
     ContactLawSpec law;
     Kinematics kinematics = Kinematics::Lammps;
-    double dt = 1.4e-2;
+    double dt = kPaperPreparationDt;
     double duration = 7e4;
     std::string name() const override { return "relaxation"; }
     void begin(Simulation& sim) const override;
@@ -40,8 +41,8 @@ struct RelaxationStage final : Stage {
 struct PressureStage final : Stage {
     ContactLawSpec law;
     Kinematics kinematics = Kinematics::Lammps;
-    double dt = 1.4e-2;
-    double pressure = 1.014e-4;
+    double dt = kPaperPreparationDt;
+    double pressure = kPaperPressure;
     double t_p = 6.0;
     double b_ref = 1e-2;
     double tolerance = 0.01;
@@ -59,12 +60,12 @@ struct PressureStage final : Stage {
 struct ShearStage final : Stage {
     ContactLawSpec law;
     Kinematics kinematics = Kinematics::Lammps;
-    double dt = 1.4e-3;
+    double dt = kPaperDt;
     double rate = 2.625e-5;
-    double sigma_yy = 1.014e-4;
+    double sigma_yy = kPaperPressure;
     double t_p = 1.0;
     double b_ref = 1e-2;
-    double gamma_max = 0.3;
+    double gamma_max = kPaperGammaMax;
     std::vector<double> snapshot_strains;
     std::string name() const override { return "shear"; }
     void begin(Simulation& sim) const override;
@@ -75,7 +76,7 @@ struct ShearStage final : Stage {
 
 /// 0 and `n_log` values log-spaced from `lo` to `hi` (the default: 0, 1e-4 … 0.3, 19 strains).
 std::vector<double> default_snapshot_strains(std::size_t n_log = 18, double lo = 1e-4,
-                                             double hi = 0.3);
+                                             double hi = kPaperGammaMax);
 
 /// Packing fraction Σ π r² / A.
 double packing_fraction(const Particles& p, const Box& box);

@@ -6,6 +6,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     BinaryCollisionTest.cpp
     CoulombTest.cpp
     ContactLawTest.cpp
+    PhasesTest.cpp
     ConservationTest.cpp
     PeriodicImageTest.cpp
     VirialStressTest.cpp

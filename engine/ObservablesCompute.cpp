@@ -1,0 +1,161 @@
+#include "engine/ObservablesCompute.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace grainfork {
+
+namespace {
+/// Σ contact(t) over t < nc and Σ grain(t) over t < n, each in index order. Each sum is a chain
+/// of dependent additions (their order is fixed), so it runs at add latency: walking both in
+/// one loop lets the core run the chains side by side.
+template <class Contact, class Grain>
+void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain) {
+    std::size_t t = 0;
+    for (; t < std::min(nc, n); ++t) {
+        contact(t);
+        grain(t);
+    }
+    for (std::size_t u = t; u < nc; ++u) contact(u);
+    for (std::size_t u = t; u < n; ++u) grain(u);
+}
+}  // namespace
+
+StressSample ObservablesCompute::stress() const {
+    const Particles& p = p_;
+    const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
+    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    interleaved(
+        touching.size(), order_by_id_.size(),
+        [&](std::size_t t) {
+            const PairForces::PairForce& f = pairs_.force(touching[t]);
+            wxx += f.lx * f.fx;
+            wyy += f.ly * f.fy;
+        },
+        [&](std::size_t t) {
+            const std::uint32_t q = order_by_id_[t];
+            kxx += p.mass[q] * p.vx[q] * p.vx[q];
+            kyy += p.mass[q] * p.vy[q] * p.vy[q];
+        });
+    const double area = box_.area();
+    return {(kxx + wxx) / area, (kyy + wyy) / area};
+}
+
+StressSample ObservablesCompute::stress_from_tally(
+    const std::vector<PairForces::Tally>& kinetic) const {
+    const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
+    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    interleaved(
+        touching.size(), order_by_id_.size(),
+        [&](std::size_t t) {
+            const PairForces::Tally& v = pairs_.tally(touching[t]);
+            wxx += v.xx;
+            wyy += v.yy;
+        },
+        [&](std::size_t t) {
+            const PairForces::Tally& v = kinetic[order_by_id_[t]];
+            kxx += v.xx;
+            kyy += v.yy;
+        });
+    const double area = box_.area();
+    return {(kxx + wxx) / area, (kyy + wyy) / area};
+}
+
+Observables ObservablesCompute::observe() const {
+    const Particles& p = p_;
+    const NeighborList& list = list_;
+    const std::size_t n = p.size();
+    Observables o;
+    double wxx = 0, wyy = 0, wxy = 0, wyx = 0, kxx = 0, kyy = 0, kxy = 0, ke = 0, area_p = 0;
+    std::uint64_t nc = 0, ns = 0;
+    std::vector<std::uint32_t> deg(n, 0);
+    for (std::uint32_t q : order_by_id_) {  // fixed (id) order for every global sum
+        for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
+            const std::uint32_t a = list.adj(e);
+            const std::uint32_t k = a >> 1;
+            if (!pairs_.touching(k)) continue;
+            ++deg[q];
+            if (a & 1u) continue;  // counted from the pair's i
+            const PairForces::PairForce& f = pairs_.force(k);
+            wxx += f.lx * f.fx;
+            wyy += f.ly * f.fy;
+            wxy += f.lx * f.fy;
+            wyx += f.ly * f.fx;
+            ++nc;
+            ns += pairs_.sliding(k) ? 1 : 0;
+        }
+        const double m = p.mass[q];
+        kxx += m * p.vx[q] * p.vx[q];
+        kyy += m * p.vy[q] * p.vy[q];
+        kxy += m * p.vx[q] * p.vy[q];
+        ke += 0.5 * (m * (p.vx[q] * p.vx[q] + p.vy[q] * p.vy[q]) +
+                     p.inertia[q] * p.omega[q] * p.omega[q]);
+        area_p += std::numbers::pi * p.radius[q] * p.radius[q];
+    }
+    const double area = box_.area();
+    o.sxx = (kxx + wxx) / area;
+    o.syy = (kyy + wyy) / area;
+    o.sxy = (kxy + wxy) / area;
+    o.syx = (kxy + wyx) / area;
+    o.pressure = 0.5 * (o.sxx + o.syy);
+    o.tau = -o.sxy;
+    o.pure_shear = 0.5 * (o.sxx - o.syy);
+    o.contacts = nc;
+    o.sliding = ns;
+    o.z = 2.0 * static_cast<double>(nc) / static_cast<double>(n);
+    o.phi = area_p / area;
+    o.ke = ke;
+    o.lx = box_.lx;
+    o.ly = box_.ly;
+    o.xy = box_.xy;
+    // rattlers: remove grains with fewer than 2 contacts, repeatedly (removal order does not
+    // change the fixed point)
+    std::vector<std::uint8_t> removed(n, 0);
+    std::vector<std::uint32_t> stack;
+    for (std::uint32_t q = 0; q < n; ++q)
+        if (deg[q] < 2) {
+            removed[q] = 1;
+            stack.push_back(q);
+        }
+    const auto& pairs = list.pairs();
+    while (!stack.empty()) {
+        const std::uint32_t q = stack.back();
+        stack.pop_back();
+        for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
+            const std::uint32_t k = list.adj(e) >> 1;
+            if (!pairs_.touching(k)) continue;
+            const std::uint32_t other = pairs[k].i == q ? pairs[k].j : pairs[k].i;
+            if (removed[other]) continue;
+            if (--deg[other] < 2) {
+                removed[other] = 1;
+                stack.push_back(other);
+            }
+        }
+    }
+    std::uint64_t kept = 0, kept_contacts2 = 0;
+    for (std::uint32_t q = 0; q < n; ++q)
+        if (!removed[q]) {
+            ++kept;
+            kept_contacts2 += deg[q];
+        }
+    o.rattlers = n - kept;
+    o.z_nonrattler = kept ? static_cast<double>(kept_contacts2) / static_cast<double>(kept) : 0.0;
+    return o;
+}
+
+double ObservablesCompute::normal_energy(const ContactLaw& law) const {
+    const Particles& p = p_;
+    double u = 0.0;
+    for (std::uint32_t k : list_.key_order()) {  // (id_i, id_j) order
+        if (!pairs_.touching(k)) continue;
+        const std::uint32_t i = pairs_.pair(k).i, j = pairs_.pair(k).j;
+        const PairForces::PairForce& f = pairs_.force(k);
+        const double delta = p.radius[i] + p.radius[j] - std::sqrt(f.lx * f.lx + f.ly * f.ly);
+        u += std::visit(
+            [&](const auto& l) { return l.normal_energy(delta, p.radius[i], p.radius[j]); }, law);
+    }
+    return u;
+}
+
+}  // namespace grainfork

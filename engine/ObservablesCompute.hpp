@@ -1,0 +1,45 @@
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "engine/Box.hpp"
+#include "engine/ContactLaw.hpp"
+#include "engine/Deformation.hpp"
+#include "engine/NeighborList.hpp"
+#include "engine/Observables.hpp"
+#include "engine/PairForces.hpp"
+#include "engine/Particles.hpp"
+
+namespace grainfork {
+
+/// The observables phase (HOOMD's Compute): stress, coordination, rattlers, packing fraction and
+/// energies of the configuration of the last force evaluation, from the grains and the pair
+/// results (MODEL.md §6). Every global sum runs in a fixed order (grains by id, contacts by
+/// (id_i, id_j)), so the values are bitwise independent of thread count and storage order.
+/// A view: it holds references and computes on demand.
+class ObservablesCompute {
+  public:
+    /// `order_by_id[k]` is the index in `p` of the k-th smallest id; `box` is the evaluated cell.
+    ObservablesCompute(const Particles& p, const PairForces& pairs, const NeighborList& list,
+                       const std::vector<std::uint32_t>& order_by_id, const Box& box)
+        : p_(p), pairs_(pairs), list_(list), order_by_id_(order_by_id), box_(box) {}
+
+    /// Everything but step, time and strain (the caller's).
+    Observables observe() const;
+    /// σ_xx and σ_yy only, the controllers' input: the same sums in the same order as observe().
+    StressSample stress() const;
+    /// stress() from the products the force loop (PairForces::tally) and the gather (`kinetic`,
+    /// per grain) stored during a step: the same products, so the same bits.
+    StressSample stress_from_tally(const std::vector<PairForces::Tally>& kinetic) const;
+    /// Elastic energy stored in the normal springs (for conservation checks).
+    double normal_energy(const ContactLaw& law) const;
+
+  private:
+    const Particles& p_;
+    const PairForces& pairs_;
+    const NeighborList& list_;
+    const std::vector<std::uint32_t>& order_by_id_;
+    const Box& box_;
+};
+
+}  // namespace grainfork

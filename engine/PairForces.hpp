@@ -1,0 +1,153 @@
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "engine/Box.hpp"
+#include "engine/Constants.hpp"
+#include "engine/ContactHistory.hpp"
+#include "engine/ContactLaw.hpp"
+#include "engine/NeighborList.hpp"
+#include "engine/Particles.hpp"
+#include "engine/PerThread.hpp"
+
+namespace grainfork {
+
+/// The pair-force phase of a step (HOOMD's ForceCompute): the neighbor list's pairs as flat
+/// arrays, the contact law on the touching ones, and the gather that sums each grain's pairs.
+/// Every pair is computed once into its slot, then each grain sums its pairs in partner-id order:
+/// no atomics, and the sums are bitwise independent of thread count, storage order and
+/// neighbor-list rebuild schedule.
+///
+/// Grain indices are those of the Particles and the NeighborList passed in (the simulation's
+/// working order); pair indices are the list's. compute() and gather() are orphaned worksharing:
+/// every thread of a team calls them (or one thread outside a parallel region), after
+/// fit_team() outside the region.
+class PairForces {
+  public:
+    /// A neighbor-list pair as the distance pass reads it (16 bytes: most pairs are not touching
+    /// and need nothing else).
+    struct PairData {
+        std::uint32_t i, j;  ///< grain indices, id[i] < id[j]
+        double rad;          ///< r_i + r_j
+    };
+    /// What a pair leaves for the gather and the observables. Pairs not touching hold exact
+    /// zeros in fx, fy, tq: adding them to a sum that starts at +0.0 changes no bit (the running
+    /// sum is never −0.0), so the gather needs no branch. lx, ly are only meaningful for touching
+    /// pairs.
+    struct PairForce {
+        double fx, fy;  ///< force on i
+        double tq;      ///< torque factor: torque on i is r_i tq, on j r_j tq
+        double lx, ly;  ///< branch vector x_i − x_j
+    };
+    /// A product pair the controller's stress sums add (l_x F_x, l_y F_y per contact; m v_x²,
+    /// m v_y² per grain), stored where it is computed (see Simulation::run).
+    struct Tally {
+        double xx, yy;
+    };
+    /// What an evaluation needs besides the grains and the law.
+    struct Setup {
+        Box box;       ///< the cell of the configuration
+        Box box_rate;  ///< Ḣ of the last box step (the affine flow in consistent kinematics)
+        double dt;
+        double max_overlap_fraction;
+        bool consistent;  ///< Kinematics::Consistent
+        bool advance;     ///< false: the run-start evaluation (springs not advanced)
+        bool tally;       ///< also store each contact's Tally
+    };
+
+    /// Room for the team of the next parallel region (call outside regions).
+    void fit_team() { slots_.fit_team(); }
+
+    /// Fills the pair arrays for `list`, just built on `p`, and carries the springs of `h` over
+    /// (a record whose pair is not in the list is not touching any more and is dropped). The
+    /// results are zero until the next compute().
+    void rebuild(const NeighborList& list, const Particles& p, const ContactHistory& h);
+    /// The touching pairs' springs: the canonical contact history, in (lo, hi) order.
+    ContactHistory history(const NeighborList& list, const Particles& p) const;
+
+    /// The contact law on every touching pair (orphaned worksharing, ends with a barrier).
+    /// Returns the lowest index of a pair that blew up (overlap beyond the allowed fraction of
+    /// the smaller radius, or a non-finite force), the same on every thread, or kNone.
+    std::size_t compute(const ContactLaw& law, const Particles& p, const Setup& s);
+
+    /// Per grain q (an orphaned `omp for`, static schedule, ends with a barrier): the sum of its
+    /// pairs' forces in partner-id order and the torque, handed to finish(q, fx, fy, tq).
+    template <class Finish>
+    void gather(const NeighborList& list, const Particles& p, Finish&& finish) const;
+
+    std::size_t size() const { return pair_.size(); }
+    const PairData& pair(std::size_t k) const { return pair_[k]; }
+    bool touching(std::size_t k) const { return ptouch_[k] != 0; }
+    bool sliding(std::size_t k) const { return pslide_[k] != 0; }
+    const PairForce& force(std::size_t k) const { return pforce_[k]; }
+    const Tally& tally(std::size_t k) const { return vir_[k]; }
+    /// The touching pairs in (id_i, id_j) order (recomputed only when the set changed).
+    const std::vector<std::uint32_t>& touching_by_key(const NeighborList& list) const;
+    /// compute()'s blow-up test replayed on its results in (id_i, id_j) order: the first
+    /// offending pair, or kNone.
+    std::size_t first_bad_by_key(const NeighborList& list, double max_overlap_fraction) const;
+
+    /// The springs of all pairs, and putting them back on the pairs touching now (so that an
+    /// evaluation can refresh the results without changing a valid state's history).
+    std::vector<TangentialSpring> springs() const;
+    void restore_springs(const std::vector<TangentialSpring>& s);
+
+  private:
+    /// The rest of a pair for the contact law. The constants are computed at rebuild with the
+    /// very expressions the force loop used to evaluate (so the same bits).
+    struct PairState {
+        double ri, rj;
+        double meff;    ///< m_i m_j / (m_i + m_j)
+        double sx, sy;  ///< tangential spring (ContactRecord convention)
+    };
+    /// A touching pair found by the distance pass, for the force pass.
+    struct Touch {
+        std::uint32_t k;
+        double lx, ly;
+    };
+    /// Per-thread results of compute(), combined after its barrier.
+    struct Slot {
+        std::size_t bad_pair;  ///< lowest pair index with a blow-up
+        bool touch_changed;    ///< some pair started or stopped touching
+    };
+    template <class Law>
+    std::size_t compute_with(const Law& law, const Particles& p, const Setup& s);
+
+    std::vector<PairData> pair_;
+    std::vector<PairState> pstate_;
+    std::vector<Touch> touch_scratch_;  // per-thread ranges, compute() only
+    std::vector<PairForce> pforce_;
+    std::vector<Tally> vir_;
+    std::vector<std::uint8_t> ptouch_, pslide_;
+    PerThread<Slot> slots_;
+    // Contacts form and break rarely, so the (id_i, id_j)-ordered touching pairs the stress sums
+    // read are refreshed only when the touching set changed.
+    mutable std::vector<std::uint32_t> touching_by_key_;
+    mutable bool touching_stale_ = true;
+};
+
+template <class Finish>
+void PairForces::gather(const NeighborList& list, const Particles& p, Finish&& finish) const {
+    // q is the pair's j: subtract. x − y is x + (−y) in IEEE arithmetic, so the signed add is the
+    // same bits as the subtraction; the sign comes from a table, not a branch (which the mixed
+    // i/j pattern would mispredict).
+    static constexpr double kSign[2] = {1.0, -1.0};
+    const std::size_t n = p.size();
+    const PairForce* const pf = pforce_.data();
+#pragma omp for schedule(static)
+    for (std::size_t q = 0; q < n; ++q) {
+        double fx = 0.0, fy = 0.0, tq = 0.0;
+        const double rq = p.radius[q];
+        for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
+            const std::uint32_t a = list.adj(e);
+            const PairForce& f = pf[a >> 1];
+            const double sg = kSign[a & 1u];
+            fx += sg * f.fx;
+            fy += sg * f.fy;
+            tq += rq * f.tq;
+        }
+        finish(q, fx, fy, tq);
+    }
+}
+
+}  // namespace grainfork
