@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,14 +42,24 @@ struct RunConfig {
     } preparation;
     struct Shear {
         double dt = kPaperDt;
-        double rate = 2.625e-5;        ///< γ̇; resolved from inertial_number if that was given
-        double inertial_number = 0.0;  ///< as given (0: the rate was given)
+        /// γ̇; resolved from inertial_number or paper_inertial_number if one was given
+        double rate = 2.625e-5;
+        double inertial_number = 0.0;  ///< as given (0: not given): γ̇ = I·sqrt(σ_yy/ρ)/d̄
+        /// one of the paper's I labels, as given (0: not given): γ̇ = (label/1.917)·sqrt(σ_yy/ρ)/d̄
+        /// (engine/Units.hpp, docs/analysis.md)
+        double paper_inertial_number = 0.0;
         double sigma_yy = kPaperPressure;
         double gamma_max = kPaperGammaMax;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
-    std::vector<double> snapshot_strains = default_snapshot_strains();
+    std::vector<double> snapshot_strains = default_strains();
+
+    /// The default snapshot grid (docs/config.md): MODEL.md §7.5's 0 and 18 values log-spaced
+    /// from 1e-4 to 0.3, plus the strains the paper names: 7.5e-5 and 1.5e-3 (its oscillatory
+    /// loop, stated in its text and its caption respectively) and 0.15 (its micro-mechanics
+    /// state γ_2, the start of the stationary stage): 22 strains.
+    static std::vector<double> default_strains();
     /// Tests forked from every snapshot (MODEL.md §7.6–7.7, docs/branches.md); paper values
     /// by default.
     struct Branches {
@@ -62,11 +73,19 @@ struct RunConfig {
         std::uint64_t fit_cycles = 10;   ///< last cycles the moduli are estimated on
         double dt_oscillation = 1.4e-5;  ///< Δt_p [τ]; relaxation keeps the shear Δt
         double relaxation_time = 5.7e3;  ///< T_r [τ]
-        std::uint64_t relaxation_samples =
-            200;                       ///< log-spaced record times in (0, T_r], plus t = 0
+        /// log-spaced record times in (0, T_r], plus t = 0
+        std::uint64_t relaxation_samples = 200;
+        /// "non-affine" (the stored velocities, as LAMMPS `remap x`) or "streaming" (plus the
+        /// affine flow of the stopped shear); docs/branches.md
+        std::string relaxation_start_velocity = "non-affine";
         std::uint64_t jobs = 0;        ///< concurrent branch processes (0: the core count)
         std::uint64_t retries = 1;     ///< re-runs of a crashed or timed-out job
         double timeout_seconds = 0.0;  ///< wall-time limit per attempt (0: none)
+        /// `[branches.at]`: a kind listed here runs only from the snapshots at these target
+        /// strains (each one of snapshots.strains); kinds not listed run from every snapshot.
+        std::map<std::string, std::vector<double>> at;
+        /// Whether `kind` runs from the snapshot at `target_strain`.
+        bool runs_at(const std::string& kind, double target_strain) const;
     } branches;
     struct Output {
         std::uint64_t thermo_every = 1000;
@@ -81,6 +100,12 @@ struct RunConfig {
     /// The resolved configuration (all defaults filled) as TOML; from_string(to_toml()) gives
     /// back the same configuration.
     std::string to_toml() const;
+
+    /// This configuration with `settings` ("section.key=value", the value in TOML syntax, e.g.
+    /// `branches.relaxation_time=5700` or `branches.relaxation_start_velocity="streaming"`)
+    /// applied over it and everything validated again; `origin` names the settings in errors.
+    RunConfig with_settings(const std::vector<std::string>& settings,
+                            const std::string& origin) const;
 
     const ContactLawSpec& material_law() const { return material.law; }
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).

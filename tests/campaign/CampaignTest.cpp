@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -89,6 +91,80 @@ TEST_F(CampaignFile, OverridesMergeKeyByKeyAndKindsReplaceTheBase) {
     EXPECT_EQ(q.kinds, std::vector<std::string>{"relaxation"});
 }
 
+TEST_F(CampaignFile, ConditionsMaySetNAndThePapersInertialNumber) {
+    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(
+        write("[campaign]\nname = \"size\"\nbase = \"base.toml\"\nseeds = [1]\n"
+              "[[loading]]\nid = \"n500\"\nsigma_yy = 1.014e-4\npaper_inertial_number = 5e-3\n"
+              "n = 500\n"
+              "[[loading]]\nid = \"base\"\nsigma_yy = 1.014e-4\nrate = 1e-4\n")));
+    ASSERT_EQ(p.runs.size(), 2u);
+    const gf::RunConfig a = gf::RunConfig::from_string(p.runs[0].config_toml, "a");
+    EXPECT_EQ(a.system.n, 500u);
+    EXPECT_NEAR(a.shear.rate / 2.625e-5, 1.0, 5e-3);  // the paper's rate for its label 5e-3
+    const gf::RunConfig b = gf::RunConfig::from_string(p.runs[1].config_toml, "b");
+    EXPECT_EQ(b.system.n, 100u);  // the base's
+    // the plan records them, and reads them back; a condition without them writes neither key
+    // (the plans of existing campaigns are unchanged)
+    const gf::CampaignPlan back = gf::CampaignPlan::from_json(p.to_json(), "plan");
+    EXPECT_EQ(back.conditions[0].n, 500u);
+    EXPECT_EQ(back.conditions[0].paper_inertial_number, 5e-3);
+    EXPECT_EQ(back.to_json(), p.to_json());
+    const gf::CampaignPlan old =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    EXPECT_EQ(old.to_json().find("\"n\""), std::string::npos);
+    EXPECT_EQ(old.to_json().find("paper_inertial_number"), std::string::npos);
+}
+
+// Every campaign file of examples/ expands into valid run configs; the μ(I) campaigns reach past
+// the paper's I_0 = 0.19 and the size campaigns vary N at one loading.
+TEST(ExampleCampaigns, ExpandIntoValidRuns) {
+    const fs::path ex = fs::path(GRAINFORK_SOURCE_DIR) / "examples";
+    auto plan = [&](const char* f) {
+        return gf::CampaignPlan::expand(gf::CampaignSpec::from_file(ex / f));
+    };
+    auto configs = [](const gf::CampaignPlan& p) {
+        std::vector<gf::RunConfig> v;
+        for (const auto& r : p.runs) v.push_back(gf::RunConfig::from_string(r.config_toml, r.id));
+        return v;
+    };
+    for (const char* f : {"quickstart/campaign.toml", "paper/campaign.toml"})
+        EXPECT_FALSE(plan(f).runs.empty()) << f;
+    for (const char* f : {"paper/mu_of_i.toml", "reduced/mu_of_i.toml"}) {
+        const auto p = plan(f);
+        double i_max = 0.0;
+        for (const auto& c : configs(p)) {
+            EXPECT_TRUE(c.branches.kinds.empty()) << f;
+            i_max = std::max(i_max, 1.917 * c.shear.rate / std::sqrt(c.shear.sigma_yy));
+        }
+        EXPECT_NEAR(i_max, 1.0, 1e-9) << f;  // the paper's label I = 1
+        EXPECT_TRUE(p.units().back().kind == gf::TaskKind::MuOfI) << f;
+    }
+    for (const char* f : {"paper/size.toml", "reduced/size.toml"}) {
+        std::set<std::uint64_t> n;
+        std::set<double> rates;
+        for (const auto& c : configs(plan(f))) n.insert(c.system.n), rates.insert(c.shear.rate);
+        EXPECT_EQ(n.size(), 4u) << f;
+        EXPECT_EQ(rates.size(), 1u) << f;
+    }
+    std::set<std::uint64_t> paper_n;
+    for (const auto& c : configs(plan("paper/size.toml"))) paper_n.insert(c.system.n);
+    EXPECT_EQ(paper_n, (std::set<std::uint64_t>{1000, 5000, 10000, 20000}));
+}
+
+TEST_F(CampaignFile, BranchesAtRestrictsAKindToSomeSnapshots) {
+    const gf::CampaignPlan all =
+        gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(kMinimal)));
+    EXPECT_EQ(all.branch_jobs_per_run, 2u * 4u);  // 2 snapshots × the 4 default kinds
+    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(
+        write(std::string(kMinimal) + "[overrides.branches.at]\nrelaxation = [0.1]\n")));
+    EXPECT_EQ(p.branch_jobs_per_run, 2u * 3u + 1u);  // relaxation only from γ = 0.1
+    for (const auto& u : p.units())
+        if (u.kind == gf::TaskKind::Branch) {
+            EXPECT_EQ(u.items, 7u) << u.id;
+        }
+    EXPECT_EQ(gf::CampaignPlan::from_json(p.to_json(), "plan").branch_jobs_per_run, 7u);
+}
+
 TEST_F(CampaignFile, SeedRangeAndPlanJsonRoundTrip) {
     std::string text = kMinimal;
     text.replace(text.find("[1, 2]"), 6, "{ first = 5, count = 30 }");
@@ -144,7 +220,17 @@ TEST_F(CampaignFile, BadInputIsNamed) {
                 HasSubstr("campaign.name = \"a b\""));
     const std::string head = "[campaign]\nname = \"t\"\nbase = \"base.toml\"\nseeds = [1]\n";
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\n"),
-                HasSubstr("loading[0]: give exactly one of rate and inertial_number"));
+                HasSubstr("loading[0]: give exactly one of rate, inertial_number and "
+                          "paper_inertial_number"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\n"
+                                "paper_inertial_number = 1e-3\n"),
+                HasSubstr("loading[0]: give exactly one of"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\npaper_inertial_number = 0\n"),
+                HasSubstr("loading[0].paper_inertial_number = 0: must be > 0"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\nn = 2\n"),
+                HasSubstr("loading[0].n = 2: must be in [4, 1e8]"));
+    EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\nn = 1.5\n"),
+                HasSubstr("loading[0].n must be an integer"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = -1e-4\nrate = 1e-4\n"),
                 HasSubstr("loading[0].sigma_yy = -0.0001: must be > 0"));
     EXPECT_THAT(error_of(head + "[[loading]]\nsigma_yy = 1e-4\nrate = 1e-4\npressure = 0\n"),
