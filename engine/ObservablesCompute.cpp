@@ -25,21 +25,23 @@ void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain
 StressSample ObservablesCompute::stress() const {
     const Particles& p = p_;
     const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
-    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
+    double wxx = 0, wyy = 0, wxy = 0, kxx = 0, kyy = 0, kxy = 0;
     interleaved(
         touching.size(), order_by_id_.size(),
         [&](std::size_t t) {
             const PairForces::PairForce& f = pairs_.force(touching[t]);
             wxx += f.lx * f.fx;
             wyy += f.ly * f.fy;
+            wxy += f.lx * f.fy;
         },
         [&](std::size_t t) {
             const std::uint32_t q = order_by_id_[t];
             kxx += p.mass[q] * p.vx[q] * p.vx[q];
             kyy += p.mass[q] * p.vy[q] * p.vy[q];
+            kxy += p.mass[q] * p.vx[q] * p.vy[q];
         });
     const double area = box_.area();
-    return {(kxx + wxx) / area, (kyy + wyy) / area};
+    return {(kxx + wxx) / area, (kyy + wyy) / area, (kxy + wxy) / area};
 }
 
 StressSample ObservablesCompute::stress_from_tally(

@@ -26,7 +26,7 @@ class ObservablesCompute {
 
     /// Everything but step, time and strain (the caller's).
     Observables observe() const;
-    /// σ_xx and σ_yy only, the controllers' input: the same sums in the same order as observe().
+    /// σ_xx, σ_yy and σ_xy, the controllers' input: the same sums in the same order as observe().
     StressSample stress() const;
     /// stress() from the products the force loop (PairForces::tally) and the gather (`kinetic`,
     /// per grain) stored during a step: the same products, so the same bits.

@@ -238,7 +238,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     drift_slots_.fit_team();
     pairs_.fit_team();
     if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
-    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.is_fixed();
+    // a stress-controlled tilt needs σ_xy, which is not tallied: it takes stress_sample() instead
+    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.tilt_stress();
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
@@ -306,8 +307,11 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     // At a flip the list is kept: its validity test (F = H H_b^{-1} includes the
                     // flip) asks for a rebuild at the next step, and until then the pair arrays
                     // still describe the evaluated configuration for observe().
-                    const StressSample sigma =
-                        tally_ ? observables().stress_from_tally(kin_) : StressSample{};
+                    // a stress-controlled tilt needs σ_xy, which is not tallied
+                    const StressSample sigma = state_.dynamics.deformation.tilt_stress()
+                                                   ? observables().stress()
+                                               : tally_ ? observables().stress_from_tally(kin_)
+                                                        : StressSample{};
                     box_step = BoxControl::advance(state_, sigma);
                     if (box_step.moved) check_box();
                 } catch (...) {
