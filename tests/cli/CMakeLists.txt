@@ -14,3 +14,5 @@ set_tests_properties(cli.kill_anywhere PROPERTIES LABELS "cli;slow" TIMEOUT 900 
 add_test(NAME cli.disk_full COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/disk_full.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.disk_full PROPERTIES LABELS "cli" TIMEOUT 600 SKIP_RETURN_CODE 77 PROCESSORS 2
                      ENVIRONMENT "OMP_NUM_THREADS=1")
+add_test(NAME cli.law_flags COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/law_flags.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.law_flags PROPERTIES LABELS "cli" TIMEOUT 120 ENVIRONMENT "OMP_NUM_THREADS=1")

@@ -5,6 +5,8 @@ grainfork_add_test(NAME grainfork_engine_tests
   SOURCES
     BinaryCollisionTest.cpp
     CoulombTest.cpp
+    ContactLawTest.cpp
+    PhasesTest.cpp
     ConservationTest.cpp
     PeriodicImageTest.cpp
     VirialStressTest.cpp
