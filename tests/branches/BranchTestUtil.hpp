@@ -69,10 +69,10 @@ inline void make_tiny_run(const fs::path& dir, const std::string& extra_branches
 /// `speed`, σ_yy stress-controlled (t_p = 1, B_ref = 1e-2) as in a shear snapshot; forces valid.
 inline State sheared_crystal(double gamma, double speed = 0.0) {
     State s = hexagonal_crystal(8, 8, 1.0, 0.999);
-    ContactParams p;
+    HertzHistory::Params p;  // the paper's table, frictionless
     p.kt = 0.0;
     p.mu = 0.0;
-    s.dynamics.law = ContactLawSpec{LawKind::Hertz, p};
+    s.dynamics.law = p;
     s.dynamics.dt = 1.4e-3;
     s.box.xy += gamma * s.box.ly;
     for (std::size_t i = 0; i < s.particles.size(); ++i) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <set>
 
 #include "engine/Error.hpp"
@@ -244,4 +245,25 @@ TEST(Config, DocsListEveryLawAndItsKeys) {
         << "regenerate the table with: grainfork laws --markdown";
     for (const std::string& name : law_names())
         EXPECT_THAT(contact_laws_markdown(), HasSubstr("`law = \"" + name + "\"`"));
+}
+
+// Every run config shipped in examples/ (a file with a [system] section: the campaign files are
+// checked by CampaignTest) is valid, and the reproduction runs spell out MODEL.md's 19 strains.
+TEST(Config, ExampleRunConfigsAreValid) {
+    namespace fs = std::filesystem;
+    std::size_t checked = 0;
+    for (const auto& e :
+         fs::recursive_directory_iterator(fs::path(GRAINFORK_SOURCE_DIR) / "examples")) {
+        if (e.path().extension() != ".toml") continue;
+        if (read_text(e.path()).find("[system]") == std::string::npos) continue;
+        EXPECT_NO_THROW(RunConfig::from_file(e.path())) << e.path();
+        ++checked;
+    }
+    EXPECT_GE(checked,
+              14u);  // quickstart, 10 paper conditions, reduced/base and the reproduction runs
+    for (const char* f : {"reduced/n2000.toml", "reduced/n2000_tN.toml"}) {
+        const RunConfig c = RunConfig::from_file(fs::path(GRAINFORK_SOURCE_DIR) / "examples" / f);
+        EXPECT_EQ(c.snapshot_strains.size(), 19u) << f;
+        EXPECT_EQ(c.system.n, 2000u) << f;
+    }
 }
