@@ -41,7 +41,7 @@ const std::vector<Scalar>& run_scalars() {
         {"I", [](const A& a) { return a.inertial_number; }},
         {"mu", [](const A& a) { return a.features.stationary_mu; }},
         {"mu_std", [](const A& a) { return a.features.stationary_mu_std; }},
-        {"P_stationary", [](const A& a) { return a.stationary_pressure; }},
+        {"P_stationary", [](const A& a) { return a.features.stationary_pressure; }},
         {"peak_tau", [](const A& a) { return a.features.peak_tau; }},
         {"peak_strain", [](const A& a) { return a.features.peak_strain; }},
         {"peak_P", [](const A& a) { return a.features.peak_pressure; }},
@@ -52,6 +52,16 @@ const std::vector<Scalar>& run_scalars() {
         {"end_P", [](const A& a) { return a.features.end_pressure; }},
         {"end_Z", [](const A& a) { return a.features.end_z; }},
         {"end_phi", [](const A& a) { return a.features.end_phi; }},
+        {"start_tau", [](const A& a) { return a.features.start_tau; }},
+        {"start_P", [](const A& a) { return a.features.start_pressure; }},
+        {"start_Z", [](const A& a) { return a.features.start_z; }},
+        {"start_phi", [](const A& a) { return a.features.start_phi; }},
+        {"Z_stationary", [](const A& a) { return a.features.stationary_z; }},
+        {"phi_stationary", [](const A& a) { return a.features.stationary_phi; }},
+        // the inertial number from the imposed σ_yy and from the measured P, and the paper's label
+        {"inertial_number_sigma_yy", [](const A& a) { return a.conditions.inertial_number_nominal; }},
+        {"inertial_number_P", [](const A& a) { return a.inertial_number; }},
+        {"inertial_number_paper", [](const A& a) { return a.conditions.inertial_number_paper; }},
     };
     return q;
 }
@@ -208,13 +218,14 @@ std::string runs_csv(const EnsembleAnalysis& e) {
 }
 
 std::string conditions_csv(const EnsembleAnalysis& e) {
-    std::string s = "condition,key,shear_rate,sigma_yy,I_nominal,runs";
+    std::string s = "condition,key,shear_rate,sigma_yy,I_nominal,runs,n";
     const std::vector<Scalar> scalars = all_run_scalars(e);
     for (const auto& q : scalars) s += "," + q.name + "_mean," + q.name + "_std," + q.name + "_n";
     s += "\n";
     for (const auto& c : e.conditions) {
         s += c.id + "," + c.key + "," + n(c.shear_rate) + "," + n(c.sigma_yy) + "," +
-             n(c.inertial_number_nominal) + "," + std::to_string(c.members.size());
+             n(c.inertial_number_nominal) + "," + std::to_string(c.members.size()) + "," +
+             std::to_string(c.n);
         for (const auto& q : scalars) {
             std::vector<double> v;
             for (std::size_t m : c.members) v.push_back(q.get(e.runs[m]));
@@ -239,6 +250,10 @@ json ensemble_json(const EnsembleAnalysis& e) {
                                    {"shear_rate", jnum(c.shear_rate)},
                                    {"sigma_yy", jnum(c.sigma_yy)},
                                    {"inertial_number_nominal", jnum(c.inertial_number_nominal)},
+                                   {"inertial_number_sigma_yy", jnum(c.inertial_number_nominal)},
+                                   {"inertial_number_paper", jnum(c.inertial_number_paper)},
+                                   {"n", c.n},
+                                   {"t_N", jnum(c.t_N)},
                                    {"runs", m}});
     }
     const MuIFit& f = e.mu_of_i;
@@ -253,6 +268,11 @@ json ensemble_json(const EnsembleAnalysis& e) {
                     {"mu_2_err", jnum(f.ok() ? f.mu_2_err : kNaN)},
                     {"I_0", jnum(f.ok() ? f.i_0 : kNaN)},
                     {"I_0_err", jnum(f.ok() ? f.i_0_err : kNaN)},
+                    {"mu_1_constrained", f.ok() && f.mu_1_constrained},
+                    {"mu_2_constrained", f.ok() && f.mu_2_constrained},
+                    {"I_0_constrained", f.ok() && f.i_0_constrained},
+                    {"I_min", jnum(f.ok() ? f.i_min : kNaN)},
+                    {"I_max", jnum(f.ok() ? f.i_max : kNaN)},
                     {"r2", jnum(f.ok() ? f.r_squared : kNaN)},
                     {"rms", jnum(f.ok() ? f.rms : kNaN)}};
     j["notes"] = e.notes;
@@ -282,6 +302,9 @@ EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
         c.shear_rate = rc.shear_rate;
         c.sigma_yy = rc.sigma_yy;
         c.inertial_number_nominal = rc.inertial_number_nominal;
+        c.inertial_number_paper = rc.inertial_number_paper;
+        c.t_N = rc.t_N;
+        c.n = rc.n;
         std::set<std::uint64_t> seeds;
         for (std::size_t m : members)
             if (e.runs[m].conditions.has_config && !seeds.insert(e.runs[m].conditions.seed).second)
@@ -292,10 +315,11 @@ EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
     }
     std::stable_sort(e.conditions.begin(), e.conditions.end(),
                      [](const ConditionGroup& a, const ConditionGroup& b) {
-                         // NaN (unknown I) last
+                         // NaN (unknown I) last; equal I (a size study) by N
                          const double x = a.inertial_number_nominal, y = b.inertial_number_nominal;
                          if (std::isnan(x) != std::isnan(y)) return std::isnan(y);
-                         return x < y;
+                         if (x != y) return x < y;
+                         return a.n < b.n;
                      });
     for (std::size_t k = 0; k < e.conditions.size(); ++k)
         e.conditions[k].id = "c" + std::to_string(k + 1);

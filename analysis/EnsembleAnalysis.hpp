@@ -1,4 +1,5 @@
 #pragma once
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -11,9 +12,12 @@ namespace grainfork::analysis {
 /// Runs that differ only by their seed: one loading condition (shear rate, σ_yy, N, material,
 /// protocol), identified by RunConditions::condition_key.
 struct ConditionGroup {
-    std::string id;   ///< "c1", "c2", ... in order of increasing nominal I
+    std::string id;   ///< "c1", "c2", ... in order of increasing nominal I, then N
     std::string key;  ///< the common condition_key ("" for runs without config.toml)
     double shear_rate = kMissing, sigma_yy = kMissing, inertial_number_nominal = kMissing;
+    double inertial_number_paper = kMissing;  ///< the paper's label, 1.917 × nominal
+    double t_N = kMissing;                    ///< the paper's time unit, in τ
+    std::uint64_t n = 0;                      ///< grains ([system] n)
     std::vector<std::size_t> members;  ///< indices into EnsembleAnalysis::runs
 };
 

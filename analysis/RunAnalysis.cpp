@@ -12,6 +12,7 @@
 
 #include "analysis/CsvTable.hpp"
 #include "engine/Error.hpp"
+#include "engine/Units.hpp"
 #include "io/Sha256.hpp"
 #include "io/TextFile.hpp"
 #include "kinds/KindRegistry.hpp"
@@ -152,6 +153,10 @@ RunConditions read_conditions(const fs::path& dir, std::vector<std::string>& not
         c.shear_rate = tbl["shear"]["rate"].value_or(kNaN);
         c.sigma_yy = tbl["shear"]["sigma_yy"].value_or(kNaN);
         c.inertial_number_nominal = inertial_number(c.shear_rate, 1.0, 1.0, c.sigma_yy);
+        c.inertial_number_paper = units::kPaperInertialNumberFactor * c.inertial_number_nominal;
+        c.t_N = tbl["units"]["t_N"].value_or(kNaN);
+        if (!std::isfinite(c.t_N))  // a run written before [units]
+            c.t_N = units::normal_contact_period(tbl["material"]["kn"].value_or(kNaN));
         if (auto* sys = tbl["system"].as_table()) sys->erase("seed");
         std::ostringstream os;
         os << tbl;
@@ -175,8 +180,17 @@ void read_shear(const fs::path& dir, RunAnalysis& a) {
             a.notes.push_back(
                 "thermo.csv: an incomplete last line (still being written?) was ignored");
         std::vector<bool> keep(t.rows(), true);
-        if (const auto stage = t.find("stage"))
+        if (const auto stage = t.find("stage")) {
             for (std::size_t r = 0; r < t.rows(); ++r) keep[r] = t.cell(r, *stage) == "shear";
+            // The state the shear starts from (γ = 0) is the preceding stage's last row: the
+            // first shear row is thermo_every steps into the shear.
+            const auto first = std::find(keep.begin(), keep.end(), true);
+            if (first != keep.begin() && first != keep.end()) {
+                const std::size_t r = static_cast<std::size_t>(first - keep.begin());
+                const std::vector<double> strain = t.numbers("strain");
+                if (strain[r - 1] == 0.0 && strain[r] > 0.0) keep[r - 1] = true;
+            }
+        }
         a.shear.strain = t.numbers("strain", keep);
         a.shear.tau = t.numbers("tau", keep);
         a.shear.P = t.numbers("P", keep);
@@ -198,18 +212,9 @@ void shear_features(RunAnalysis& a) {
         a.features.reason = a.thermo_problem;
         a.features.stationary_reason = a.thermo_problem;
     }
-    // Stationary mean pressure and the inertial number I = γ̇ d̄ sqrt(ρ/P) (d̄ = ρ = 1).
-    double sum = 0.0;
-    std::size_t n = 0;
-    const double tol = 1e-9 * std::max(1.0, std::abs(a.shear_options.stationary_end));
-    for (std::size_t k = 0; k < s.strain.size(); ++k)
-        if (s.strain[k] >= a.shear_options.stationary_begin - tol &&
-            s.strain[k] <= a.shear_options.stationary_end + tol && std::isfinite(s.P[k])) {
-            sum += s.P[k];
-            ++n;
-        }
-    if (n > 0) a.stationary_pressure = sum / static_cast<double>(n);
-    a.inertial_number = inertial_number(a.conditions.shear_rate, 1.0, 1.0, a.stationary_pressure);
+    // I = γ̇ d̄ sqrt(ρ/P) with the stationary mean pressure (d̄ = ρ = 1)
+    a.inertial_number =
+        inertial_number(a.conditions.shear_rate, 1.0, 1.0, a.features.stationary_pressure);
 }
 
 }  // namespace
@@ -269,6 +274,7 @@ RunAnalysis compute_run_analysis(const fs::path& dir) {
 
     RunContext run;
     run.sigma_yy = a.conditions.sigma_yy;
+    run.t_N = a.conditions.t_N;
     for (const AnalysisTable* table : analysis_tables()) {
         RunTable rt{table, {}};
         TableResult& t = rt.result;
@@ -382,7 +388,10 @@ json summary_json(const RunAnalysis& a) {
     j["condition"] = {{"key", c.condition_key},
                       {"shear_rate", jnum(c.shear_rate)},
                       {"sigma_yy", jnum(c.sigma_yy)},
-                      {"inertial_number_nominal", jnum(c.inertial_number_nominal)}};
+                      {"inertial_number_nominal", jnum(c.inertial_number_nominal)},
+                      {"inertial_number_sigma_yy", jnum(c.inertial_number_nominal)},
+                      {"inertial_number_paper", jnum(c.inertial_number_paper)},
+                      {"t_N", jnum(c.t_N)}};
     j["shear"] = {{"status", to_string(f.status)},
                   {"reason", f.reason},
                   {"samples", a.shear.strain.size()},
@@ -398,6 +407,12 @@ json summary_json(const RunAnalysis& a) {
                     {"P", jnum(f.end_pressure)},
                     {"Z", jnum(f.end_z)},
                     {"phi", jnum(f.end_phi)}}},
+                  {"start",
+                   {{"strain", jnum(f.start_strain)},
+                    {"tau", jnum(f.start_tau)},
+                    {"P", jnum(f.start_pressure)},
+                    {"Z", jnum(f.start_z)},
+                    {"phi", jnum(f.start_phi)}}},
                   {"stationary",
                    {{"status", to_string(f.stationary_status)},
                     {"reason", f.stationary_reason},
@@ -406,8 +421,11 @@ json summary_json(const RunAnalysis& a) {
                     {"samples", f.stationary_count},
                     {"mu", jnum(f.stationary_mu)},
                     {"mu_std", jnum(f.stationary_mu_std)},
-                    {"P", jnum(a.stationary_pressure)},
-                    {"inertial_number", jnum(a.inertial_number)}}}};
+                    {"P", jnum(f.stationary_pressure)},
+                    {"Z", jnum(f.stationary_z)},
+                    {"phi", jnum(f.stationary_phi)},
+                    {"inertial_number", jnum(a.inertial_number)},
+                    {"inertial_number_P", jnum(a.inertial_number)}}}};
     for (const RunTable& t : a.tables) {
         json section = json::object();
         for (const auto& [name, c] : t.result.summary) section[name] = cell_json(c);

@@ -39,6 +39,10 @@ struct RunConditions {
     /// γ̇·d̄·sqrt(ρ/σ_yy): the nominal inertial number of the loading condition (identical for
     /// all seeds of a condition, so it labels the condition; MODEL.md §1).
     double inertial_number_nominal = kMissing;
+    /// The paper's label for that loading, 1.917 × inertial_number_nominal (engine/Units.hpp).
+    double inertial_number_paper = kMissing;
+    /// The paper's time unit t_N = 2π·sqrt(m̄/(d̄·K_N)) in τ: [units] t_N, else from [material] kn.
+    double t_N = kMissing;
     /// SHA-256 of config.toml with [system] seed removed: runs with the same key differ only by
     /// their seed and form one ensemble. Empty without config.toml.
     std::string condition_key;
@@ -58,7 +62,8 @@ struct RunTable {
     TableResult result;
 };
 
-/// The shear rows of thermo.csv (stage == "shear").
+/// The shear rows of thermo.csv (stage == "shear"), after the preceding stage's last row (the
+/// state the shear starts from, γ = 0) when the first shear row is past γ = 0.
 struct ShearSeries {
     std::vector<double> strain, tau, P, syy, Z, phi;
 };
@@ -70,8 +75,7 @@ struct RunAnalysis {
     std::string thermo_problem;  ///< why there is no shear curve, if there is none
     ShearSeries shear;
     ShearCurveOptions shear_options;
-    ShearCurveFeatures features;
-    double stationary_pressure = kMissing;  ///< mean P over the stationary strain window
+    ShearCurveFeatures features;  ///< features.stationary_pressure: mean P over the window
     /// I = γ̇·d̄·sqrt(ρ/P) with P the stationary mean pressure (MODEL.md §1); NaN without it.
     double inertial_number = kMissing;
 

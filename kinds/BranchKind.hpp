@@ -54,6 +54,9 @@ struct KindCells {
 /// What the analysis of a branch may need to know about its run.
 struct RunContext {
     double sigma_yy = kNotAvailable;  ///< [shear] sigma_yy of the run's config.toml
+    /// The paper's time unit t_N of the run, in τ (engine/Units.hpp; docs/analysis.md "Units and
+    /// conventions"): [units] t_N of config.toml, else from its [material] kn.
+    double t_N = kNotAvailable;
 };
 
 /// Records a branch test while it runs: an Observer (every step) that fills a Record.

@@ -3,7 +3,7 @@
 #include "kinds/Relaxation.hpp"
 
 #include <algorithm>
-#include <cstdio>
+#include <cmath>
 
 #include "analysis/RelaxationFit.hpp"
 #include "engine/Error.hpp"
@@ -12,6 +12,7 @@ namespace grainfork {
 
 namespace {
 
+using analysis::RelaxationAnalysis;
 using analysis::RelaxationFit;
 
 const std::vector<KindParam>& relaxation_params() {
@@ -61,60 +62,108 @@ class RelaxationRecorder final : public LogSpacedRecorder {
     }
 };
 
-RelaxationFit no_fit(const std::string& reason) {
-    RelaxationFit f;
+/// What the table and its curves hold of one relaxation record (P or τ): the paper's analysis
+/// (σ_c the final-window mean, β and ι* fitted with σ_c fixed) and the free-σ_c fit beside it.
+RelaxationAnalysis no_result_for(const std::string& reason) {
+    RelaxationAnalysis r;
+    r.status = analysis::RelaxationStatus::no_fit;
+    r.reason = reason;
+    for (double* v : {&r.sigma_0, &r.residual.value, &r.residual.err, &r.residual.scatter,
+                      &r.residual.window_begin, &r.beta, &r.beta_err, &r.iota, &r.iota_err,
+                      &r.t_star, &r.t_star_err, &r.r_squared, &r.rms, &r.duration})
+        *v = kNotAvailable;
+    r.covariance.setConstant(kNotAvailable);
+    RelaxationFit& f = r.free;
     f.status = analysis::Status::no_fit;
     f.reason = reason;
     for (double* v : {&f.sigma_0, &f.sigma_c, &f.beta, &f.iota, &f.t_star, &f.sigma_c_err,
                       &f.beta_err, &f.iota_err, &f.t_star_err, &f.r_squared, &f.rms})
         *v = kNotAvailable;
     f.covariance.setConstant(kNotAvailable);
-    return f;
+    return r;
 }
 
-/// fit_relaxation, reported as no_fit when t* lies beyond the record.
-RelaxationFit fit(const std::vector<double>& t, const std::vector<double>& s) {
-    const double record = t.empty() ? kNotAvailable : t.back();
-    RelaxationFit f = analysis::fit_relaxation(t, s);
-    // σ_0 is the first sample whatever the fit's outcome (the library leaves it unset when it
-    // rejects the data before reading it).
-    const double sigma_0 = s.empty() ? kNotAvailable : s.front();
-    // ι* inside the record is not enough for a very stretched fit (β ≪ 1): t*, the mean
-    // relaxation time, can still lie far beyond the record, and σ_c is then an extrapolation
-    // (the paper requires t* ≪ T_r).
-    if (f.ok() && !(f.t_star <= record)) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf,
-                      "t* = %.4g beyond the record duration %.4g (beta = %.3g, iota* = %.4g): "
-                      "the relaxation is not resolved",
-                      f.t_star, record, f.beta, f.iota);
-        f = no_fit(buf);
-        f.samples = s.size();
-    }
-    f.sigma_0 = sigma_0;
-    return f;
-}
+/// The columns of each of P and τ (prefixed "P_", "tau_"): name, unit, meaning. The first 14
+/// are those of the tables written before the paper's definition (same names, σ_c now the
+/// final-window mean and β, ι*, t* fitted with it fixed).
+struct FitColumn {
+    const char* name;
+    const char* unit;
+    const char* meaning;
+};
+const FitColumn kFitColumns[] = {
+    {"sigma_0", "E·d̄", "σ₀, the first sample (the state at the snapshot)"},
+    {"sigma_c", "E·d̄", "residual stress σ_c: mean over the final window t ≥ T_r/2 (always finite)"},
+    {"sigma_c_err", "E·d̄", "its standard error s/sqrt(m)"},
+    {"beta", "", "exponent β (> 1 compressed, < 1 stretched), σ_c fixed"},
+    {"beta_err", "", "its 1-sigma error"},
+    {"iota", "t₀", "time scale ι*, σ_c fixed"},
+    {"iota_err", "t₀", "its 1-sigma error"},
+    {"t_star", "t₀", "t* = (ι*/β)Γ(1/β)"},
+    {"t_star_err", "t₀", "its 1-sigma error"},
+    {"r2", "", "1 − Σr²/Σ(σ − mean σ)²"},
+    {"rms", "E·d̄", "RMS residual (samples after the first)"},
+    {"samples", "", "samples in the record"},
+    {"status", "", "ok / no_decay / no_fit"},
+    {"reason", "", "why not"},
+    {"sigma_c_samples", "", "m, the samples σ_c averages"},
+    {"sigma_c_t_begin", "t₀", "time of the first of them"},
+    {"finished", "", "1: ok and t* ≤ T_r/10 (the decay finished within the record), else 0"},
+    {"t_star_over_tN", "t_N", "t* over t_N = 2π sqrt(m̄/(d̄ K_N))"},
+    {"t_star_over_tN_err", "t_N", "its 1-sigma error"},
+    {"iota_over_tN", "t_N", "ι* over t_N"},
+    {"iota_over_tN_err", "t_N", "its 1-sigma error"},
+    {"free_sigma_c", "E·d̄", "free fit (σ_c a third parameter): σ_c"},
+    {"free_sigma_c_err", "E·d̄", "free fit: its 1-sigma error"},
+    {"free_beta", "", "free fit: β"},
+    {"free_beta_err", "", "free fit: its 1-sigma error"},
+    {"free_iota", "t₀", "free fit: ι*"},
+    {"free_iota_err", "t₀", "free fit: its 1-sigma error"},
+    {"free_t_star", "t₀", "free fit: t*"},
+    {"free_t_star_err", "t₀", "free fit: its 1-sigma error"},
+    {"free_status", "", "free fit: ok / no_fit"},
+    {"free_reason", "", "free fit: why not"},
+};
 
-const char* const kFitColumns[] = {"sigma_0", "sigma_c",  "sigma_c_err", "beta",       "beta_err",
-                                   "iota",    "iota_err", "t_star",      "t_star_err", "r2",
-                                   "rms",     "samples",  "status",      "reason"};
-
-void add_cells(std::vector<Cell>& c, const RelaxationFit& f) {
-    for (double v : {f.sigma_0, f.sigma_c, f.sigma_c_err, f.beta, f.beta_err, f.iota, f.iota_err,
-                     f.t_star, f.t_star_err, f.r_squared, f.rms})
+void add_cells(std::vector<Cell>& c, const RelaxationAnalysis& r, double t_n) {
+    const RelaxationFit& f = r.free;
+    for (double v : {r.sigma_0, r.sigma_c(), r.residual.err, r.beta, r.beta_err, r.iota,
+                     r.iota_err, r.t_star, r.t_star_err, r.r_squared, r.rms})
         c.emplace_back(v);
-    c.emplace_back(std::uint64_t{f.samples});
+    c.emplace_back(std::uint64_t{r.samples});
+    c.emplace_back(std::string(analysis::to_string(r.status)));
+    c.emplace_back(r.reason);
+    c.emplace_back(std::uint64_t{r.residual.samples});
+    c.emplace_back(r.residual.window_begin);
+    c.emplace_back(std::uint64_t{r.ok() && r.finished});
+    for (double v : {r.t_star / t_n, r.t_star_err / t_n, r.iota / t_n, r.iota_err / t_n,
+                     f.sigma_c, f.sigma_c_err, f.beta, f.beta_err, f.iota, f.iota_err, f.t_star,
+                     f.t_star_err})
+        c.emplace_back(v);
     c.emplace_back(std::string(analysis::to_string(f.status)));
     c.emplace_back(f.reason);
 }
 
-void add_stats(std::vector<double>& s, const RelaxationFit& f, double sigma_yy) {
-    for (double v : {f.sigma_0, f.sigma_c, f.sigma_c / sigma_yy, f.beta, f.iota, f.t_star})
+/// The per-strain ensemble quantities of each of P and τ (relaxation_stats.csv).
+const char* const kStats[] = {"sigma_0",        "sigma_c",      "c_over_syy",   "beta",
+                              "iota",           "t_star",       "t_star_over_tN", "iota_over_tN",
+                              "finished",       "no_decay",     "free_sigma_c", "free_beta",
+                              "free_t_star"};
+
+void add_stats(std::vector<double>& s, const RelaxationAnalysis& r, double sigma_yy, double t_n) {
+    const bool read = r.samples > 0 && std::isfinite(r.sigma_0);
+    // finished: the fraction of the fits that finished; no_decay: of the readable records
+    const double finished = r.ok() ? (r.finished ? 1.0 : 0.0) : kNotAvailable;
+    const double no_decay =
+        read ? (r.status == analysis::RelaxationStatus::no_decay ? 1.0 : 0.0) : kNotAvailable;
+    for (double v : {r.sigma_0, r.sigma_c(), r.sigma_c() / sigma_yy, r.beta, r.iota, r.t_star,
+                     r.t_star / t_n, r.iota / t_n, finished, no_decay, r.free.sigma_c,
+                     r.free.beta, r.free.t_star})
         s.push_back(v);
 }
 
-double model(const RelaxationFit& f, double t) {
-    return f.ok() ? analysis::relaxation_model(t, f.sigma_0, f.sigma_c, f.beta, f.iota)
+double model(const RelaxationAnalysis& r, double t) {
+    return r.ok() ? analysis::relaxation_model(t, r.sigma_0, r.sigma_c(), r.beta, r.iota)
                   : kNotAvailable;
 }
 
@@ -127,8 +176,26 @@ class RelaxationTable final : public AnalysisTable {
                          {"P", "E·d̄", "pressure"},
                          {"tau", "E·d̄", "shear stress τ = −σ_xy"},
                          {"Z", "", "coordination number"},
-                         {"P_fit", "E·d̄", "the fitted model at t (nan without a fit)"},
-                         {"tau_fit", "E·d̄", "the fitted model at t (nan without a fit)"}};
+                         {"P_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"},
+                         {"tau_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"}};
+    }
+    /// Counts for summary.json besides the caller's "<q>_ok": "<q>_no_decay", "<q>_no_fit",
+    /// "<q>_finished" and "<q>_sigma_c" (snapshots with a finite σ_c).
+    void finish(TableResult& t) const override {
+        for (const std::string q : {"P", "tau"}) {
+            std::uint64_t no_decay = 0, no_fit = 0, finished = 0, sigma_c = 0;
+            for (std::size_t r = 0; r < t.rows.size(); ++r) {
+                const std::string status = t.text(r, q + "_status");
+                no_decay += status == "no_decay";
+                no_fit += status == "no_fit";
+                finished += t.number(r, q + "_finished") == 1.0;
+                sigma_c += std::isfinite(t.number(r, q + "_sigma_c"));
+            }
+            t.summary.push_back({q + "_no_decay", no_decay});
+            t.summary.push_back({q + "_no_fit", no_fit});
+            t.summary.push_back({q + "_finished", finished});
+            t.summary.push_back({q + "_sigma_c", sigma_c});
+        }
     }
 };
 
@@ -180,36 +247,20 @@ class RelaxationKind final : public BranchKind {
         return t;
     }
     std::vector<Column> columns() const override {
-        static const char* const meaning[] = {"σ₀, the first sample (the state at the snapshot)",
-                                              "residual stress σ_c",
-                                              "its 1-sigma error",
-                                              "exponent β (> 1 compressed, < 1 stretched)",
-                                              "its 1-sigma error",
-                                              "time scale ι*",
-                                              "its 1-sigma error",
-                                              "t* = (ι*/β)Γ(1/β)",
-                                              "its 1-sigma error",
-                                              "1 − Σr²/Σ(σ − mean σ)²",
-                                              "RMS residual (samples after the first)",
-                                              "samples in the record",
-                                              "ok / no_fit",
-                                              "why not"};
-        static const char* const unit[] = {"E·d̄", "E·d̄", "E·d̄", "", "", "t₀", "t₀",
-                                           "t₀",  "t₀",  "",    "", "", "",   ""};
         std::vector<Column> c;
         for (const char* q : {"P", "tau"})
-            for (std::size_t k = 0; k < std::size(kFitColumns); ++k)
-                c.push_back({std::string(q) + "_" + kFitColumns[k], unit[k],
-                             std::string(q == std::string("P") ? "P: " : "τ: ") + meaning[k]});
+            for (const FitColumn& f : kFitColumns)
+                c.push_back({std::string(q) + "_" + f.name, f.unit,
+                             std::string(q == std::string("P") ? "P: " : "τ: ") + f.meaning});
         c.push_back({"Z_0", "", "coordination number at t = 0"});
         c.push_back({"Z_end", "", "coordination number at the end of the record"});
+        c.push_back({"T_r", "t₀", "duration of the record (last sample time − first)"});
         return c;
     }
     std::vector<std::string> stats() const override {
         std::vector<std::string> s;
         for (const std::string q : {"P", "tau"})
-            for (const char* c : {"sigma_0", "sigma_c", "c_over_syy", "beta", "iota", "t_star"})
-                s.push_back(q + "_" + c);
+            for (const char* c : kStats) s.push_back(q + "_" + c);
         s.push_back("Z_0");
         s.push_back("Z_end");
         return s;
@@ -224,28 +275,31 @@ class RelaxationKind final : public BranchKind {
             const double t0 = t.front();
             for (double& x : t) x -= t0;
         }
-        const RelaxationFit fp = fit(t, P), ft = fit(t, tau);
+        const RelaxationAnalysis fp = analysis::analyze_relaxation(t, P);
+        const RelaxationAnalysis ft = analysis::analyze_relaxation(t, tau);
         KindCells c = cells(fp, ft, Z.empty() ? kNotAvailable : Z.front(),
-                            Z.empty() ? kNotAvailable : Z.back(), run.sigma_yy);
+                            Z.empty() ? kNotAvailable : Z.back(), run);
         for (std::size_t k = 0; k < t.size(); ++k)
             c.curve.push_back({t[k], P[k], tau[k], k < Z.size() ? Z[k] : kNotAvailable,
                                model(fp, t[k]), model(ft, t[k])});
         return c;
     }
     KindCells no_result(const std::string& reason) const override {
-        return cells(no_fit(reason), no_fit(reason), kNotAvailable, kNotAvailable, kNotAvailable);
+        return cells(no_result_for(reason), no_result_for(reason), kNotAvailable, kNotAvailable,
+                     RunContext{});
     }
 
   private:
-    static KindCells cells(const RelaxationFit& p, const RelaxationFit& tau, double z0,
-                           double z_end, double sigma_yy) {
+    static KindCells cells(const RelaxationAnalysis& p, const RelaxationAnalysis& tau, double z0,
+                           double z_end, const RunContext& run) {
         KindCells c;
-        add_cells(c.cells, p);
-        add_cells(c.cells, tau);
+        add_cells(c.cells, p, run.t_N);
+        add_cells(c.cells, tau, run.t_N);
         c.cells.emplace_back(z0);
         c.cells.emplace_back(z_end);
-        add_stats(c.stats, p, sigma_yy);
-        add_stats(c.stats, tau, sigma_yy);
+        c.cells.emplace_back(p.duration);
+        add_stats(c.stats, p, run.sigma_yy, run.t_N);
+        add_stats(c.stats, tau, run.sigma_yy, run.t_N);
         c.stats.push_back(z0);
         c.stats.push_back(z_end);
         return c;
@@ -326,7 +380,7 @@ const BranchKind& relaxation() {
              true,
              0,
              {{"table", "relaxation_stats"},
-              {"title", "Relaxation fits at the saved strains"},
+              {"title", "Relaxation at the saved strains (β, t*: σ_c fixed; σ_c: final-window mean)"},
               {"series", "shear stress $\\tau$|pressure $P$"}},
              {{{"order", "0"},
                {"columns", "tau_beta,P_beta"},
@@ -336,7 +390,8 @@ const BranchKind& relaxation() {
                {"columns", "tau_t_star,P_t_star"},
                {"label", "$t^* = (\\iota^*/\\beta)\\,\\Gamma(1/\\beta)$ [$t_0$]"},
                {"title", "(b) characteristic relaxation time"},
-               {"logy", "1"}},
+               {"logy", "1"},
+               {"t_N_axis", "1"}},
               {{"order", "2"},
                {"columns", "P_c_over_syy"},
                {"label", "residual pressure $P_c/\\sigma_{yy}$"},
@@ -344,7 +399,8 @@ const BranchKind& relaxation() {
               {{"order", "3"},
                {"columns", "tau_c_over_syy"},
                {"label", "residual shear stress $\\tau_c/\\sigma_{yy}$"},
-               {"title", "(d) residual shear stress"}}}},
+               {"title", "(d) residual shear stress"},
+               {"reference", "mu_1"}}}},
             {"ensemble_residual_vs_damage", "ensemble_residual_vs_damage", true, 0, {}, {}},
         };
         return k;

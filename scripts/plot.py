@@ -40,6 +40,7 @@ TIME = r"$t_0$"
 UNITS_NOTE = (r"reduced units: $\bar{d} = \rho = E = 1$; stress in E$\,\bar{d}$ (force per length), "
               r"time in $t_0 = \bar{d}\sqrt{\rho/E}$")
 PAPER_DC = 0.23  # critical damage of the paper (Discussion)
+PAPER_MU1 = 0.28  # the paper's mu_1 (its mu(I) fit), the residual figures' fallback reference
 FORMATS = ("png", "pdf")
 
 plt.rcParams.update({
@@ -490,57 +491,83 @@ def fig_curves(run, summ, name, roles, outdir, made):
     save(fig, outdir, name, made)
 
 
+def mu_1_reference(ens=None):
+    """(μ₁, label) of the residual figures' reference line μ₁·σ_yy (the paper's): μ₁ of the
+    ensemble's μ(I) fit when it has one, else the paper's μ₁ = 0.28 (a single run, or an ensemble
+    without a μ(I) fit: docs/analysis.md "Figures")."""
+    f = (ens or {}).get("mu_of_I", {})
+    if f.get("status") == "ok" and f.get("mu_1") is not None:
+        note = "" if f.get("mu_1_constrained", True) else ", not constrained by the data"
+        return float(f["mu_1"]), r"$\mu_1\sigma_{yy}$, $\mu_1 = %.3f$ ($\mu(I)$ fit%s)" % (f["mu_1"], note)
+    return PAPER_MU1, r"$\mu_1\sigma_{yy}$, the paper's $\mu_1 = %.2f$ (no $\mu(I)$ fit here)" % PAPER_MU1
+
+
+def draw_mu_1(ax, ens=None, scale=1.0):
+    """The reference line μ₁·σ_yy on an axis of τ/σ_yy (scale = 1) or of τ (scale = σ_yy)."""
+    mu1, label = mu_1_reference(ens)
+    return ax.axhline(mu1 * scale, color="0.45", ls=(0, (5, 2)), lw=1.0, label=label)
+
+
+def tn_axis(ax, t_n):
+    """A right-hand axis of the same times over t_N (the paper's unit)."""
+    if t_n is not None and np.isfinite(t_n) and t_n > 0:
+        sec = ax.secondary_yaxis("right", functions=(lambda v: v / t_n, lambda v: v * t_n))
+        sec.set_ylabel(r"over $t_N$ = %.4g $t_0$ (the paper's unit)" % t_n)
+        ax.spines["right"].set_visible(True)
+
+
 def fig_relaxation_parameters(run, summ, figure, roles, outdir, made):
     r = read_table(os.path.join(run, "analysis", "relaxation.csv"))
-    if r is None or len(r) == 0 or not any(st == "ok" for st in r.s("P_status") + r.s("tau_status")):
-        return empty_figure(outdir, figure, made, "Relaxation fits",
-                            "no relaxation fit: " + first_reasons(r, ["P_reason", "tau_reason"]))
+    if r is None or len(r) == 0 or not np.any(np.isfinite(np.concatenate([r["P_sigma_c"], r["tau_sigma_c"]]))):
+        return empty_figure(outdir, figure, made, "Relaxation",
+                            "no relaxation record: " + first_reasons(r, ["P_reason", "tau_reason"]))
     syy = num(summ["condition"]["sigma_yy"])
     norm_ = syy if np.isfinite(syy) and syy > 0 else 1.0
     sx = StrainAxis(r["target_strain"])
     fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.6))
     series = (("P", "tab:red", "o", r"pressure $P$", "P"), ("tau", "tab:blue", "s", r"shear stress $\tau$", r"\tau"))
     for q, color, mk, name, sym in series:
-        x, b, be, ts, tse = broken(sx, r["target_strain"], r[q + "_beta"], r[q + "_beta_err"],
-                                   r[q + "_t_star"], r[q + "_t_star_err"])
+        x, b, be, ts, tse, fin = broken(sx, r["target_strain"], r[q + "_beta"], r[q + "_beta_err"],
+                                        r[q + "_t_star"], r[q + "_t_star_err"], r[q + "_finished"])
         axes[0, 0].errorbar(x, b, yerr=be, fmt=mk + "-", color=color, ms=4.5, capsize=2, label=name)
         axes[0, 1].errorbar(x, ts, yerr=tse, fmt=mk + "-", color=color, ms=4.5, capsize=2, label=name)
+        # fits whose decay did not finish within the record (t* > T_r/10): open markers
+        un = (fin == 0) & np.isfinite(b)
+        for ax, y in ((axes[0, 0], b), (axes[0, 1], ts)):
+            ax.plot(x[un], y[un], mk, mfc="white", mec=color, ms=6.5, zorder=4)
     axes[0, 0].axhline(1.0, color="0.5", ls=":", lw=0.9)
     axes[0, 0].text(1.0, 1.0, r"$\beta = 1$: exponential ", transform=axes[0, 0].get_yaxis_transform(),
                     ha="right", va="bottom", fontsize=7.5, color="0.4")
     axes[0, 0].set_ylabel(r"exponent $\beta$ ($\beta > 1$: compressed)")
-    axes[0, 0].set_title(r"(a) relaxation exponent", loc="left")
+    axes[0, 0].set_title(r"(a) relaxation exponent ($\sigma_c$ fixed)", loc="left")
     axes[0, 1].set_ylabel(r"$t^* = (\iota^*/\beta)\,\Gamma(1/\beta)$ [%s]" % TIME)
     axes[0, 1].set_yscale("log")
-    axes[0, 1].set_title(r"(b) characteristic relaxation time", loc="left")
+    axes[0, 1].set_title(r"(b) relaxation time", loc="left")
+    tn_axis(axes[0, 1], num(summ["condition"].get("t_N")))
     nbad = [sum(1 for st in r.s(q + "_status") if st != "ok") for q in ("P", "tau")]
-    status_note(axes[0, 1], nbad[0] + nbad[1], "P/τ curves without a fit")
+    status_note(axes[0, 1], nbad[0] + nbad[1], "P/τ records without a fit")
     for (q, color, mk, name, sym), ax, sub in zip(series, axes[1], ("c", "d")):
         x, sc, sce, s0 = broken(sx, r["target_strain"], r[q + "_sigma_c"] / norm_,
                                 r[q + "_sigma_c_err"] / norm_, r[q + "_sigma_0"] / norm_)
         ax.plot(x, s0, mk, mfc="none", mec=color, ms=5.5, alpha=0.8,
                 label=r"initial $%s_0$ (at the snapshot)" % sym)
         ax.errorbar(x, sc, yerr=sce, fmt=mk + "-", color=color, ms=4.5, capsize=2,
-                    label=r"residual $%s_c$ (fit)" % sym)
+                    label=r"residual $%s_c$ (mean over $t \geq T_r/2$)" % sym)
         ax.axhline(0, color="0.5", lw=0.7)
         ax.set_ylabel(r"$%s/\sigma_{yy}$" % (sym + "_c") if norm_ != 1.0 else
                       r"$%s_c$ [%s]" % (sym, STRESS))
         sx.setup(ax)
+        if q == "tau":
+            draw_mu_1(ax, scale=1.0 if norm_ != 1.0 else num(syy))
         ax.set_ylim(top=ax.get_ylim()[1] * 1.25)
-        ax.legend(loc="upper right", fontsize=8)
-        status_note(ax, nbad[0 if q == "P" else 1], "without a fit")
+        ax.legend(loc="upper right", fontsize=7.5)
         ax.set_title("(%s) residual %s" % (sub, "pressure" if q == "P" else "shear stress"), loc="left")
-    st = summ["shear"]["stationary"]
-    if st["status"] == "ok" and norm_ != 1.0:
-        axes[1, 1].axhline(num(st["mu"]), color="0.35", ls="--", lw=0.9)
-        axes[1, 1].text(0.02, num(st["mu"]), r"stationary $\mu$ of the shear",
-                        transform=axes[1, 1].get_yaxis_transform(), fontsize=7.5, color="0.35",
-                        va="bottom")
     for ax in axes[0]:
         sx.setup(ax)
         ax.legend(loc="upper left", fontsize=8)
-    fig.suptitle(r"Relaxation fits $(\sigma - \sigma_c)/(\sigma_0 - \sigma_c) = "
-                 r"\exp[-(t/\iota^*)^\beta]$ at each snapshot", fontsize=11)
+    fig.suptitle(r"Relaxation $(\sigma - \sigma_c)/(\sigma_0 - \sigma_c) = \exp[-(t/\iota^*)^\beta]$ "
+                 r"at each snapshot, $\sigma_c$ the final-window mean" "\n"
+                 r"open markers: decay not finished within the record ($t^* > T_r/10$)", fontsize=10.5)
     fig.tight_layout()
     save(fig, outdir, figure, made)
 
@@ -558,13 +585,14 @@ def fig_residual_vs_damage(run, summ, name, roles, outdir, made):
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4), layout="constrained")
     for ax, q, k, lab, dl in ((axes[0], "P", 0, "P_c", "d_K"), (axes[1], "tau", 1, r"\tau_c", "d_G")):
         xs, ys, es, cs = [], [], [], []
-        for i, g, sc, err, st in zip(r["index"].astype(int), r["target_strain"], r[q + "_sigma_c"],
-                                     r[q + "_sigma_c_err"], r.s(q + "_status")):
-            if st != "ok" or int(i) not in d or not np.isfinite(d[int(i)][k]):
+        # σ_c is reported whatever the fit (no_decay: a large residual stress, kept)
+        for i, g, sc, err in zip(r["index"].astype(int), r["target_strain"], r[q + "_sigma_c"],
+                                 r[q + "_sigma_c_err"]):
+            if not np.isfinite(sc) or int(i) not in d or not np.isfinite(d[int(i)][k]):
                 continue
             xs.append(d[int(i)][k]), ys.append(sc / norm_), es.append(err / norm_), cs.append(g)
         if xs:
-            ax.errorbar(xs, ys, yerr=es, fmt="none", ecolor="0.6", capsize=2, zorder=1)
+            ax.errorbar(xs, ys, yerr=np.nan_to_num(es), fmt="none", ecolor="0.6", capsize=2, zorder=1)
             ax.scatter(xs, ys, c=[color(g) for g in cs], s=32, zorder=2, edgecolors="k",
                        linewidths=0.4)
         else:
@@ -574,6 +602,9 @@ def fig_residual_vs_damage(run, summ, name, roles, outdir, made):
         ax.text(PAPER_DC, 0.98, r" paper's $d_c$", transform=ax.get_xaxis_transform(), fontsize=7.5,
                 color="0.4", va="top")
         ax.axhline(0, color="0.5", lw=0.7)
+        if q == "tau":
+            draw_mu_1(ax, scale=1.0 if norm_ != 1.0 else num(syy))
+            ax.legend(loc="best", fontsize=7.5)
         ax.set_xlabel(r"damage $%s$" % dl)
         ax.set_ylabel(r"residual $%s/\sigma_{yy}$" % lab if norm_ != 1.0 else r"$%s$ [%s]" % (lab, STRESS))
     axes[0].set_title("(a) residual pressure vs bulk damage", loc="left")
@@ -723,14 +754,17 @@ def cond_info(adir):
     info = {}
     for k, cid in enumerate(conds.s("condition")):
         info[cid] = dict(rate=conds["shear_rate"][k], syy=conds["sigma_yy"][k],
-                         I=conds["I_mean"][k], I_nom=conds["I_nominal"][k], runs=int(conds["runs"][k]))
+                         I=conds["I_mean"][k], I_nom=conds["I_nominal"][k], runs=int(conds["runs"][k]),
+                         n=int(conds["n"][k]) if np.isfinite(conds["n"][k]) else 0)
     ids = list(info)
     cmap = plt.get_cmap("plasma")
+    several_n = len({c["n"] for c in info.values()}) > 1
     for k, cid in enumerate(ids):
         info[cid]["color"] = cmap(0.05 + 0.8 * k / max(len(ids) - 1, 1)) if len(ids) > 1 else "tab:blue"
         c = info[cid]
         I = c["I"] if np.isfinite(c["I"]) else c["I_nom"]
-        c["label"] = (r"$I = $" + fmt(I, 2) + r"  ($\sigma_{yy} = $" + fmt(c["syy"], 3) + r", $\dot\gamma = $"
+        c["label"] = ((r"$N = %d$, " % c["n"] if several_n else "") + r"$I = $" + fmt(I, 2)
+                      + r"  ($\sigma_{yy} = $" + fmt(c["syy"], 3) + r", $\dot\gamma = $"
                       + fmt(c["rate"], 3) + "; %d run%s)" % (c["runs"], "s" if c["runs"] != 1 else ""))
     return info
 
@@ -834,6 +868,11 @@ def fig_per_strain(d, summ, name, roles, outdir, made, info=None):
         sx.setup(ax)
         if p.get("logy") == "1":
             ax.set_yscale("log")
+        if p.get("reference") == "mu_1":  # the paper's μ₁·σ_yy on an axis of τ/σ_yy
+            draw_mu_1(ax, summ if info is not None else None)
+            ax.legend(loc="upper right", fontsize=7.5)
+        if p.get("t_N_axis") == "1":
+            tn_axis(ax, time_unit_t_N(summ))
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     fig.suptitle(r["title"], fontsize=11)
@@ -848,6 +887,14 @@ def fig_per_strain(d, summ, name, roles, outdir, made, info=None):
     elif extra:
         fig.legend(*zip(*extra), loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False)
     save(fig, outdir, name, made)
+
+
+def time_unit_t_N(summ):
+    """t_N of a run's summary.json, or of an ensemble.json whose conditions share one (else None)."""
+    if "condition" in summ:
+        return num(summ["condition"].get("t_N"))
+    values = {c.get("t_N") for c in summ.get("conditions", [])}
+    return num(values.pop()) if len(values) == 1 else None
 
 
 def fig_ensemble_residual_vs_damage(adir, summ, name, roles, outdir, made, info=None):
@@ -873,6 +920,9 @@ def fig_ensemble_residual_vs_damage(adir, summ, name, roles, outdir, made, info=
         ax.text(PAPER_DC, 0.98, r" paper's $d_c$", transform=ax.get_xaxis_transform(), fontsize=7.5,
                 color="0.4", va="top")
         ax.axhline(0, color="0.5", lw=0.7)
+        if dq == "d_G":
+            draw_mu_1(ax, summ)
+            ax.legend(loc="upper right", fontsize=7.5)
         ax.set_xlabel(r"damage $%s$" % dq)
         ax.set_ylabel(r"residual $%s/\sigma_{yy}$" % lab)
     axes[0].set_title("(a) residual pressure vs bulk damage", loc="left")
@@ -905,10 +955,13 @@ def fig_mu_of_i(adir, info, ens, outdir, made):
         mu1, mu2, i0 = f["mu_1"], f["mu_2"], f["I_0"]
         h = ax.plot(xi, mu1 + (mu2 - mu1) / (i0 / xi + 1), "k-", lw=1.3, zorder=1)[0]
         extra.append((h, r"fit $\mu(I) = \mu_1 + (\mu_2 - \mu_1)/(I_0/I + 1)$"))
-        txt = (r"$\mu_1 = %.4f \pm %.2g$" "\n" r"$\mu_2 = %.4f \pm %.2g$" "\n" r"$I_0 = $%s $\pm$ %s"
-               "\n" r"$R^2 = %.4f$, %d runs, %d conditions") % (
-                   mu1, f["mu_1_err"], mu2, f["mu_2_err"], fmt(i0), fmt(f["I_0_err"], 2), f["r2"],
-                   f["points"], f["conditions"])
+        def flag(key):
+            return "" if f.get(key + "_constrained", True) else " (not constrained)"
+        txt = (r"$\mu_1 = %.4f \pm %.2g$%s" "\n" r"$\mu_2 = %.4f \pm %.2g$%s" "\n" r"$I_0 = $%s $\pm$ %s%s"
+               "\n" r"$R^2 = %.4f$, %d runs, %d conditions" "\n" r"data: $I$ from %s to %s") % (
+                   mu1, f["mu_1_err"], flag("mu_1"), mu2, f["mu_2_err"], flag("mu_2"), fmt(i0),
+                   fmt(f["I_0_err"], 2), flag("I_0"), f["r2"], f["points"], f["conditions"],
+                   fmt(num(f.get("I_min")), 2), fmt(num(f.get("I_max")), 2))
         ax.text(0.03, 0.97, txt, transform=ax.transAxes, va="top", fontsize=8.5,
                 bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.9))
     else:
@@ -924,6 +977,120 @@ def fig_mu_of_i(adir, info, ens, outdir, made):
     save(fig, outdir, "mu_of_I", made)
 
 
+def size_groups(info):
+    """The conditions that differ only in N, as {(σ_yy, γ̇): [condition ids by increasing N]},
+    keeping only the groups with more than one N (a size study)."""
+    groups = {}
+    for cid, c in info.items():
+        key = (float("%.9g" % c["syy"]), float("%.9g" % c["rate"]))
+        groups.setdefault(key, []).append(cid)
+    out = {}
+    for key, ids in groups.items():
+        ids.sort(key=lambda cid: info[cid]["n"])
+        if len({info[cid]["n"] for cid in ids}) > 1:
+            out[key] = ids
+    return out
+
+
+def size_colors(info, groups):
+    ns = sorted({info[cid]["n"] for ids in groups.values() for cid in ids})
+    cmap = plt.get_cmap("viridis")
+    return {n: cmap(0.85 * k / max(len(ns) - 1, 1)) for k, n in enumerate(ns)}
+
+
+def fig_size_shear(adir, info, groups, outdir, made):
+    """The paper's size-effect figure: τ and Z against γ for each N (ensemble mean ± std over the
+    seeds), the peak of the mean τ curve marked on both, log-γ insets."""
+    t = read_table(os.path.join(adir, "shear_stats.csv"))
+    if t is None or len(t) == 0:
+        return empty_figure(outdir, "size_shear", made, "Size effects", "no run has shear rows")
+    colors = size_colors(info, groups)
+    styles = ("-", "--", ":", "-.")
+    cid_col = t.s("condition")
+    fst, ust = scale_of(t["tau_mean"])
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.4))
+    handles = []
+    for ax, q, label, f in ((axes[0], "tau", unit_label(r"shear stress $\tau$", ust), fst),
+                            (axes[1], "Z", r"coordination number $Z$", 1.0)):
+        xs_all, ys_all, curves = [], [], []
+        for (key, ids), ls in zip(groups.items(), styles):
+            for cid in ids:
+                m = np.array([x == cid for x in cid_col])
+                g, mean, std = t["strain"][m], t[q + "_mean"][m] / f, t[q + "_std"][m] / f
+                tau = t["tau_mean"][m]
+                k = int(np.nanargmax(tau)) if np.any(np.isfinite(tau)) else None
+                color = colors[info[cid]["n"]]
+                h = band(ax, g, mean, std, color, ls=ls)
+                if k is not None:
+                    ax.plot([g[k]], [mean[k]], "o", color=color, mec="k", mew=0.6, ms=6, zorder=5)
+                if q == "tau":
+                    handles.append((h, r"$N = %d$ (%d runs)" % (info[cid]["n"], info[cid]["runs"])
+                                    + ("" if len(groups) == 1 else
+                                       r", $\sigma_{yy} = $%s, $\dot\gamma = $%s" % (fmt(key[0]), fmt(key[1])))))
+                curves.append((g, mean, std, color, ls, k))
+                xs_all.append(g), ys_all.append(mean)
+        ax.set_xlabel(r"shear strain $\gamma$")
+        ax.set_ylabel(label)
+        ax.set_xlim(left=0)
+
+        def draw(ins, curves=curves):
+            for g, mean, std, color, ls, k in curves:
+                pos = g > 0
+                band(ins, g[pos], mean[pos], std[pos], color, ls=ls)
+                if k is not None and g[k] > 0:
+                    ins.plot([g[k]], [mean[k]], "o", color=color, mec="k", mew=0.6, ms=4.5, zorder=5)
+
+        log_inset(ax, draw, np.concatenate(xs_all), np.concatenate(ys_all))
+    axes[0].set_title(r"(a) shear stress", loc="left")
+    axes[1].set_title(r"(b) coordination number", loc="left")
+    fig.suptitle(r"Size effects: ensemble mean $\pm$ std over the seeds per $N$; dots: the peak of the "
+                 r"mean $\tau$ curve", fontsize=10.5)
+    fig.tight_layout()
+    fig.legend([h for h, _ in handles], [lab for _, lab in handles], loc="upper center",
+               bbox_to_anchor=(0.5, 0.0), ncol=min(len(handles), 4), fontsize=8.5, frameon=False)
+    save(fig, outdir, "size_shear", made)
+
+
+def fig_size_variability(adir, info, groups, outdir, made):
+    """The paper's variability figure: the standard deviation over the seeds of τ_max (the peak
+    τ), τ_plt (τ at the end of the shear, γ = gamma_max = 0.3), Z_max (Z at the τ peak) and
+    Z_plt against N (conditions.csv), and the same relative to the mean."""
+    conds = read_table(os.path.join(adir, "conditions.csv"))
+    ids = conds.s("condition")
+    fig, axes = plt.subplots(2, 2, figsize=(10.5, 7.4))
+    quantities = ((0, "peak_tau", r"$\tau_{max}$", "o", "-"), (0, "end_tau", r"$\tau_{plt}$", "s", "--"),
+                  (1, "peak_Z", r"$Z_{max}$", "o", "-"), (1, "end_Z", r"$Z_{plt}$", "s", "--"))
+    colors = ("tab:blue", "tab:red", "tab:green", "tab:purple")
+    for (key, members), color in zip(groups.items(), colors):
+        rows = [ids.index(cid) for cid in members]
+        n = np.array([info[cid]["n"] for cid in members], dtype=float)
+        for col, q, label, mk, ls in quantities:
+            std = conds[q + "_std"][rows]
+            mean = conds[q + "_mean"][rows]
+            lab = label + ("" if len(groups) == 1 else
+                           r" ($\sigma_{yy} = $%s, $\dot\gamma = $%s)" % (fmt(key[0]), fmt(key[1])))
+            axes[0, col].plot(n, std, mk + ls, color=color, mfc=color if ls == "-" else "white", label=lab)
+            axes[1, col].plot(n, 100 * std / np.abs(mean), mk + ls, color=color,
+                              mfc=color if ls == "-" else "white", label=lab)
+    for ax in axes.flat:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"number of grains $N$")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0, 0].set_ylabel(r"std of $\tau$ over the seeds [%s]" % STRESS)
+    axes[0, 1].set_ylabel(r"std of $Z$ over the seeds")
+    axes[1, 0].set_ylabel(r"std / mean of $\tau$ [%]")
+    axes[1, 1].set_ylabel(r"std / mean of $Z$ [%]")
+    axes[0, 0].set_title("(a) shear stress at the peak and at the end", loc="left")
+    axes[0, 1].set_title("(b) coordination number at the peak and at the end", loc="left")
+    axes[1, 0].set_title("(c) relative to the mean", loc="left")
+    axes[1, 1].set_title("(d) relative to the mean", loc="left")
+    fig.suptitle(r"Variability over the seeds against the system size (max: at the $\tau$ peak; "
+                 r"plt: at the end of the shear)", fontsize=10.5)
+    fig.tight_layout()
+    save(fig, outdir, "size_variability", made)
+
+
 def plot_ensemble(adir):
     ens = read_json(os.path.join(adir, "ensemble.json"))
     outdir = os.path.join(adir, "figures")
@@ -933,6 +1100,10 @@ def plot_ensemble(adir):
     for name, roles in figure_roles(ens, ensemble=True).items():
         RENDERERS[roles[0]["renderer"]](adir, ens, name, roles, outdir, made, info=info)
     fig_mu_of_i(adir, info, ens, outdir, made)
+    groups = size_groups(info)
+    if groups:  # conditions that differ in N: the size figures
+        fig_size_shear(adir, info, groups, outdir, made)
+        fig_size_variability(adir, info, groups, outdir, made)
     return outdir, made
 
 

@@ -73,7 +73,29 @@ TEST(Plot, RunAndEnsembleFigures) {
     expect_figures(dirs[0] / "analysis" / "figures", kRunFigures);
     plot(root / "ensemble");
     expect_figures(root / "ensemble" / "figures", kEnsembleFigures);
+    // one N: no size figures
+    EXPECT_FALSE(fs::exists(root / "ensemble" / "figures" / "size_shear.png"));
     // Kept for a look with GRAINFORK_KEEP_FIGURES=1.
+    if (!std::getenv("GRAINFORK_KEEP_FIGURES")) fs::remove_all(root);
+}
+
+// Conditions that differ only in N: the size-effect figures.
+TEST(Plot, SizeFigures) {
+    if (!have_matplotlib()) GTEST_SKIP() << plot_python() << " lacks matplotlib/numpy";
+    const fs::path root = test::fresh_dir("plot_size");
+    std::vector<fs::path> dirs;
+    for (std::uint64_t n : {500, 2000, 8000})
+        for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+            test::FixtureSpec s;
+            s.seed = seed;
+            s.n = n;
+            s.noise = 0.04 / std::sqrt(static_cast<double>(n) / 500.0);
+            dirs.push_back(root / ("n" + std::to_string(n) + "_s" + std::to_string(seed)));
+            test::write_run_fixture(dirs.back(), s);
+        }
+    analyze_ensemble(dirs, root / "ensemble");
+    plot(root / "ensemble");
+    expect_figures(root / "ensemble" / "figures", {"size_shear", "size_variability"});
     if (!std::getenv("GRAINFORK_KEEP_FIGURES")) fs::remove_all(root);
 }
 

@@ -35,7 +35,8 @@ void expect_ok_rows_finite(const CsvTable& t, const std::string& q,
     const auto status = t.strings(q + "_status");
     const auto reason = t.strings(q + "_reason");
     for (std::size_t r = 0; r < t.rows(); ++r) {
-        ASSERT_TRUE(status[r] == "ok" || status[r] == "no_fit") << status[r];
+        ASSERT_TRUE(status[r] == "ok" || status[r] == "no_fit" || status[r] == "no_decay")
+            << status[r];
         if (status[r] != "ok") {
             EXPECT_FALSE(reason[r].empty()) << q << " row " << r;
             continue;
@@ -75,7 +76,28 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     for (const char* q : {"G", "K", "G_s"})
         expect_ok_rows_finite(m, q, {"", "_err", "_loss", "_axis", "_strain_amp", "_stress_amp"});
     for (const char* q : {"P", "tau"})
-        expect_ok_rows_finite(r, q, {"_sigma_0", "_sigma_c", "_beta", "_iota", "_t_star", "_r2"});
+        expect_ok_rows_finite(r, q,
+                              {"_sigma_0", "_sigma_c", "_beta", "_iota", "_t_star", "_r2",
+                               "_t_star_over_tN", "_iota_over_tN"});
+    // The residual stresses as the paper defines them (final-window means) exist for every
+    // snapshot, whatever the fit: in every branch's result.json and in relaxation.csv.
+    for (const auto& snap : manifest["snapshots"]) {
+        const fs::path res = dir / "branches" /
+                             fs::path(snap["file"].get<std::string>()).stem() / "relaxation" /
+                             "result.json";
+        ASSERT_TRUE(fs::exists(res)) << res;
+        const auto summary = nlohmann::json::parse(read_text(res))["summary"];
+        for (const char* f : {"P_c", "tau_c", "P_c_err", "tau_c_err"})
+            EXPECT_TRUE(summary[f].is_number() && std::isfinite(summary[f].get<double>()))
+                << res << " " << f;
+    }
+    for (const char* q : {"P_sigma_c", "tau_sigma_c", "P_sigma_c_err", "tau_sigma_c_err"})
+        for (std::size_t k = 0; k < r.rows(); ++k)
+            EXPECT_TRUE(std::isfinite(r.numbers(q)[k])) << q << " row " << k;
+    EXPECT_EQ(s["relaxation"]["P_sigma_c"], r.rows());
+    EXPECT_EQ(s["relaxation"]["tau_sigma_c"], r.rows());
+    // t_N as the resolved config.toml's [units] states it
+    EXPECT_NEAR(s["condition"]["t_N"].get<double>(), 3.754, 5e-4);
 
     EXPECT_EQ(s["shear"]["status"], "ok") << s["shear"]["reason"];
     EXPECT_EQ(s["shear"]["stationary"]["status"], "ok") << s["shear"]["stationary"]["reason"];

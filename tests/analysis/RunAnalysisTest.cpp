@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <string>
 
 #include "analysis/CsvTable.hpp"
@@ -57,24 +58,42 @@ std::string summary_text(const RunAnalysis& a, const std::string& table, const s
     return "(none)";
 }
 
-// Every "ok" entry has finite numbers, every "no_fit" entry has a reason (the issue's
-// "explicit no-fit status with a reason, never silent garbage").
-void expect_status_consistent(const CsvTable& t, const std::string& prefix,
-                              const std::vector<std::string>& numeric) {
+// The relaxation columns of quantity q (P or tau) of every row: σ_c finite for every readable
+// record whatever the fit (the paper's definition), β/ι*/t* finite exactly when the status is
+// ok, a reason otherwise, finished only for an ok fit, the times also over t_N.
+void expect_relaxation_consistent(const CsvTable& t, const std::string& q, double t_n) {
     for (std::size_t r = 0; r < t.rows(); ++r) {
-        const std::string status = cell(t, r, prefix + "status");
-        const std::string reason = cell(t, r, prefix + "reason");
-        ASSERT_TRUE(status == "ok" || status == "no_fit") << status;
-        for (const auto& c : numeric) {
-            const double v = cell_number(t, r, prefix + c);
-            if (status == "ok")
-                EXPECT_TRUE(std::isfinite(v)) << "row " << r << " " << prefix << c;
-            else
-                EXPECT_TRUE(std::isnan(v)) << "row " << r << " " << prefix << c << " = " << v;
+        const std::string status = cell(t, r, q + "_status");
+        const std::string reason = cell(t, r, q + "_reason");
+        ASSERT_TRUE(status == "ok" || status == "no_decay" || status == "no_fit") << status;
+        const bool readable = reason.rfind("branch ", 0) != 0 && reason.rfind("timeseries", 0) != 0;
+        EXPECT_EQ(std::isfinite(cell_number(t, r, q + "_sigma_c")), readable) << "row " << r;
+        EXPECT_EQ(std::isfinite(cell_number(t, r, q + "_sigma_0")), readable) << "row " << r;
+        if (readable) {
+            EXPECT_GE(cell_number(t, r, q + "_sigma_c_err"), 0.0) << "row " << r;
+            EXPECT_GE(cell_number(t, r, q + "_sigma_c_samples"), 3.0) << "row " << r;
         }
-        if (status == "no_fit") {
-            EXPECT_FALSE(reason.empty()) << "row " << r << " " << prefix;
+        for (const char* c : {"beta", "beta_err", "iota", "iota_err", "t_star", "t_star_err", "r2",
+                              "rms", "t_star_over_tN", "iota_over_tN"}) {
+            const double v = cell_number(t, r, q + "_" + c);
+            EXPECT_EQ(std::isfinite(v), status == "ok") << "row " << r << " " << q << "_" << c;
         }
+        if (status != "ok") {
+            EXPECT_FALSE(reason.empty()) << "row " << r << " " << q;
+        }
+        const double finished = cell_number(t, r, q + "_finished");
+        EXPECT_TRUE(finished == 0.0 || (finished == 1.0 && status == "ok")) << "row " << r;
+        if (status == "ok") {
+            EXPECT_EQ(finished == 1.0,
+                      cell_number(t, r, q + "_t_star") <= 0.1 * cell_number(t, r, "T_r"));
+            EXPECT_DOUBLE_EQ(cell_number(t, r, q + "_t_star_over_tN"),
+                             cell_number(t, r, q + "_t_star") / t_n);
+            EXPECT_DOUBLE_EQ(cell_number(t, r, q + "_iota_over_tN"),
+                             cell_number(t, r, q + "_iota") / t_n);
+        }
+        const std::string free = cell(t, r, q + "_free_status");
+        ASSERT_TRUE(free == "ok" || free == "no_fit") << free;
+        EXPECT_EQ(std::isfinite(cell_number(t, r, q + "_free_beta")), free == "ok") << "row " << r;
     }
 }
 
@@ -151,10 +170,11 @@ TEST_F(SyntheticRun, WritesEveryTable) {
             }
         }
     }
-    expect_status_consistent(r, "P_",
-                             {"sigma_c", "beta", "iota", "t_star", "r2", "rms", "sigma_c_err",
-                              "beta_err", "iota_err", "t_star_err"});
-    expect_status_consistent(r, "tau_", {"sigma_c", "beta", "iota", "t_star", "r2", "rms"});
+    // t_N from [material] kn = 2.2 of the fixture's config.toml (no [units] section there)
+    const double t_n = 2.0 * std::numbers::pi * std::sqrt((std::numbers::pi / 4.0) / 2.2);
+    EXPECT_NEAR(t_n, 3.754, 5e-4);
+    expect_relaxation_consistent(r, "P", t_n);
+    expect_relaxation_consistent(r, "tau", t_n);
 }
 
 TEST_F(SyntheticRun, ModuliMatchTheTruth) {
@@ -204,14 +224,25 @@ TEST_F(SyntheticRun, DegenerateBranchesAreNoFitWithAReason) {
     const Row flat = moduli(a, test::kFlat);
     EXPECT_FALSE(flat.ok("K"));
     EXPECT_NE(flat.reason("K").find("flat"), std::string::npos) << flat.reason("K");
-    EXPECT_EQ(relaxation(a, test::kFlat).reason("tau"), "flat signal");
-    EXPECT_NE(relaxation(a, test::kFlat).reason("P").find("no relaxation"), std::string::npos)
-        << relaxation(a, test::kFlat).reason("P");
+    // a flat record does not decay: no_decay, its σ_c reported (τ = 0, P = P_0 up to 1e-9 noise)
+    const Row rflat = relaxation(a, test::kFlat);
+    for (const char* q : {"P", "tau"}) {
+        EXPECT_EQ(rflat.text(std::string(q) + "_status"), "no_decay") << q;
+        EXPECT_NE(rflat.reason(q).find("no significant decay"), std::string::npos)
+            << rflat.reason(q);
+        EXPECT_TRUE(std::isnan(rflat[std::string(q) + "_beta"]));
+    }
+    EXPECT_EQ(rflat["tau_sigma_c"], 0.0);
+    EXPECT_NEAR(rflat["P_sigma_c"], rflat["P_sigma_0"], 1e-8);
+    EXPECT_EQ(rflat.reason("tau_free"), "flat signal");  // the free fit says why it has none
     // too few points, NaN
     EXPECT_NE(moduli(a, test::kTooShort).reason("G").find("too few samples"), std::string::npos)
         << moduli(a, test::kTooShort).reason("G");
     EXPECT_NE(relaxation(a, test::kTooShort).reason("P").find("non-finite"), std::string::npos)
         << relaxation(a, test::kTooShort).reason("P");
+    // a NaN sample before the final window: no fit, but σ_c is still the window's mean
+    EXPECT_EQ(relaxation(a, test::kTooShort).text("P_status"), "no_fit");
+    EXPECT_TRUE(std::isfinite(relaxation(a, test::kTooShort)["P_sigma_c"]));
     EXPECT_TRUE(relaxation(a, test::kTooShort).ok("tau"))
         << relaxation(a, test::kTooShort).reason("tau");
     // a relaxation still running (no result.json)
@@ -234,6 +265,12 @@ TEST_F(SyntheticRun, RelaxationFitsMatchTheTruth) {
             EXPECT_NEAR(row["P_t_star"], relaxation_time(t.P_iota[i], t.P_beta[i]),
                         0.01 * row["P_t_star"]);
             EXPECT_DOUBLE_EQ(row["P_sigma_0"], t.P_0[i]);
+            // the fixture's decays end long before T_r/10 = 570 (t* <= 600·Γ(1 + 1/1.3))
+            EXPECT_EQ(row["P_finished"], row["P_t_star"] <= 570.0 ? 1.0 : 0.0) << i;
+            // the free fit (σ_c a third parameter) finds the same decay
+            ASSERT_EQ(row.text("P_free_status"), "ok") << i << " " << row.reason("P_free");
+            EXPECT_NEAR(row["P_free_beta"], t.P_beta[i], 0.02 * t.P_beta[i]) << i;
+            EXPECT_NEAR(row["P_free_sigma_c"], t.P_c[i], 1e-3 * t.P_0[i]) << i;
             ++checked;
         }
         if (i == 0) continue;
@@ -265,8 +302,24 @@ TEST_F(SyntheticRun, SummaryHoldsShearFeatures) {
     const double P = truth_->stationary_pressure;
     EXPECT_NEAR(st["P"].get<double>(), P, 1e-12 * P);
     EXPECT_NEAR(st["inertial_number"].get<double>(), 1e-4 / std::sqrt(P), 1e-9);
-    EXPECT_NEAR(j["condition"]["inertial_number_nominal"].get<double>(), 1e-4 / std::sqrt(1.014e-4),
-                1e-9);
+    const double nominal = 1e-4 / std::sqrt(1.014e-4);
+    EXPECT_NEAR(j["condition"]["inertial_number_nominal"].get<double>(), nominal, 1e-9);
+    // I from the imposed σ_yy and from the measured P, both labelled, and the paper's label
+    EXPECT_EQ(j["condition"]["inertial_number_sigma_yy"], j["condition"]["inertial_number_nominal"]);
+    EXPECT_EQ(st["inertial_number_P"], st["inertial_number"]);
+    EXPECT_NEAR(j["condition"]["inertial_number_paper"].get<double>(), 1.917 * nominal, 1e-9);
+    EXPECT_NEAR(j["condition"]["t_N"].get<double>(), 3.754, 5e-4);
+    // the shear curve's first state (γ = 0) and the stationary means of Z, φ
+    EXPECT_EQ(j["shear"]["start"]["strain"].get<double>(), 0.0);
+    EXPECT_NEAR(j["shear"]["start"]["Z"].get<double>(), 4.0, 0.2);
+    EXPECT_NEAR(st["Z"].get<double>(), 2.7, 0.05);
+    EXPECT_TRUE(st["phi"].is_number());
+    // the relaxation counts: every snapshot with a readable record has a σ_c
+    const auto& rel = j["relaxation"];
+    EXPECT_EQ(rel["P_sigma_c"].get<int>() + 2, static_cast<int>(truth_->target.size()));
+    EXPECT_EQ(rel["P_ok"].get<int>() + rel["P_no_decay"].get<int>() + rel["P_no_fit"].get<int>(),
+              static_cast<int>(truth_->target.size()));
+    EXPECT_GE(rel["P_finished"].get<int>(), 12);
     const double peak = j["shear"]["peak"]["strain"].get<double>();
     EXPECT_GT(peak, 3e-4);
     EXPECT_LT(peak, 1e-2);
@@ -317,8 +370,10 @@ TEST(RunAnalysis, NoSnapshotAtZeroStrainLeavesDamageUndefined) {
 }
 
 // A very stretched relaxation (β = 0.15): ι* = 20 is inside the record, but t* ≈ 5e4 is far
-// beyond it, so σ_c would be an extrapolation: no_fit, while the P fit of the same branch stays.
-TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsNoFit) {
+// beyond it. σ_c is still the final-window mean (the library's residual_stress of the same
+// record: one definition); the free fit, whose σ_c would be an extrapolation, is no_fit; a fit
+// with σ_c fixed, if any, is flagged unfinished. The P analysis of the same branch stays.
+TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsFlagged) {
     const fs::path d = test::fresh_dir("stretched") / "run";
     test::write_run_fixture(d);
     char stem[64];
@@ -328,8 +383,10 @@ TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsNoFit) {
     const auto t = old.numbers("time");
     const auto P = old.numbers("P");
     std::string csv = "step,time,P,tau,sxx,syy,sxy,Z,Z_nr,ke\n";
+    std::vector<double> taus;
     for (std::size_t k = 0; k < t.size(); ++k) {
         const double tau = 1e-6 + 3e-5 * std::exp(-std::pow(t[k] / 20.0, 0.15));
+        taus.push_back(tau);
         char row[256];
         std::snprintf(row, sizeof row, "%zu,%.17g,%.17g,%.17g,0,0,0,3,3,0\n", k, t[k], P[k], tau);
         csv += row;
@@ -338,10 +395,18 @@ TEST(RunAnalysis, RelaxationNotResolvedWithinTheRecordIsNoFit) {
     const RunAnalysis a = compute_run_analysis(d);
     const Row r = relaxation(a, 8);
     EXPECT_TRUE(r.ok("P")) << r.reason("P");
-    EXPECT_FALSE(r.ok("tau"));
-    EXPECT_NE(r.reason("tau").find("beyond the record duration"), std::string::npos)
-        << r.reason("tau");
-    EXPECT_TRUE(std::isnan(r["tau_sigma_c"]));
+    EXPECT_EQ(r.text("tau_free_status"), "no_fit");
+    EXPECT_NE(r.reason("tau_free").find("beyond the record duration"), std::string::npos)
+        << r.reason("tau_free");
+    // timeseries.csv holds 17 digits: the same numbers as taus
+    const ResidualStress rs = residual_stress(t, taus);
+    EXPECT_EQ(r["tau_sigma_c"], rs.value);
+    EXPECT_EQ(r["tau_sigma_c_err"], rs.err);
+    EXPECT_GT(r["tau_sigma_c"], 1e-6 + 3e-5 * 0.1);  // far above the asymptote: not finished
+    if (r.ok("tau")) {
+        EXPECT_EQ(r["tau_finished"], 0.0);
+        EXPECT_GT(r["tau_t_star"], 0.1 * r["T_r"]);
+    }
     EXPECT_DOUBLE_EQ(r["tau_sigma_0"], 1e-6 + 3e-5);
     fs::remove_all(d.parent_path());
 }
@@ -403,9 +468,63 @@ TEST(Ensemble, StatisticsPerStrainAndMuOfI) {
     EXPECT_EQ(cell_number(c, 0, "runs"), 3);
     const CsvTable sh = CsvTable::read(out / "shear_stats.csv");
     EXPECT_GT(sh.rows(), 4000u);
+    // I from σ_yy (exact per condition) and from P (1.02 σ_yy in the fixture), the paper's label
+    EXPECT_NEAR(cell_number(c, 0, "inertial_number_P_mean"), 1e-3, 1e-9);
+    EXPECT_NEAR(cell_number(c, 0, "inertial_number_sigma_yy_mean"), 1e-3 * std::sqrt(1.02), 1e-9);
+    EXPECT_EQ(cell_number(c, 0, "inertial_number_sigma_yy_std"), 0.0);
+    EXPECT_NEAR(cell_number(c, 0, "inertial_number_paper_mean"), 1.917e-3 * std::sqrt(1.02), 1e-9);
+    EXPECT_EQ(cell_number(c, 0, "n"), 600);
+    const CsvTable runs = CsvTable::read(out / "runs.csv");
+    EXPECT_EQ(cell_number(runs, 0, "inertial_number_P"), cell_number(runs, 0, "I"));
+    EXPECT_EQ(cell_number(runs, 0, "start_tau"), 0.0);
+    EXPECT_TRUE(std::isfinite(cell_number(runs, 0, "Z_stationary")));
     const auto j = nlohmann::json::parse(read_text(out / "ensemble.json"));
     EXPECT_EQ(j["mu_of_I"]["status"], "ok");
+    // the data straddle I_0 = 0.01 (1e-3 … 0.1): μ_1 and I_0 constrained, μ_2 needs I >= 0.03
+    EXPECT_EQ(j["mu_of_I"]["mu_1_constrained"], e.mu_of_i.mu_1_constrained);
+    EXPECT_EQ(j["mu_of_I"]["I_0_constrained"], e.mu_of_i.i_0_constrained);
+    EXPECT_TRUE(j["mu_of_I"]["I_0_constrained"].get<bool>());
+    EXPECT_NEAR(j["mu_of_I"]["I_max"].get<double>(), 0.1, 1e-9);
     EXPECT_EQ(j["conditions"].size(), 4u);
+    EXPECT_NEAR(j["conditions"][0]["t_N"].get<double>(), 3.754, 5e-4);
+    EXPECT_EQ(j["conditions"][0]["n"], 600);
+    // the relaxation statistics per strain: σ_c for every readable record, the new columns
+    const CsvTable rs = CsvTable::read(out / "relaxation_stats.csv");
+    const std::size_t row = 10;  // condition c1, snapshot 10 (no degenerate branch there)
+    EXPECT_EQ(cell_number(rs, row, "P_sigma_c_n"), 3);
+    EXPECT_EQ(cell_number(rs, row, "P_t_star_over_tN_n"), 3);
+    EXPECT_NEAR(cell_number(rs, row, "P_t_star_over_tN_mean"),
+                cell_number(rs, row, "P_t_star_mean") / j["conditions"][0]["t_N"].get<double>(),
+                1e-9 * cell_number(rs, row, "P_t_star_over_tN_mean"));
+    EXPECT_EQ(cell_number(rs, row, "P_finished_mean"), 1.0);
+    EXPECT_EQ(cell_number(rs, row, "P_no_decay_mean"), 0.0);
+    EXPECT_TRUE(std::isfinite(cell_number(rs, row, "tau_free_beta_mean")));
+    fs::remove_all(root);
+}
+
+// Conditions that differ only in N are separate ensembles, ordered by N at equal I (a size study).
+TEST(Ensemble, ConditionsThatDifferInNAreSeparate) {
+    const fs::path root = test::fresh_dir("ensemble_n");
+    std::vector<fs::path> dirs;
+    for (std::uint64_t n : {2000, 500})
+        for (std::uint64_t seed : {1, 2}) {
+            FixtureSpec s;
+            s.seed = seed;
+            s.n = n;
+            dirs.push_back(root / ("n" + std::to_string(n) + "_s" + std::to_string(seed)));
+            test::write_run_fixture(dirs.back(), s);
+        }
+    const EnsembleAnalysis e = analyze_ensemble(dirs, root / "out");
+    ASSERT_EQ(e.conditions.size(), 2u);
+    EXPECT_EQ(e.conditions[0].n, 500u);
+    EXPECT_EQ(e.conditions[1].n, 2000u);
+    EXPECT_EQ(e.conditions[0].members.size(), 2u);
+    const CsvTable c = CsvTable::read(root / "out" / "conditions.csv");
+    EXPECT_EQ(cell(c, 0, "condition"), "c1");
+    EXPECT_EQ(cell_number(c, 0, "n"), 500);
+    EXPECT_EQ(cell_number(c, 1, "n"), 2000);
+    EXPECT_EQ(cell_number(c, 0, "peak_tau_n"), 2);  // the variability figure's inputs
+    EXPECT_TRUE(std::isfinite(cell_number(c, 0, "end_Z_std")));
     fs::remove_all(root);
 }
 

@@ -181,7 +181,7 @@ FixtureTruth write_run_fixture(const fs::path& dir, const FixtureSpec& spec) {
         write(dir / "config.toml",
               "[system]\nn = " + std::to_string(spec.n) + "\nseed = " + std::to_string(spec.seed) +
                   "\nsize_ratio = 1.4\n\n[shear]\ndt = 0.005\nrate = " + g(spec.shear_rate) +
-                  "\nsigma_yy = " + g(syy) + "\ngamma_max = 0.3\n");
+                  "\nsigma_yy = " + g(syy) + "\ngamma_max = 0.3\n\n[material]\nkn = 2.2\n");
 
     if (spec.write_thermo) {
         std::string t = ThermoCsv::header(true);
