@@ -86,10 +86,11 @@ void expect_relaxation_consistent(const CsvTable& t, const std::string& q, doubl
         if (status == "ok") {
             EXPECT_EQ(finished == 1.0,
                       cell_number(t, r, q + "_t_star") <= 0.1 * cell_number(t, r, "T_r"));
-            EXPECT_DOUBLE_EQ(cell_number(t, r, q + "_t_star_over_tN"),
-                             cell_number(t, r, q + "_t_star") / t_n);
-            EXPECT_DOUBLE_EQ(cell_number(t, r, q + "_iota_over_tN"),
-                             cell_number(t, r, q + "_iota") / t_n);
+            // the CSV holds 12 significant digits
+            const double ts = cell_number(t, r, q + "_t_star") / t_n;
+            const double io = cell_number(t, r, q + "_iota") / t_n;
+            EXPECT_NEAR(cell_number(t, r, q + "_t_star_over_tN"), ts, 1e-10 * ts);
+            EXPECT_NEAR(cell_number(t, r, q + "_iota_over_tN"), io, 1e-10 * io);
         }
         const std::string free = cell(t, r, q + "_free_status");
         ASSERT_TRUE(free == "ok" || free == "no_fit") << free;
