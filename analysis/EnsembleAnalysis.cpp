@@ -59,7 +59,8 @@ const std::vector<Scalar>& run_scalars() {
         {"Z_stationary", [](const A& a) { return a.features.stationary_z; }},
         {"phi_stationary", [](const A& a) { return a.features.stationary_phi; }},
         // the inertial number from the imposed σ_yy and from the measured P, and the paper's label
-        {"inertial_number_sigma_yy", [](const A& a) { return a.conditions.inertial_number_nominal; }},
+        {"inertial_number_sigma_yy",
+         [](const A& a) { return a.conditions.inertial_number_nominal; }},
         {"inertial_number_P", [](const A& a) { return a.inertial_number; }},
         {"inertial_number_paper", [](const A& a) { return a.conditions.inertial_number_paper; }},
     };

@@ -18,7 +18,7 @@ struct ConditionGroup {
     double inertial_number_paper = kMissing;  ///< the paper's label, 1.917 × nominal
     double t_N = kMissing;                    ///< the paper's time unit, in τ
     std::uint64_t n = 0;                      ///< grains ([system] n)
-    std::vector<std::size_t> members;  ///< indices into EnsembleAnalysis::runs
+    std::vector<std::size_t> members;         ///< indices into EnsembleAnalysis::runs
 };
 
 struct EnsembleAnalysis {

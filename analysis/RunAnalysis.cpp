@@ -374,6 +374,15 @@ json texts_json(const Texts& texts, json j = json::object()) {
     return j;
 }
 
+// A state of the shear curve: {strain, tau, P, Z, phi}.
+json state(double strain, double tau, double p, double z, double phi) {
+    return {{"strain", jnum(strain)},
+            {"tau", jnum(tau)},
+            {"P", jnum(p)},
+            {"Z", jnum(z)},
+            {"phi", jnum(phi)}};
+}
+
 json summary_json(const RunAnalysis& a) {
     const ShearCurveFeatures& f = a.features;
     const RunConditions& c = a.conditions;
@@ -392,40 +401,31 @@ json summary_json(const RunAnalysis& a) {
                       {"inertial_number_sigma_yy", jnum(c.inertial_number_nominal)},
                       {"inertial_number_paper", jnum(c.inertial_number_paper)},
                       {"t_N", jnum(c.t_N)}};
-    j["shear"] = {{"status", to_string(f.status)},
-                  {"reason", f.reason},
-                  {"samples", a.shear.strain.size()},
-                  {"peak",
-                   {{"tau", jnum(f.peak_tau)},
-                    {"strain", jnum(f.peak_strain)},
-                    {"P", jnum(f.peak_pressure)},
-                    {"Z", jnum(f.peak_z)},
-                    {"phi", jnum(f.peak_phi)}}},
-                  {"end",
-                   {{"strain", jnum(f.end_strain)},
-                    {"tau", jnum(f.end_tau)},
-                    {"P", jnum(f.end_pressure)},
-                    {"Z", jnum(f.end_z)},
-                    {"phi", jnum(f.end_phi)}}},
-                  {"start",
-                   {{"strain", jnum(f.start_strain)},
-                    {"tau", jnum(f.start_tau)},
-                    {"P", jnum(f.start_pressure)},
-                    {"Z", jnum(f.start_z)},
-                    {"phi", jnum(f.start_phi)}}},
-                  {"stationary",
-                   {{"status", to_string(f.stationary_status)},
-                    {"reason", f.stationary_reason},
-                    {"strain_begin", a.shear_options.stationary_begin},
-                    {"strain_end", a.shear_options.stationary_end},
-                    {"samples", f.stationary_count},
-                    {"mu", jnum(f.stationary_mu)},
-                    {"mu_std", jnum(f.stationary_mu_std)},
-                    {"P", jnum(f.stationary_pressure)},
-                    {"Z", jnum(f.stationary_z)},
-                    {"phi", jnum(f.stationary_phi)},
-                    {"inertial_number", jnum(a.inertial_number)},
-                    {"inertial_number_P", jnum(a.inertial_number)}}}};
+    j["shear"] = {
+        {"status", to_string(f.status)},
+        {"reason", f.reason},
+        {"samples", a.shear.strain.size()},
+        {"peak",
+         {{"tau", jnum(f.peak_tau)},
+          {"strain", jnum(f.peak_strain)},
+          {"P", jnum(f.peak_pressure)},
+          {"Z", jnum(f.peak_z)},
+          {"phi", jnum(f.peak_phi)}}},
+        {"end", state(f.end_strain, f.end_tau, f.end_pressure, f.end_z, f.end_phi)},
+        {"start", state(f.start_strain, f.start_tau, f.start_pressure, f.start_z, f.start_phi)},
+        {"stationary",
+         {{"status", to_string(f.stationary_status)},
+          {"reason", f.stationary_reason},
+          {"strain_begin", a.shear_options.stationary_begin},
+          {"strain_end", a.shear_options.stationary_end},
+          {"samples", f.stationary_count},
+          {"mu", jnum(f.stationary_mu)},
+          {"mu_std", jnum(f.stationary_mu_std)},
+          {"P", jnum(f.stationary_pressure)},
+          {"Z", jnum(f.stationary_z)},
+          {"phi", jnum(f.stationary_phi)},
+          {"inertial_number", jnum(a.inertial_number)},
+          {"inertial_number_P", jnum(a.inertial_number)}}}};
     for (const RunTable& t : a.tables) {
         json section = json::object();
         for (const auto& [name, c] : t.result.summary) section[name] = cell_json(c);

@@ -127,8 +127,8 @@ const FitColumn kFitColumns[] = {
 
 void add_cells(std::vector<Cell>& c, const RelaxationAnalysis& r, double t_n) {
     const RelaxationFit& f = r.free;
-    for (double v : {r.sigma_0, r.sigma_c(), r.residual.err, r.beta, r.beta_err, r.iota,
-                     r.iota_err, r.t_star, r.t_star_err, r.r_squared, r.rms})
+    for (double v : {r.sigma_0, r.sigma_c(), r.residual.err, r.beta, r.beta_err, r.iota, r.iota_err,
+                     r.t_star, r.t_star_err, r.r_squared, r.rms})
         c.emplace_back(v);
     c.emplace_back(std::uint64_t{r.samples});
     c.emplace_back(std::string(analysis::to_string(r.status)));
@@ -136,18 +136,17 @@ void add_cells(std::vector<Cell>& c, const RelaxationAnalysis& r, double t_n) {
     c.emplace_back(std::uint64_t{r.residual.samples});
     c.emplace_back(r.residual.window_begin);
     c.emplace_back(std::uint64_t{r.ok() && r.finished});
-    for (double v : {r.t_star / t_n, r.t_star_err / t_n, r.iota / t_n, r.iota_err / t_n,
-                     f.sigma_c, f.sigma_c_err, f.beta, f.beta_err, f.iota, f.iota_err, f.t_star,
-                     f.t_star_err})
+    for (double v : {r.t_star / t_n, r.t_star_err / t_n, r.iota / t_n, r.iota_err / t_n, f.sigma_c,
+                     f.sigma_c_err, f.beta, f.beta_err, f.iota, f.iota_err, f.t_star, f.t_star_err})
         c.emplace_back(v);
     c.emplace_back(std::string(analysis::to_string(f.status)));
     c.emplace_back(f.reason);
 }
 
 /// The per-strain ensemble quantities of each of P and τ (relaxation_stats.csv).
-const char* const kStats[] = {"sigma_0",        "sigma_c",      "c_over_syy",   "beta",
-                              "iota",           "t_star",       "t_star_over_tN", "iota_over_tN",
-                              "finished",       "no_decay",     "free_sigma_c", "free_beta",
+const char* const kStats[] = {"sigma_0",    "sigma_c",  "c_over_syy",     "beta",
+                              "iota",       "t_star",   "t_star_over_tN", "iota_over_tN",
+                              "finished",   "no_decay", "free_sigma_c",   "free_beta",
                               "free_t_star"};
 
 void add_stats(std::vector<double>& s, const RelaxationAnalysis& r, double sigma_yy, double t_n) {
@@ -156,9 +155,9 @@ void add_stats(std::vector<double>& s, const RelaxationAnalysis& r, double sigma
     const double finished = r.ok() ? (r.finished ? 1.0 : 0.0) : kNotAvailable;
     const double no_decay =
         read ? (r.status == analysis::RelaxationStatus::no_decay ? 1.0 : 0.0) : kNotAvailable;
-    for (double v : {r.sigma_0, r.sigma_c(), r.sigma_c() / sigma_yy, r.beta, r.iota, r.t_star,
-                     r.t_star / t_n, r.iota / t_n, finished, no_decay, r.free.sigma_c,
-                     r.free.beta, r.free.t_star})
+    for (double v :
+         {r.sigma_0, r.sigma_c(), r.sigma_c() / sigma_yy, r.beta, r.iota, r.t_star, r.t_star / t_n,
+          r.iota / t_n, finished, no_decay, r.free.sigma_c, r.free.beta, r.free.t_star})
         s.push_back(v);
 }
 
@@ -172,12 +171,13 @@ class RelaxationTable final : public AnalysisTable {
     RelaxationTable() {
         name = "relaxation";
         curves = "relaxation_curves";
-        curve_columns = {{"t", "t₀", "time since the first sample"},
-                         {"P", "E·d̄", "pressure"},
-                         {"tau", "E·d̄", "shear stress τ = −σ_xy"},
-                         {"Z", "", "coordination number"},
-                         {"P_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"},
-                         {"tau_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"}};
+        curve_columns = {
+            {"t", "t₀", "time since the first sample"},
+            {"P", "E·d̄", "pressure"},
+            {"tau", "E·d̄", "shear stress τ = −σ_xy"},
+            {"Z", "", "coordination number"},
+            {"P_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"},
+            {"tau_fit", "E·d̄", "the fitted model at t (σ_c fixed; nan without a fit)"}};
     }
     /// Counts for summary.json besides the caller's "<q>_ok": "<q>_no_decay", "<q>_no_fit",
     /// "<q>_finished" and "<q>_sigma_c" (snapshots with a finite σ_c).
@@ -379,7 +379,8 @@ const BranchKind& relaxation() {
              true,
              0,
              {{"table", "relaxation_stats"},
-              {"title", "Relaxation at the saved strains (β, t*: σ_c fixed; σ_c: final-window mean)"},
+              {"title",
+               "Relaxation at the saved strains (β, t*: σ_c fixed; σ_c: final-window mean)"},
               {"series", "shear stress $\\tau$|pressure $P$"}},
              {{{"order", "0"},
                {"columns", "tau_beta,P_beta"},

@@ -82,9 +82,8 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     // The residual stresses as the paper defines them (final-window means) exist for every
     // snapshot, whatever the fit: in every branch's result.json and in relaxation.csv.
     for (const auto& snap : manifest["snapshots"]) {
-        const fs::path res = dir / "branches" /
-                             fs::path(snap["file"].get<std::string>()).stem() / "relaxation" /
-                             "result.json";
+        const fs::path res = dir / "branches" / fs::path(snap["file"].get<std::string>()).stem() /
+                             "relaxation" / "result.json";
         ASSERT_TRUE(fs::exists(res)) << res;
         const auto summary = nlohmann::json::parse(read_text(res))["summary"];
         for (const char* f : {"P_c", "tau_c", "P_c_err", "tau_c_err"})

@@ -306,7 +306,8 @@ TEST_F(SyntheticRun, SummaryHoldsShearFeatures) {
     const double nominal = 1e-4 / std::sqrt(1.014e-4);
     EXPECT_NEAR(j["condition"]["inertial_number_nominal"].get<double>(), nominal, 1e-9);
     // I from the imposed σ_yy and from the measured P, both labelled, and the paper's label
-    EXPECT_EQ(j["condition"]["inertial_number_sigma_yy"], j["condition"]["inertial_number_nominal"]);
+    EXPECT_EQ(j["condition"]["inertial_number_sigma_yy"],
+              j["condition"]["inertial_number_nominal"]);
     EXPECT_EQ(st["inertial_number_P"], st["inertial_number"]);
     EXPECT_NEAR(j["condition"]["inertial_number_paper"].get<double>(), 1.917 * nominal, 1e-9);
     EXPECT_NEAR(j["condition"]["t_N"].get<double>(), 3.754, 5e-4);
