@@ -62,8 +62,8 @@ class RelaxationRecorder final : public LogSpacedRecorder {
     }
 };
 
-/// What the table and its curves hold of one relaxation record (P or τ): the paper's analysis
-/// (σ_c the final-window mean, β and ι* fitted with σ_c fixed) and the free-σ_c fit beside it.
+/// The analysis of a record that cannot be used (missing, failed, unreadable): every number NaN,
+/// the paper's analysis and the free fit both no_fit with `reason`.
 RelaxationAnalysis no_result_for(const std::string& reason) {
     RelaxationAnalysis r;
     r.status = analysis::RelaxationStatus::no_fit;
