@@ -10,16 +10,20 @@
 
 namespace grainfork {
 
-/// Writes a thermo row (with the stage column) every `every` steps and when a stage finishes.
+/// Writes a thermo row (with the stage column) every `every` steps and when a stage finishes,
+/// except for the first `skip_stage_ends` stage ends (a resumed run whose file already holds
+/// them).
 class ThermoObserver final : public Observer {
   public:
-    ThermoObserver(ThermoCsv& csv, std::uint64_t every) : csv_(csv), every_(every) {}
+    ThermoObserver(ThermoCsv& csv, std::uint64_t every, std::uint64_t skip_stage_ends = 0)
+        : csv_(csv), every_(every), skip_(skip_stage_ends) {}
     std::uint64_t every() const override { return every_; }
     void on_event(const Event& e, Simulation& sim) override;
 
   private:
     ThermoCsv& csv_;
     std::uint64_t every_;
+    std::uint64_t skip_;
 };
 
 /// Progress on stderr, at most once per `interval` of wall time: stage, strain or time,
@@ -55,6 +59,31 @@ class CallbackObserver final : public Observer {
     Event::Kind kind_;
     Action action_;
     std::uint64_t period_;
+};
+
+/// Calls `action` at the first step after each `interval_seconds` of wall time since it last
+/// acted (it returns true), construction or restart(): the wall-clock checkpoints (0: never).
+/// Reading the clock costs ~20 ns a step. Wall time decides only when a resume point is
+/// written, never a result.
+class WallClockObserver final : public Observer {
+  public:
+    using Action = std::function<bool(const Event&, Simulation&)>;
+    WallClockObserver(double interval_seconds, Action action)
+        : interval_(interval_seconds), action_(std::move(action)) {}
+    bool enabled() const { return interval_ > 0.0; }
+    void restart() { last_ = std::chrono::steady_clock::now(); }
+    std::uint64_t every() const override { return enabled() ? 1 : 0; }
+    void on_event(const Event& e, Simulation& sim) override {
+        if (e.kind != Event::Kind::Every) return;
+        const auto now = std::chrono::steady_clock::now();
+        if (std::chrono::duration<double>(now - last_).count() < interval_) return;
+        if (action_(e, sim)) last_ = now;
+    }
+
+  private:
+    double interval_;
+    Action action_;
+    std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace grainfork
