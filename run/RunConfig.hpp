@@ -20,18 +20,19 @@ struct RunConfig {
         double size_ratio = 1.4;
     } system;
     struct Material {
-        std::string law = "hertz";
-        ContactParams params;
+        /// `law = "<name>"` and that law's parameter keys (engine/ContactLaw.hpp); the paper's
+        /// Hertz/history law and table by default.
+        ContactLawSpec law;
         std::string kinematics = "lammps";
-        double max_overlap_fraction = 0.5;
+        double max_overlap_fraction = kDefaultMaxOverlapFraction;
     } material;
     struct Preparation {
-        double dt = 1.4e-2;
+        double dt = kPaperPreparationDt;
         double phi_initial = 0.23;
         double phi_compact = 0.8;
         double compaction_rate = 1e-3;
         double relax_time = 7e4;
-        double pressure = 1.014e-4;
+        double pressure = kPaperPressure;
         double tolerance = 0.01;
         double ke_per_grain = 1e-9;
         std::uint64_t check_every = 1000;
@@ -41,15 +42,15 @@ struct RunConfig {
         double b_ref = 1e-2;
     } preparation;
     struct Shear {
-        double dt = 1.4e-3;
+        double dt = kPaperDt;
         /// γ̇; resolved from inertial_number or paper_inertial_number if one was given
         double rate = 2.625e-5;
         double inertial_number = 0.0;  ///< as given (0: not given): γ̇ = I·sqrt(σ_yy/ρ)/d̄
         /// one of the paper's I labels, as given (0: not given): γ̇ = (label/1.917)·sqrt(σ_yy/ρ)/d̄
         /// (engine/Units.hpp, docs/analysis.md)
         double paper_inertial_number = 0.0;
-        double sigma_yy = 1.014e-4;
-        double gamma_max = 0.3;
+        double sigma_yy = kPaperPressure;
+        double gamma_max = kPaperGammaMax;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
@@ -108,7 +109,7 @@ struct RunConfig {
     RunConfig with_settings(const std::vector<std::string>& settings,
                             const std::string& origin) const;
 
-    ContactLawSpec material_law() const;
+    const ContactLawSpec& material_law() const { return material.law; }
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).
     ContactLawSpec preparation_law() const;
     Kinematics kinematics() const;
@@ -117,5 +118,9 @@ struct RunConfig {
     Protocol preparation_protocol() const;
     Protocol shear_protocol() const;
 };
+
+/// docs/config.md's table of the contact laws and their `[material]` keys, generated from the
+/// law registry (a test checks that the file holds it; `grainfork laws --markdown` prints it).
+std::string contact_laws_markdown();
 
 }  // namespace grainfork
