@@ -2,8 +2,11 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <thread>
 
 #include "engine/Error.hpp"
 #include "kinds/KindRegistry.hpp"
@@ -84,6 +87,15 @@ void apply_test_fault(const BranchKind& kind, const std::string& job_dir, int at
             std::fflush(stderr);
             std::_Exit(1);
     }
+}
+
+void hold_for_test(const std::string& what, const std::atomic<bool>* stop) {
+    const char* file = std::getenv("GRAINFORK_TEST_SHEAR_HOLD");
+    if (!file || !*file || !std::filesystem::exists(file)) return;
+    std::fprintf(stderr, "grainfork: test hook: holding %s while %s exists\n", what.c_str(), file);
+    std::fflush(stderr);
+    while (std::filesystem::exists(file) && !(stop && stop->load()))
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
 }
 
 }  // namespace grainfork

@@ -1,4 +1,5 @@
 #pragma once
+#include <atomic>
 #include <string>
 
 #include "kinds/BranchKind.hpp"
@@ -22,5 +23,11 @@ Fault fault_for(const std::string& rules, const BranchKind& kind, const std::str
 
 /// Applies fault_for(getenv(GRAINFORK_TEST_BRANCH_FAULT), ...): aborts, hangs or exits(1).
 void apply_test_fault(const BranchKind& kind, const std::string& job_dir, int attempt);
+
+/// TEST HOOK, not a feature: GRAINFORK_TEST_SHEAR_HOLD=FILE makes a campaign shear task wait
+/// before it shears while FILE exists, until `stop` is set (SIGTERM/SIGINT; it then shears,
+/// which checkpoints at once and returns). Lets the Slurm test signal two running shear tasks
+/// without racing their end. Unset or empty: no effect.
+void hold_for_test(const std::string& what, const std::atomic<bool>* stop);
 
 }  // namespace grainfork

@@ -7,6 +7,7 @@
 #include "analysis/Plot.hpp"
 #include "branches/BranchJobs.hpp"
 #include "branches/BranchRunner.hpp"
+#include "branches/FaultHook.hpp"
 #include "branches/RunBranches.hpp"
 #include "branches/Scheduler.hpp"
 #include "engine/Error.hpp"
@@ -85,6 +86,7 @@ int run_shear(const fs::path& dir, const CampaignPlan& plan, const std::string& 
                  resume ? " (continued)" : "");
     RunStatus s = prepare_run(config, rd, o);
     if (s != RunStatus::Ok) return static_cast<int>(s);
+    hold_for_test(run_id, stop);
     std::fprintf(stderr, "grainfork: %s: shearing%s\n", run_id.c_str(), resume ? " (resumed)" : "");
     s = shear_run(rd, true, o);
     return static_cast<int>(s);

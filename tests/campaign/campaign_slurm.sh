@@ -74,12 +74,17 @@ for _ in $(seq 100); do [ -z "$(squeue -h)" ] && break; sleep 0.1; done
 
 echo "== 2. resume with a failing task; warn a running shear, cancel another one"
 export GRAINFORK_TEST_BRANCH_FAULT="fail:relaxation@fast_s2/branches/01_"
+# shear tasks wait before shearing while the hold file exists (a quickstart shear lasts ~1 s,
+# less than it takes to find two running ones): both are signalled while they hold
+touch "$work/hold"
+export GRAINFORK_TEST_SHEAR_HOLD="$work/hold"
 "$gf" campaign "$campaign" --out "$out" --executor slurm 2> "$work/2.log" &
 pid=$!
 warned="$(started_shear)" || fail "no shear job started"
 cancelled="$(started_shear "$warned")" || fail "no second shear job started"  # 2 run at once
 scancel "$cancelled"
 scancel --signal=USR1 --batch "$warned"
+rm -f "$work/hold"
 for _ in $(seq 200); do  # the requeued job waits for its BeginTime (2 min): release it now
     case "$(squeue -h -j "$warned" -o "%T %r" 2>/dev/null || true)" in
         *BeginTime*) scontrol update JobId="$warned" StartTime=now; break ;;
@@ -96,7 +101,7 @@ grep -q "^FAILED branches/fast_s2" "$work/status2.txt" || { cat "$work/status2.t
 grep -q "^mu-of-i .* 1 .* 1 " "$work/status2.txt" || { cat "$work/status2.txt"; fail "mu(I) not done despite one failed branch"; }
 
 echo "== 3. rerun without the fault: only the failed task and its analyses run"
-unset GRAINFORK_TEST_BRANCH_FAULT
+unset GRAINFORK_TEST_BRANCH_FAULT GRAINFORK_TEST_SHEAR_HOLD
 "$gf" campaign "$campaign" --out "$out" --executor slurm 2> "$work/3.log" || { tail -30 "$work/3.log"; fail "rerun exited $?"; }
 n="$(grep -c "submitted" "$work/3.log")"
 [ "$n" = 3 ] || { cat "$work/3.log"; fail "rerun submitted $n units, expected 3 (the branch, ensemble/fast, mu-of-i)"; }
