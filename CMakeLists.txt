@@ -15,6 +15,8 @@ option(GRAINFORK_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(GRAINFORK_TESTS "Build the unit tests" ON)
 option(GRAINFORK_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(GRAINFORK_BENCH "Build the benchmarks (bench/)" ON)
+# The Python module (python/, docs/python.md): ON when pybind11 and numpy are found.
+option(GRAINFORK_PYTHON "Build the Python module (needs pybind11, numpy)" ON)
 
 # ccache, when installed, makes rebuilds (other build trees, other worktrees) cheap; it changes
 # no compiler flag, so no bit of the results.
@@ -69,6 +71,31 @@ configure_file(engine/BuildInfo.hpp.in ${CMAKE_BINARY_DIR}/generated/grainfork/B
 
 include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 
+# The Python module links the same libraries as the CLI, so they are built position
+# independent (without semantic interposition, which would cost inlining across a library's
+# own functions: the code is then the same as the executables' -fPIE code). PIC changes no
+# floating-point operation, so no bit of the results.
+if(GRAINFORK_PYTHON)
+  # Debian's interpreter (python3-numpy, python3-pybind11), not an earlier python3 on PATH
+  # (pyenv and the like), unless Python3_EXECUTABLE is given.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module NumPy)
+  if(Python3_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 CONFIG)
+  endif()
+  if(NOT Python3_FOUND OR NOT pybind11_FOUND)
+    message(STATUS "grainfork: Python module off (pybind11-dev, python3-numpy, python3-dev not found)")
+    set(GRAINFORK_PYTHON OFF)
+  endif()
+endif()
+if(GRAINFORK_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options(-fno-semantic-interposition)
+endif()
+
 add_subdirectory(engine)
 add_subdirectory(io)
 add_subdirectory(snapshot)
@@ -77,6 +104,9 @@ add_subdirectory(analysis)
 add_subdirectory(branches)
 add_subdirectory(campaign)
 add_subdirectory(cli)
+if(GRAINFORK_PYTHON)
+  add_subdirectory(python)
+endif()
 if(GRAINFORK_BENCH)
   add_subdirectory(bench)
 endif()

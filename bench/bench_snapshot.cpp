@@ -1,6 +1,10 @@
 // Snapshot write/read speed and size for dense states (a benchmark, not a test).
 //
 //   grainfork_bench_snapshot [--n 10000,100000] [--reps R] [--json FILE] [--dir DIR]
+//   grainfork_bench_snapshot --load-file SNAP [--reps R]
+//
+// --load-file: only the load of an existing file, median of R, as one JSON object on stdout
+// (the C++ side of bench/bench_python.py).
 //
 // For each N: a state shaped like a dense packing (N bidisperse grains at random positions in a
 // periodic box of area 0.93 N, velocities ~1e-4, spins ~1e-3, forces ~1e-2 valid, 2 contacts per
@@ -142,6 +146,7 @@ int main(int argc, char** argv) {
     int reps = 0;
     std::string json_path = "bench_snapshot.json";
     std::filesystem::path dir = std::filesystem::temp_directory_path();
+    std::string load_file;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> std::string {
@@ -159,12 +164,23 @@ int main(int argc, char** argv) {
             json_path = value();
         else if (a == "--dir")
             dir = value();
+        else if (a == "--load-file")
+            load_file = value();
         else {
             std::fprintf(stderr,
-                         "usage: %s [--n 10000,100000] [--reps R] [--json FILE] [--dir DIR]\n",
-                         argv[0]);
+                         "usage: %s [--n 10000,100000] [--reps R] [--json FILE] [--dir DIR]\n"
+                         "       %s --load-file SNAP [--reps R]\n",
+                         argv[0], argv[0]);
             return 2;
         }
+    }
+    if (!load_file.empty()) {
+        std::size_t n = 0;
+        const Timing t = median_ms(reps > 0 ? reps : 31,
+                                   [&] { n = load_snapshot(load_file).state.particles.size(); });
+        std::printf("{\"file\": \"%s\", \"n\": %zu, \"load_ms_wall\": %.6f, \"load_ms_cpu\": %.6f}\n",
+                    load_file.c_str(), n, t.wall, t.cpu);
+        return 0;
     }
 
     std::vector<Row> rows;

@@ -53,6 +53,14 @@ std::vector<BranchJob> run_jobs(const fs::path& run_dir, const std::vector<Branc
     return out;
 }
 
+RunConfig with_branch_settings(const RunConfig& config, const std::vector<std::string>& settings,
+                               const std::string& origin) {
+    for (const std::string& s : settings)
+        if (s.rfind("branches.", 0) != 0)
+            throw Error(origin + " " + s + ": only [branches] keys can be set for a branch");
+    return config.with_settings(settings, origin);
+}
+
 int try_lock_job(const fs::path& dir) {
     const fs::path f = dir / job_files::kLock;
     const int fd = ::open(f.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);

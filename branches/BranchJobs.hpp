@@ -34,6 +34,12 @@ std::vector<BranchJob> snapshot_jobs(const std::filesystem::path& run_dir, const
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<BranchKind>& kinds, const RunConfig& config);
 
+/// `config` with `settings` ("branches.KEY=VALUE", TOML syntax) applied and validated;
+/// grainfork::Error "<origin> <setting>: only [branches] keys can be set for a branch" for a
+/// key outside [branches]. What `branch SNAP --set` and the Python module's branch() apply.
+RunConfig with_branch_settings(const RunConfig& config, const std::vector<std::string>& settings,
+                               const std::string& origin);
+
 /// The job lock: DIR/.lock, flock'ed exclusively (non-blocking). Returns the descriptor
 /// (close-on-exec; the local executor hands it to the job's process as fd 3, so the lock lasts
 /// as long as either holds it), or -1 if another process holds the lock.

@@ -37,15 +37,6 @@ bool is_run_dir(const fs::path& p) {
     return fs::is_directory(p) && fs::exists(p / layout::kManifest);
 }
 
-/// The run directory holding a snapshot (…/RUN/snapshots/x.gfsnap or …/RUN/x.gfsnap).
-std::optional<fs::path> run_dir_of(const fs::path& snap) {
-    const fs::path a = fs::absolute(snap).lexically_normal();
-    for (const fs::path& d : {a.parent_path(), a.parent_path().parent_path()})
-        if (!d.empty() && fs::exists(d / layout::kConfig) && fs::exists(d / layout::kManifest))
-            return d;
-    return std::nullopt;
-}
-
 int print_status(const fs::path& dir, const std::vector<BranchKind>& kinds, const RunConfig& c) {
     const auto rows = run_status(dir, kinds, c);
     std::size_t width = 3;
@@ -77,10 +68,7 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
             throw Error(
                 "branch --set: use it with a snapshot file and --out OUTDIR (a run directory's "
                 "branches/ keeps the tests its config.toml describes)");
-        for (const std::string& s : o.settings)
-            if (s.rfind("branches.", 0) != 0)
-                throw Error("--set " + s + ": only [branches] keys can be set for a branch");
-        config = config.with_settings(o.settings, "--set");
+        config = with_branch_settings(config, o.settings, "--set");
     }
     if (o.retries >= 0) config.branches.retries = static_cast<std::uint64_t>(o.retries);
     if (o.timeout >= 0) config.branches.timeout_seconds = o.timeout;

@@ -28,15 +28,6 @@ struct ReplayOpts {
     double skin = 0.3;
 };
 
-/// The run directory holding a snapshot file (…/RUN/snapshots/x.gfsnap or …/RUN/x.gfsnap).
-std::optional<std::filesystem::path> run_dir_of(const std::filesystem::path& snap) {
-    for (auto d : {snap.parent_path(), snap.parent_path().parent_path()})
-        if (!d.empty() && std::filesystem::exists(d / layout::kConfig) &&
-            std::filesystem::exists(d / layout::kManifest))
-            return d;
-    return std::nullopt;
-}
-
 void run_replay(const ReplayOpts& o, CLI::App* cmd) {
     apply_threads(o.threads);
     if (o.verify) {

@@ -63,6 +63,8 @@ struct Deformation {
     bool any_stress() const {
         return x.mode == AxisDrive::Mode::Stress || y.mode == AxisDrive::Mode::Stress;
     }
+    /// γ̇ of a constant-rate tilt, 0 for any other tilt drive (thermo's I column).
+    double shear_rate() const { return xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0; }
     bool is_fixed() const {
         return x.mode == AxisDrive::Mode::Fixed && y.mode == AxisDrive::Mode::Fixed &&
                xy.mode == AxisDrive::Mode::Fixed;

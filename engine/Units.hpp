@@ -52,6 +52,12 @@ inline double hertz_tangential_damping_ratio(double gamma_t, double kt, double m
     return 0.5 * gamma_t * std::sqrt(m_eff * h / kt);
 }
 
+/// The inertial number I = |γ̇|·d̄·sqrt(ρ/P) of a measured pressure P (MODEL.md §1), 0 for
+/// P <= 0: thermo's I column and observe()["I"] of the Python module.
+inline double inertial_number(double shear_rate, double pressure) {
+    return pressure > 0.0 ? std::abs(shear_rate) / std::sqrt(pressure) : 0.0;
+}
+
 /// The factor between the paper's inertial-number labels and I = γ̇·d̄·sqrt(ρ/σ_yy) for its listed
 /// rates: every row of its loading table (Table 2, with the three 10× typos of the σ_yy = 1e-4
 /// column corrected from its text and captions) has label/(γ̇·sqrt(1/σ_yy)) = 1.9181 at

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "engine/Error.hpp"
+#include "engine/Units.hpp"
 
 namespace grainfork {
 
@@ -27,7 +28,7 @@ std::string ThermoCsv::header(bool with_stage) {
 
 std::string ThermoCsv::row(const Observables& o, bool with_stage, const std::string& stage,
                            double shear_rate) {
-    const double inertial = o.pressure > 0.0 ? std::abs(shear_rate) / std::sqrt(o.pressure) : 0.0;
+    const double inertial = units::inertial_number(shear_rate, o.pressure);
     char buf[1024];
     int n = std::snprintf(buf, sizeof buf,
                           "%llu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",

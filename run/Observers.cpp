@@ -7,8 +7,7 @@ namespace grainfork {
 
 void ThermoObserver::on_event(const Event& e, Simulation& sim) {
     if (e.kind != Event::Kind::Every && e.kind != Event::Kind::StageFinished) return;
-    const auto& xy = sim.dynamics().deformation.xy;
-    csv_.write(sim.observe(), e.stage, xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0);
+    csv_.write(sim.observe(), e.stage, sim.dynamics().deformation.shear_rate());
     if (e.kind == Event::Kind::StageFinished) csv_.flush();
 }
 

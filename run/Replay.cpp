@@ -16,12 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-bool reached(const Simulation& sim, const ReplayTarget& t) {
-    if (t.step && sim.step_count() >= *t.step) return true;
-    if (t.strain && sim.strain() >= *t.strain) return true;
-    return false;
-}
-
 /// Stops the run loop once the target is reached; dumps frames on the way.
 struct ReplayObserver final : Observer {
     const ReplayTarget& target;
@@ -39,6 +33,33 @@ struct ReplayObserver final : Observer {
 };
 
 }  // namespace
+
+bool reached(const Simulation& sim, const ReplayTarget& t) {
+    if (t.step && sim.step_count() >= *t.step) return true;
+    if (t.strain && sim.strain() >= *t.strain) return true;
+    return false;
+}
+
+void step_to(Simulation& sim, const ReplayTarget& target,
+             const std::function<void(Simulation&)>& after_step) {
+    if (target.step && *target.step < sim.step_count())
+        throw Error("replay: --to-step " + std::to_string(*target.step) +
+                    " is before the snapshot's step " + std::to_string(sim.step_count()));
+    if (target.strain && !std::isfinite(*target.strain))
+        throw Error("replay: --to-strain must be finite");
+    const AxisDrive& xy = sim.dynamics().deformation.xy;
+    if (!target.step && target.strain && !reached(sim, target) &&
+        (xy.mode == AxisDrive::Mode::Fixed || (xy.mode == AxisDrive::Mode::Rate && xy.rate <= 0.0)))
+        throw Error("replay: --to-strain " + std::to_string(*target.strain) +
+                    " is never reached: the strain is " + std::to_string(sim.strain()) +
+                    " and the tilt is " +
+                    (xy.mode == AxisDrive::Mode::Fixed ? "fixed" : "driven at a rate <= 0"));
+    while (!reached(sim, target)) {
+        const StepStatus st = sim.step();
+        if (!st) throw BlowUp(st.message);
+        if (after_step) after_step(sim);
+    }
+}
 
 State replay(State start, const ReplayTarget& target, const fs::path* run_dir,
              const ReplayOptions& options) {
@@ -67,11 +88,8 @@ State replay(State start, const ReplayTarget& target, const fs::path* run_dir,
     } else {
         std::atomic<bool> stop{false};
         ReplayObserver obs(target, options, stop);
-        while (!reached(sim, target)) {
-            const StepStatus st = sim.step();
-            if (!st) throw BlowUp(st.message);
-            obs.on_event({Event::Kind::Every, sim.protocol().stage}, sim);
-        }
+        step_to(sim, target,
+                [&](Simulation& s) { obs.on_event({Event::Kind::Every, s.protocol().stage}, s); });
     }
     return sim.state();
 }

@@ -1,10 +1,12 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "engine/Simulation.hpp"
 #include "engine/State.hpp"
 
 namespace grainfork {
@@ -20,6 +22,17 @@ struct ReplayOptions {
     std::string* frames = nullptr;  ///< where the frames go
     double skin = 0.3;
 };
+
+/// True if `sim` has reached `target` (step >= target.step or strain >= target.strain).
+bool reached(const Simulation& sim, const ReplayTarget& target);
+
+/// Steps `sim` with its own dynamics, one step at a time, until `target` is reached (what
+/// replay() does outside a run's shear; the Python module's run_to_strain). `after_step`, if
+/// given, runs after every step. grainfork::BlowUp on a blow-up; grainfork::Error for a step
+/// target before the current step, a non-finite strain target, or a strain target the tilt
+/// cannot reach (a fixed tilt, or a rate <= 0).
+void step_to(Simulation& sim, const ReplayTarget& target,
+             const std::function<void(Simulation&)>& after_step = {});
 
 /// Re-runs the dynamics from `start` to `target`, deterministically: the result is bitwise the
 /// state the original run had at that step. If `run_dir` is given and the state is the

@@ -15,6 +15,15 @@ std::string layout::snapshot_file(std::size_t index, double target) {
     return buf;
 }
 
+std::optional<std::filesystem::path> run_dir_of(const std::filesystem::path& snapshot_file) {
+    namespace fs = std::filesystem;
+    const fs::path a = fs::absolute(snapshot_file).lexically_normal();
+    for (const fs::path& d : {a.parent_path(), a.parent_path().parent_path()})
+        if (!d.empty() && fs::exists(d / layout::kConfig) && fs::exists(d / layout::kManifest))
+            return d;
+    return std::nullopt;
+}
+
 Manifest Manifest::read(const std::filesystem::path& dir) {
     const auto file = dir / layout::kManifest;
     if (!std::filesystem::exists(file))

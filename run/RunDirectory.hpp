@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,10 @@ inline constexpr const char* kAnalysis = "analysis";
 /// Relative path of snapshot `index` taken at target strain `target`.
 std::string snapshot_file(std::size_t index, double target);
 }  // namespace layout
+
+/// The run directory holding a snapshot file (…/RUN/snapshots/x.gfsnap or …/RUN/x.gfsnap: the
+/// nearest of the two with config.toml and manifest.json), absolute and normalised.
+std::optional<std::filesystem::path> run_dir_of(const std::filesystem::path& snapshot_file);
 
 struct SnapshotEntry {
     std::size_t index = 0;

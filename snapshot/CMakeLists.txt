@@ -2,7 +2,7 @@
 capnp_generate_cpp(GRAINFORK_CAPNP_SRCS GRAINFORK_CAPNP_HDRS grainfork.capnp)
 
 add_library(grainfork_snapshot
-  Snapshot.cpp StateHash.cpp Archive.cpp ${GRAINFORK_CAPNP_SRCS})
+  Snapshot.cpp SnapshotInfo.cpp StateHash.cpp Archive.cpp ${GRAINFORK_CAPNP_SRCS})
 # The generated header is included as "snapshot/grainfork.capnp.h".
 target_include_directories(grainfork_snapshot PUBLIC ${CMAKE_SOURCE_DIR} PRIVATE ${CMAKE_BINARY_DIR})
 target_link_libraries(grainfork_snapshot

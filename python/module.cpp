@@ -1,0 +1,595 @@
+// The Python module grainfork._core (docs/python.md): a thin layer over the libraries the CLI
+// calls. Every computation here is a library call the CLI shares; this file converts arguments
+// and results (numpy arrays, dicts) and maps grainfork::Error to ValueError, grainfork::BlowUp
+// to RuntimeError with the CLI's messages.
+#include <omp.h>
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "analysis/CsvTable.hpp"
+#include "branches/BranchJobs.hpp"
+#include "branches/BranchRunner.hpp"
+#include "engine/Error.hpp"
+#include "engine/Simulation.hpp"
+#include "engine/Units.hpp"
+#include "grainfork/BuildInfo.hpp"
+#include "io/AtomicFile.hpp"
+#include "io/LammpsData.hpp"
+#include "io/TextFile.hpp"
+#include "run/Replay.hpp"
+#include "run/RunConfig.hpp"
+#include "run/RunDirectory.hpp"
+#include "snapshot/Snapshot.hpp"
+#include "snapshot/SnapshotInfo.hpp"
+#include "snapshot/StateHash.hpp"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+
+namespace grainfork::python {
+
+namespace {
+
+/// A snapshot as Python sees it: immutable, so the arrays that view its vectors stay valid for
+/// as long as they keep it alive (each view holds a reference to it).
+struct PySnapshot {
+    Snapshot snap;
+    std::string file;  ///< absolute path it was loaded from ("" if made in memory)
+    std::uintmax_t file_bytes = 0;
+    mutable std::string hash;  ///< state hash, computed once
+    const std::string& state_hash() const {
+        if (hash.empty()) hash = grainfork::state_hash(snap.state);
+        return hash;
+    }
+};
+
+/// A read-only numpy view of `v`, kept alive by `owner` (zero copy).
+template <class T>
+py::array view(const std::vector<T>& v, py::handle owner) {
+    py::array a(py::dtype::of<T>(), {static_cast<py::ssize_t>(v.size())}, {sizeof(T)}, v.data(),
+                owner);
+    py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+    return a;
+}
+
+/// An (N, 2) array of the columns a, b (a copy: the state stores them as separate vectors).
+py::array_t<double> pairs(const std::vector<double>& a, const std::vector<double>& b) {
+    py::array_t<double> out({static_cast<py::ssize_t>(a.size()), py::ssize_t{2}});
+    auto m = out.mutable_unchecked<2>();
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        m(static_cast<py::ssize_t>(i), 0) = a[i];
+        m(static_cast<py::ssize_t>(i), 1) = b[i];
+    }
+    return out;
+}
+
+py::dict box_dict(const Box& b) {
+    py::dict d;
+    d["lx"] = b.lx;
+    d["ly"] = b.ly;
+    d["xy"] = b.xy;
+    d["origin"] = py::make_tuple(0.0, 0.0);  // grainfork's cell has its origin at (0, 0)
+    return d;
+}
+
+py::dict provenance_dict(const Provenance& p) {
+    py::dict d;
+    d["version"] = p.version;
+    d["git_commit"] = p.git_commit;
+    d["compiler"] = p.compiler;
+    d["flags"] = p.flags;
+    d["created_utc"] = p.created_utc;
+    d["parent_hash"] = p.parent_hash;
+    d["config_hash"] = p.config_hash;
+    d["note"] = p.note;
+    return d;
+}
+
+py::dict contacts_dict(const ContactHistory& h) {
+    const auto n = static_cast<py::ssize_t>(h.size());
+    py::array_t<std::uint64_t> lo(n), hi(n);
+    py::array_t<double> spring({n, py::ssize_t{2}});
+    auto l = lo.mutable_unchecked<1>();
+    auto u = hi.mutable_unchecked<1>();
+    auto s = spring.mutable_unchecked<2>();
+    for (py::ssize_t k = 0; k < n; ++k) {
+        const ContactRecord& c = h[static_cast<std::size_t>(k)];
+        l(k) = c.lo;
+        u(k) = c.hi;
+        s(k, 0) = c.sx;
+        s(k, 1) = c.sy;
+    }
+    py::dict d;
+    d["i"] = lo;
+    d["j"] = hi;
+    d["spring"] = spring;
+    return d;
+}
+
+py::object json_loads(const std::string& text) {
+    return py::module_::import("json").attr("loads")(text);
+}
+
+std::shared_ptr<PySnapshot> load(const fs::path& path) {
+    auto s = std::make_shared<PySnapshot>();
+    const std::vector<std::uint8_t> bytes = read_file_bytes(path);
+    s->snap = decode_snapshot(bytes, path.string());
+    s->file = fs::absolute(path).lexically_normal().string();
+    s->file_bytes = bytes.size();
+    return s;
+}
+
+/// The thread count for a run: `threads` if given, else the process default (OMP_NUM_THREADS
+/// or all cores), as the CLI's --threads.
+int g_default_threads = 1;
+
+/// A simulation with the snapshot it started from (for the provenance of state()).
+class PySimulation {
+  public:
+    PySimulation(const PySnapshot& start, std::optional<int> threads)
+        : threads_(threads.value_or(g_default_threads)),
+          parent_hash_(start.state_hash()),
+          config_hash_(start.snap.provenance.config_hash) {
+        require(threads_ >= 1, "threads", threads_, ">= 1");
+        omp_set_num_threads(threads_);
+        py::gil_scoped_release nogil;
+        sim_ = std::make_unique<Simulation>(start.snap.state);
+    }
+
+    /// Advances n steps in chunks of at most `every` (the callback's period, else 1000 steps, so
+    /// that Ctrl-C is seen); the GIL is released while stepping. Chunks change no bit.
+    void step(std::uint64_t n, const std::function<void(PySimulation&)>& callback,
+              std::uint64_t every) {
+        if (callback && every == 0) throw Error("every = 0: must be >= 1 with a callback");
+        const std::uint64_t period = callback ? every : 1000;
+        const std::uint64_t end = sim_->step_count() + n;
+        while (sim_->step_count() < end) {
+            const std::uint64_t to_next = period - sim_->step_count() % period;
+            const std::uint64_t chunk = std::min(to_next, end - sim_->step_count());
+            StepStatus st;
+            {
+                py::gil_scoped_release nogil;
+                omp_set_num_threads(threads_);
+                const auto t0 = std::chrono::steady_clock::now();
+                st = sim_->run(chunk);
+                loop_seconds_ +=
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            }
+            if (!st) throw BlowUp(st.message);
+            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+            if (callback && sim_->step_count() % period == 0) callback(*this);
+        }
+    }
+
+    /// Steps to the first state with strain >= g (run/Replay.hpp step_to, as `replay
+    /// --to-strain`), the callback after every `every`-th step.
+    void run_to_strain(double g, const std::function<void(PySimulation&)>& callback,
+                       std::uint64_t every) {
+        if (callback && every == 0) throw Error("every = 0: must be >= 1 with a callback");
+        ReplayTarget t;
+        t.strain = g;
+        std::uint64_t since_check = 0;
+        py::gil_scoped_release nogil;
+        omp_set_num_threads(threads_);
+        step_to(*sim_, t, [&](Simulation& s) {
+            const bool call = callback && s.step_count() % every == 0;
+            if (!call && ++since_check < 1000) return;
+            since_check = 0;
+            py::gil_scoped_acquire gil;
+            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+            if (call) callback(*this);
+        });
+    }
+
+    py::dict observe() const {
+        const Observables o = sim_->observe();
+        py::dict d;
+        d["step"] = o.step;
+        d["time"] = o.time;
+        d["strain"] = o.strain;
+        d["P"] = o.pressure;
+        d["tau"] = o.tau;
+        d["sxx"] = o.sxx;
+        d["syy"] = o.syy;
+        d["sxy"] = o.sxy;
+        d["Z"] = o.z;
+        d["phi"] = o.phi;
+        d["ke"] = o.ke;
+        d["Z_nr"] = o.z_nonrattler;
+        d["contacts"] = o.contacts;
+        d["sliding"] = o.sliding;
+        d["lx"] = o.lx;
+        d["ly"] = o.ly;
+        d["xy"] = o.xy;
+        d["I"] = units::inertial_number(sim_->dynamics().deformation.shear_rate(), o.pressure);
+        return d;
+    }
+
+    /// The current state as a Snapshot (provenance as `grainfork replay` writes it).
+    std::shared_ptr<PySnapshot> state() {
+        auto s = std::make_shared<PySnapshot>();
+        s->snap.state = sim_->state();
+        s->snap.provenance = current_provenance();
+        s->snap.provenance.parent_hash = parent_hash_;
+        s->snap.provenance.config_hash = config_hash_;
+        s->snap.provenance.note = "grainfork python Simulation.state()";
+        return s;
+    }
+
+    void set_shear_rate(double rate) {
+        Dynamics d = sim_->dynamics();
+        d.deformation.xy = AxisDrive::with_rate(rate);
+        d.validate();
+        sim_->set_dynamics(d);
+    }
+
+    /// σ_yy held at `target` by stress control of L_y (None: L_y fixed). t_p, b_ref default to
+    /// those of the current L_y controller.
+    void set_sigma_yy(std::optional<double> target, std::optional<double> t_p,
+                      std::optional<double> b_ref) {
+        Dynamics d = sim_->dynamics();
+        if (!target) {
+            d.deformation.y = AxisDrive::fixed();
+        } else {
+            const AxisDrive& y = d.deformation.y;
+            const bool stress = y.mode == AxisDrive::Mode::Stress;
+            if (!t_p && !stress) throw Error("t_p: required (L_y is not stress-controlled yet)");
+            if (!b_ref && !stress)
+                throw Error("b_ref: required (L_y is not stress-controlled yet)");
+            require(*target > 0.0, "sigma_yy", *target, "> 0 (or None: L_y fixed)");
+            d.deformation.y = AxisDrive::stress(*target, StressComponent::YY, t_p.value_or(y.t_p),
+                                                b_ref.value_or(y.b_ref));
+        }
+        d.validate();
+        sim_->set_dynamics(d);
+    }
+
+    Simulation& sim() { return *sim_; }
+    double loop_seconds() const { return loop_seconds_; }
+    int threads() const { return threads_; }
+
+  private:
+    int threads_;
+    std::string parent_hash_, config_hash_;
+    std::unique_ptr<Simulation> sim_;
+    double loop_seconds_ = 0.0;
+};
+
+/// A Python value as a TOML literal for a `branches.KEY=VALUE` setting.
+std::string toml_literal(const py::handle& v, const std::string& key) {
+    if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+    if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
+    if (py::isinstance<py::float_>(v)) {
+        const double x = v.cast<double>();
+        if (std::isnan(x)) return "nan";
+        if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+        return py::repr(v).cast<std::string>();  // shortest round trip, e.g. 5700.0, 1e-05
+    }
+    if (py::isinstance<py::str>(v))
+        return py::module_::import("json").attr("dumps")(v).cast<std::string>();
+    throw py::type_error(key + ": expected a bool, int, float or str, got " +
+                         py::str(v.get_type().attr("__name__")).cast<std::string>());
+}
+
+/// What `grainfork branch SNAP --kind K --out D [--set branches.KEY=VALUE ...]` runs, in this
+/// process: the config of the snapshot's run directory (defaults outside one) with `params`.
+struct PyBranch {
+    std::string result_json;
+    std::string timeseries;
+    std::shared_ptr<PySnapshot> final_state;
+};
+
+PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
+                       const py::kwargs& params) {
+    std::vector<std::string> settings;
+    for (const auto& [k, v] : params) {
+        const std::string key = py::str(k).cast<std::string>();
+        settings.push_back("branches." + key + "=" + toml_literal(v, key));
+    }
+    std::optional<fs::path> dir;
+    if (!parent.file.empty()) dir = run_dir_of(parent.file);
+    RunConfig config = dir ? RunConfig::from_file(*dir / layout::kConfig)
+                           : RunConfig::from_string("", "(defaults)");
+    config = with_branch_settings(config, settings, "branch()");
+    const auto kind = branch_kind_from_string(kind_name, "kind");
+    const BranchSpec spec = make_spec(kind, config, parent.file, parent.state_hash());
+    spec.validate();
+    BranchOutput out;
+    {
+        py::gil_scoped_release nogil;
+        out = run_branch(parent.snap.state, spec);
+    }
+    if (!out.ok)
+        throw BlowUp("branch " + kind_name + " from " +
+                     (parent.file.empty() ? std::string("(memory)") : parent.file) + ": " +
+                     out.message);
+    PyBranch b;
+    b.result_json = out.result_json;
+    b.timeseries = out.timeseries;
+    b.final_state = std::make_shared<PySnapshot>();
+    b.final_state->snap.state = std::move(out.final_state);
+    b.final_state->snap.provenance = current_provenance();
+    b.final_state->snap.provenance.parent_hash = parent.state_hash();
+    b.final_state->snap.provenance.note = "grainfork python branch " + kind_name;
+    return b;
+}
+
+/// A CSV table (analysis::CsvTable) as a dict of columns: numbers as float arrays, anything
+/// else as a list of str.
+py::dict table_dict(const analysis::CsvTable& t) {
+    py::dict d;
+    for (const std::string& c : t.header()) {
+        try {
+            const std::vector<double> v = t.numbers(c);
+            d[py::str(c)] = py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
+        } catch (const Error&) {
+            d[py::str(c)] = t.strings(c);
+        }
+    }
+    return d;
+}
+
+py::dict snapshot_entry_dict(const SnapshotEntry& e) {
+    py::dict d;
+    d["index"] = e.index;
+    d["target_strain"] = e.target_strain;
+    d["strain"] = e.strain;
+    d["step"] = e.step;
+    d["time"] = e.time;
+    d["file"] = e.file;
+    d["state_hash"] = e.state_hash;
+    d["bytes"] = e.bytes;
+    return d;
+}
+
+/// A run directory (docs/run-directory.md), read through the libraries the CLI uses.
+struct PyRun {
+    fs::path dir;
+    explicit PyRun(const fs::path& d) : dir(fs::absolute(d).lexically_normal()) {
+        Manifest::read(dir);  // "not a grainfork run directory" early
+    }
+    Manifest manifest() const { return Manifest::read(dir); }
+};
+
+}  // namespace
+
+}  // namespace grainfork::python
+
+PYBIND11_MODULE(_core, m) {
+    using namespace grainfork;
+    using namespace grainfork::python;
+    m.doc() = "grainfork: sheared dry frictional granular media in 2D (docs/python.md)";
+    m.attr("__version__") = build::kVersion;
+    m.attr("git_commit") = build::kGitCommit;
+    g_default_threads = omp_get_max_threads();
+
+    // Translators are tried newest first: BlowUp (a grainfork::Error too) before Error.
+    py::register_exception<Error>(m, "Error", PyExc_ValueError);
+    py::register_exception<BlowUp>(m, "BlowUp", PyExc_RuntimeError);
+
+    py::class_<PySnapshot, std::shared_ptr<PySnapshot>>(
+        m, "Snapshot",
+        "A snapshot file's state (read only). The 1-D arrays are zero-copy read-only views that "
+        "keep the snapshot alive; the (N, 2) arrays and contacts are copies.")
+        .def_static("load", &load, py::arg("path"), "Reads and checks a .gfsnap file.")
+        .def(
+            "save",
+            [](const PySnapshot& s, const fs::path& path) {
+                save_snapshot(path, s.snap.state, s.snap.provenance);
+            },
+            py::arg("path"), "Writes the snapshot (atomically), provenance as it is.")
+        .def(
+            "write_lammps_data",
+            [](const PySnapshot& s, const fs::path& path) { write_lammps_data(path, s.snap.state); },
+            py::arg("path"),
+            "Writes the grains and box as a LAMMPS data file (as `md --write-data`: 17 digits).")
+        .def_property_readonly("file", [](const PySnapshot& s) { return s.file; })
+        .def_property_readonly("n", [](const PySnapshot& s) { return s.snap.state.particles.size(); })
+        .def_property_readonly("ids",
+                               [](py::object self) {
+                                   return view(self.cast<PySnapshot&>().snap.state.particles.id,
+                                               self);
+                               })
+        .def_property_readonly("radii",
+                               [](py::object self) {
+                                   return view(
+                                       self.cast<PySnapshot&>().snap.state.particles.radius, self);
+                               })
+        .def_property_readonly("masses",
+                               [](py::object self) {
+                                   return view(self.cast<PySnapshot&>().snap.state.particles.mass,
+                                               self);
+                               })
+        .def_property_readonly(
+            "inertia",
+            [](py::object self) {
+                return view(self.cast<PySnapshot&>().snap.state.particles.inertia, self);
+            })
+        .def_property_readonly("spins",
+                               [](py::object self) {
+                                   return view(
+                                       self.cast<PySnapshot&>().snap.state.particles.omega, self);
+                               })
+        .def_property_readonly(
+            "torques",
+            [](py::object self) {
+                return view(self.cast<PySnapshot&>().snap.state.particles.torque, self);
+            })
+        .def_property_readonly("positions",
+                               [](const PySnapshot& s) {
+                                   return pairs(s.snap.state.particles.x, s.snap.state.particles.y);
+                               })
+        .def_property_readonly(
+            "velocities",
+            [](const PySnapshot& s) {
+                return pairs(s.snap.state.particles.vx, s.snap.state.particles.vy);
+            })
+        .def_property_readonly(
+            "forces",
+            [](const PySnapshot& s) {
+                return pairs(s.snap.state.particles.fx, s.snap.state.particles.fy);
+            })
+        .def_property_readonly("contacts",
+                               [](const PySnapshot& s) { return contacts_dict(s.snap.state.contacts); })
+        .def_property_readonly("box", [](const PySnapshot& s) { return box_dict(s.snap.state.box); })
+        .def_property_readonly("step", [](const PySnapshot& s) { return s.snap.state.step; })
+        .def_property_readonly("time", [](const PySnapshot& s) { return s.snap.state.time; })
+        .def_property_readonly("strain", [](const PySnapshot& s) { return s.snap.state.strain; })
+        .def_property_readonly("state_hash", &PySnapshot::state_hash)
+        .def_property_readonly("schema_version",
+                               [](const PySnapshot& s) { return s.snap.schema_version; })
+        .def_property_readonly("provenance",
+                               [](const PySnapshot& s) { return provenance_dict(s.snap.provenance); })
+        .def(
+            "info",
+            [](const PySnapshot& s) {
+                return json_loads(snapshot_info_json(s.file, s.file_bytes, s.snap, s.state_hash()));
+            },
+            "The dict `grainfork info --json` prints.")
+        .def("__repr__", [](const PySnapshot& s) {
+            return "<grainfork.Snapshot n=" + std::to_string(s.snap.state.particles.size()) +
+                   " step=" + std::to_string(s.snap.state.step) +
+                   " hash=" + s.state_hash().substr(0, 12) + ">";
+        });
+
+    py::class_<PySimulation>(m, "Simulation",
+                             "The dynamics of a snapshot's state, as the CLI steps it.")
+        .def(py::init<const PySnapshot&, std::optional<int>>(), py::arg("snapshot"),
+             py::arg("threads") = py::none())
+        .def("step", &PySimulation::step, py::arg("n") = 1, py::arg("callback") = nullptr,
+             py::arg("every") = 0,
+             "Advances n steps (GIL released); callback(sim) after every step that is a multiple "
+             "of `every`.")
+        .def("run_to_strain", &PySimulation::run_to_strain, py::arg("strain"),
+             py::arg("callback") = nullptr, py::arg("every") = 0,
+             "Steps to the first state with strain >= `strain` (as replay --to-strain).")
+        .def("observe", &PySimulation::observe,
+             "Observables of the last force evaluation (the thermo columns).")
+        .def("state", &PySimulation::state, "The current state as a Snapshot.")
+        .def("set_shear_rate", &PySimulation::set_shear_rate, py::arg("rate"),
+             "Shear at a constant rate γ̇ (the tilt grows by γ̇·L_y·Δt per step).")
+        .def("set_sigma_yy", &PySimulation::set_sigma_yy, py::arg("sigma_yy"),
+             py::arg("t_p") = py::none(), py::arg("b_ref") = py::none(),
+             "Hold σ_yy by stress control of L_y (None: L_y fixed).")
+        .def_property_readonly("step_count",
+                               [](PySimulation& s) { return s.sim().step_count(); })
+        .def_property_readonly("time", [](PySimulation& s) { return s.sim().time(); })
+        .def_property_readonly("strain", [](PySimulation& s) { return s.sim().strain(); })
+        .def_property_readonly("n", [](PySimulation& s) { return s.sim().size(); })
+        .def_property_readonly("box", [](PySimulation& s) { return box_dict(s.sim().box()); })
+        .def_property_readonly(
+            "shear_rate", [](PySimulation& s) { return s.sim().dynamics().deformation.shear_rate(); })
+        .def_property_readonly("dt", [](PySimulation& s) { return s.sim().dynamics().dt; })
+        .def_property_readonly("threads", &PySimulation::threads)
+        .def_property_readonly("state_hash",
+                               [](PySimulation& s) { return state_hash(s.sim().state()); })
+        .def_property_readonly("neighbor_builds",
+                               [](PySimulation& s) { return s.sim().neighbor_builds(); })
+        .def_property_readonly("loop_seconds", &PySimulation::loop_seconds,
+                               "Wall time inside step()'s stepping calls (as md's `loop`).");
+
+    py::class_<PyBranch>(m, "BranchOutput", "What one branch produced (nothing written).")
+        .def_property_readonly("result",
+                               [](const PyBranch& b) { return json_loads(b.result_json); })
+        .def_property_readonly("timeseries",
+                               [](const PyBranch& b) {
+                                   return table_dict(
+                                       analysis::CsvTable::parse(b.timeseries, "timeseries.csv"));
+                               })
+        .def_readonly("final_state", &PyBranch::final_state)
+        .def_readonly("timeseries_csv", &PyBranch::timeseries);
+    m.def("run_branch", &run_branch_py, py::arg("snapshot"), py::arg("kind"),
+          "Runs one branch test in this process: result, timeseries and final state.");
+    m.def(
+        "branch",
+        [](const PySnapshot& s, const std::string& kind, const py::kwargs& params) {
+            return json_loads(run_branch_py(s, kind, params).result_json);
+        },
+        py::arg("snapshot"), py::arg("kind"),
+        "The dict of the CLI's result.json for `grainfork branch SNAP --kind K "
+        "[--set branches.KEY=VALUE]`.");
+
+    py::class_<PyRun>(m, "Run", "A run directory (docs/run-directory.md).")
+        .def(py::init<const fs::path&>(), py::arg("dir"))
+        .def_property_readonly("dir", [](const PyRun& r) { return r.dir; })
+        .def_property_readonly(
+            "config",
+            [](const PyRun& r) {
+                const RunConfig c = RunConfig::from_file(r.dir / layout::kConfig);
+                return py::module_::import("tomllib").attr("loads")(c.to_toml());
+            },
+            "The resolved config.toml as a dict.")
+        .def_property_readonly(
+            "manifest",
+            [](const PyRun& r) { return json_loads(read_text(r.dir / layout::kManifest)); })
+        .def_property_readonly(
+            "thermo",
+            [](const PyRun& r) {
+                return table_dict(analysis::CsvTable::read(r.dir / layout::kThermo));
+            },
+            "thermo.csv as a dict of columns (numpy arrays; `stage` a list of str).")
+        .def_property_readonly("snapshots",
+                               [](const PyRun& r) {
+                                   py::list l;
+                                   for (const SnapshotEntry& e : r.manifest().snapshots)
+                                       l.append(snapshot_entry_dict(e));
+                                   return l;
+                               })
+        .def(
+            "snapshot",
+            [](const PyRun& r, std::size_t i) {
+                const Manifest m = r.manifest();
+                for (const SnapshotEntry& e : m.snapshots)
+                    if (e.index == i) return load(r.dir / e.file);
+                throw Error(r.dir.string() + ": manifest.json lists no snapshot " +
+                            std::to_string(i));
+            },
+            py::arg("index"), "Loads snapshot `index` of the manifest.")
+        .def("prepared", [](const PyRun& r) { return load(r.dir / layout::kPrepared); })
+        .def(
+            "branch_results",
+            [](const PyRun& r) {
+                py::dict d;
+                const fs::path b = r.dir / layout::kBranches;
+                if (!fs::is_directory(b)) return d;
+                std::vector<fs::path> files;
+                for (const auto& e : fs::recursive_directory_iterator(b))
+                    if (e.path().filename() == job_files::kResult) files.push_back(e.path());
+                std::sort(files.begin(), files.end());
+                for (const fs::path& f : files)
+                    d[py::make_tuple(f.parent_path().parent_path().filename().string(),
+                                     f.parent_path().filename().string())] =
+                        json_loads(read_text(f));
+                return d;
+            },
+            "{(snapshot stem, kind): result.json} of every finished branch under branches/.")
+        .def(
+            "branch_timeseries",
+            [](const PyRun& r, const std::string& stem, const std::string& kind) {
+                return table_dict(analysis::CsvTable::read(r.dir / layout::kBranches / stem /
+                                                           kind / job_files::kTimeseries));
+            },
+            py::arg("stem"), py::arg("kind"))
+        .def(
+            "table",
+            [](const PyRun& r, const std::string& name) {
+                return table_dict(
+                    analysis::CsvTable::read(r.dir / layout::kAnalysis / (name + ".csv")));
+            },
+            py::arg("name"), "analysis/<name>.csv (moduli, relaxation, ...) as a dict of columns.")
+        .def_property_readonly("summary", [](const PyRun& r) {
+            return json_loads(read_text(r.dir / layout::kAnalysis / "summary.json"));
+        });
+}

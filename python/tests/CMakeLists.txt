@@ -1,0 +1,17 @@
+# pytest (Debian's python3-pytest) through ctest: one ctest test per file, each a bullet of
+# issue 14's Tests section. The fixture python.run makes a small run directory (64 grains,
+# sheared to γ = 0.01) with the CLI once; the tests read it through GRAINFORK_TEST_RUN.
+set(_gf_run ${CMAKE_BINARY_DIR}/python/test-run)
+add_test(NAME python.run
+         COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1
+                 ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/make_run.py
+                 $<TARGET_FILE:grainfork> ${_gf_run})
+set_tests_properties(python.run PROPERTIES FIXTURES_SETUP python_run LABELS python TIMEOUT 600)
+foreach(_t roundtrip info replay branch errors lifetime rundir)
+  add_test(NAME python.${_t}
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/test_${_t}.py)
+  set_tests_properties(python.${_t} PROPERTIES
+    FIXTURES_REQUIRED python_run LABELS python TIMEOUT 900
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;GRAINFORK_TEST_RUN=${_gf_run};GRAINFORK_BIN=$<TARGET_FILE:grainfork>;OMP_NUM_THREADS=1")
+endforeach()

@@ -1,0 +1,43 @@
+"""Load/save round trip is bitwise: the same state hash, the same file bytes."""
+import pathlib
+
+import grainfork
+from conftest import ROOT, cli_info
+
+FIXTURE = ROOT / "tests" / "data" / "snapshot-v1.gfsnap"
+
+
+def snapshot_files(run_dir, manifest):
+    return [run_dir / "prepared.gfsnap"] + [run_dir / e["file"] for e in manifest["snapshots"]]
+
+
+def test_round_trip_of_every_snapshot_is_bitwise(gf, run_dir, manifest, tmp_path):
+    for f in snapshot_files(run_dir, manifest) + [FIXTURE]:
+        s = grainfork.Snapshot.load(f)
+        out = tmp_path / f.name
+        s.save(out)
+        back = grainfork.Snapshot.load(out)
+        assert back.state_hash == s.state_hash
+        # the provenance is kept as it was, and the encoder is deterministic: same bytes
+        assert out.read_bytes() == f.read_bytes(), f
+        assert back.provenance == s.provenance
+        assert cli_info(gf, out)["state_hash"] == s.state_hash
+
+
+def test_hashes_are_the_manifests(run_dir, manifest):
+    for e in manifest["snapshots"]:
+        assert grainfork.Snapshot.load(run_dir / e["file"]).state_hash == e["state_hash"]
+    assert grainfork.Snapshot.load(run_dir / "prepared.gfsnap").state_hash == manifest["prepared_hash"]
+
+
+def test_state_from_a_simulation_saves_and_loads_bitwise(run_dir, manifest, tmp_path):
+    s = grainfork.Snapshot.load(run_dir / manifest["snapshots"][1]["file"])
+    sim = grainfork.Simulation(s, threads=1)
+    sim.step(7)
+    st = sim.state()
+    assert st.step == s.step + 7
+    st.save(tmp_path / "x.gfsnap")
+    back = grainfork.Snapshot.load(tmp_path / "x.gfsnap")
+    assert back.state_hash == st.state_hash == sim.state_hash
+    assert back.provenance["parent_hash"] == s.state_hash
+    assert isinstance(pathlib.Path(back.file), pathlib.Path)
