@@ -178,8 +178,9 @@ int main(int argc, char** argv) {
         std::size_t n = 0;
         const Timing t = median_ms(reps > 0 ? reps : 31,
                                    [&] { n = load_snapshot(load_file).state.particles.size(); });
-        std::printf("{\"file\": \"%s\", \"n\": %zu, \"load_ms_wall\": %.6f, \"load_ms_cpu\": %.6f}\n",
-                    load_file.c_str(), n, t.wall, t.cpu);
+        std::printf(
+            "{\"file\": \"%s\", \"n\": %zu, \"load_ms_wall\": %.6f, \"load_ms_cpu\": %.6f}\n",
+            load_file.c_str(), n, t.wall, t.cpu);
         return 0;
     }
 

@@ -2,16 +2,14 @@
 #   build/python/grainfork/__init__.py    (python/grainfork/__init__.py)
 #   build/python/grainfork/_core.*.so     (the bindings, python/module.cpp)
 # so that PYTHONPATH=build/python python3 -c 'import grainfork' works from the build tree.
-pybind11_add_module(grainfork_python MODULE module.cpp)
+pybind11_add_module(grainfork_python MODULE NO_EXTRAS module.cpp)
 set_target_properties(grainfork_python PROPERTIES
   OUTPUT_NAME _core
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/grainfork)
 target_link_libraries(grainfork_python PRIVATE
   grainfork_run_analysis grainfork_branches grainfork_run grainfork_analysis grainfork_snapshot
   grainfork_io grainfork_engine Python3::NumPy nlohmann_json::nlohmann_json)
-# pybind11 adds -fvisibility=hidden and, in Release, LTO (-flto): LTO could inline the engine
-# differently from the CLI, so it is off; the engine's own flags are those of the CLI.
-set_target_properties(grainfork_python PROPERTIES INTERPROCEDURAL_OPTIMIZATION OFF)
+# NO_EXTRAS: without pybind11's LTO and strip; the module's code is built like the CLI's.
 configure_file(grainfork/__init__.py ${CMAKE_BINARY_DIR}/python/grainfork/__init__.py COPYONLY)
 
 # cmake --install: into GRAINFORK_PYTHON_INSTALL_DIR (relative to the prefix), by default the

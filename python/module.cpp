@@ -135,7 +135,9 @@ std::shared_ptr<PySnapshot> load(const fs::path& path) {
 /// or all cores), as the CLI's --threads.
 int g_default_threads = 1;
 
-/// A simulation with the snapshot it started from (for the provenance of state()).
+/// A simulation with the snapshot it started from (for the provenance of state()), advanced as
+/// `grainfork replay` advances it (run/Replay.hpp ReplayDriver): by the run's shear protocol
+/// for a prepared or shear-stage snapshot loaded from a run directory, else by its own dynamics.
 class PySimulation {
   public:
     PySimulation(const PySnapshot& start, std::optional<int> threads)
@@ -143,58 +145,50 @@ class PySimulation {
           parent_hash_(start.state_hash()),
           config_hash_(start.snap.provenance.config_hash) {
         require(threads_ >= 1, "threads", threads_, ">= 1");
-        omp_set_num_threads(threads_);
+        std::optional<fs::path> dir;
+        if (!start.file.empty()) dir = run_dir_of(start.file);
         py::gil_scoped_release nogil;
-        sim_ = std::make_unique<Simulation>(start.snap.state);
+        omp_set_num_threads(threads_);
+        driver_ = std::make_unique<ReplayDriver>(start.snap.state, dir ? &*dir : nullptr);
     }
 
-    /// Advances n steps in chunks of at most `every` (the callback's period, else 1000 steps, so
-    /// that Ctrl-C is seen); the GIL is released while stepping. Chunks change no bit.
+    /// Advances to `target` with the GIL released; `callback(sim)` after every step that is a
+    /// multiple of `every`. Without a callback the GIL is taken every 1000 steps to see Ctrl-C.
+    void advance(const ReplayTarget& target, const std::function<void(PySimulation&)>& callback,
+                 std::uint64_t every) {
+        const std::uint64_t k = callback ? every : 1000;
+        py::gil_scoped_release nogil;
+        omp_set_num_threads(threads_);
+        const auto t0 = std::chrono::steady_clock::now();
+        try {
+            driver_->advance(target, k, [&](Simulation&) {
+                py::gil_scoped_acquire gil;
+                if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+                if (callback) callback(*this);
+            });
+        } catch (...) {
+            loop_seconds_ += seconds_since(t0);
+            throw;
+        }
+        loop_seconds_ += seconds_since(t0);
+    }
+
     void step(std::uint64_t n, const std::function<void(PySimulation&)>& callback,
               std::uint64_t every) {
-        if (callback && every == 0) throw Error("every = 0: must be >= 1 with a callback");
-        const std::uint64_t period = callback ? every : 1000;
-        const std::uint64_t end = sim_->step_count() + n;
-        while (sim_->step_count() < end) {
-            const std::uint64_t to_next = period - sim_->step_count() % period;
-            const std::uint64_t chunk = std::min(to_next, end - sim_->step_count());
-            StepStatus st;
-            {
-                py::gil_scoped_release nogil;
-                omp_set_num_threads(threads_);
-                const auto t0 = std::chrono::steady_clock::now();
-                st = sim_->run(chunk);
-                loop_seconds_ +=
-                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            }
-            if (!st) throw BlowUp(st.message);
-            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-            if (callback && sim_->step_count() % period == 0) callback(*this);
-        }
+        ReplayTarget t;
+        t.step = sim().step_count() + n;
+        advance(t, callback, every);
     }
 
-    /// Steps to the first state with strain >= g (run/Replay.hpp step_to, as `replay
-    /// --to-strain`), the callback after every `every`-th step.
     void run_to_strain(double g, const std::function<void(PySimulation&)>& callback,
                        std::uint64_t every) {
-        if (callback && every == 0) throw Error("every = 0: must be >= 1 with a callback");
         ReplayTarget t;
         t.strain = g;
-        std::uint64_t since_check = 0;
-        py::gil_scoped_release nogil;
-        omp_set_num_threads(threads_);
-        step_to(*sim_, t, [&](Simulation& s) {
-            const bool call = callback && s.step_count() % every == 0;
-            if (!call && ++since_check < 1000) return;
-            since_check = 0;
-            py::gil_scoped_acquire gil;
-            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-            if (call) callback(*this);
-        });
+        advance(t, callback, every);
     }
 
-    py::dict observe() const {
-        const Observables o = sim_->observe();
+    py::dict observe() {
+        const Observables o = sim().observe();
         py::dict d;
         d["step"] = o.step;
         d["time"] = o.time;
@@ -213,14 +207,14 @@ class PySimulation {
         d["lx"] = o.lx;
         d["ly"] = o.ly;
         d["xy"] = o.xy;
-        d["I"] = units::inertial_number(sim_->dynamics().deformation.shear_rate(), o.pressure);
+        d["I"] = units::inertial_number(sim().dynamics().deformation.shear_rate(), o.pressure);
         return d;
     }
 
     /// The current state as a Snapshot (provenance as `grainfork replay` writes it).
     std::shared_ptr<PySnapshot> state() {
         auto s = std::make_shared<PySnapshot>();
-        s->snap.state = sim_->state();
+        s->snap.state = sim().state();
         s->snap.provenance = current_provenance();
         s->snap.provenance.parent_hash = parent_hash_;
         s->snap.provenance.config_hash = config_hash_;
@@ -229,17 +223,17 @@ class PySimulation {
     }
 
     void set_shear_rate(double rate) {
-        Dynamics d = sim_->dynamics();
+        Dynamics d = sim().dynamics();
         d.deformation.xy = AxisDrive::with_rate(rate);
         d.validate();
-        sim_->set_dynamics(d);
+        sim().set_dynamics(d);
     }
 
     /// σ_yy held at `target` by stress control of L_y (None: L_y fixed). t_p, b_ref default to
     /// those of the current L_y controller.
     void set_sigma_yy(std::optional<double> target, std::optional<double> t_p,
                       std::optional<double> b_ref) {
-        Dynamics d = sim_->dynamics();
+        Dynamics d = sim().dynamics();
         if (!target) {
             d.deformation.y = AxisDrive::fixed();
         } else {
@@ -253,17 +247,21 @@ class PySimulation {
                                                 b_ref.value_or(y.b_ref));
         }
         d.validate();
-        sim_->set_dynamics(d);
+        sim().set_dynamics(d);
     }
 
-    Simulation& sim() { return *sim_; }
+    Simulation& sim() { return driver_->simulation(); }
+    bool protocol_driven() const { return driver_->protocol_driven(); }
     double loop_seconds() const { return loop_seconds_; }
     int threads() const { return threads_; }
 
   private:
+    static double seconds_since(std::chrono::steady_clock::time_point t0) {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     int threads_;
     std::string parent_hash_, config_hash_;
-    std::unique_ptr<Simulation> sim_;
+    std::unique_ptr<ReplayDriver> driver_;
     double loop_seconds_ = 0.0;
 };
 
@@ -392,11 +390,14 @@ PYBIND11_MODULE(_core, m) {
             py::arg("path"), "Writes the snapshot (atomically), provenance as it is.")
         .def(
             "write_lammps_data",
-            [](const PySnapshot& s, const fs::path& path) { write_lammps_data(path, s.snap.state); },
+            [](const PySnapshot& s, const fs::path& path) {
+                write_lammps_data(path, s.snap.state);
+            },
             py::arg("path"),
             "Writes the grains and box as a LAMMPS data file (as `md --write-data`: 17 digits).")
         .def_property_readonly("file", [](const PySnapshot& s) { return s.file; })
-        .def_property_readonly("n", [](const PySnapshot& s) { return s.snap.state.particles.size(); })
+        .def_property_readonly("n",
+                               [](const PySnapshot& s) { return s.snap.state.particles.size(); })
         .def_property_readonly("ids",
                                [](py::object self) {
                                    return view(self.cast<PySnapshot&>().snap.state.particles.id,
@@ -404,54 +405,55 @@ PYBIND11_MODULE(_core, m) {
                                })
         .def_property_readonly("radii",
                                [](py::object self) {
-                                   return view(
-                                       self.cast<PySnapshot&>().snap.state.particles.radius, self);
+                                   return view(self.cast<PySnapshot&>().snap.state.particles.radius,
+                                               self);
                                })
         .def_property_readonly("masses",
                                [](py::object self) {
                                    return view(self.cast<PySnapshot&>().snap.state.particles.mass,
                                                self);
                                })
-        .def_property_readonly(
-            "inertia",
-            [](py::object self) {
-                return view(self.cast<PySnapshot&>().snap.state.particles.inertia, self);
-            })
-        .def_property_readonly("spins",
+        .def_property_readonly("inertia",
                                [](py::object self) {
                                    return view(
-                                       self.cast<PySnapshot&>().snap.state.particles.omega, self);
+                                       self.cast<PySnapshot&>().snap.state.particles.inertia, self);
                                })
-        .def_property_readonly(
-            "torques",
-            [](py::object self) {
-                return view(self.cast<PySnapshot&>().snap.state.particles.torque, self);
-            })
+        .def_property_readonly("spins",
+                               [](py::object self) {
+                                   return view(self.cast<PySnapshot&>().snap.state.particles.omega,
+                                               self);
+                               })
+        .def_property_readonly("torques",
+                               [](py::object self) {
+                                   return view(self.cast<PySnapshot&>().snap.state.particles.torque,
+                                               self);
+                               })
         .def_property_readonly("positions",
                                [](const PySnapshot& s) {
                                    return pairs(s.snap.state.particles.x, s.snap.state.particles.y);
                                })
+        .def_property_readonly("velocities",
+                               [](const PySnapshot& s) {
+                                   return pairs(s.snap.state.particles.vx,
+                                                s.snap.state.particles.vy);
+                               })
+        .def_property_readonly("forces",
+                               [](const PySnapshot& s) {
+                                   return pairs(s.snap.state.particles.fx,
+                                                s.snap.state.particles.fy);
+                               })
         .def_property_readonly(
-            "velocities",
-            [](const PySnapshot& s) {
-                return pairs(s.snap.state.particles.vx, s.snap.state.particles.vy);
-            })
-        .def_property_readonly(
-            "forces",
-            [](const PySnapshot& s) {
-                return pairs(s.snap.state.particles.fx, s.snap.state.particles.fy);
-            })
-        .def_property_readonly("contacts",
-                               [](const PySnapshot& s) { return contacts_dict(s.snap.state.contacts); })
-        .def_property_readonly("box", [](const PySnapshot& s) { return box_dict(s.snap.state.box); })
+            "contacts", [](const PySnapshot& s) { return contacts_dict(s.snap.state.contacts); })
+        .def_property_readonly("box",
+                               [](const PySnapshot& s) { return box_dict(s.snap.state.box); })
         .def_property_readonly("step", [](const PySnapshot& s) { return s.snap.state.step; })
         .def_property_readonly("time", [](const PySnapshot& s) { return s.snap.state.time; })
         .def_property_readonly("strain", [](const PySnapshot& s) { return s.snap.state.strain; })
         .def_property_readonly("state_hash", &PySnapshot::state_hash)
         .def_property_readonly("schema_version",
                                [](const PySnapshot& s) { return s.snap.schema_version; })
-        .def_property_readonly("provenance",
-                               [](const PySnapshot& s) { return provenance_dict(s.snap.provenance); })
+        .def_property_readonly(
+            "provenance", [](const PySnapshot& s) { return provenance_dict(s.snap.provenance); })
         .def(
             "info",
             [](const PySnapshot& s) {
@@ -483,16 +485,18 @@ PYBIND11_MODULE(_core, m) {
         .def("set_sigma_yy", &PySimulation::set_sigma_yy, py::arg("sigma_yy"),
              py::arg("t_p") = py::none(), py::arg("b_ref") = py::none(),
              "Hold σ_yy by stress control of L_y (None: L_y fixed).")
-        .def_property_readonly("step_count",
-                               [](PySimulation& s) { return s.sim().step_count(); })
+        .def_property_readonly("step_count", [](PySimulation& s) { return s.sim().step_count(); })
         .def_property_readonly("time", [](PySimulation& s) { return s.sim().time(); })
         .def_property_readonly("strain", [](PySimulation& s) { return s.sim().strain(); })
         .def_property_readonly("n", [](PySimulation& s) { return s.sim().size(); })
         .def_property_readonly("box", [](PySimulation& s) { return box_dict(s.sim().box()); })
         .def_property_readonly(
-            "shear_rate", [](PySimulation& s) { return s.sim().dynamics().deformation.shear_rate(); })
+            "shear_rate",
+            [](PySimulation& s) { return s.sim().dynamics().deformation.shear_rate(); })
         .def_property_readonly("dt", [](PySimulation& s) { return s.sim().dynamics().dt; })
         .def_property_readonly("threads", &PySimulation::threads)
+        .def_property_readonly("protocol_driven", &PySimulation::protocol_driven,
+                               "True if the run's shear protocol drives it (as replay).")
         .def_property_readonly("state_hash",
                                [](PySimulation& s) { return state_hash(s.sim().state()); })
         .def_property_readonly("neighbor_builds",
@@ -503,11 +507,11 @@ PYBIND11_MODULE(_core, m) {
     py::class_<PyBranch>(m, "BranchOutput", "What one branch produced (nothing written).")
         .def_property_readonly("result",
                                [](const PyBranch& b) { return json_loads(b.result_json); })
-        .def_property_readonly("timeseries",
-                               [](const PyBranch& b) {
-                                   return table_dict(
-                                       analysis::CsvTable::parse(b.timeseries, "timeseries.csv"));
-                               })
+        .def_property_readonly(
+            "timeseries",
+            [](const PyBranch& b) {
+                return table_dict(analysis::CsvTable::parse(b.timeseries, "timeseries.csv"));
+            })
         .def_readonly("final_state", &PyBranch::final_state)
         .def_readonly("timeseries_csv", &PyBranch::timeseries);
     m.def("run_branch", &run_branch_py, py::arg("snapshot"), py::arg("kind"),
@@ -578,8 +582,8 @@ PYBIND11_MODULE(_core, m) {
         .def(
             "branch_timeseries",
             [](const PyRun& r, const std::string& stem, const std::string& kind) {
-                return table_dict(analysis::CsvTable::read(r.dir / layout::kBranches / stem /
-                                                           kind / job_files::kTimeseries));
+                return table_dict(analysis::CsvTable::read(r.dir / layout::kBranches / stem / kind /
+                                                           job_files::kTimeseries));
             },
             py::arg("stem"), py::arg("kind"))
         .def(

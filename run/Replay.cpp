@@ -16,18 +16,19 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Stops the run loop once the target is reached; dumps frames on the way.
-struct ReplayObserver final : Observer {
+/// Inside the protocol: calls back every k steps and stops the run loop at the target.
+struct DriverObserver final : Observer {
     const ReplayTarget& target;
-    const ReplayOptions& options;
+    std::uint64_t k;
+    const std::function<void(Simulation&)>& every_k;
     std::atomic<bool>& stop;
-    ReplayObserver(const ReplayTarget& t, const ReplayOptions& o, std::atomic<bool>& s)
-        : target(t), options(o), stop(s) {}
+    DriverObserver(const ReplayTarget& t, std::uint64_t k_,
+                   const std::function<void(Simulation&)>& f, std::atomic<bool>& s)
+        : target(t), k(k_), every_k(f), stop(s) {}
     std::uint64_t every() const override { return 1; }
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind != Event::Kind::Every) return;
-        if (options.frames && options.dump_every && sim.step_count() % options.dump_every == 0)
-            append_xyz_frame(*options.frames, sim.state());
+        if (every_k && sim.step_count() % k == 0) every_k(sim);
         if (reached(sim, target)) stop.store(true);
     }
 };
@@ -40,58 +41,72 @@ bool reached(const Simulation& sim, const ReplayTarget& t) {
     return false;
 }
 
-void step_to(Simulation& sim, const ReplayTarget& target,
-             const std::function<void(Simulation&)>& after_step) {
-    if (target.step && *target.step < sim.step_count())
+ReplayDriver::ReplayDriver(State start, const fs::path* run_dir, const SimulationOptions& options)
+    : sim_(std::move(start), options) {
+    if (!run_dir) return;
+    const RunConfig config = RunConfig::from_file(*run_dir / layout::kConfig);
+    const bool shear = sim_.protocol().stage == "shear";
+    const bool prepared = sim_.protocol().stage.empty() &&
+                          sim_.protocol().stage_index == config.preparation_protocol().size();
+    if (!shear && !prepared) return;
+    start_shear_ = prepared;
+    protocol_ = config.shear_protocol();
+}
+
+void ReplayDriver::advance(const ReplayTarget& target, std::uint64_t k,
+                           const std::function<void(Simulation&)>& every_k) {
+    if (!target.step && !target.strain) throw Error("replay: give --to-step or --to-strain");
+    if (target.step && *target.step < sim_.step_count())
         throw Error("replay: --to-step " + std::to_string(*target.step) +
-                    " is before the snapshot's step " + std::to_string(sim.step_count()));
+                    " is before the snapshot's step " + std::to_string(sim_.step_count()));
     if (target.strain && !std::isfinite(*target.strain))
         throw Error("replay: --to-strain must be finite");
-    const AxisDrive& xy = sim.dynamics().deformation.xy;
-    if (!target.step && target.strain && !reached(sim, target) &&
+    if (every_k && k == 0) throw Error("every = 0: must be >= 1 with a callback");
+    // (a shear about to start sets its own tilt drive)
+    const AxisDrive& xy = sim_.dynamics().deformation.xy;
+    if (!target.step && !start_shear_ && !reached(sim_, target) &&
         (xy.mode == AxisDrive::Mode::Fixed || (xy.mode == AxisDrive::Mode::Rate && xy.rate <= 0.0)))
         throw Error("replay: --to-strain " + std::to_string(*target.strain) +
-                    " is never reached: the strain is " + std::to_string(sim.strain()) +
+                    " is never reached: the strain is " + std::to_string(sim_.strain()) +
                     " and the tilt is " +
                     (xy.mode == AxisDrive::Mode::Fixed ? "fixed" : "driven at a rate <= 0"));
-    while (!reached(sim, target)) {
-        const StepStatus st = sim.step();
+    if (protocol_driven()) {
+        if (start_shear_) sim_.protocol() = ProtocolState{};  // the shear starts from stage 0
+        start_shear_ = false;
+        // A target the start already satisfies still lets a fresh shear stage begin (its
+        // dynamics set, its start events fired), as the run did before its first step.
+        std::atomic<bool> stop{reached(sim_, target)};
+        DriverObserver obs(target, k, every_k, stop);
+        const RunOutcome out = run_protocol(protocol_, sim_, {&obs}, &stop);
+        if (out.kind == RunOutcome::Kind::BlowUp) throw BlowUp(out.message);
+        if (!reached(sim_, target))
+            throw Error("replay: the shear ended (strain " + std::to_string(sim_.strain()) +
+                        ") before reaching the target");
+        return;
+    }
+    while (!reached(sim_, target)) {
+        std::uint64_t n = 1;
+        if (!target.strain) {
+            n = *target.step - sim_.step_count();
+            if (every_k) n = std::min(n, k - sim_.step_count() % k);
+        }
+        const StepStatus st = sim_.run(n);
         if (!st) throw BlowUp(st.message);
-        if (after_step) after_step(sim);
+        if (every_k && sim_.step_count() % k == 0) every_k(sim_);
     }
 }
 
 State replay(State start, const ReplayTarget& target, const fs::path* run_dir,
              const ReplayOptions& options) {
     if (!target.step && !target.strain) throw Error("replay: give --to-step or --to-strain");
-    if (target.step && *target.step < start.step)
-        throw Error("replay: --to-step " + std::to_string(*target.step) +
-                    " is before the snapshot's step " + std::to_string(start.step));
-    if (target.strain && !std::isfinite(*target.strain))
-        throw Error("replay: --to-strain must be finite");
-    Simulation sim(std::move(start), SimulationOptions{options.skin});
-    std::optional<RunConfig> config;
-    if (run_dir) config = RunConfig::from_file(*run_dir / layout::kConfig);
-    const bool shear = sim.protocol().stage == "shear";
-    const bool prepared = config && sim.protocol().stage.empty() &&
-                          sim.protocol().stage_index == config->preparation_protocol().size();
-    if (config && (shear || prepared)) {
-        if (prepared) sim.protocol() = ProtocolState{};
-        const Protocol protocol = config->shear_protocol();
-        std::atomic<bool> stop{reached(sim, target)};
-        ReplayObserver obs(target, options, stop);
-        const RunOutcome out = run_protocol(protocol, sim, {&obs}, &stop);
-        if (out.kind == RunOutcome::Kind::BlowUp) throw BlowUp(out.message);
-        if (!reached(sim, target))
-            throw Error("replay: the shear ended (strain " + std::to_string(sim.strain()) +
-                        ") before reaching the target");
-    } else {
-        std::atomic<bool> stop{false};
-        ReplayObserver obs(target, options, stop);
-        step_to(sim, target,
-                [&](Simulation& s) { obs.on_event({Event::Kind::Every, s.protocol().stage}, s); });
-    }
-    return sim.state();
+    ReplayDriver driver(std::move(start), run_dir, SimulationOptions{options.skin});
+    const bool dump = options.frames && options.dump_every;
+    driver.advance(target, dump ? options.dump_every : 0,
+                   dump ? std::function<void(Simulation&)>([&](Simulation& sim) {
+                       append_xyz_frame(*options.frames, sim.state());
+                   })
+                        : std::function<void(Simulation&)>());
+    return driver.simulation().state();
 }
 
 std::vector<VerifyResult> verify_run(const fs::path& dir, double skin) {

@@ -8,6 +8,7 @@
 
 #include "engine/Simulation.hpp"
 #include "engine/State.hpp"
+#include "engine/protocol/Protocol.hpp"
 
 namespace grainfork {
 
@@ -26,13 +27,33 @@ struct ReplayOptions {
 /// True if `sim` has reached `target` (step >= target.step or strain >= target.strain).
 bool reached(const Simulation& sim, const ReplayTarget& target);
 
-/// Steps `sim` with its own dynamics, one step at a time, until `target` is reached (what
-/// replay() does outside a run's shear; the Python module's run_to_strain). `after_step`, if
-/// given, runs after every step. grainfork::BlowUp on a blow-up; grainfork::Error for a step
-/// target before the current step, a non-finite strain target, or a strain target the tilt
-/// cannot reach (a fixed tilt, or a rate <= 0).
-void step_to(Simulation& sim, const ReplayTarget& target,
-             const std::function<void(Simulation&)>& after_step = {});
+/// Advances a state as `grainfork replay` does, in as many calls as wanted: if `run_dir` is
+/// given and the state is the run's prepared state or inside its shear stage, the run's shear
+/// protocol drives it (from the prepared state the shear starts exactly as `grainfork shear`
+/// started it; strain events advance the ProtocolState as in the run); otherwise the state's
+/// own dynamics are stepped. What replay() and the Python module's Simulation run.
+class ReplayDriver {
+  public:
+    ReplayDriver(State start, const std::filesystem::path* run_dir,
+                 const SimulationOptions& options = {});
+    Simulation& simulation() { return sim_; }
+    /// True if the run's shear protocol drives the state.
+    bool protocol_driven() const { return !protocol_.empty(); }
+    /// Steps until `target` is reached (no step if it already is). `every_k`, if given, runs
+    /// after each step whose step count is a multiple of `k` (k >= 1). Stepping runs in chunks
+    /// of Simulation::run() where nothing needs to look between steps (own dynamics, a step
+    /// target), one step at a time otherwise: the same bits either way. grainfork::BlowUp on a
+    /// blow-up; grainfork::Error for a step target before the current step, a non-finite strain
+    /// target, a strain target the tilt cannot reach (fixed, or a rate <= 0) and a target
+    /// beyond the end of the run's shear.
+    void advance(const ReplayTarget& target, std::uint64_t k = 0,
+                 const std::function<void(Simulation&)>& every_k = {});
+
+  private:
+    Simulation sim_;
+    Protocol protocol_;         ///< the run's shear, or empty: the state's own dynamics
+    bool start_shear_ = false;  ///< the prepared state: the first advance() starts the shear
+};
 
 /// Re-runs the dynamics from `start` to `target`, deterministically: the result is bitwise the
 /// state the original run had at that step. If `run_dir` is given and the state is the

@@ -109,8 +109,8 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes,
 
 }  // namespace
 
-std::string snapshot_info_json(const std::string& file, std::uintmax_t bytes,
-                               const Snapshot& snap, const std::string& hash) {
+std::string snapshot_info_json(const std::string& file, std::uintmax_t bytes, const Snapshot& snap,
+                               const std::string& hash) {
     return info_json(file, bytes, snap, hash).dump(2);
 }
 

@@ -18,7 +18,7 @@ double snapshot_packing_fraction(const State& s);
 /// read from `file` (`bytes` long) with state hash `hash`: step, time, strain, N, contacts,
 /// box, stage, dynamics, provenance (docs/snapshot-format.md). Also the Python module's
 /// Snapshot.info().
-std::string snapshot_info_json(const std::string& file, std::uintmax_t bytes,
-                               const Snapshot& snap, const std::string& hash);
+std::string snapshot_info_json(const std::string& file, std::uintmax_t bytes, const Snapshot& snap,
+                               const std::string& hash);
 
 }  // namespace grainfork

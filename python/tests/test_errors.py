@@ -96,8 +96,9 @@ def test_blow_up_raises_runtime_error(run_dir, manifest):
     s = grainfork.Snapshot.load(run_dir / manifest["snapshots"][1]["file"])
     sim = grainfork.Simulation(s, threads=1)
     # σ_yy far above the packing's: the cell collapses until grains overlap beyond the limit
-    sim.set_sigma_yy(1.0, t_p=1e-3, b_ref=1e-3)
+    # (a much faster collapse would turn L_y negative first: an Error naming box.ly)
+    sim.set_sigma_yy(1.0, t_p=5.0, b_ref=1e-2)
     with pytest.raises(RuntimeError) as e:
         sim.step(20000)
     assert isinstance(e.value, grainfork.BlowUp)
-    assert "step" in str(e.value)
+    assert str(e.value).startswith("numerical blow-up at step ") and " particles " in str(e.value)

@@ -32,6 +32,16 @@ def test_step_reaches_replay_to_step(gf, run_dir, manifest, tmp_path):
     assert sim.state().state_hash == b["state_hash"]
 
 
+def test_prepared_state_starts_the_runs_shear(run_dir, manifest):
+    # as `replay prepared.gfsnap`: the run's shear protocol begins, its strain events advance
+    # the protocol state, and the snapshots of the run are reached bit for bit
+    sim = grainfork.Simulation(grainfork.Run(run_dir).prepared(), threads=1)
+    assert sim.protocol_driven
+    for e in manifest["snapshots"][:3]:
+        sim.step(e["step"] - sim.step_count)
+        assert sim.state_hash == e["state_hash"], e["file"]
+
+
 def test_step_outside_a_run_directory(gf, run_dir, manifest, tmp_path):
     # a copy of a snapshot outside its run: replay steps the state's own dynamics, as Python does
     src = tmp_path / "lone.gfsnap"
@@ -39,6 +49,7 @@ def test_step_outside_a_run_directory(gf, run_dir, manifest, tmp_path):
     s = grainfork.Snapshot.load(src)
     expected = replay_hash(gf, src, tmp_path, "--to-step", s.step + 250)
     sim = grainfork.Simulation(s)
+    assert not sim.protocol_driven
     sim.step(250)
     assert sim.state_hash == expected["state_hash"]
 
