@@ -1,7 +1,8 @@
 #include "snapshot/SnapshotInfo.hpp"
 
 #include <nlohmann/json.hpp>
-#include <numbers>
+
+#include "engine/protocol/Stages.hpp"
 
 namespace grainfork {
 
@@ -32,9 +33,7 @@ const char* stress_component_name(StressComponent c) {
 }
 
 double snapshot_packing_fraction(const State& s) {
-    double a = 0.0;
-    for (double r : s.particles.radius) a += std::numbers::pi * r * r;
-    return s.box.area() > 0.0 ? a / s.box.area() : 0.0;
+    return s.box.area() > 0.0 ? packing_fraction(s.particles, s.box) : 0.0;
 }
 
 namespace {
