@@ -28,6 +28,7 @@
 #include "io/AtomicFile.hpp"
 #include "io/LammpsData.hpp"
 #include "io/TextFile.hpp"
+#include "kinds/KindRegistry.hpp"
 #include "run/Replay.hpp"
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
@@ -301,7 +302,7 @@ PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
     RunConfig config = dir ? RunConfig::from_file(*dir / layout::kConfig)
                            : RunConfig::from_string("", "(defaults)");
     config = with_branch_settings(config, settings, "branch()");
-    const auto kind = branch_kind_from_string(kind_name, "kind");
+    const BranchKind& kind = find_kind(kind_name, "kind");
     const BranchSpec spec = make_spec(kind, config, parent.file, parent.state_hash());
     spec.validate();
     BranchOutput out;

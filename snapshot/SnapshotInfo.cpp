@@ -28,6 +28,8 @@ const char* stress_component_name(StressComponent c) {
             return "yy";
         case StressComponent::Pressure:
             return "pressure";
+        case StressComponent::Shear:
+            return "shear";
     }
     return "?";
 }

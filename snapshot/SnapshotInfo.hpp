@@ -9,7 +9,7 @@ namespace grainfork {
 
 /// "fixed", "rate", "stress", "oscillate".
 const char* drive_mode_name(AxisDrive::Mode m);
-/// "xx", "yy", "pressure".
+/// "xx", "yy", "pressure", "shear".
 const char* stress_component_name(StressComponent c);
 /// Packing fraction Σ π r² / A of a snapshot's state (0 for an empty box).
 double snapshot_packing_fraction(const State& s);
