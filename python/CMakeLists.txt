@@ -22,7 +22,4 @@ set(GRAINFORK_PYTHON_INSTALL_DIR "${_gf_site}" CACHE STRING
     "where cmake --install puts the grainfork package (relative to CMAKE_INSTALL_PREFIX)")
 install(TARGETS grainfork_python LIBRARY DESTINATION ${GRAINFORK_PYTHON_INSTALL_DIR}/grainfork)
 install(FILES grainfork/__init__.py DESTINATION ${GRAINFORK_PYTHON_INSTALL_DIR}/grainfork)
-
-if(GRAINFORK_TESTS)
-  add_subdirectory(tests)
-endif()
+# The tests (python/tests) are added by the top-level CMakeLists.txt after enable_testing().
