@@ -15,3 +15,11 @@ foreach(_t roundtrip info replay branch errors lifetime rundir)
     FIXTURES_REQUIRED python_run LABELS python TIMEOUT 900
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;GRAINFORK_TEST_RUN=${_gf_run};GRAINFORK_BIN=$<TARGET_FILE:grainfork>;OMP_NUM_THREADS=1")
 endforeach()
+# The worked example runs on the fixture run (a short relaxation) and writes its two figures.
+add_test(NAME python.example
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/examples/python/quickstart_analysis.py
+                 ${_gf_run} --out ${CMAKE_CURRENT_BINARY_DIR}/example --relaxation-time 5)
+set_tests_properties(python.example PROPERTIES
+  FIXTURES_REQUIRED python_run LABELS python TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "wrote .*relaxation.png"
+  ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=1")
