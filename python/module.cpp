@@ -350,6 +350,7 @@ py::dict snapshot_entry_dict(const SnapshotEntry& e) {
     d["file"] = e.file;
     d["state_hash"] = e.state_hash;
     d["bytes"] = e.bytes;
+    if (e.thermo_rows) d["thermo_rows"] = *e.thermo_rows;
     return d;
 }
 

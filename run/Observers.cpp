@@ -7,6 +7,10 @@ namespace grainfork {
 
 void ThermoObserver::on_event(const Event& e, Simulation& sim) {
     if (e.kind != Event::Kind::Every && e.kind != Event::Kind::StageFinished) return;
+    if (e.kind == Event::Kind::StageFinished && skip_ > 0) {
+        --skip_;
+        return;
+    }
     csv_.write(sim.observe(), e.stage, sim.dynamics().deformation.shear_rate());
     if (e.kind == Event::Kind::StageFinished) csv_.flush();
 }

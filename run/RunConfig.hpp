@@ -20,18 +20,19 @@ struct RunConfig {
         double size_ratio = 1.4;
     } system;
     struct Material {
-        std::string law = "hertz";
-        ContactParams params;
+        /// `law = "<name>"` and that law's parameter keys (engine/ContactLaw.hpp); the paper's
+        /// Hertz/history law and table by default.
+        ContactLawSpec law;
         std::string kinematics = "lammps";
-        double max_overlap_fraction = 0.5;
+        double max_overlap_fraction = kDefaultMaxOverlapFraction;
     } material;
     struct Preparation {
-        double dt = 1.4e-2;
+        double dt = kPaperPreparationDt;
         double phi_initial = 0.23;
         double phi_compact = 0.8;
         double compaction_rate = 1e-3;
         double relax_time = 7e4;
-        double pressure = 1.014e-4;
+        double pressure = kPaperPressure;
         double tolerance = 0.01;
         double ke_per_grain = 1e-9;
         std::uint64_t check_every = 1000;
@@ -41,15 +42,15 @@ struct RunConfig {
         double b_ref = 1e-2;
     } preparation;
     struct Shear {
-        double dt = 1.4e-3;
+        double dt = kPaperDt;
         /// γ̇; resolved from inertial_number or paper_inertial_number if one was given
         double rate = 2.625e-5;
         double inertial_number = 0.0;  ///< as given (0: not given): γ̇ = I·sqrt(σ_yy/ρ)/d̄
         /// one of the paper's I labels, as given (0: not given): γ̇ = (label/1.917)·sqrt(σ_yy/ρ)/d̄
         /// (engine/Units.hpp, docs/analysis.md)
         double paper_inertial_number = 0.0;
-        double sigma_yy = 1.014e-4;
-        double gamma_max = 0.3;
+        double sigma_yy = kPaperPressure;
+        double gamma_max = kPaperGammaMax;
         double t_p = 1.0;  ///< short enough that dilatancy leaves < 1% offset in σ_yy
         double b_ref = 1e-2;
     } shear;
@@ -81,6 +82,9 @@ struct RunConfig {
         std::uint64_t thermo_every = 1000;
         std::uint64_t checkpoint_every =
             0;  ///< steps between resume checkpoints (0: only at snapshots)
+        /// Wall-clock minutes between resume checkpoints of the preparation and the shear
+        /// (0: none); a kill loses at most this much of their work. Never changes a result.
+        double checkpoint_minutes = 10.0;
     } output;
 
     /// Parses and validates; grainfork::Error names the file, key and problem.
@@ -91,13 +95,21 @@ struct RunConfig {
     /// back the same configuration.
     std::string to_toml() const;
 
+    /// A key whose resolved value differs between two configurations.
+    struct Difference {
+        std::string key;  ///< "shear.rate"
+        std::string mine, theirs;
+    };
+    /// The keys whose resolved values (to_toml(), comments aside) differ, in file order.
+    std::vector<Difference> differences(const RunConfig& other) const;
+
     /// This configuration with `settings` ("section.key=value", the value in TOML syntax, e.g.
     /// `branches.relaxation_time=5700` or `branches.relaxation_start_velocity="streaming"`)
     /// applied over it and everything validated again; `origin` names the settings in errors.
     RunConfig with_settings(const std::vector<std::string>& settings,
                             const std::string& origin) const;
 
-    ContactLawSpec material_law() const;
+    const ContactLawSpec& material_law() const { return material.law; }
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).
     ContactLawSpec preparation_law() const;
     Kinematics kinematics() const;
@@ -106,5 +118,9 @@ struct RunConfig {
     Protocol preparation_protocol() const;
     Protocol shear_protocol() const;
 };
+
+/// docs/config.md's table of the contact laws and their `[material]` keys, generated from the
+/// law registry (a test checks that the file holds it; `grainfork laws --markdown` prints it).
+std::string contact_laws_markdown();
 
 }  // namespace grainfork

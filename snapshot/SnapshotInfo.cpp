@@ -87,13 +87,9 @@ nlohmann::ordered_json info_json(const std::string& file, std::uintmax_t bytes,
                   {"start_strain", s.protocol.stage_start_strain},
                   {"next_event", s.protocol.next_event},
                   {"aux", s.protocol.aux}};
-    j["dynamics"] = {{"law",
-                      {{"kind", to_string(d.law.kind)},
-                       {"kn", d.law.params.kn},
-                       {"kt", d.law.params.kt},
-                       {"gamma_n", d.law.params.gamma_n},
-                       {"gamma_t", d.law.params.gamma_t},
-                       {"mu", d.law.params.mu}}},
+    nlohmann::json law = {{"kind", law_name(d.law)}};
+    for_each_param(d.law, [&](const ParamInfo& q, double v) { law[q.key] = v; });
+    j["dynamics"] = {{"law", law},
                      {"dt", d.dt},
                      {"kinematics", to_string(d.kinematics)},
                      {"max_overlap_fraction", d.max_overlap_fraction},
