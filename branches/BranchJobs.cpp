@@ -61,6 +61,14 @@ std::vector<BranchJob> run_jobs(const fs::path& run_dir,
     return out;
 }
 
+RunConfig with_branch_settings(const RunConfig& config, const std::vector<std::string>& settings,
+                               const std::string& origin) {
+    for (const std::string& s : settings)
+        if (s.rfind("branches.", 0) != 0)
+            throw Error(origin + " " + s + ": only [branches] keys can be set for a branch");
+    return config.with_settings(settings, origin);
+}
+
 int try_lock_job(const fs::path& dir, std::chrono::milliseconds wait) {
     return try_lock_file(dir / job_files::kLock, wait);
 }

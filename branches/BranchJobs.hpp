@@ -43,6 +43,12 @@ std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config);
 
+/// `config` with `settings` ("branches.KEY=VALUE", TOML syntax) applied and validated;
+/// grainfork::Error "<origin> <setting>: only [branches] keys can be set for a branch" for a
+/// key outside [branches]. What `branch SNAP --set` and the Python module's branch() apply.
+RunConfig with_branch_settings(const RunConfig& config, const std::vector<std::string>& settings,
+                               const std::string& origin);
+
 /// The job lock: DIR/.lock, flock'ed exclusively (io/FileLock.hpp), waiting at most `wait`.
 /// Returns the descriptor (close-on-exec; the local executor hands it to the job's process as
 /// fd 3, so the lock lasts as long as either holds it), or -1 if another process holds it.

@@ -67,6 +67,8 @@ struct Deformation {
     bool any_stress() const {
         return x.mode == AxisDrive::Mode::Stress || y.mode == AxisDrive::Mode::Stress;
     }
+    /// γ̇ of a constant-rate tilt, 0 for any other tilt drive (thermo's I column).
+    double shear_rate() const { return xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0; }
     /// The tilt stress controlled (it needs σ_xy).
     bool tilt_stress() const { return xy.mode == AxisDrive::Mode::Stress; }
     bool is_fixed() const {

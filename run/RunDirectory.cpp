@@ -18,6 +18,15 @@ std::string layout::snapshot_file(std::size_t index, double target) {
     return buf;
 }
 
+std::optional<std::filesystem::path> run_dir_of(const std::filesystem::path& snapshot_file) {
+    namespace fs = std::filesystem;
+    const fs::path a = fs::absolute(snapshot_file).lexically_normal();
+    for (const fs::path& d : {a.parent_path(), a.parent_path().parent_path()})
+        if (!d.empty() && fs::exists(d / layout::kConfig) && fs::exists(d / layout::kManifest))
+            return d;
+    return std::nullopt;
+}
+
 namespace {
 std::optional<std::uint64_t> optional_count(const nlohmann::json& j, const char* key) {
     if (!j.contains(key)) return std::nullopt;
