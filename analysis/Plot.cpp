@@ -36,7 +36,7 @@ fs::path plot_python() {
     return "/usr/bin/python3";
 }
 
-void plot(const fs::path& dir, bool quiet) {
+void plot(const fs::path& dir, bool quiet, bool micro) {
     const fs::path script = plot_script();
     const fs::path python = plot_python();
     if (!fs::exists(python))
@@ -45,6 +45,7 @@ void plot(const fs::path& dir, bool quiet) {
                     "(apt-get install python3-matplotlib), or set GRAINFORK_PYTHON");
     std::vector<std::string> args = {python.string(), script.string(), dir.string()};
     if (quiet) args.emplace_back("--quiet");
+    if (micro) args.emplace_back("--micro");
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

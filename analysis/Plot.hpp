@@ -16,8 +16,9 @@ std::filesystem::path plot_python();
 /// `python3 scripts/plot.py DIR` with the Agg backend. The script reads only the CSV/JSON
 /// outputs. grainfork::Error (with the script's exit status; its messages go to stderr) if
 /// the interpreter or matplotlib is missing or the script fails. The script lists the PNG
-/// files it wrote on stdout unless `quiet`.
-void plot(const std::filesystem::path& dir, bool quiet = false);
+/// files it wrote on stdout unless `quiet`. `micro`: `plot.py DIR --micro`, the
+/// micro-mechanical figures from DIR/analysis/micro/ (run/MicroTables.hpp writes it).
+void plot(const std::filesystem::path& dir, bool quiet = false, bool micro = false);
 
 /// The last stage of `grainfork run`: analyze_run(dir) (the tables), then plot(dir) (the
 /// figures). Never throws: a failure (unreadable directory, no matplotlib, ...) is printed on

@@ -1,5 +1,6 @@
 #pragma once
 #include <CLI/CLI.hpp>
+#include <filesystem>
 
 namespace grainfork::cli {
 
@@ -28,5 +29,8 @@ void register_replay(CLI::App& app);
 void register_import(CLI::App& app);
 void register_campaign(CLI::App& app);
 void register_laws(CLI::App& app);
+void register_export(CLI::App& app);
+/// `grainfork plot DIR --micro` (cmd_export.cpp): the micro tables, then the figures.
+void plot_micro(const std::filesystem::path& dir);
 
 }  // namespace grainfork::cli

@@ -90,6 +90,7 @@ void register_analyze(CLI::App& app) {
 
 void register_plot(CLI::App& app) {
     auto dir = std::make_shared<std::string>();
+    auto micro = std::make_shared<bool>(false);
     CLI::App* cmd = app.add_subcommand(
         "plot",
         "draw the figures (PNG and PDF) of an analysed run directory into DIR/analysis/figures/, "
@@ -97,8 +98,16 @@ void register_plot(CLI::App& app) {
     cmd->add_option("DIR", *dir, "run directory or ensemble directory")
         ->required()
         ->check(CLI::ExistingDirectory);
-    cmd->callback([dir] {
+    cmd->add_flag("--micro", *micro,
+                  "the micro-mechanical figures of a run instead (force chains, coordination "
+                  "maps, force distribution, sliding fraction; docs/micro.md)");
+    cmd->callback([dir, micro] {
         const fs::path d = *dir;
+        if (*micro) {
+            plot_micro(d);
+            set_exit(kOk);
+            return;
+        }
         // A run that was never analysed is analysed first: the figures are drawn from the tables.
         if (!fs::exists(d / "ensemble.json") && !fs::exists(d / "analysis" / "summary.json") &&
             fs::exists(d / "manifest.json")) {

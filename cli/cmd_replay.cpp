@@ -7,6 +7,7 @@
 #include "engine/Error.hpp"
 #include "engine/Simulation.hpp"
 #include "io/LammpsData.hpp"
+#include "io/MicroExport.hpp"
 #include "io/TextFile.hpp"
 #include "run/Replay.hpp"
 #include "run/RunDirectory.hpp"
@@ -24,6 +25,7 @@ struct ReplayOpts {
     bool verify = false;
     std::uint64_t dump_every = 0;
     std::string dump;
+    std::string dump_format;
     int threads = 0;
     double skin = 0.3;
 };
@@ -56,6 +58,15 @@ void run_replay(const ReplayOpts& o, CLI::App* cmd) {
     if (has_strain) t.strain = o.to_strain;
     std::string frames;
     ReplayOptions ro{o.dump.empty() ? 0 : o.dump_every, o.dump.empty() ? nullptr : &frames, o.skin};
+    // --dump-format: the micro-mechanical fields (io/MicroExport.hpp), the start as frame 0
+    std::unique_ptr<MicroSequenceWriter> seq;
+    if (!o.dump_format.empty()) {
+        if (o.dump.empty()) throw Error("replay: --dump-format needs --dump FILE");
+        seq = std::make_unique<MicroSequenceWriter>(
+            o.dump, export_format(o.dump_format, "--dump-format"), select_fields({}, true, ""));
+        seq->add(start.state);
+        ro.on_frame = [&](const State& s) { seq->add(s); };
+    }
     const auto dir = run_dir_of(o.input);
     const State end = replay(std::move(start.state), t, dir ? &*dir : nullptr, ro);
     Provenance p = current_provenance();
@@ -63,7 +74,10 @@ void run_replay(const ReplayOpts& o, CLI::App* cmd) {
     p.config_hash = start.provenance.config_hash;
     p.note = "replay of " + o.input;
     save_snapshot(o.out, end, p);
-    if (!o.dump.empty()) write_text_atomic(o.dump, frames);
+    if (seq)
+        seq->finish();
+    else if (!o.dump.empty())
+        write_text_atomic(o.dump, frames);
     std::printf("%s step %llu strain %.17g state_hash %s\n", o.out.c_str(),
                 static_cast<unsigned long long>(end.step), end.strain, state_hash(end).c_str());
 }
@@ -86,6 +100,10 @@ void register_replay(CLI::App& app) {
                   "line per snapshot; exit 0 only if all match");
     cmd->add_option("--dump-every", o->dump_every, "with --dump: a frame every K steps");
     cmd->add_option("--dump", o->dump, "write extended-XYZ frames (OVITO) to this file");
+    cmd->add_option("--dump-format", o->dump_format,
+                    "with --dump: the micro-mechanical fields instead, as vtu (FILE is the .pvd "
+                    "collection), xyz, contacts (LAMMPS dump local) or csv (FILE_<step>.csv); "
+                    "the start is frame 0, the reference of ux, uy, d2min (docs/micro.md)");
     add_threads_flag(cmd, o->threads);
     cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only)");
     cmd->callback([o, cmd] { run_replay(*o, cmd); });

@@ -71,13 +71,11 @@ Observables ObservablesCompute::observe() const {
     Observables o;
     double wxx = 0, wyy = 0, wxy = 0, wyx = 0, kxx = 0, kyy = 0, kxy = 0, ke = 0, area_p = 0;
     std::uint64_t nc = 0, ns = 0;
-    std::vector<std::uint32_t> deg(n, 0);
     for (std::uint32_t q : order_by_id_) {  // fixed (id) order for every global sum
         for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
             const std::uint32_t a = list.adj(e);
             const std::uint32_t k = a >> 1;
             if (!pairs_.touching(k)) continue;
-            ++deg[q];
             if (a & 1u) continue;  // counted from the pair's i
             const PairForces::PairForce& f = pairs_.force(k);
             wxx += f.lx * f.fx;
@@ -111,8 +109,33 @@ Observables ObservablesCompute::observe() const {
     o.lx = box_.lx;
     o.ly = box_.ly;
     o.xy = box_.xy;
-    // rattlers: remove grains with fewer than 2 contacts, repeatedly (removal order does not
-    // change the fixed point)
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> touching;
+    touching.reserve(nc);
+    for (std::uint32_t k : pairs_.touching_by_key(list)) touching.emplace_back(pairs_.pair(k).i, pairs_.pair(k).j);
+    const std::vector<std::uint8_t> removed = rattlers(n, touching);
+    std::uint64_t kept = 0, kept_contacts2 = 0;
+    for (std::uint32_t q = 0; q < n; ++q) kept += removed[q] ? 0 : 1;
+    for (const auto& [a, b] : touching) kept_contacts2 += (removed[a] || removed[b]) ? 0 : 2;
+    o.rattlers = n - kept;
+    o.z_nonrattler = kept ? static_cast<double>(kept_contacts2) / static_cast<double>(kept) : 0.0;
+    return o;
+}
+
+std::vector<std::uint8_t> rattlers(
+    std::size_t n, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& contacts) {
+    std::vector<std::uint32_t> deg(n, 0), first(n + 1, 0), other(2 * contacts.size());
+    for (const auto& [a, b] : contacts) {
+        ++deg[a];
+        ++deg[b];
+    }
+    for (std::size_t q = 0; q < n; ++q) first[q + 1] = first[q] + deg[q];
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (const auto& [a, b] : contacts) {
+        other[fill[a]++] = b;
+        other[fill[b]++] = a;
+    }
+    // remove grains with fewer than 2 contacts, repeatedly (the order of removal does not change
+    // the fixed point)
     std::vector<std::uint8_t> removed(n, 0);
     std::vector<std::uint32_t> stack;
     for (std::uint32_t q = 0; q < n; ++q)
@@ -120,30 +143,19 @@ Observables ObservablesCompute::observe() const {
             removed[q] = 1;
             stack.push_back(q);
         }
-    const auto& pairs = list.pairs();
     while (!stack.empty()) {
         const std::uint32_t q = stack.back();
         stack.pop_back();
-        for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
-            const std::uint32_t k = list.adj(e) >> 1;
-            if (!pairs_.touching(k)) continue;
-            const std::uint32_t other = pairs[k].i == q ? pairs[k].j : pairs[k].i;
-            if (removed[other]) continue;
-            if (--deg[other] < 2) {
-                removed[other] = 1;
-                stack.push_back(other);
+        for (std::uint32_t e = first[q]; e < first[q + 1]; ++e) {
+            const std::uint32_t o = other[e];
+            if (removed[o]) continue;
+            if (--deg[o] < 2) {
+                removed[o] = 1;
+                stack.push_back(o);
             }
         }
     }
-    std::uint64_t kept = 0, kept_contacts2 = 0;
-    for (std::uint32_t q = 0; q < n; ++q)
-        if (!removed[q]) {
-            ++kept;
-            kept_contacts2 += deg[q];
-        }
-    o.rattlers = n - kept;
-    o.z_nonrattler = kept ? static_cast<double>(kept_contacts2) / static_cast<double>(kept) : 0.0;
-    return o;
+    return removed;
 }
 
 double ObservablesCompute::normal_energy(const ContactLaw& law) const {

@@ -1,5 +1,6 @@
 #pragma once
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "engine/Box.hpp"
@@ -11,6 +12,13 @@
 #include "engine/Particles.hpp"
 
 namespace grainfork {
+
+/// The rattler rule of Z_nr (MODEL.md §6): grains with fewer than 2 contacts are removed, then
+/// again among the remaining ones until none is left with fewer than 2. `contacts` are pairs of
+/// grain indices in [0, n); the result is 1 for a rattler. observe() and the per-grain fields
+/// (engine/Micro.hpp) both use it.
+std::vector<std::uint8_t> rattlers(
+    std::size_t n, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& contacts);
 
 /// The observables phase (HOOMD's Compute): stress, coordination, rattlers, packing fraction and
 /// energies of the configuration of the last force evaluation, from the grains and the pair

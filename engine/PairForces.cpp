@@ -50,6 +50,35 @@ ContactHistory PairForces::history(const NeighborList& list, const Particles& p)
     return h;  // (lo, hi) order
 }
 
+PairForces::AffineFlow PairForces::affine_flow(const Setup& s) {
+    // affine velocity gradient L = Ḣ H^{-1} of the last box step (consistent kinematics)
+    const Box& box = s.box;
+    const Box& hr = s.box_rate;
+    const double g00 = hr.lx / box.lx;
+    return {g00, (hr.xy - g00 * box.xy) / box.ly, hr.ly / box.ly, s.consistent};
+}
+
+inline ContactGeometry PairForces::pair_geometry(std::uint32_t k, double lx, double ly,
+                                                 const Particles& p, const AffineFlow& flow) const {
+    const std::uint32_t i = pair_[k].i, j = pair_[k].j;
+    const PairState& st = pstate_[k];
+    ContactGeometry g;
+    g.lx = lx;
+    g.ly = ly;
+    g.rsq = lx * lx + ly * ly;
+    g.ri = st.ri;
+    g.rj = st.rj;
+    g.meff = st.meff;
+    g.vrx = p.vx[i] - p.vx[j];
+    g.vry = p.vy[i] - p.vy[j];
+    if (flow.consistent) {
+        g.vrx += flow.g00 * lx + flow.g01 * ly;
+        g.vry += flow.g11 * ly;
+    }
+    g.wsum = st.ri * p.omega[i] + st.rj * p.omega[j];
+    return g;
+}
+
 std::size_t PairForces::compute(const ContactLaw& law, const Particles& p, const Setup& s) {
     return std::visit([&](const auto& l) { return compute_with(l, p, s); }, law);
 }
@@ -58,19 +87,11 @@ template <class Law>
 std::size_t PairForces::compute_with(const Law& law, const Particles& p, const Setup& s) {
     const double* const x = p.x.data();
     const double* const y = p.y.data();
-    const double* const vx = p.vx.data();
-    const double* const vy = p.vy.data();
-    const double* const om = p.omega.data();
     const Box box = s.box;
     const double dt = s.dt;
     const double frac = s.max_overlap_fraction;
-    const bool consistent = s.consistent;
     const bool advance = s.advance;
-    // affine velocity gradient L = Ḣ H^{-1} of the last box step (consistent kinematics)
-    const Box& hr = s.box_rate;
-    const double g00 = hr.lx / box.lx;
-    const double g01 = (hr.xy - g00 * box.xy) / box.ly;
-    const double g11 = hr.ly / box.ly;
+    const AffineFlow flow = affine_flow(s);
     // Two passes over this thread's share of the pairs (a fixed split, the same for both). The
     // distance pass lists the touching pairs without a branch: which pairs touch looks random
     // from one pair to the next (about a third do), so branching on it would be mispredicted
@@ -105,25 +126,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             pstate_[k].sy = 0.0;
         }
     }
-    auto geometry = [&](const Touch& t) {
-        const std::uint32_t i = pair_[t.k].i, j = pair_[t.k].j;
-        const PairState& st = pstate_[t.k];
-        ContactGeometry g;
-        g.lx = t.lx;
-        g.ly = t.ly;
-        g.rsq = t.lx * t.lx + t.ly * t.ly;
-        g.ri = st.ri;
-        g.rj = st.rj;
-        g.meff = st.meff;
-        g.vrx = vx[i] - vx[j];
-        g.vry = vy[i] - vy[j];
-        if (consistent) {
-            g.vrx += g00 * t.lx + g01 * t.ly;
-            g.vry += g11 * t.ly;
-        }
-        g.wsum = st.ri * om[i] + st.rj * om[j];
-        return g;
-    };
+    auto geometry = [&](const Touch& t) { return pair_geometry(t.k, t.lx, t.ly, p, flow); };
     // stores one pair's result: force on i, torque factor, spring, sliding flag, overlap
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
                       double sx, double sy, bool sliding, double delta) {
@@ -224,6 +227,26 @@ void PairForces::restore_springs(const std::vector<TangentialSpring>& s) {
             pstate_[k].sx = s[k].sx;
             pstate_[k].sy = s[k].sy;
         }
+}
+
+std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactLaw& law,
+                                                                 const Particles& p,
+                                                                 const Setup& s,
+                                                                 const NeighborList& list) const {
+    const AffineFlow flow = affine_flow(s);
+    std::vector<Evaluation> out;
+    out.reserve(touching_by_key(list).size());
+    std::visit(
+        [&](const auto& l) {
+            for (std::uint32_t k : touching_by_key(list)) {
+                const PairForce& pf = pforce_[k];
+                const ContactGeometry g = pair_geometry(k, pf.lx, pf.ly, p, flow);
+                const PairState& st = pstate_[k];
+                out.push_back({k, g, st.sx, st.sy, l.force(g, st.sx, st.sy, s.advance, s.dt)});
+            }
+        },
+        law);
+    return out;
 }
 
 }  // namespace grainfork

@@ -87,6 +87,22 @@ class PairForces {
     /// offending pair, or kNone.
     std::size_t first_bad_by_key(const NeighborList& list, double max_overlap_fraction) const;
 
+    /// One touching pair as the contact law saw it: its geometry, the spring it started from
+    /// and the law's whole result (normal and tangential force, spring, sliding, overlap).
+    struct Evaluation {
+        std::uint32_t k;  ///< pair index
+        ContactGeometry g;
+        double sx, sy;  ///< spring before the evaluation
+        ContactForce f;
+    };
+    /// The contact law again on every pair touching at the last compute(), in (id_i, id_j)
+    /// order, one pair at a time, from that evaluation's branch vectors, the grains' velocities
+    /// `p` and the pairs' springs. Right after a compute() with `s.advance` false on the same
+    /// `p` (the run-start evaluation), every result has the bits compute() stored (the lanes
+    /// equal the scalar); it changes nothing.
+    std::vector<Evaluation> evaluate_touching(const ContactLaw& law, const Particles& p,
+                                              const Setup& s, const NeighborList& list) const;
+
     /// The springs of all pairs, and putting them back on the pairs touching now (so that an
     /// evaluation can refresh the results without changing a valid state's history).
     std::vector<TangentialSpring> springs() const;
@@ -110,6 +126,15 @@ class PairForces {
         std::size_t bad_pair;  ///< lowest pair index with a blow-up
         bool touch_changed;    ///< some pair started or stopped touching
     };
+    /// The affine velocity gradient L = Ḣ H^{-1} of the last box step (consistent kinematics).
+    struct AffineFlow {
+        double g00, g01, g11;
+        bool consistent;
+    };
+    static AffineFlow affine_flow(const Setup& s);
+    /// What the law needs of pair k with branch vector (lx, ly): the one place it is assembled.
+    ContactGeometry pair_geometry(std::uint32_t k, double lx, double ly, const Particles& p,
+                                  const AffineFlow& flow) const;
     template <class Law>
     std::size_t compute_with(const Law& law, const Particles& p, const Setup& s);
 

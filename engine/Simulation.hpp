@@ -13,6 +13,9 @@
 
 namespace grainfork {
 
+struct MicroFields;  // engine/Micro.hpp
+MicroFields micro_fields(const State& state);
+
 /// Result of advancing the dynamics. A blow-up (NaN, or an overlap beyond
 /// Dynamics::max_overlap_fraction of the smaller radius) is reported, not thrown: the caller
 /// decides what to do (the CLI stops with a message naming the step and particle ids).
@@ -82,6 +85,8 @@ class Simulation {
     double normal_energy() const;
 
   private:
+    friend MicroFields micro_fields(const State& state);
+
     /// Per-thread results of the drift loop, combined after its barrier.
     struct DriftSlot {
         std::size_t bad_particle;  ///< lowest storage index with a non-finite position

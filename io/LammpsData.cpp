@@ -71,11 +71,11 @@ struct Reader {
 
 }  // namespace
 
-State read_lammps_data(const std::filesystem::path& file) {
-    return parse_lammps_data(read_text(file), file.string());
+State read_lammps_data(const std::filesystem::path& file, BoxOrigin* origin) {
+    return parse_lammps_data(read_text(file), file.string(), origin);
 }
 
-State parse_lammps_data(const std::string& text, const std::string& file) {
+State parse_lammps_data(const std::string& text, const std::string& file, BoxOrigin* origin) {
     std::istringstream in(text);
     Reader rd{file};
     std::string line;
@@ -122,6 +122,7 @@ State parse_lammps_data(const std::string& text, const std::string& file) {
     if (!have_x || !have_y) rd.fail("missing 'xlo xhi' or 'ylo yhi' header line");
     State s;
     s.box = Box{xhi - xlo, yhi - ylo, xy};
+    if (origin) *origin = BoxOrigin{xlo, ylo};
     require(s.box.lx > 0.0, file + ": box lx", s.box.lx, "> 0");
     require(s.box.ly > 0.0, file + ": box ly", s.box.ly, "> 0");
 
@@ -216,11 +217,12 @@ State parse_lammps_data(const std::string& text, const std::string& file) {
     return s;
 }
 
-void write_lammps_data(const std::filesystem::path& file, const State& state) {
-    write_text_atomic(file, format_lammps_data(state));
+void write_lammps_data(const std::filesystem::path& file, const State& state,
+                       BoxOrigin origin) {
+    write_text_atomic(file, format_lammps_data(state, origin));
 }
 
-std::string format_lammps_data(const State& state) {
+std::string format_lammps_data(const State& state, BoxOrigin origin) {
     const Particles& p = state.particles;
     std::set<double, std::greater<>> radii(p.radius.begin(), p.radius.end());
     std::map<double, int> type_of;
@@ -233,7 +235,8 @@ std::string format_lammps_data(const State& state) {
                   "%zu atoms\n%d atom types\n\n%.17g %.17g xlo xhi\n%.17g %.17g ylo yhi\n"
                   "-0.5 0.5 zlo zhi\n%.17g 0 0 xy xz yz\n\nAtoms # sphere\n\n",
                   static_cast<unsigned long long>(state.step), state.time, state.strain, p.size(),
-                  t, 0.0, state.box.lx, 0.0, state.box.ly, state.box.xy);
+                  t, origin.xlo, origin.xlo + state.box.lx, origin.ylo, origin.ylo + state.box.ly,
+                  state.box.xy);
     out += buf;
     // ids in increasing order, as LAMMPS writes them
     std::vector<std::size_t> order(p.size());
@@ -243,7 +246,8 @@ std::string format_lammps_data(const State& state) {
     for (std::size_t i : order) {
         std::snprintf(buf, sizeof buf, "%llu %d %.17g %.17g %.17g %.17g 0 0 0 0\n",
                       static_cast<unsigned long long>(p.id[i]), type_of[p.radius[i]],
-                      2.0 * p.radius[i], density_for_mass(p.mass[i], p.radius[i]), p.x[i], p.y[i]);
+                      2.0 * p.radius[i], density_for_mass(p.mass[i], p.radius[i]),
+                      p.x[i] + origin.xlo, p.y[i] + origin.ylo);
         out += buf;
     }
     out += "\nVelocities\n\n";

@@ -19,14 +19,23 @@ namespace grainfork {
 ///
 /// Errors (missing section or column, NaN, 3D content, non-positive size) throw
 /// grainfork::Error naming the file and line.
-State read_lammps_data(const std::filesystem::path& file);
+///
+/// The origin the grains were moved from, (xlo, ylo), is given back through `origin`; written
+/// with it, a file keeps its box where it was (positions to round-off of the shift).
+struct BoxOrigin {
+    double xlo = 0.0, ylo = 0.0;
+};
+State read_lammps_data(const std::filesystem::path& file, BoxOrigin* origin = nullptr);
 /// The same from the file's text, `file` naming it in messages.
-State parse_lammps_data(const std::string& text, const std::string& file);
+State parse_lammps_data(const std::string& text, const std::string& file,
+                        BoxOrigin* origin = nullptr);
 
-/// Writes particles and box of `state` (types: 1 for the largest radius, 2 for the next, ...).
-void write_lammps_data(const std::filesystem::path& file, const State& state);
+/// Writes particles and box of `state` (types: 1 for the largest radius, 2 for the next, ...),
+/// the box starting at `origin` and the grains shifted with it.
+void write_lammps_data(const std::filesystem::path& file, const State& state,
+                       BoxOrigin origin = {});
 /// The text write_lammps_data writes.
-std::string format_lammps_data(const State& state);
+std::string format_lammps_data(const State& state, BoxOrigin origin = {});
 
 /// Extended XYZ frame for OVITO (appended to `out`): id, radius, position (z = 0), velocity,
 /// spin, with the cell as Lattice and time, step and strain in the comment line.

@@ -100,10 +100,13 @@ State replay(State start, const ReplayTarget& target, const fs::path* run_dir,
              const ReplayOptions& options) {
     if (!target.step && !target.strain) throw Error("replay: give --to-step or --to-strain");
     ReplayDriver driver(std::move(start), run_dir, SimulationOptions{options.skin});
-    const bool dump = options.frames && options.dump_every;
+    const bool dump = (options.frames || options.on_frame) && options.dump_every;
     driver.advance(target, dump ? options.dump_every : 0,
                    dump ? std::function<void(Simulation&)>([&](Simulation& sim) {
-                       append_xyz_frame(*options.frames, sim.state());
+                       if (options.on_frame)
+                           options.on_frame(sim.state());
+                       else
+                           append_xyz_frame(*options.frames, sim.state());
                    })
                         : std::function<void(Simulation&)>());
     return driver.simulation().state();

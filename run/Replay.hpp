@@ -22,6 +22,8 @@ struct ReplayOptions {
     std::uint64_t dump_every = 0;   ///< append an extended-XYZ frame every K steps (0: none)
     std::string* frames = nullptr;  ///< where the frames go
     double skin = 0.3;
+    /// Instead of `frames`: called with the state every `dump_every` steps.
+    std::function<void(const State&)> on_frame = {};
 };
 
 /// True if `sim` has reached `target` (step >= target.step or strain >= target.strain).

@@ -7,7 +7,7 @@ packages=(
   libeigen3-dev capnproto libcapnp-dev libzstd-dev libgtest-dev libgmock-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libarchive-dev
   libssl-dev python3 python3-matplotlib python3-numpy ccache
-  python3-dev pybind11-dev python3-pybind11 python3-pytest
+  python3-dev pybind11-dev python3-pybind11 python3-pytest python3-meshio
 )
 # --extra PKG...: more packages (CI: clang for the fuzzer, lammps for the validation test,
 # slurmctld slurmd slurm-client munge for the campaign test on a real local Slurm)

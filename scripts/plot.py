@@ -1121,13 +1121,16 @@ RENDERERS = {
 
 
 def main(argv):
-    args = [a for a in argv[1:] if a != "--quiet"]
-    quiet = len(args) != len(argv) - 1
+    args = [a for a in argv[1:] if a not in ("--quiet", "--micro")]
+    quiet = "--quiet" in argv[1:]
     if len(args) != 1:
-        sys.stderr.write("usage: plot.py DIR|ADIR [--quiet]\n")
+        sys.stderr.write("usage: plot.py DIR|ADIR [--quiet] [--micro]\n")
         return 2
     d = args[0]
-    if os.path.exists(os.path.join(d, "ensemble.json")):
+    if "--micro" in argv[1:]:  # scripts/plot_micro.py, from DIR/analysis/micro/
+        import plot_micro
+        outdir, made = plot_micro.plot_micro(d, save, empty_figure)
+    elif os.path.exists(os.path.join(d, "ensemble.json")):
         outdir, made = plot_ensemble(d)
     elif os.path.exists(os.path.join(d, "analysis", "summary.json")):
         outdir, made = plot_run(d)

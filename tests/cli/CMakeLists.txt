@@ -16,3 +16,7 @@ set_tests_properties(cli.disk_full PROPERTIES LABELS "cli" TIMEOUT 600 SKIP_RETU
                      ENVIRONMENT "OMP_NUM_THREADS=1")
 add_test(NAME cli.law_flags COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/law_flags.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.law_flags PROPERTIES LABELS "cli" TIMEOUT 120 ENVIRONMENT "OMP_NUM_THREADS=1")
+# grainfork export: VTU read back by meshio equals the CSV; XYZ and dump-local parsed back; bad
+# input (a --ref of another run, unknown format or field) exits 2 naming it.
+add_test(NAME cli.export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.export PROPERTIES LABELS "cli" TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=1")

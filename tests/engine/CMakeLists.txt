@@ -10,6 +10,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     ConservationTest.cpp
     PeriodicImageTest.cpp
     VirialStressTest.cpp
+    MicroTest.cpp
     NeighborListTest.cpp
     DeterminismTest.cpp
     TiltStressTest.cpp

@@ -124,3 +124,32 @@ TEST(LammpsData, MalformedFilesNameTheProblem) {
         EXPECT_THAT(e.what(), HasSubstr("cannot open"));
     }
 }
+
+TEST(LammpsData, RoundTripKeepsTheBoxOrigin) {
+    // a packing LAMMPS wrote with its box at xlo = 0.211, ylo = −0.228: read, then written back
+    // with the origin the reader returned, the box and every grain are where they were
+    const std::string text =
+        "LAMMPS data file\n\n3 atoms\n1 atom types\n\n0.211 10.211 xlo xhi\n-0.228 9.772 ylo yhi\n"
+        "-0.5 0.5 zlo zhi\n1.5 0 0 xy xz yz\n\nAtoms # sphere\n\n"
+        "1 1 1 1.5 0.5 0.3 0\n2 1 1 1.5 3.25 -0.1 0\n3 1 1 1.5 10.0 9.5 0\n";
+    BoxOrigin o;
+    const State s = parse_lammps_data(text, "in.data", &o);
+    EXPECT_EQ(o.xlo, 0.211);
+    EXPECT_EQ(o.ylo, -0.228);
+    EXPECT_NEAR(s.particles.x[0], 0.5 - 0.211, 1e-15);  // stored from the origin
+    const std::string written = format_lammps_data(s, o);
+    BoxOrigin o2;
+    const State r = parse_lammps_data(written, "out.data", &o2);
+    EXPECT_EQ(o2.xlo, o.xlo);
+    EXPECT_EQ(o2.ylo, o.ylo);
+    // (xlo + L) − xlo is L to an ulp
+    EXPECT_NEAR(r.box.lx, s.box.lx, 1e-14);
+    EXPECT_NEAR(r.box.ly, s.box.ly, 1e-14);
+    EXPECT_EQ(r.box.xy, s.box.xy);
+    for (std::size_t k = 0; k < s.particles.size(); ++k) {
+        EXPECT_NEAR(r.particles.x[k], s.particles.x[k], 1e-15);
+        EXPECT_NEAR(r.particles.y[k], s.particles.y[k], 1e-15);
+    }
+    // without an origin the writer starts the box at 0, 0, as before
+    EXPECT_THAT(format_lammps_data(s), HasSubstr("\n0 10 xlo xhi\n"));
+}

@@ -1,0 +1,127 @@
+#!/usr/bin/env bash
+# grainfork export: the VTU read back by an independent reader (meshio, Debian's
+# python3-meshio) has N points, one line cell per contact and the fields of the CSV export;
+# the extended XYZ parses back (frame, Lattice, columns) and agrees with the CSV; the dump-local
+# contacts agree with the CSV; a --ref of another run, an unknown format and an unknown field
+# exit 2 naming them. Usage: export.sh GRAINFORK_BINARY
+set -euo pipefail
+gf="$1"
+here="$(cd "$(dirname "$0")" && pwd)"
+source "$here/common.sh"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+{ small_run_config | sed -e '/^\[branches\]/,/^jobs/d'; printf '[branches]\nkinds = []\n'; } > run.toml
+"$gf" prepare run.toml --out run --quiet > /dev/null
+"$gf" shear run --quiet > /dev/null
+snap="$(ls run/snapshots/*.gfsnap | tail -1)"
+ref="$(ls run/snapshots/*.gfsnap | sed -n 3p)"
+for f in vtu csv xyz contacts; do
+  "$gf" export "$snap" --ref "$ref" --format "$f" --out "frame.$f" > /dev/null
+done
+test -s frame_cell.vtu && test -s frame_contacts.csv
+/usr/bin/python3 - <<'PY'
+import csv, math
+import meshio
+import numpy as np
+
+grains = list(csv.DictReader(open("frame.csv")))
+contacts = list(csv.DictReader(open("frame_contacts.csv")))
+n, c = len(grains), len(contacts)
+assert n == 64 and c > n, (n, c)
+m = meshio.read("frame.vtu")
+assert len(m.points) == n, len(m.points)
+lines = [b for b in m.cells if b.type == "line"]
+assert len(lines) == 1 and len(lines[0].data) == c, [(b.type, len(b.data)) for b in m.cells]
+for k, g in enumerate(grains):            # points in id order, as the CSV rows
+    assert m.point_data["id"][k] == int(g["id"])
+    assert m.points[k][0] == float(g["x"]) and m.points[k][1] == float(g["y"])
+    for name, v in g.items():
+        if name in ("x", "y"):
+            continue
+        got = m.point_data[name][k]
+        assert (math.isnan(got) and v == "nan") or got == float(v), (name, k, got, v)
+ids = m.point_data["id"]
+for k, row in enumerate(contacts):
+    a, b = lines[0].data[k]
+    assert (ids[a], ids[b]) == (int(row["i"]), int(row["j"])), (k, row)
+    for name, v in row.items():
+        assert m.cell_data[name][0][k] == float(v), (name, k)
+assert set(["ux", "uy", "d2min", "z", "rattler", "stress_xy"]) <= set(m.point_data)
+assert set(["fn", "ft", "sliding", "periodic"]) <= set(m.cell_data)
+cell = meshio.read("frame_cell.vtu")
+assert len(cell.points) == 4
+
+# extended XYZ: one frame, the Lattice with the tilt, the columns of the Properties key
+lines_ = open("frame.xyz").read().splitlines()
+assert int(lines_[0]) == n and len(lines_) == n + 2
+head = lines_[1]
+lat = [float(x) for x in head.split('Lattice="')[1].split('"')[0].split()]
+assert lat[1] == 0 and lat[4] != 0 and lat[8] == 1, lat
+props = head.split("Properties=")[1].split()[0].split(":")
+cols = []
+for k in range(0, len(props), 3):
+    cols += [props[k]] * int(props[k + 2]) if int(props[k + 2]) == 1 else \
+        [props[k] + "_" + "xyz"[d] for d in range(int(props[k + 2]))]
+assert cols[:3] == ["id", "radius", "pos_x"], cols
+for k, line in enumerate(lines_[2:]):
+    row = dict(zip(cols, line.split()))
+    g = grains[k]
+    assert row["id"] == g["id"] and float(row["pos_x"]) == float(g["x"])
+    assert float(row["velo_x"]) == float(g["vx"]) and float(row["displacement_y"]) == float(g["uy"])
+    assert row["z"] == g["z"] and float(row["stress_xy"]) == float(g["stress_xy"])
+
+# dump local: the contacts' entries, in the CSV's order
+d = open("frame.contacts").read().splitlines()
+assert d[0] == "ITEM: TIMESTEP" and int(d[3]) == c and d[4].startswith("ITEM: BOX BOUNDS xy")
+names = d[8].split()[2:]
+assert names[:3] == ["index", "i", "j"], names
+for k, line in enumerate(d[9:]):
+    row = dict(zip(names, line.split()))
+    assert row["i"] == contacts[k]["i"] and float(row["fn"]) == float(contacts[k]["fn"])
+print("export ok:", n, "grains,", c, "contacts")
+PY
+# bad input: another run as --ref names both files; unknown format and field name the allowed
+sed -e 's/^n = 64/n = 70/' run.toml > other.toml
+"$gf" prepare other.toml --out other --quiet > /dev/null
+set +e
+"$gf" export "$snap" --ref other/prepared.gfsnap --format csv --out bad.csv 2> err.txt
+rc=$?
+set -e
+test "$rc" = 2 && grep -q "other/prepared.gfsnap" err.txt && grep -q "$snap" err.txt || {
+  cat err.txt; echo "--ref of another run: rc $rc"; exit 1; }
+test ! -e bad.csv
+set +e
+"$gf" export "$snap" --format vtk --out bad.vtk 2> err.txt; rc=$?
+set -e
+test "$rc" = 2 && grep -q 'vtk' err.txt && grep -q 'vtu, xyz, contacts, csv' err.txt || {
+  cat err.txt; exit 1; }
+set +e
+"$gf" export "$snap" --format csv --fields fn,force --out bad.csv 2> err.txt; rc=$?
+set -e
+test "$rc" = 2 && grep -q '"force"' err.txt && grep -q 'sliding' err.txt || { cat err.txt; exit 1; }
+set +e
+"$gf" export "$snap" --format csv --fields d2min --out bad.csv 2> err.txt; rc=$?
+set -e
+test "$rc" = 2 && grep -q 'needs a reference' err.txt || { cat err.txt; exit 1; }
+# grainfork plot DIR --micro: the real figure script; each figure exists and is not blank
+unset GRAINFORK_PLOT_SCRIPT
+"$gf" plot run --micro > plotted.txt
+test -s run/analysis/micro/frames.csv
+/usr/bin/python3 - <<'PY'
+import matplotlib.image as mpimg
+import numpy as np
+names = ["micro_force_chains", "micro_coordination", "micro_force_distribution",
+         "micro_sliding_fraction"]
+listed = open("plotted.txt").read()
+for n in names:
+    f = "run/analysis/figures/%s.png" % n
+    assert f in listed, (f, listed)
+    img = mpimg.imread(f)
+    rgb = img[..., :3].reshape(-1, 3)
+    # not blank: more than a handful of colours, and a sizeable part not white
+    assert len(np.unique(np.round(rgb * 255), axis=0)) > 20, n
+    assert (rgb.min(axis=1) < 0.9).mean() > 0.01, n
+print("plot --micro ok")
+PY
+echo "export.sh: all checks passed"
