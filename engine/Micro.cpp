@@ -78,8 +78,8 @@ namespace {
 std::vector<std::size_t> match_ids(const State& from, const State& to) {
     const Particles &a = from.particles, &b = to.particles;
     if (a.size() != b.size())
-        throw Error("the two states hold different grains: " + std::to_string(a.size()) +
-                    " and " + std::to_string(b.size()) + " grains (not frames of the same run)");
+        throw Error("the two states hold different grains: " + std::to_string(a.size()) + " and " +
+                    std::to_string(b.size()) + " grains (not frames of the same run)");
     std::unordered_map<std::uint64_t, std::size_t> index;
     index.reserve(a.size());
     for (std::size_t k = 0; k < a.size(); ++k) index.emplace(a.id[k], k);

@@ -53,7 +53,7 @@ MicroFields micro_fields(const State& state);
 /// as every |u_i| is below half the cell; chain consecutive frames for longer spans
 /// (cumulative_nonaffine).
 struct NonAffine {
-    std::vector<double> ux, uy;  ///< per grain, storage order of `to` [d̄]
+    std::vector<double> ux, uy;        ///< per grain, storage order of `to` [d̄]
     double f00 = 1, f01 = 0, f11 = 1;  ///< F (upper triangular, as the cells)
 };
 /// Throws grainfork::Error if the two states do not hold the same grain ids.

@@ -111,7 +111,8 @@ Observables ObservablesCompute::observe() const {
     o.xy = box_.xy;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> touching;
     touching.reserve(nc);
-    for (std::uint32_t k : pairs_.touching_by_key(list)) touching.emplace_back(pairs_.pair(k).i, pairs_.pair(k).j);
+    for (std::uint32_t k : pairs_.touching_by_key(list))
+        touching.emplace_back(pairs_.pair(k).i, pairs_.pair(k).j);
     const std::vector<std::uint8_t> removed = rattlers(n, touching);
     std::uint64_t kept = 0, kept_contacts2 = 0;
     for (std::uint32_t q = 0; q < n; ++q) kept += removed[q] ? 0 : 1;

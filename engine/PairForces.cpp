@@ -230,9 +230,9 @@ void PairForces::restore_springs(const std::vector<TangentialSpring>& s) {
 }
 
 std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactLaw& law,
-                                                                 const Particles& p,
-                                                                 const Setup& s,
-                                                                 const NeighborList& list) const {
+                                                                  const Particles& p,
+                                                                  const Setup& s,
+                                                                  const NeighborList& list) const {
     const AffineFlow flow = affine_flow(s);
     std::vector<Evaluation> out;
     out.reserve(touching_by_key(list).size());

@@ -217,8 +217,7 @@ State parse_lammps_data(const std::string& text, const std::string& file, BoxOri
     return s;
 }
 
-void write_lammps_data(const std::filesystem::path& file, const State& state,
-                       BoxOrigin origin) {
+void write_lammps_data(const std::filesystem::path& file, const State& state, BoxOrigin origin) {
     write_text_atomic(file, format_lammps_data(state, origin));
 }
 

@@ -129,8 +129,8 @@ ExportFormat export_format(const std::string& name, const std::string& field) {
     for (ExportFormat f :
          {ExportFormat::Vtu, ExportFormat::Xyz, ExportFormat::Contacts, ExportFormat::Csv})
         if (name == to_string(f)) return f;
-    throw Error(field + " = \"" + name + "\": unknown format; allowed: " +
-                join(export_format_names()));
+    throw Error(field + " = \"" + name +
+                "\": unknown format; allowed: " + join(export_format_names()));
 }
 
 std::vector<std::string> grain_field_names(bool with_reference) {
@@ -188,8 +188,9 @@ std::string format_vtu(const MicroFrame& f, const FieldSelection& sel) {
     std::vector<std::size_t> rank(ps.size());
     for (std::size_t k = 0; k < order.size(); ++k) rank[order[k]] = k;
     std::string out;
-    out += "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" "
-           "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n";
+    out +=
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" "
+        "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n";
     out += "<FieldData>\n";
     auto field = [&](const char* name, const std::vector<double>& v) {
         out += "<DataArray type=\"Float64\" Name=\"" + std::string(name) + "\" NumberOfTuples=\"" +
@@ -236,11 +237,13 @@ std::string format_vtu(const MicroFrame& f, const FieldSelection& sel) {
         const double dx = ps.x[c.a] - ps.x[c.b], dy = ps.y[c.a] - ps.y[c.b];
         return dx == c.lx && dy == c.ly ? 0.0 : 1.0;
     });
-    out += "</CellData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" "
-           "format=\"ascii\">\n";
+    out +=
+        "</CellData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" "
+        "format=\"ascii\">\n";
     for (std::size_t q : order) out += num(ps.x[q]) + " " + num(ps.y[q]) + " 0\n";
-    out += "</DataArray>\n</Points>\n<Cells>\n"
-           "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+    out +=
+        "</DataArray>\n</Points>\n<Cells>\n"
+        "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
     for (const ContactField& c : cs)
         out += std::to_string(rank[c.a]) + " " + std::to_string(rank[c.b]) + "\n";
     out += "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
@@ -256,15 +259,18 @@ std::string format_cell_vtu(const State& s) {
     std::string out =
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" "
         "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<UnstructuredGrid>\n"
-        "<Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n<Points>\n"
+        "<Piece NumberOfPoints=\"4\" NumberOfCells=\"4\">\n<Points>\n"
         "<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
     out += "0 0 0\n" + num(b.lx) + " 0 0\n" + num(b.lx + b.xy) + " " + num(b.ly) + " 0\n" +
            num(b.xy) + " " + num(b.ly) + " 0\n";
-    out += "</DataArray>\n</Points>\n<Cells>\n"
-           "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">0 1 2 3 0</DataArray>\n"
-           "<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">5</DataArray>\n"
-           "<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">4</DataArray>\n"
-           "</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+    // the four edges as line cells (VTK_LINE, which every reader knows)
+    out +=
+        "</DataArray>\n</Points>\n<Cells>\n"
+        "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">0 1 1 2 2 3 3 0"
+        "</DataArray>\n"
+        "<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">2 4 6 8</DataArray>\n"
+        "<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">3 3 3 3</DataArray>\n"
+        "</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
     return out;
 }
 
@@ -298,7 +304,8 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
     if (velo) props += ":velo:R:3";
     if (disp) props += ":displacement:R:3";
     for (std::size_t k : scalars)
-        props += std::string(":") + kGrainColumns[k].name + (kGrainColumns[k].integer ? ":I:1" : ":R:1");
+        props +=
+            std::string(":") + kGrainColumns[k].name + (kGrainColumns[k].integer ? ":I:1" : ":R:1");
     std::string out = std::to_string(ps.size()) + "\nLattice=\"" + num(s.box.lx) + " 0 0 " +
                       num(s.box.xy) + " " + num(s.box.ly) +
                       " 0 0 0 1\" Origin=\"0 0 -0.5\" Properties=" + props +
@@ -323,11 +330,10 @@ std::string format_dump_local(const MicroFrame& f, const FieldSelection& sel) {
     const State& s = *f.state;
     const std::vector<ContactField>& cs = f.fields->contacts;
     const Box& b = s.box;
-    std::string out = "ITEM: TIMESTEP\n" + std::to_string(s.step) +
-                      "\nITEM: NUMBER OF ENTRIES\n" + std::to_string(cs.size()) +
-                      "\nITEM: BOX BOUNDS xy xz yz pp pp pp\n" + num(std::min(0.0, b.xy)) + " " +
-                      num(b.lx + std::max(0.0, b.xy)) + " " + num(b.xy) + "\n0 " + num(b.ly) +
-                      " 0\n-0.5 0.5 0\nITEM: ENTRIES index i j";
+    std::string out = "ITEM: TIMESTEP\n" + std::to_string(s.step) + "\nITEM: NUMBER OF ENTRIES\n" +
+                      std::to_string(cs.size()) + "\nITEM: BOX BOUNDS xy xz yz pp pp pp\n" +
+                      num(std::min(0.0, b.xy)) + " " + num(b.lx + std::max(0.0, b.xy)) + " " +
+                      num(b.xy) + "\n0 " + num(b.ly) + " 0\n-0.5 0.5 0\nITEM: ENTRIES index i j";
     for (std::size_t k : sel.contact) out += std::string(" ") + kContactColumns[k].name;
     out += '\n';
     for (std::size_t n = 0; n < cs.size(); ++n) {

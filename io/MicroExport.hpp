@@ -17,7 +17,7 @@ namespace grainfork {
 struct MicroFrame {
     const State* state = nullptr;
     const MicroFields* fields = nullptr;
-    const NonAffine* nonaffine = nullptr;      ///< null: no reference
+    const NonAffine* nonaffine = nullptr;        ///< null: no reference
     const std::vector<double>* d2min = nullptr;  ///< with `nonaffine`
 };
 
@@ -50,7 +50,7 @@ FieldSelection select_fields(const std::vector<std::string>& fields, bool with_r
 /// minimum image is not the segment between the wrapped positions); time, step, strain and the
 /// cell vectors as field data.
 std::string format_vtu(const MicroFrame& frame, const FieldSelection& sel);
-/// The cell outline as a closed polyline (a second .vtu next to the grains').
+/// The cell outline: its 4 corners and 4 edges as line cells (a second .vtu next to the grains').
 std::string format_cell_vtu(const State& state);
 /// A ParaView collection: one DataSet per (time, part, file), files relative to the .pvd.
 struct PvdEntry {

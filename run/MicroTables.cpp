@@ -47,7 +47,8 @@ void write_micro_tables(const fs::path& dir, const std::vector<double>& map_stra
         char buf[512];
         std::snprintf(buf, sizeof buf, "%s,%.17g,%.17g,%zu,%zu,%zu,%.17g,%.17g,%.17g,%.17g,%d\n",
                       stem.c_str(), s.strain, s.time, s.particles.size(), f.contacts.size(),
-                      sliding, f.contacts.empty() ? 0.0 : fn / static_cast<double>(f.contacts.size()),
+                      sliding,
+                      f.contacts.empty() ? 0.0 : fn / static_cast<double>(f.contacts.size()),
                       s.box.lx, s.box.ly, s.box.xy, map ? 1 : 0);
         frames += buf;
         if (map) write_micro_export(out / (stem + ".csv"), ExportFormat::Csv, {&s, &f}, all);

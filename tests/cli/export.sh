@@ -81,6 +81,32 @@ for k, line in enumerate(d[9:]):
     assert row["i"] == contacts[k]["i"] and float(row["fn"]) == float(contacts[k]["fn"])
 print("export ok:", n, "grains,", c, "contacts")
 PY
+# replay --dump-format: the start and every K-th step as a sequence
+step0="$(/usr/bin/python3 -c 'import json,sys; m=json.load(open("run/manifest.json")); print([s["step"] for s in m["snapshots"] if s["file"]==sys.argv[1]][0])' "${ref#run/}")"
+"$gf" replay "$ref" --to-step $((step0 + 300)) --out end.gfsnap --dump-every 100 \
+  --dump seq.pvd --dump-format vtu > /dev/null
+"$gf" replay "$ref" --to-step $((step0 + 300)) --out end2.gfsnap --dump-every 100 \
+  --dump seq.xyz --dump-format xyz > /dev/null
+/usr/bin/python3 - "$step0" <<'PY'
+import sys, xml.etree.ElementTree as ET
+import meshio
+step0 = int(sys.argv[1])
+sets = ET.parse("seq.pvd").getroot().find("Collection").findall("DataSet")
+files = [d.get("file") for d in sets]
+steps = [step0] + [k for k in range(step0 + 1, step0 + 301) if k % 100 == 0]  # multiples of K
+want = ["seq_%d%s" % (k, suf) for k in steps for suf in (".vtu", "_cell.vtu")]
+assert files == want, files
+times = [float(d.get("timestep")) for d in sets[::2]]
+assert times == sorted(times) and len(set(times)) == len(steps), times
+first = meshio.read("seq_%d.vtu" % step0)
+assert abs(first.point_data["ux"]).max() == 0 and abs(first.point_data["uy"]).max() == 0
+last = meshio.read("seq_%d.vtu" % steps[-1])
+assert abs(last.point_data["ux"]).max() > 0
+lines = open("seq.xyz").read().splitlines()
+n = int(lines[0])
+assert len(lines) == len(steps) * (n + 2), len(lines)
+print("replay --dump-format ok")
+PY
 # bad input: another run as --ref names both files; unknown format and field name the allowed
 sed -e 's/^n = 64/n = 70/' run.toml > other.toml
 "$gf" prepare other.toml --out other --quiet > /dev/null

@@ -56,10 +56,9 @@ TEST(Micro, GrainStressesSumToTheMacroscopicStress) {
     EXPECT_NEAR(wxy / a, o.sxy, tol);
     EXPECT_NEAR(wyx / a, o.syx, tol);
     EXPECT_GT(std::abs(o.sxy), 1e3 * tol);  // the shear stress is resolved
-    test::report("max_rel_err",
-                 std::max({std::abs(wxx / a - o.sxx), std::abs(wyy / a - o.syy),
-                           std::abs(wxy / a - o.sxy), std::abs(wyx / a - o.syx)}) /
-                     scale);
+    test::report("max_rel_err", std::max({std::abs(wxx / a - o.sxx), std::abs(wyy / a - o.syy),
+                                          std::abs(wxy / a - o.sxy), std::abs(wyx / a - o.syx)}) /
+                                    scale);
 }
 
 TEST(Micro, ContactsAreTheLawsAndAddUpToTheGrainForces) {
@@ -116,7 +115,7 @@ TEST(Micro, ContactsAreTheLawsAndAddUpToTheGrainForces) {
         fscale = std::max({fscale, std::abs(p.fx[q]), std::abs(p.fy[q])});
         err = std::max({err, std::abs(fx[q] - p.fx[q]), std::abs(fy[q] - p.fy[q])});
     }
-    EXPECT_LE(err, 1e-12 * fscale);  // the gather's sums in another order
+    EXPECT_LE(err, 1e-12 * fscale);   // the gather's sums in another order
     EXPECT_EQ(sliding, law_sliding);  // the thermo's count
     EXPECT_GT(sliding, 0u);
     test::report("contacts", static_cast<double>(m.contacts.size()));
