@@ -20,7 +20,6 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-constexpr double kNaN = kMissing;
 constexpr std::size_t kMaxCurvePoints = 2000;
 
 std::string n(double v) {

@@ -27,4 +27,20 @@ std::optional<Eigen::MatrixXd> least_squares_covariance(const Eigen::MatrixXd& j
     return Eigen::MatrixXd(s2 * (d.asDiagonal() * inv * d.asDiagonal()));
 }
 
+bool lm_converged(Eigen::LevenbergMarquardtSpace::Status s) {
+    using namespace Eigen::LevenbergMarquardtSpace;
+    switch (s) {
+        case RelativeReductionTooSmall:
+        case RelativeErrorTooSmall:
+        case RelativeErrorAndReductionTooSmall:
+        case CosinusTooSmall:
+        case FtolTooSmall:
+        case XtolTooSmall:
+        case GtolTooSmall:
+            return true;
+        default:
+            return false;
+    }
+}
+
 }  // namespace grainfork::analysis

@@ -1,6 +1,7 @@
 #pragma once
 #include <Eigen/Core>
 #include <optional>
+#include <unsupported/Eigen/NonLinearOptimization>
 
 namespace grainfork::analysis {
 
@@ -13,5 +14,9 @@ namespace grainfork::analysis {
 /// matrix look singular. Returns nullopt when J is rank-deficient (smallest scaled singular value
 /// below 1e-10 of the largest), i.e. some parameter combination is not determined by the data.
 std::optional<Eigen::MatrixXd> least_squares_covariance(const Eigen::MatrixXd& jacobian, double s2);
+
+/// Whether Eigen's Levenberg–Marquardt stopped at an optimum: a reduction or error criterion
+/// was met, or a tolerance is too small for any further improvement.
+bool lm_converged(Eigen::LevenbergMarquardtSpace::Status s);
 
 }  // namespace grainfork::analysis

@@ -12,7 +12,6 @@ namespace grainfork::analysis {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 MuIFit no_fit(MuIFit r, std::string reason) {
     r.status = Status::no_fit;
@@ -49,13 +48,6 @@ struct MuIResiduals {
         return j.allFinite() ? 0 : -1;
     }
 };
-
-bool converged(Eigen::LevenbergMarquardtSpace::Status s) {
-    using namespace Eigen::LevenbergMarquardtSpace;
-    return s == RelativeReductionTooSmall || s == RelativeErrorTooSmall ||
-           s == RelativeErrorAndReductionTooSmall || s == CosinusTooSmall || s == FtolTooSmall ||
-           s == XtolTooSmall || s == GtolTooSmall;
-}
 
 }  // namespace
 
@@ -115,7 +107,7 @@ MuIFit fit_mu_of_i(std::span<const double> inertial_number, std::span<const doub
         lm.parameters.xtol = 1e-12;
         const auto info = lm.minimize(x);
         last_info = static_cast<int>(info);
-        if (!converged(info) || !x.allFinite()) continue;
+        if (!lm_converged(info) || !x.allFinite()) continue;
         if (lm.fnorm < best_norm) {
             best_norm = lm.fnorm;
             best = x;

@@ -14,7 +14,6 @@ namespace grainfork::analysis {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 OscillationFit no_fit(OscillationFit r, std::string reason) {
     r.status = Status::no_fit;

@@ -15,7 +15,6 @@ namespace grainfork::analysis {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // exp(-w) underflows to 0 long before w·exp(-w) overflows; past this w both are taken as 0 so
 // that w = inf never produces inf·0.
 constexpr double kExpCutoff = 700.0;
@@ -76,23 +75,6 @@ struct ScaledKww {
         return j.allFinite() ? 0 : -1;
     }
 };
-
-bool converged(Eigen::LevenbergMarquardtSpace::Status s) {
-    using namespace Eigen::LevenbergMarquardtSpace;
-    switch (s) {
-        case RelativeReductionTooSmall:
-        case RelativeErrorTooSmall:
-        case RelativeErrorAndReductionTooSmall:
-        case CosinusTooSmall:
-        // "tolerance too small": no further improvement is possible, i.e. at the optimum
-        case FtolTooSmall:
-        case XtolTooSmall:
-        case GtolTooSmall:
-            return true;
-        default:
-            return false;
-    }
-}
 
 // ψ(x) = d ln Γ/dx by a central difference of lgamma (relative accuracy ~1e-9, which is
 // plenty for an error bar).
@@ -279,7 +261,7 @@ RelaxationFit fit_relaxation(std::span<const double> t, std::span<const double> 
         lm.parameters.xtol = 1e-12;
         const auto info = lm.minimize(x);
         last_info = static_cast<int>(info);
-        if (!converged(info) || !x.allFinite()) continue;
+        if (!lm_converged(info) || !x.allFinite()) continue;
         if (lm.fnorm < best_norm) {
             best_norm = lm.fnorm;
             best = x;
@@ -516,7 +498,7 @@ RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const
         lm.parameters.xtol = 1e-12;
         const auto info = lm.minimize(x);
         last_info = static_cast<int>(info);
-        if (!converged(info) || !x.allFinite()) continue;
+        if (!lm_converged(info) || !x.allFinite()) continue;
         if (lm.fnorm < best_norm) {
             best_norm = lm.fnorm;
             best = x;

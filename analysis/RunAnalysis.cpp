@@ -24,7 +24,6 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-constexpr double kNaN = kMissing;
 
 // A one-line, bounded message for a CSV cell.
 std::string one_line(std::string s, std::size_t max = 240) {

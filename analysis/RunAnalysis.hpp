@@ -26,7 +26,7 @@ namespace grainfork::analysis {
 /// Stress is compressive-positive (MODEL.md §6).
 
 /// "Not available": the value of every numeric field without a measurement.
-inline constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
+inline constexpr double kMissing = kNaN;
 
 /// The loading of a run, from its resolved config.toml ([system] n, seed; [shear] rate,
 /// sigma_yy). NaN / 0 where the file is missing or lacks the key.

@@ -11,7 +11,6 @@
 namespace grainfork::analysis {
 
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double at(std::span<const double> v, std::size_t k) {
     return v.empty() ? kNaN : v[k];

@@ -9,10 +9,11 @@ if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-asan"
   # -O1 -g1: the sanitizers need neither more optimisation nor more debug information than
   # line tables for their reports, and the tree builds in two thirds of the time of -O2 -g;
-  # no benchmarks
+  # no benchmarks, no Python module (an ASan library cannot be loaded by a Python interpreter
+  # built without it; the Release pass runs the Python tests)
   cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DGRAINFORK_SANITIZE=ON \
-    -DGRAINFORK_BENCH=OFF >/dev/null
+    -DGRAINFORK_BENCH=OFF -DGRAINFORK_PYTHON=OFF >/dev/null
   cmake --build "$build" -j"$(nproc)"
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # The unit tests; the end-to-end runs (whole pipelines through the binary) are left to the

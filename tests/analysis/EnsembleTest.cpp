@@ -6,11 +6,10 @@
 #include <vector>
 
 #include "analysis/Ensemble.hpp"
+#include "analysis/Status.hpp"
 
 namespace grainfork::analysis {
 namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Hand-computed: {2, 4, 4, 4, 5, 5, 7, 9}: mean 40/8 = 5; squared deviations
 // 9+1+1+1+0+0+4+16 = 32; sample variance 32/7; std sqrt(32/7) = 2.1380899352993950;

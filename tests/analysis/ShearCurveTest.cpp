@@ -10,8 +10,6 @@
 namespace grainfork::analysis {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 TEST(ShearCurve, InertialNumber) {
     // MODEL.md §1: I = γ̇ d̄ sqrt(ρ/P); γ̇ = 5.25e-7, P = 1e-4 → 5.25e-5 (the paper labels it ~1e-4).
     EXPECT_NEAR(inertial_number(5.25e-7, 1.0, 1.0, 1e-4), 5.25e-5, 1e-18);
