@@ -12,7 +12,6 @@ namespace grainfork::analysis {
 
 namespace {
 
-
 MuIFit no_fit(MuIFit r, std::string reason) {
     r.status = Status::no_fit;
     r.reason = std::move(reason);

@@ -14,7 +14,6 @@ namespace grainfork::analysis {
 
 namespace {
 
-
 OscillationFit no_fit(OscillationFit r, std::string reason) {
     r.status = Status::no_fit;
     r.reason = std::move(reason);

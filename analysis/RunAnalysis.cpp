@@ -24,7 +24,6 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
-
 // A one-line, bounded message for a CSV cell.
 std::string one_line(std::string s, std::size_t max = 240) {
     for (char& c : s)
