@@ -65,8 +65,7 @@ void write_dump(const std::string& file, const State& s) {
 
 void run_md(const MdOptions& o) {
     apply_threads(o.threads);
-    BoxOrigin origin;  // --write-data keeps the box where the input had it
-    State s = read_lammps_data(o.data, &origin);
+    State s = read_lammps_data(o.data);
     o.material.apply(s.dynamics);
     require(o.dt > 0.0, "--dt", o.dt, "> 0");
     s.dynamics.dt = o.dt;
@@ -107,7 +106,7 @@ void run_md(const MdOptions& o) {
             throw Error(o.xyz + ": cannot write XYZ file");
         std::fclose(f);
     }
-    if (!o.write_data.empty()) write_lammps_data(o.write_data, sim.state(), origin);
+    if (!o.write_data.empty()) write_lammps_data(o.write_data, sim.state());
     if (!o.dump.empty()) write_dump(o.dump, sim.state());
     const Observables ob = sim.observe();
     std::printf("step %llu time %.9g strain %.9g P %.9g tau %.9g Z %.6g phi %.6g ke %.9g\n",
