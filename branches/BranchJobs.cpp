@@ -1,5 +1,6 @@
 #include "branches/BranchJobs.hpp"
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -51,6 +52,17 @@ std::vector<BranchJob> snapshot_jobs(const fs::path& run_dir, const SnapshotEntr
     return out;
 }
 
+std::vector<BranchJob> event_jobs(const fs::path& run_dir, const EventSnapshotEntry& e,
+                                  const std::vector<const BranchKind*>& kinds,
+                                  const RunConfig& config) {
+    std::vector<BranchJob> out;
+    const auto& listed = config.events.kinds;
+    for (const BranchKind* k : kinds)
+        if (std::find(listed.begin(), listed.end(), k->name) != listed.end())
+            out.push_back(run_job(run_dir, e.file, e.state_hash, *k, config));
+    return out;
+}
+
 std::vector<BranchJob> run_jobs(const fs::path& run_dir,
                                 const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config) {
@@ -58,6 +70,8 @@ std::vector<BranchJob> run_jobs(const fs::path& run_dir,
     std::vector<BranchJob> out;
     for (const SnapshotEntry& e : m.snapshots)
         for (auto& j : snapshot_jobs(run_dir, e, kinds, config)) out.push_back(std::move(j));
+    for (const EventSnapshotEntry& e : m.event_snapshots)
+        for (auto& j : event_jobs(run_dir, e, kinds, config)) out.push_back(std::move(j));
     return out;
 }
 

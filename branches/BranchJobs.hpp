@@ -38,7 +38,14 @@ std::vector<BranchJob> snapshot_jobs(const std::filesystem::path& run_dir, const
                                      const std::vector<const BranchKind*>& kinds,
                                      const RunConfig& config);
 
-/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot.
+/// The jobs of one rewound event state: the kinds of `kinds` that `[events] kinds` lists,
+/// in DIR/branches/event_<id>_<when>/<kind>.
+std::vector<BranchJob> event_jobs(const std::filesystem::path& run_dir, const EventSnapshotEntry& e,
+                                  const std::vector<const BranchKind*>& kinds,
+                                  const RunConfig& config);
+
+/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot, then those
+/// of its rewound event states (event_jobs).
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config);

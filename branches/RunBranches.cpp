@@ -15,7 +15,7 @@ ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& con
     : run_dir_(std::move(run_dir)),
       config_(config),
       kinds_(parse_kinds(config.branches.kinds, "branches.kinds")) {
-    if (kinds_.empty()) return;
+    if (kinds_.empty() && config.events.kinds.empty()) return;
     SchedulerOptions o;
     o.retries = static_cast<unsigned>(config.branches.retries);
     o.timeout_seconds = config.branches.timeout_seconds;
@@ -28,6 +28,12 @@ ShearBranches::ShearBranches(std::filesystem::path run_dir, const RunConfig& con
 
 void ShearBranches::add_snapshot(const SnapshotEntry& e) {
     if (scheduler_) scheduler_->add(snapshot_jobs(run_dir_, e, kinds_, config_));
+}
+
+void ShearBranches::add_event_snapshot(const EventSnapshotEntry& e) {
+    if (!scheduler_) return;
+    scheduler_->add(
+        event_jobs(run_dir_, e, parse_kinds(config_.events.kinds, "events.kinds"), config_));
 }
 
 SchedulerReport ShearBranches::finish() {

@@ -19,6 +19,8 @@ class ShearBranches {
                   const std::atomic<bool>* stop, bool quiet, std::vector<std::string> command = {});
     /// Queues the snapshot's jobs; returns at once (called from the shear's snapshot event).
     void add_snapshot(const SnapshotEntry& e);
+    /// Queues the jobs of a rewound event state (`[events] kinds`, BranchJobs event_jobs).
+    void add_event_snapshot(const EventSnapshotEntry& e);
     /// Waits for every queued job.
     SchedulerReport finish();
 

@@ -28,5 +28,6 @@ void register_replay(CLI::App& app);
 void register_import(CLI::App& app);
 void register_campaign(CLI::App& app);
 void register_laws(CLI::App& app);
+void register_events(CLI::App& app);
 
 }  // namespace grainfork::cli

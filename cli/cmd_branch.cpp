@@ -12,6 +12,7 @@
 #include "cli/Signals.hpp"
 #include "engine/Error.hpp"
 #include "kinds/KindRegistry.hpp"
+#include "run/EventRewind.hpp"
 #include "snapshot/Snapshot.hpp"
 
 namespace grainfork::cli {
@@ -27,6 +28,7 @@ struct BranchOpts {
     unsigned jobs = 0;
     std::string out;
     double at_strain = 0.0;
+    std::string at_event;  ///< --at-event ID|peak|largest:N
     bool status = false;
     int retries = -1;
     double timeout = -1.0;
@@ -84,7 +86,23 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
         return;
     }
     std::vector<BranchJob> jobs;
-    if (dir_mode) {
+    if (!o.at_event.empty()) {
+        if (!dir_mode) throw Error("branch --at-event: INPUT must be a run directory");
+        if (at) throw Error("branch: give --at-strain or --at-event, not both");
+        if (!o.out.empty())
+            throw Error(
+                "branch --at-event: --out is not supported; the branches go to "
+                "DIR/branches/event_<id>_before/<kind>/");
+        for (const EventSnapshotEntry& e :
+             event_states(input, config, o.at_event, o.skin, o.quiet)) {
+            if (!o.quiet)
+                std::fprintf(stderr, "grainfork: event %llu: %s (step %llu, state_hash %s)\n",
+                             static_cast<unsigned long long>(e.event), e.file.c_str(),
+                             static_cast<unsigned long long>(e.step), e.state_hash.c_str());
+            for (const BranchKind* k : kinds)
+                jobs.push_back(run_job(input, e.file, e.state_hash, *k, config));
+        }
+    } else if (dir_mode) {
         if (!o.out.empty() && !at)
             throw Error(
                 "branch DIR --out: only with --at-strain G; a run directory's branches go to "
@@ -154,6 +172,11 @@ void register_branch(CLI::App& app) {
         cmd->add_option("--at-strain", o->at_strain,
                         "branch from the first shear step with strain >= G (replayed from the "
                         "nearest earlier snapshot; saved as branches/at_gamma_<G>/state.gfsnap)");
+        cmd->add_option(
+            "--at-event", o->at_event,
+            "branch from the state rewound to just before a catalogued event "
+            "(events.csv): its ID, peak, or largest:N (the N largest drops); made "
+            "by replay if the run has not rewound it (events/event_<id>_before.gfsnap)");
         cmd->add_option("--set", o->settings,
                         "with --out: override a [branches] key of the run's config, "
                         "branches.KEY=VALUE in TOML syntax (repeatable), e.g. "

@@ -119,6 +119,9 @@ void register_run(CLI::App& app) {
             if (s != RunStatus::Ok) return set_exit(code(s));
             ShearBranches branches(o->out, c, opts.stop, opts.quiet);
             opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
+            opts.on_event_snapshot = [&](const EventSnapshotEntry& e) {
+                branches.add_event_snapshot(e);
+            };
             s = shear_run(o->out, true, opts);
             const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
             // tables and figures; a failure here is reported and does not change the exit code

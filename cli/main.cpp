@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
     cli::register_archive(app);
     cli::register_campaign(app);
     cli::register_laws(app);
+    cli::register_events(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

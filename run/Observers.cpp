@@ -1,7 +1,12 @@
 #include "run/Observers.hpp"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+
+#include "engine/Error.hpp"
+#include "io/FileError.hpp"
+#include "io/TextFile.hpp"
 
 namespace grainfork {
 
@@ -69,6 +74,44 @@ void ProgressObserver::on_event(const Event& e, Simulation& sim) {
             stderr, "[%s] t = %.4g%s  %.3g steps/s  ETA %s\n", e.stage.c_str(), sim.time(),
             frac >= 0 ? (" (" + std::to_string(static_cast<int>(100 * frac)) + "%)").c_str() : "",
             steps_per_s_, eta.c_str());
+}
+
+EventSample event_sample(const Simulation& sim) {
+    const Observables o = sim.observe();
+    return {o.step, o.time, o.strain, o.tau, o.ke, o.z, sim.normal_energy(), o.contacts};
+}
+
+EventObserver::EventObserver(const std::filesystem::path& file, EventDetectors detectors)
+    : file_(file), detectors_(std::move(detectors)) {
+    out_ = std::fopen(file.c_str(), "a");
+    if (!out_) throw_file_error(file, "cannot open for appending", errno);
+}
+
+EventObserver::~EventObserver() {
+    if (out_) std::fclose(out_);
+}
+
+void EventObserver::on_event(const Event& e, Simulation& sim) {
+    if (e.kind != Event::Kind::Every) return;
+    for (const CatalogEvent& ev : detectors_.feed(event_sample(sim))) {
+        const std::string row = event_row(ev);
+        if (std::fputs(row.c_str(), out_) < 0 || std::fflush(out_) != 0)
+            throw_file_error(file_, "write failed", errno);
+    }
+}
+
+void open_events_csv(const std::filesystem::path& file, std::uint64_t rows) {
+    std::string text = events_csv_header();
+    if (rows > 0) {
+        const auto events = parse_events_csv(
+            std::filesystem::exists(file) ? read_text(file) : events_csv_header(), file.string());
+        if (events.size() < rows)
+            throw Error(file.string() + ": holds " + std::to_string(events.size()) +
+                        " events, the resume point " + std::to_string(rows) +
+                        " (was it edited or removed?)");
+        for (std::uint64_t k = 0; k < rows; ++k) text += event_row(events[k]);
+    }
+    if (!std::filesystem::exists(file) || read_text(file) != text) write_text_atomic(file, text);
 }
 
 }  // namespace grainfork

@@ -7,6 +7,7 @@
 
 #include "engine/protocol/Protocol.hpp"
 #include "io/ThermoCsv.hpp"
+#include "run/EventDetectors.hpp"
 
 namespace grainfork {
 
@@ -85,5 +86,32 @@ class WallClockObserver final : public Observer {
     Action action_;
     std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
+
+/// Feeds the event detectors every `events.every` steps with the observables (and the elastic
+/// energy) and appends each event they confirm to events.csv (one write and flush per line; a
+/// resumed run first cuts the file back to the events of its resume point: open_events_csv).
+class EventObserver final : public Observer {
+  public:
+    EventObserver(const std::filesystem::path& file, EventDetectors detectors);
+    ~EventObserver() override;
+    EventObserver(const EventObserver&) = delete;
+    EventObserver& operator=(const EventObserver&) = delete;
+    std::uint64_t every() const override { return detectors_.params().every; }
+    void on_event(const Event& e, Simulation& sim) override;
+    /// The detectors' state (stored with each resume point).
+    std::string state() const { return detectors_.state_json(); }
+
+  private:
+    std::filesystem::path file_;
+    EventDetectors detectors_;
+    std::FILE* out_ = nullptr;
+};
+
+/// The sample the detectors see of the simulation's last force evaluation.
+EventSample event_sample(const Simulation& sim);
+
+/// Makes `file` hold the header and the first `rows` events of its current content (none if
+/// `rows` is 0), atomically; grainfork::Error if it holds fewer.
+void open_events_csv(const std::filesystem::path& file, std::uint64_t rows);
 
 }  // namespace grainfork

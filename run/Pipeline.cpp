@@ -8,6 +8,7 @@
 #include "engine/Packing.hpp"
 #include "io/Sha256.hpp"
 #include "io/TextFile.hpp"
+#include "run/EventRewind.hpp"
 #include "run/Observers.hpp"
 #include "run/RunDirectory.hpp"
 #include "snapshot/Snapshot.hpp"
@@ -16,14 +17,14 @@ namespace grainfork {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-Provenance provenance(const fs::path& dir, const std::string& parent_hash) {
+Provenance run_provenance(const fs::path& dir, const std::string& parent_hash) {
     Provenance p = current_provenance();
     p.parent_hash = parent_hash;
     p.config_hash = sha256_hex(read_text(dir / layout::kConfig));
     return p;
 }
+
+namespace {
 
 /// thermo.csv and the resume points of one stage of the pipeline (preparation or shear): the
 /// rows go on from `rows_before` (the rows the file kept at the start), every resume point
@@ -68,10 +69,11 @@ class Recorder {
     /// renamed once the manifest lists it, so that a kill at any instant leaves a checkpoint
     /// that the manifest describes (settle_checkpoint).
     void checkpoint(Simulation& s) {
-        save_snapshot(dir_ / layout::kCheckpointNext, s.state(), provenance(dir_, parent_));
+        save_snapshot(dir_ / layout::kCheckpointNext, s.state(), run_provenance(dir_, parent_));
         m_.checkpoint_hash = state_hash(s.state());
         m_.checkpoint_step = s.step_count();
         m_.checkpoint_thermo_rows = rows();
+        m_.checkpoint_events_state = events_ ? events_->state() : "";
         m_.write(dir_);
         fs::rename(dir_ / layout::kCheckpointNext, dir_ / layout::kCheckpoint);
         sync_directory(dir_);
@@ -92,6 +94,8 @@ class Recorder {
         clock_.restart();
     }
     const std::string& parent() const { return parent_; }
+    /// The event detectors, whose state every checkpoint records.
+    void set_events(const EventObserver* events) { events_ = events; }
 
   private:
     fs::path dir_;
@@ -104,7 +108,17 @@ class Recorder {
     WallClockObserver clock_;
     std::unique_ptr<ProgressObserver> progress_;
     const Protocol* protocol_ = nullptr;
+    const EventObserver* events_ = nullptr;
 };
+
+/// The event snapshots of a complete shear: the configured rewinds (made where missing), each
+/// handed to on_event_snapshot.
+void finish_events(const fs::path& dir, Manifest& m, const RunConfig& config,
+                   const RunOptions& options) {
+    for (const EventSnapshotEntry& e :
+         rewind_configured(dir, m, config, options.skin, options.quiet))
+        if (options.on_event_snapshot) options.on_event_snapshot(e);
+}
 
 /// An interrupted or blown-up preparation (`shear` false) or shear: a checkpoint to resume
 /// from, or the failure in the manifest.
@@ -244,7 +258,7 @@ RunStatus prepare_run(const RunConfig& config, const fs::path& dir, const RunOpt
         run_protocol(protocol, sim, rec.observers(protocol, options.quiet), options.stop);
     if (out.kind != RunOutcome::Kind::Finished)
         return stop(out, false, m, dir, rec, sim, options.quiet);
-    save_snapshot(dir / layout::kPrepared, sim.state(), provenance(dir, ""));
+    save_snapshot(dir / layout::kPrepared, sim.state(), run_provenance(dir, ""));
     m.prepared_hash = state_hash(sim.state());
     m.prepared_step = sim.step_count();
     m.prepared_thermo_rows = rec.rows();
@@ -266,6 +280,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
             std::fprintf(stderr, "grainfork: shear already complete in %s\n", dir.c_str());
         if (options.on_snapshot)
             for (const auto& e : m.snapshots) options.on_snapshot(e);
+        finish_events(dir, m, config, options);
         return RunStatus::Ok;
     }
     // the starting point: prepared state, or the latest resume point
@@ -273,6 +288,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     fs::path start = dir / layout::kPrepared;
     std::uint64_t start_step = m.prepared_step;
     std::optional<std::uint64_t> start_rows = m.prepared_thermo_rows;
+    std::string start_events;  // the event detectors' state at the start point
     bool fresh = true;
     if (resume) {
         if (!m.checkpoint_hash.empty() && m.checkpoint_step >= start_step &&
@@ -280,6 +296,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
             start = dir / layout::kCheckpoint;
             start_step = m.checkpoint_step;
             start_rows = m.checkpoint_thermo_rows;
+            start_events = m.checkpoint_events_state;
             fresh = false;
         }
         for (const auto& e : m.snapshots)
@@ -287,6 +304,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
                 start = dir / e.file;
                 start_step = e.step;
                 start_rows = e.thermo_rows;
+                start_events = e.events_state;
                 fresh = false;
             }
     }
@@ -301,8 +319,29 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         m.checkpoint_hash.clear();
         m.checkpoint_step = 0;
         m.checkpoint_thermo_rows.reset();
+        m.checkpoint_events_state.clear();
+        m.keyframes.clear();
+        m.event_snapshots.clear();
+        m.event_warnings.clear();
         fs::remove(dir / layout::kCheckpoint);
+        fs::remove_all(dir / layout::kEvents);
+        fs::remove(dir / layout::kEventsCsv);
     }
+    // the event detectors where the start point left them, events.csv cut back to their events
+    std::unique_ptr<EventObserver> events;
+    if (config.events.enabled()) {
+        if (!fresh && start_events.empty())
+            throw Error(start.string() +
+                        ": the manifest holds no event detector state for this resume point");
+        EventDetectors detectors =
+            fresh ? EventDetectors(config.events.detect)
+                  : EventDetectors::from_state_json(config.events.detect, start_events,
+                                                    (dir / layout::kManifest).string());
+        open_events_csv(dir / layout::kEventsCsv, detectors.confirmed());
+        events = std::make_unique<EventObserver>(dir / layout::kEventsCsv, std::move(detectors));
+    }
+    std::erase_if(m.keyframes, [&](const KeyframeEntry& k) { return k.step > start_step; });
+    m.event_snapshots.clear();  // made once the shear is complete
     const std::uint64_t stage_ends = truncate_thermo(dir / layout::kThermo, start_step, start_rows);
     // drop manifest entries the resumed run will write again
     std::erase_if(m.snapshots, [&](const SnapshotEntry& e) { return e.step > start_step; });
@@ -329,25 +368,46 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     CallbackObserver snapshots(Event::Kind::StrainReached, [&](const Event& e, Simulation& s) {
         const std::string rel = layout::snapshot_file(e.index, e.target_strain);
         const State& st = s.state();
-        save_snapshot(dir / rel, st, provenance(dir, rec.parent()));
+        save_snapshot(dir / rel, st, run_provenance(dir, rec.parent()));
         SnapshotEntry entry{e.index,        e.target_strain,
                             st.strain,      st.step,
                             st.time,        rel,
                             state_hash(st), static_cast<std::uint64_t>(fs::file_size(dir / rel)),
-                            rec.rows()};
+                            rec.rows(),     events ? events->state() : ""};
         rec.set_parent(entry.state_hash);
         m.put(entry);
         m.write(dir);
         if (options.on_snapshot) options.on_snapshot(entry);
     });
-    const RunOutcome out = run_protocol(
-        protocol, sim, rec.observers(protocol, options.quiet, {&snapshots}), options.stop);
+    // keyframes: kept states the rewinds replay from (not resume points)
+    const std::uint64_t keyframe_every = events ? config.events.keyframe_every : 0;
+    CallbackObserver keyframes(
+        Event::Kind::Every,
+        [&](const Event&, Simulation& s) {
+            const State& st = s.state();
+            const std::string rel = layout::keyframe_file(st.step);
+            fs::create_directories((dir / rel).parent_path());
+            save_snapshot(dir / rel, st, run_provenance(dir, rec.parent()));
+            m.keyframes.push_back({st.step, st.strain, rel, state_hash(st)});
+            m.write(dir);
+        },
+        keyframe_every);
+    // the detectors first: every resume point after them records what they have seen
+    std::vector<Observer*> more;
+    if (events) more.push_back(events.get());
+    more.push_back(&snapshots);
+    if (keyframe_every > 0) more.push_back(&keyframes);
+    rec.set_events(events.get());
+    const RunOutcome out =
+        run_protocol(protocol, sim, rec.observers(protocol, options.quiet, more), options.stop);
     if (out.kind != RunOutcome::Kind::Finished)
         return stop(out, true, m, dir, rec, sim, options.quiet);
-    rec.rows();  // flushed
+    rec.rows();      // flushed
+    events.reset();  // events.csv closed
     m.shear_status = "complete";
     m.final_hash = state_hash(sim.state());
     m.write(dir);
+    finish_events(dir, m, config, options);
     return RunStatus::Ok;
 }
 

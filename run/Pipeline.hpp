@@ -7,6 +7,7 @@
 
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
+#include "snapshot/Snapshot.hpp"
 
 namespace grainfork {
 
@@ -18,7 +19,13 @@ struct RunOptions {
     /// finds itself complete), then after each snapshot is written and listed (the branch
     /// engine hooks in here to launch that snapshot's tests while the shear continues).
     std::function<void(const SnapshotEntry&)> on_snapshot;
+    /// Called for each rewound event state (`[events]` rewinds) once the shear is complete,
+    /// those the manifest already lists included (their branch jobs are queued here too).
+    std::function<void(const EventSnapshotEntry&)> on_event_snapshot;
 };
+
+/// The provenance of a state the run writes: this build, the run's config hash and `parent`.
+Provenance run_provenance(const std::filesystem::path& dir, const std::string& parent_hash);
 
 /// Exit status of a pipeline stage (the CLI's exit code).
 enum class RunStatus { Ok = 0, Failed = 1, Interrupted = 4, BlowUp = 3 };

@@ -1,5 +1,6 @@
 #include "run/Replay.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
@@ -113,23 +114,34 @@ std::vector<VerifyResult> verify_run(const fs::path& dir, double skin) {
     const Manifest m = Manifest::read(dir);
     std::vector<VerifyResult> out;
     if (m.snapshots.empty()) throw Error(dir.string() + ": manifest.json lists no snapshots");
-    State prev = load_snapshot(dir / layout::kPrepared).state;
-    for (const SnapshotEntry& e : m.snapshots) {
+    // the states of the shear itself (snapshots and keyframes), each from its predecessor
+    struct Listed {
+        std::uint64_t step;
+        std::string file, hash;
+    };
+    std::vector<Listed> chain;
+    for (const SnapshotEntry& e : m.snapshots) chain.push_back({e.step, e.file, e.state_hash});
+    for (const KeyframeEntry& k : m.keyframes) chain.push_back({k.step, k.file, k.state_hash});
+    std::stable_sort(chain.begin(), chain.end(),
+                     [](const Listed& a, const Listed& b) { return a.step < b.step; });
+    const auto check = [&](const Listed& e, const State& from) {
         const Snapshot saved = load_snapshot(dir / e.file);
-        VerifyResult r{e.file, e.step, e.state_hash, ""};
-        if (state_hash(saved.state) != e.state_hash) {
+        VerifyResult r{e.file, e.step, e.hash, ""};
+        if (state_hash(saved.state) != e.hash) {
             r.actual = "file hash " + state_hash(saved.state) + " differs from the manifest";
-            out.push_back(r);
-            prev = saved.state;
-            continue;
+        } else {
+            ReplayTarget t;
+            t.step = e.step;
+            r.actual = state_hash(replay(from, t, &dir, ReplayOptions{0, nullptr, skin}));
         }
-        ReplayTarget t;
-        t.step = e.step;
-        const State derived = replay(prev, t, &dir, ReplayOptions{0, nullptr, skin});
-        r.actual = state_hash(derived);
         out.push_back(r);
-        prev = saved.state;
-    }
+        return saved.state;
+    };
+    State prev = load_snapshot(dir / layout::kPrepared).state;
+    for (const Listed& e : chain) prev = check(e, prev);
+    // the rewound event states, from the base each was replayed from
+    for (const EventSnapshotEntry& e : m.event_snapshots)
+        check({e.step, e.file, e.state_hash}, load_snapshot(dir / e.base).state);
     return out;
 }
 

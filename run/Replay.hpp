@@ -72,7 +72,8 @@ struct VerifyResult {
     bool match() const { return expected == actual; }
 };
 
-/// Re-derives every listed snapshot from its predecessor (the first from prepared.gfsnap) and
+/// Re-derives every listed snapshot and keyframe from its predecessor (the first from
+/// prepared.gfsnap), and every rewound event state from the base it was replayed from, and
 /// compares state hashes; also checks that each file's own hash matches the manifest.
 std::vector<VerifyResult> verify_run(const std::filesystem::path& dir, double skin = 0.3);
 

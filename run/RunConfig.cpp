@@ -77,6 +77,104 @@ std::string shortest(double v) {
     return buf;
 }
 
+const std::set<std::string> kEventKeys{
+    "every",         "drop_absolute",       "drop_relative",
+    "peak_fraction", "ke_factor",           "ke_window",
+    "z_levels",      "rewind_peak",         "rewind_largest",
+    "rewind_above",  "rewind_before_steps", "rewind_before_strain",
+    "rewind_after",  "rewind_after_steps",  "keyframe_every",
+    "kinds"};
+
+void read_events(const TomlReader& p, const toml::table& root, RunConfig::Events& e) {
+    const auto* t = p.section(root, "events", kEventKeys);
+    const std::string s = "events";
+    p.get(t, s, "every", e.detect.every);
+    p.get(t, s, "drop_absolute", e.detect.drop_absolute);
+    p.get(t, s, "drop_relative", e.detect.drop_relative);
+    p.get(t, s, "peak_fraction", e.detect.peak_fraction);
+    p.get(t, s, "ke_factor", e.detect.ke_factor);
+    p.get(t, s, "ke_window", e.detect.ke_window);
+    p.get(t, s, "z_levels", e.detect.z_levels);
+    p.get(t, s, "rewind_peak", e.rewind_peak);
+    p.get(t, s, "rewind_largest", e.rewind_largest);
+    p.get(t, s, "rewind_above", e.rewind_above);
+    p.get(t, s, "rewind_before_steps", e.rewind_before_steps);
+    p.get(t, s, "rewind_before_strain", e.rewind_before_strain);
+    p.get(t, s, "rewind_after", e.rewind_after);
+    p.get(t, s, "rewind_after_steps", e.rewind_after_steps);
+    p.get(t, s, "keyframe_every", e.keyframe_every);
+    p.get(t, s, "kinds", e.kinds);
+}
+
+void check_events(const TomlReader& p, const RunConfig::Events& e, double gamma_max) {
+    const EventParams& d = e.detect;
+    const auto count = [](std::uint64_t v) { return static_cast<double>(v); };
+    p.check(d.every <= 1000000000, "events.every", count(d.every), "in [0, 1e9] (0: off)");
+    p.check(nonneg(d.drop_absolute), "events.drop_absolute", d.drop_absolute, ">= 0 (0: off)");
+    p.check(d.drop_relative >= 0.0 && d.drop_relative < 1.0, "events.drop_relative",
+            d.drop_relative, "in [0, 1) (0: off)");
+    if (d.every > 0 && d.drop_absolute == 0.0 && d.drop_relative == 0.0)
+        p.fail("events.drop_absolute = 0 and events.drop_relative = 0: one must be > 0");
+    p.check(d.peak_fraction > 0.0 && d.peak_fraction < 1.0, "events.peak_fraction", d.peak_fraction,
+            "in (0, 1)");
+    p.check(d.ke_factor == 0.0 || (d.ke_factor > 1.0 && d.ke_factor <= 1e12), "events.ke_factor",
+            d.ke_factor, "0 (off) or in (1, 1e12]");
+    p.check(d.ke_window >= 3 && d.ke_window <= 100001, "events.ke_window", count(d.ke_window),
+            "in [3, 100001] samples");
+    for (std::size_t k = 0; k < d.z_levels.size(); ++k) {
+        const std::string key = "events.z_levels[" + std::to_string(k) + "]";
+        p.check(d.z_levels[k] > 0.0 && d.z_levels[k] <= 12.0, key, d.z_levels[k], "in (0, 12]");
+        if (k > 0)
+            p.check(d.z_levels[k] > d.z_levels[k - 1], key, d.z_levels[k],
+                    "greater than the previous level");
+    }
+    p.check(e.rewind_largest <= 100000, "events.rewind_largest", count(e.rewind_largest),
+            "in [0, 100000] (0: none)");
+    p.check(nonneg(e.rewind_above), "events.rewind_above", e.rewind_above, ">= 0 (0: none)");
+    p.check(e.rewind_before_steps <= 1000000000000ULL, "events.rewind_before_steps",
+            count(e.rewind_before_steps), "in [0, 1e12]");
+    p.check(nonneg(e.rewind_before_strain) && e.rewind_before_strain < gamma_max,
+            "events.rewind_before_strain", e.rewind_before_strain,
+            "in [0, shear.gamma_max) (0: use rewind_before_steps)");
+    p.check(e.rewind_after_steps <= 1000000000000ULL, "events.rewind_after_steps",
+            count(e.rewind_after_steps), "in [0, 1e12]");
+    p.check(e.keyframe_every <= 1000000000000ULL, "events.keyframe_every", count(e.keyframe_every),
+            "in [0, 1e12] (0: none)");
+    for (std::size_t k = 0; k < e.kinds.size(); ++k) {
+        const std::string key = "events.kinds[" + std::to_string(k) + "]";
+        try {
+            find_kind(e.kinds[k], key);
+        } catch (const Error& err) {
+            p.fail(err.what());
+        }
+        for (std::size_t j = 0; j < k; ++j)
+            if (e.kinds[j] == e.kinds[k]) p.fail(key + " = \"" + e.kinds[k] + "\": listed twice");
+    }
+    if (e.rewinds() && !e.enabled())
+        p.fail(
+            "events.rewind_peak/rewind_largest/rewind_above select events, but events.every = 0 "
+            "switches the detectors off: set events.every >= 1");
+}
+
+void write_events(std::ostream& o, const RunConfig::Events& e) {
+    const EventParams& d = e.detect;
+    o << "[events]\nevery = " << d.every << "\ndrop_absolute = " << num(d.drop_absolute)
+      << "\ndrop_relative = " << num(d.drop_relative)
+      << "\npeak_fraction = " << num(d.peak_fraction) << "\nke_factor = " << num(d.ke_factor)
+      << "\nke_window = " << d.ke_window << "\nz_levels = [";
+    for (std::size_t k = 0; k < d.z_levels.size(); ++k) o << (k ? ", " : "") << num(d.z_levels[k]);
+    o << "]\nrewind_peak = " << (e.rewind_peak ? "true" : "false")
+      << "\nrewind_largest = " << e.rewind_largest << "\nrewind_above = " << num(e.rewind_above)
+      << "\nrewind_before_steps = " << e.rewind_before_steps
+      << "\nrewind_before_strain = " << num(e.rewind_before_strain)
+      << "\nrewind_after = " << (e.rewind_after ? "true" : "false")
+      << "\nrewind_after_steps = " << e.rewind_after_steps
+      << "\nkeyframe_every = " << e.keyframe_every << "\nkinds = [";
+    for (std::size_t k = 0; k < e.kinds.size(); ++k)
+        o << (k ? ", " : "") << '"' << e.kinds[k] << '"';
+    o << "]\n\n";
+}
+
 }  // namespace
 
 RunConfig RunConfig::from_file(const std::filesystem::path& file) {
@@ -86,13 +184,14 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system",    "material", "preparation", "shear",
-                                         "snapshots", "branches", "output",      "units"};
+    const std::set<std::string> sections{"system", "material",  "preparation",
+                                         "shear",  "snapshots", "branches",
+                                         "output", "units",     "events"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))
             p.fail("unknown section or key '" + std::string(k.str()) +
                    "' (known: system, material, preparation, shear, snapshots, branches, output, "
-                   "units)");
+                   "units, events)");
     RunConfig c;
     read_material(p, root, c.material);
     const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
@@ -163,6 +262,7 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(out, "output", "thermo_every", c.output.thermo_every);
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
     p.get(out, "output", "checkpoint_minutes", c.output.checkpoint_minutes);
+    read_events(p, root, c.events);
     // [units] is derived (to_toml writes it for the reader): its keys are type-checked and their
     // values ignored, so that a resolved file with other [material] settings merged over it
     // (campaign overrides, --set) stays valid; the values are always recomputed.
@@ -266,6 +366,7 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
             static_cast<double>(c.output.thermo_every), ">= 1");
     p.check(nonneg(c.output.checkpoint_minutes) && c.output.checkpoint_minutes <= 1e6,
             "output.checkpoint_minutes", c.output.checkpoint_minutes, "in [0, 1e6] (0: none)");
+    check_events(p, c.events, c.shear.gamma_max);
     return c;
 }
 
@@ -320,6 +421,7 @@ std::string RunConfig::to_toml() const {
     o << "[output]\nthermo_every = " << output.thermo_every
       << "\ncheckpoint_every = " << output.checkpoint_every
       << "\ncheckpoint_minutes = " << num(output.checkpoint_minutes) << "\n\n";
+    write_events(o, events);
     o << "[units]  # derived, for the reader (ignored when read back: recomputed from [material])\n"
       << "time_unit = \"tau\"  # every time above is in tau = d*sqrt(rho/E)\n"
       << "t_N = "

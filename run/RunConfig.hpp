@@ -7,6 +7,7 @@
 
 #include "engine/protocol/Stages.hpp"
 #include "kinds/KindRegistry.hpp"
+#include "run/EventDetectors.hpp"
 
 namespace grainfork {
 
@@ -86,6 +87,22 @@ struct RunConfig {
         /// (0: none); a kill loses at most this much of their work. Never changes a result.
         double checkpoint_minutes = 10.0;
     } output;
+    /// `[events]`: plastic-event detectors during the shear, the rewinds to just before the
+    /// selected events, the keyframes those replay from (docs/config.md).
+    struct Events {
+        EventParams detect;                ///< every, drop_*, peak_fraction, ke_*, z_levels
+        bool rewind_peak = false;          ///< rewind the transient's peak
+        std::uint64_t rewind_largest = 0;  ///< rewind the n largest drops
+        double rewind_above = 0.0;         ///< rewind every drop with Δτ above this (0: none)
+        std::uint64_t rewind_before_steps = 1000;  ///< the rewound state: steps before the onset
+        double rewind_before_strain = 0.0;     ///< > 0: strain before the onset instead of steps
+        bool rewind_after = false;             ///< also a snapshot after the event's end
+        std::uint64_t rewind_after_steps = 0;  ///< … this many steps after it
+        std::uint64_t keyframe_every = 0;      ///< steps between kept rewind bases (0: none)
+        std::vector<std::string> kinds;        ///< branch kinds run from every rewound state
+        bool enabled() const { return detect.every > 0; }
+        bool rewinds() const { return rewind_peak || rewind_largest > 0 || rewind_above > 0.0; }
+    } events;
 
     /// Parses and validates; grainfork::Error names the file, key and problem.
     static RunConfig from_file(const std::filesystem::path& file);

@@ -18,6 +18,20 @@ std::string layout::snapshot_file(std::size_t index, double target) {
     return buf;
 }
 
+std::string layout::event_snapshot_file(std::uint64_t id, const std::string& when) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s/event_%04llu_%s.gfsnap", kEvents,
+                  static_cast<unsigned long long>(id), when.c_str());
+    return buf;
+}
+
+std::string layout::keyframe_file(std::uint64_t step) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s/keyframes/step_%012llu.gfsnap", kEvents,
+                  static_cast<unsigned long long>(step));
+    return buf;
+}
+
 std::optional<std::filesystem::path> run_dir_of(const std::filesystem::path& snapshot_file) {
     namespace fs = std::filesystem;
     const fs::path a = fs::absolute(snapshot_file).lexically_normal();
@@ -78,8 +92,31 @@ Manifest Manifest::read(const std::filesystem::path& dir) {
             e.state_hash = s.at("state_hash").get<std::string>();
             e.bytes = s.at("bytes").get<std::uint64_t>();
             e.thermo_rows = optional_count(s, "thermo_rows");
+            if (s.contains("events_state")) e.events_state = s.at("events_state").dump();
             m.snapshots.push_back(e);
         }
+        if (j.contains("checkpoint_events_state"))
+            m.checkpoint_events_state = j.at("checkpoint_events_state").dump();
+        for (const auto& k : j.value("keyframes", nlohmann::json::array()))
+            m.keyframes.push_back({k.at("step").get<std::uint64_t>(), k.at("strain").get<double>(),
+                                   k.at("file").get<std::string>(),
+                                   k.at("state_hash").get<std::string>()});
+        for (const auto& s : j.value("event_snapshots", nlohmann::json::array())) {
+            EventSnapshotEntry e;
+            e.event = s.at("event").get<std::uint64_t>();
+            e.when = s.at("when").get<std::string>();
+            e.rule = s.at("rule").get<std::string>();
+            e.step = s.at("step").get<std::uint64_t>();
+            e.strain = s.at("strain").get<double>();
+            e.time = s.at("time").get<double>();
+            e.file = s.at("file").get<std::string>();
+            e.state_hash = s.at("state_hash").get<std::string>();
+            e.bytes = s.at("bytes").get<std::uint64_t>();
+            e.base = s.at("base").get<std::string>();
+            m.event_snapshots.push_back(e);
+        }
+        for (const auto& w : j.value("event_warnings", nlohmann::json::array()))
+            m.event_warnings.push_back(w.get<std::string>());
         return m;
     } catch (const nlohmann::json::exception& e) {
         throw Error(file.string() + ": malformed manifest: " + e.what());
@@ -112,8 +149,36 @@ void Manifest::write(const std::filesystem::path& dir) const {
                                  {"state_hash", e.state_hash},
                                  {"bytes", e.bytes}};
         if (e.thermo_rows) s["thermo_rows"] = *e.thermo_rows;
+        if (!e.events_state.empty())
+            s["events_state"] = nlohmann::ordered_json::parse(e.events_state);
         j["snapshots"].push_back(std::move(s));
     }
+    // the event fields only where the run has events (older manifests stay byte for byte)
+    if (!checkpoint_events_state.empty())
+        j["checkpoint_events_state"] = nlohmann::ordered_json::parse(checkpoint_events_state);
+    if (!keyframes.empty()) {
+        j["keyframes"] = nlohmann::ordered_json::array();
+        for (const auto& k : keyframes)
+            j["keyframes"].push_back({{"step", k.step},
+                                      {"strain", k.strain},
+                                      {"file", k.file},
+                                      {"state_hash", k.state_hash}});
+    }
+    if (!event_snapshots.empty()) {
+        j["event_snapshots"] = nlohmann::ordered_json::array();
+        for (const auto& e : event_snapshots)
+            j["event_snapshots"].push_back({{"event", e.event},
+                                            {"when", e.when},
+                                            {"rule", e.rule},
+                                            {"step", e.step},
+                                            {"strain", e.strain},
+                                            {"time", e.time},
+                                            {"file", e.file},
+                                            {"state_hash", e.state_hash},
+                                            {"bytes", e.bytes},
+                                            {"base", e.base}});
+    }
+    if (!event_warnings.empty()) j["event_warnings"] = event_warnings;
     write_text_atomic(dir / layout::kManifest, j.dump(2) + "\n");
 }
 

@@ -19,6 +19,9 @@ namespace grainfork {
 ///                      manifest, then the rename to checkpoint.gfsnap); settled on resume
 ///   .lock              flock'ed by the process that prepares or shears the run (RunLock)
 ///   snapshots/         NN_gamma_<strain>.gfsnap at each snapshot strain, NN = event index
+///   events.csv         the catalog of detected plastic events ([events], run/EventDetectors)
+///   events/            event_<id>_before|after.gfsnap (rewound states), keyframes/ (their
+///                      replay bases)
 ///   branches/          tests forked from snapshots
 ///   analysis/          tables and figures
 namespace layout {
@@ -32,6 +35,12 @@ inline constexpr const char* kSnapshots = "snapshots";
 inline constexpr const char* kBranches = "branches";
 inline constexpr const char* kAnalysis = "analysis";
 inline constexpr const char* kLock = ".lock";
+inline constexpr const char* kEventsCsv = "events.csv";
+inline constexpr const char* kEvents = "events";
+/// Relative path of the rewound state of event `id`, `when` = "before" | "after".
+std::string event_snapshot_file(std::uint64_t id, const std::string& when);
+/// Relative path of the keyframe (a kept rewind base) at `step`.
+std::string keyframe_file(std::uint64_t step);
 /// Relative path of snapshot `index` taken at target strain `target`.
 std::string snapshot_file(std::size_t index, double target);
 }  // namespace layout
@@ -52,6 +61,31 @@ struct SnapshotEntry {
     /// thermo.csv rows (after the header) written before this snapshot: a resume from it keeps
     /// exactly these (several rows can share its step). Absent in manifests of older versions.
     std::optional<std::uint64_t> thermo_rows;
+    /// The event detectors' state after this step (EventDetectors::state_json; "" without
+    /// detectors): a resume from here continues the catalog exactly.
+    std::string events_state;
+};
+
+/// A kept rewind base of the shear (`events.keyframe_every`): a state the rewinds replay from.
+struct KeyframeEntry {
+    std::uint64_t step = 0;
+    double strain = 0.0;
+    std::string file;  ///< relative to the run directory
+    std::string state_hash;
+};
+
+/// A state rewound to just before (or after) a catalogued event, replayed from `base`.
+struct EventSnapshotEntry {
+    std::uint64_t event = 0;  ///< id in events.csv
+    std::string when;         ///< before | after
+    std::string rule;         ///< the rules that selected the event: peak, largest, above
+    std::uint64_t step = 0;
+    double strain = 0.0;
+    double time = 0.0;
+    std::string file;  ///< relative to the run directory
+    std::string state_hash;
+    std::uint64_t bytes = 0;
+    std::string base;  ///< the file it was replayed from (prepared, a snapshot or a keyframe)
 };
 
 /// The run directory's lock (DIR/.lock), held while a process prepares or shears the run, so
@@ -81,8 +115,12 @@ struct Manifest {
     std::string checkpoint_hash;  ///< of the preparation while prepared_hash is empty
     std::uint64_t checkpoint_step = 0;
     std::optional<std::uint64_t> checkpoint_thermo_rows;
-    std::string final_hash;  ///< state hash at the end of the shear
-    std::string message;     ///< failure message, if any
+    std::string final_hash;               ///< state hash at the end of the shear
+    std::string message;                  ///< failure message, if any
+    std::string checkpoint_events_state;  ///< the detectors' state at the checkpoint
+    std::vector<KeyframeEntry> keyframes;
+    std::vector<EventSnapshotEntry> event_snapshots;
+    std::vector<std::string> event_warnings;  ///< e.g. a rewind rule that selected no event
 
     static Manifest read(const std::filesystem::path& dir);
     void write(const std::filesystem::path& dir) const;

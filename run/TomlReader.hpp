@@ -87,6 +87,14 @@ struct TomlReader {
             fail(sec + "." + key + " = " + std::to_string(i->get()) + ": must be >= 0");
         out = static_cast<std::uint64_t>(i->get());
     }
+    void get(const toml::table* t, const std::string& sec, const char* key, bool& out) const {
+        if (!t) return;
+        const toml::node* n = t->get(key);
+        if (!n) return;
+        auto b = n->as_boolean();
+        if (!b) fail(sec + "." + key + " must be true or false");
+        out = b->get();
+    }
     void get(const toml::table* t, const std::string& sec, const char* key,
              std::string& out) const {
         if (!t) return;

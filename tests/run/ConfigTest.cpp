@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <set>
+#include <sstream>
 
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
@@ -266,4 +267,76 @@ TEST(Config, ExampleRunConfigsAreValid) {
         EXPECT_EQ(c.snapshot_strains.size(), 19u) << f;
         EXPECT_EQ(c.system.n, 2000u) << f;
     }
+}
+
+TEST(Config, EventsAreOffByDefaultAndRoundTrip) {
+    const RunConfig d = RunConfig::from_string("", "c");
+    EXPECT_FALSE(d.events.enabled());
+    EXPECT_FALSE(d.events.rewinds());
+    const RunConfig c = RunConfig::from_string(
+        "[events]\nevery = 50\ndrop_absolute = 1e-6\ndrop_relative = 0.02\npeak_fraction = 0.1\n"
+        "ke_factor = 8\nke_window = 11\nz_levels = [3.0, 3.5]\nrewind_peak = true\n"
+        "rewind_largest = 5\nrewind_above = 2e-6\nrewind_before_steps = 300\n"
+        "rewind_after = true\nrewind_after_steps = 40\nkeyframe_every = 5000\n"
+        "kinds = [\"oscillatory-shear\"]\n",
+        "c");
+    EXPECT_EQ(c.events.detect.every, 50u);
+    EXPECT_EQ(c.events.detect.z_levels, (std::vector<double>{3.0, 3.5}));
+    EXPECT_TRUE(c.events.rewind_peak);
+    EXPECT_TRUE(c.events.rewind_after);
+    const RunConfig back = RunConfig::from_string(c.to_toml(), "resolved");
+    EXPECT_EQ(back.events.detect, c.events.detect);
+    EXPECT_EQ(back.to_toml(), c.to_toml());
+    EXPECT_EQ(back.events.keyframe_every, 5000u);
+    EXPECT_EQ(back.events.rewind_after_steps, 40u);
+    EXPECT_EQ(back.events.rewind_above, 2e-6);
+    EXPECT_EQ(back.events.kinds, std::vector<std::string>{"oscillatory-shear"});
+}
+
+TEST(Config, EventKeysOutOfRangeAndUnknownAreNamed) {
+    const std::string on = "[events]\nevery = 10\n";
+    EXPECT_THAT(error_of("[events]\nevry = 10\n"), HasSubstr("unknown key 'events.evry'"));
+    EXPECT_THAT(error_of(on + "drop_relative = 1.5\n"),
+                HasSubstr("events.drop_relative = 1.5: must be in [0, 1) (0: off)"));
+    EXPECT_THAT(error_of(on + "drop_absolute = -1\n"),
+                HasSubstr("events.drop_absolute = -1: must be >= 0 (0: off)"));
+    EXPECT_THAT(error_of(on + "drop_relative = 0\n"),
+                HasSubstr("events.drop_absolute = 0 and events.drop_relative = 0"));
+    EXPECT_THAT(error_of(on + "peak_fraction = 1\n"),
+                HasSubstr("events.peak_fraction = 1: must be in (0, 1)"));
+    EXPECT_THAT(error_of(on + "ke_factor = 0.5\n"),
+                HasSubstr("events.ke_factor = 0.5: must be 0 (off) or in (1, 1e12]"));
+    EXPECT_THAT(error_of(on + "ke_window = 2\n"),
+                HasSubstr("events.ke_window = 2: must be in [3, 100001] samples"));
+    EXPECT_THAT(error_of(on + "z_levels = [3.0, 2.0]\n"),
+                HasSubstr("events.z_levels[1] = 2: must be greater than the previous level"));
+    EXPECT_THAT(error_of(on + "z_levels = [13]\n"),
+                HasSubstr("events.z_levels[0] = 13: must be in (0, 12]"));
+    EXPECT_THAT(error_of(on + "rewind_above = -2\n"), HasSubstr("events.rewind_above = -2"));
+    EXPECT_THAT(error_of(on + "rewind_before_strain = 0.5\n"),
+                HasSubstr("events.rewind_before_strain = 0.5: must be in [0, shear.gamma_max)"));
+    EXPECT_THAT(error_of(on + "rewind_peak = 1\n"),
+                HasSubstr("events.rewind_peak must be true or false"));
+    EXPECT_THAT(error_of("[events]\nrewind_largest = 5\n"),
+                HasSubstr("switches the detectors off: set events.every >= 1"));
+    EXPECT_THAT(error_of(on + "kinds = [\"nope\"]\n"), HasSubstr("events.kinds[0]"));
+    EXPECT_THAT(error_of(on + "rewind_largest = 1000000\n"),
+                HasSubstr("events.rewind_largest = 1000000: must be in [0, 100000]"));
+}
+
+TEST(Config, DocsDescribeEveryEventKey) {
+    const std::string doc = read_text(std::string(GRAINFORK_SOURCE_DIR) + "/docs/config.md");
+    const auto section = doc.find("## [events]");
+    ASSERT_NE(section, std::string::npos);
+    const std::string toml = RunConfig::from_string("", "c").to_toml();
+    const auto a = toml.find("[events]\n"), b = toml.find("\n\n", a);
+    std::istringstream keys(toml.substr(a + 9, b - a - 9));
+    std::string line;
+    std::size_t n = 0;
+    while (std::getline(keys, line)) {
+        const std::string key = line.substr(0, line.find(" = "));
+        EXPECT_NE(doc.find("| `" + key + "` |", section), std::string::npos) << key;
+        ++n;
+    }
+    EXPECT_EQ(n, 16u);
 }
