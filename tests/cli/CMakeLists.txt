@@ -16,3 +16,8 @@ set_tests_properties(cli.disk_full PROPERTIES LABELS "cli" TIMEOUT 600 SKIP_RETU
                      ENVIRONMENT "OMP_NUM_THREADS=1")
 add_test(NAME cli.law_flags COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/law_flags.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.law_flags PROPERTIES LABELS "cli" TIMEOUT 120 ENVIRONMENT "OMP_NUM_THREADS=1")
+# Events (issue 15): rewound states = fresh replays, kill + resume gives the same catalog,
+# `events`, `branch --at-event`, `replay --verify`, bad [events] keys.
+add_test(NAME cli.events COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/events.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.events PROPERTIES LABELS "cli" TIMEOUT 600 PROCESSORS 2
+                     ENVIRONMENT "OMP_NUM_THREADS=1")
