@@ -10,3 +10,7 @@ target_link_libraries(grainfork_bench_snapshot PRIVATE grainfork_snapshot grainf
 add_executable(grainfork_bench_branch bench_branch.cpp)
 target_link_libraries(grainfork_bench_branch PRIVATE grainfork_branches CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(grainfork_bench_branch PRIVATE GRAINFORK_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# Cost of the event detectors on the shear, off vs on (bench/bench_events.cpp; target < 5%).
+add_executable(grainfork_bench_events bench_events.cpp)
+target_link_libraries(grainfork_bench_events PRIVATE grainfork_run CLI11::CLI11 nlohmann_json::nlohmann_json)
