@@ -735,11 +735,143 @@ def kind_default(summ, kind, key, fallback):
     return fallback
 
 
+# --------------------------------------------------------------------------------------------
+# events (issue 15, docs/events.md): DIR/events.csv and the branches of the rewound states
+
+def power_law_fit(sizes):
+    """Maximum-likelihood exponent α of p(s) ∝ s^-α for s >= s_min = min(sizes) (the continuous
+    estimator α = 1 + n / Σ ln(s/s_min)) and its standard error (α − 1)/√n."""
+    s = np.asarray([x for x in sizes if x > 0], dtype=float)
+    if s.size < 2:
+        return math.nan, math.nan, math.nan
+    smin = s.min()
+    logs = np.log(s / smin).sum()
+    if logs <= 0:
+        return math.nan, math.nan, smin
+    alpha = 1.0 + s.size / logs
+    return alpha, (alpha - 1.0) / math.sqrt(s.size), smin
+
+
+def fig_event_sizes(run, ev, outdir, made):
+    drops = ev.where([k == "drop" for k in ev.s("kind")])
+    sizes = drops["size"] if len(drops) else np.array([])
+    if sizes.size < 5:
+        return empty_figure(outdir, "event_sizes", made, "Stress-drop sizes",
+                            "%d drops in events.csv: too few for a distribution" % sizes.size)
+    alpha, err, smin = power_law_fit(sizes)
+    f, e = scale_of(sizes)
+    edges = np.logspace(math.log10(sizes.min()), math.log10(sizes.max()) * (1 + 1e-12),
+                        max(4, min(20, sizes.size // 3)) + 1)
+    counts, _ = np.histogram(sizes, bins=edges)
+    density = counts / (np.diff(edges) * sizes.size)
+    centers = np.sqrt(edges[1:] * edges[:-1])
+    fig, ax = plt.subplots(figsize=(5.2, 4))
+    ok = counts > 0
+    ax.loglog(centers[ok] / f, density[ok] * f, "o", color="tab:blue",
+              label="%d drops" % sizes.size)
+    if np.isfinite(alpha):
+        xs = np.logspace(math.log10(sizes.min()), math.log10(sizes.max()), 50)
+        ax.loglog(xs / f, ((alpha - 1) / smin) * (xs / smin) ** (-alpha) * f, "-", color="tab:red",
+                  label=r"$P(\Delta\tau)\propto\Delta\tau^{-\alpha}$, $\alpha$ = %.2f ± %.2f"
+                  % (alpha, err))
+    ax.set_xlabel(unit_label(r"drop size $\Delta\tau$", e))
+    ax.set_ylabel("probability density")
+    ax.set_title("Stress-drop sizes (maximum-likelihood exponent)")
+    ax.legend(fontsize=8)
+    save(fig, outdir, "event_sizes", made)
+
+
+def fig_events_on_shear(run, ev, outdir, made):
+    t = shear_series(run)
+    if t is None:
+        return empty_figure(outdir, "events_shear_curve", made, "Events on the shear curve",
+                            "no shear rows in thermo.csv")
+    manifest = read_json(os.path.join(run, "manifest.json"))
+    rewound = {e["event"] for e in manifest.get("event_snapshots", [])}
+    f, e = scale_of(t["tau"])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t["strain"], t["tau"] / f, "-", color="0.6", lw=0.8, label=r"$\tau$ (thermo.csv)")
+    styles = {"drop": ("v", "tab:red"), "peak": ("*", "tab:purple"),
+              "ke_burst": ("^", "tab:orange"), "z_crossing": ("|", "tab:green")}
+    for kind, (marker, color) in styles.items():
+        sel = ev.where([k == kind for k in ev.s("kind")])
+        if not len(sel):
+            continue
+        ax.plot(sel["onset_strain"], sel["tau_onset"] / f, marker, color=color, ms=6,
+                ls="none", label="%s (%d)" % (kind, len(sel)))
+    ids = ev["id"]
+    mask = np.array([int(i) in rewound for i in ids])
+    if mask.any():
+        ax.plot(ev["onset_strain"][mask], ev["tau_onset"][mask] / f, "o", mfc="none",
+                mec="k", ms=11, ls="none", label="rewound (%d)" % mask.sum())
+    ax.set_xlabel(r"strain $\gamma$")
+    ax.set_ylabel(unit_label(r"$\tau$", e))
+    ax.set_title("Catalogued events on the shear curve")
+    ax.legend(fontsize=7, ncol=2)
+    save(fig, outdir, "events_shear_curve", made)
+
+
+def fig_event_moduli(run, ev, outdir, made):
+    """The modulus of each rewound event's branches just before against just after it."""
+    manifest = read_json(os.path.join(run, "manifest.json"))
+    pairs = {}
+    for e in manifest.get("event_snapshots", []):
+        stem = os.path.splitext(os.path.basename(e["file"]))[0]
+        bdir = os.path.join(run, "branches", stem)
+        if not os.path.isdir(bdir):
+            continue
+        for kind in sorted(os.listdir(bdir)):
+            res = os.path.join(bdir, kind, "result.json")
+            if not os.path.exists(res):
+                continue
+            m = read_json(res).get("summary", {}).get("modulus")
+            if m is not None:
+                pairs.setdefault(kind, {}).setdefault(e["event"], {})[e["when"]] = float(m)
+    both = {k: {i: v for i, v in d.items() if "before" in v and "after" in v}
+            for k, d in pairs.items()}
+    both = {k: d for k, d in both.items() if d}
+    if not both:
+        return empty_figure(outdir, "event_moduli", made, "Moduli around events",
+                            "no rewound event has a modulus before and after it "
+                            "([events] rewind_after and kinds)")
+    sizes = dict(zip([int(i) for i in ev["id"]], ev["size"]))
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    allv = [v for d in both.values() for p in d.values() for v in p.values()]
+    f, e = scale_of(allv)
+    for k, d in both.items():
+        xs = np.array([p["before"] for p in d.values()]) / f
+        ys = np.array([p["after"] for p in d.values()]) / f
+        ax.plot(xs, ys, "o", label="%s (%d events)" % (k, len(d)))
+        for i, x, y in zip(d.keys(), xs, ys):
+            ax.annotate("%d" % i, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    lo, hi = min(allv) / f, max(allv) / f
+    ax.plot([lo, hi], [lo, hi], "--", color="0.5", lw=0.8, label="after = before")
+    ax.set_xlabel(unit_label("modulus just before the event", e))
+    ax.set_ylabel(unit_label("modulus just after the event", e))
+    ax.set_title("Moduli just before vs just after the rewound events")
+    ax.legend(fontsize=7)
+    save(fig, outdir, "event_moduli", made)
+
+
+def plot_events(run, outdir, made):
+    path = os.path.join(run, "events.csv")
+    if not os.path.exists(path):
+        return
+    ev = read_table(path)
+    if ev is None or len(ev) == 0:
+        return empty_figure(outdir, "event_sizes", made, "Stress-drop sizes",
+                            "events.csv holds no event")
+    fig_event_sizes(run, ev, outdir, made)
+    fig_events_on_shear(run, ev, outdir, made)
+    fig_event_moduli(run, ev, outdir, made)
+
+
 def plot_run(run):
     summ = read_json(os.path.join(run, "analysis", "summary.json"))
     outdir = os.path.join(run, "analysis", "figures")
     made = []
     fig_shear_curves(run, summ, outdir, made)
+    plot_events(run, outdir, made)
     for name, roles in figure_roles(summ, ensemble=False).items():
         RENDERERS[roles[0]["renderer"]](run, summ, name, roles, outdir, made)
     return outdir, made
