@@ -109,6 +109,14 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
     // the shear curves and every run figure a kind names
     std::vector<std::string> figures = {"shear_curves"};
+    // the quickstart turns the detectors on and rewinds the peak and the 5 largest drops
+    // (before and after each), with an oscillatory-shear test from every rewound state
+    ASSERT_TRUE(fs::exists(dir / "events.csv"));
+    EXPECT_TRUE(manifest.value("event_warnings", nlohmann::json::array()).empty())
+        << manifest["event_warnings"];
+    EXPECT_GE(manifest.value("event_snapshots", nlohmann::json::array()).size(), 10u);
+    for (const char* f : {"event_sizes", "events_shear_curve", "event_moduli"})
+        figures.push_back(f);
     for (const auto& k : s["kinds"])
         for (const auto& f : k["figures"])
             if (!f["ensemble"].get<bool>()) figures.push_back(f["figure"].get<std::string>());
