@@ -92,9 +92,12 @@ int main(int argc, char** argv) {
             std::uint64_t events_found = 0;
             if (on) {
                 const std::string csv = gf::read_text(dir / "events.csv");
-                events_found = static_cast<std::uint64_t>(std::count(csv.begin(), csv.end(), '\n')) - 1;
+                events_found =
+                    static_cast<std::uint64_t>(std::count(csv.begin(), csv.end(), '\n')) - 1;
             }
-            runs.push_back({{"detectors", on}, {"seconds", s}, {"final_hash", hash},
+            runs.push_back({{"detectors", on},
+                            {"seconds", s},
+                            {"final_hash", hash},
                             {"events", events_found}});
         }
     char date[32];

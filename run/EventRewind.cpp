@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string shortest(double v) {
+std::string g6(double v) {
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.6g", v);
     return buf;
@@ -78,9 +79,9 @@ RewindSelection select_rewinds(const std::vector<CatalogEvent>& catalog,
             }
         if (!any)
             out.warnings.push_back(
-                "events.rewind_above = " + shortest(rules.rewind_above) + " selects no event: " +
+                "events.rewind_above = " + g6(rules.rewind_above) + " selects no event: " +
                 (drops.empty() ? std::string("the catalog holds no drop")
-                               : "the largest drop is " + shortest(drops.front()->size)));
+                               : "the largest drop is " + g6(drops.front()->size)));
     }
     std::stable_sort(picks.begin(), picks.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -95,40 +96,35 @@ RewindSelection select_rewinds(const std::vector<CatalogEvent>& catalog,
 std::vector<std::uint64_t> select_events(const std::vector<CatalogEvent>& catalog,
                                          const std::string& selector) {
     const std::string what = "--at-event " + selector;
+    // a plain decimal number (no sign, nothing after it)
+    const auto count = [](const std::string& text) -> std::optional<std::uint64_t> {
+        if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+            return std::nullopt;
+        try {
+            return std::stoull(text);
+        } catch (const std::exception&) {
+            return std::nullopt;  // out of range
+        }
+    };
     if (selector == "peak") {
         const CatalogEvent* p = peak_of(catalog);
         if (!p) throw Error(what + ": the catalog holds no confirmed peak");
         return {p->id};
     }
     if (selector.rfind("largest:", 0) == 0) {
-        const std::string n_text = selector.substr(8);
-        std::size_t used = 0;
-        unsigned long long n = 0;
-        try {
-            n = std::stoull(n_text, &used);
-        } catch (const std::exception&) {
-            used = 0;
-        }
-        if (used != n_text.size() || n == 0 || n_text.empty() || n_text[0] == '-')
-            throw Error(what + ": N must be an integer >= 1 (largest:N)");
+        const auto n = count(selector.substr(8));
+        if (!n || *n == 0) throw Error(what + ": N must be an integer >= 1 (largest:N)");
         const auto drops = drops_by_size(catalog);
         if (drops.empty()) throw Error(what + ": the catalog holds no drop");
         std::vector<std::uint64_t> ids;
-        for (std::size_t k = 0; k < drops.size() && k < n; ++k) ids.push_back(drops[k]->id);
+        for (std::size_t k = 0; k < drops.size() && k < *n; ++k) ids.push_back(drops[k]->id);
         std::sort(ids.begin(), ids.end());
         return ids;
     }
-    std::size_t used = 0;
-    unsigned long long id = 0;
-    try {
-        id = std::stoull(selector, &used);
-    } catch (const std::exception&) {
-        used = 0;
-    }
-    if (used == 0 || used != selector.size() || selector[0] == '-')
-        throw Error(what + ": expected an event id, peak or largest:N");
+    const auto id = count(selector);
+    if (!id) throw Error(what + ": expected an event id, peak or largest:N");
     for (const CatalogEvent& e : catalog)
-        if (e.id == id) return {id};
+        if (e.id == *id) return {*id};
     throw Error(what + ": no event with this id (the catalog holds " +
                 std::to_string(catalog.size()) + " events)");
 }
