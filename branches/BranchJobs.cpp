@@ -70,7 +70,14 @@ std::vector<BranchJob> run_jobs(const fs::path& run_dir,
     std::vector<BranchJob> out;
     for (const SnapshotEntry& e : m.snapshots)
         for (auto& j : snapshot_jobs(run_dir, e, kinds, config)) out.push_back(std::move(j));
-    for (const EventSnapshotEntry& e : m.event_snapshots)
+    return out;
+}
+
+std::vector<BranchJob> run_event_jobs(const fs::path& run_dir,
+                                      const std::vector<const BranchKind*>& kinds,
+                                      const RunConfig& config) {
+    std::vector<BranchJob> out;
+    for (const EventSnapshotEntry& e : Manifest::read(run_dir).event_snapshots)
         for (auto& j : event_jobs(run_dir, e, kinds, config)) out.push_back(std::move(j));
     return out;
 }
@@ -142,7 +149,9 @@ std::vector<JobStatus> run_status(const fs::path& run_dir,
                                   const RunConfig& config) {
     std::vector<JobStatus> out;
     std::set<fs::path> seen;
-    for (const BranchJob& j : run_jobs(run_dir, kinds, config)) {
+    std::vector<BranchJob> jobs = run_jobs(run_dir, kinds, config);
+    for (BranchJob& j : run_event_jobs(run_dir, kinds, config)) jobs.push_back(std::move(j));
+    for (const BranchJob& j : jobs) {
         out.push_back(job_status(j));
         seen.insert(j.dir.lexically_normal());
     }

@@ -44,11 +44,17 @@ std::vector<BranchJob> event_jobs(const std::filesystem::path& run_dir, const Ev
                                   const std::vector<const BranchKind*>& kinds,
                                   const RunConfig& config);
 
-/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot, then those
-/// of its rewound event states (event_jobs).
+/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot (the strain
+/// snapshots only: a campaign plans exactly these).
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config);
+
+/// The event_jobs of every rewound event state the manifest lists (`branch DIR` runs them after
+/// run_jobs).
+std::vector<BranchJob> run_event_jobs(const std::filesystem::path& run_dir,
+                                      const std::vector<const BranchKind*>& kinds,
+                                      const RunConfig& config);
 
 /// `config` with `settings` ("branches.KEY=VALUE", TOML syntax) applied and validated;
 /// grainfork::Error "<origin> <setting>: only [branches] keys can be set for a branch" for a

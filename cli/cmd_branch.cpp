@@ -124,6 +124,7 @@ void run_branch_command(const BranchOpts& o, CLI::App* cmd) {
         } else {
             jobs = run_jobs(input, kinds, config);
             if (jobs.empty()) throw Error(o.input + ": manifest.json lists no snapshots yet");
+            for (BranchJob& j : run_event_jobs(input, kinds, config)) jobs.push_back(std::move(j));
         }
     } else {
         if (at) throw Error("branch --at-strain: INPUT must be a run directory");
