@@ -67,10 +67,9 @@ State replay_to(const fs::path& dir, std::uint64_t step) {
 /// The reference run with detectors, made once per test process; its directory is named after
 /// the test, since ctest runs tests side by side.
 const fs::path& reference() {
-    static const fs::path dir =
-        run(std::string("reference-") +
-                ::testing::UnitTest::GetInstance()->current_test_info()->name(),
-            kBase + kEvents);
+    static const fs::path dir = run(
+        std::string("reference-") + ::testing::UnitTest::GetInstance()->current_test_info()->name(),
+        kBase + kEvents);
     return dir;
 }
 
