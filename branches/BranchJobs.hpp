@@ -38,10 +38,23 @@ std::vector<BranchJob> snapshot_jobs(const std::filesystem::path& run_dir, const
                                      const std::vector<const BranchKind*>& kinds,
                                      const RunConfig& config);
 
-/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot.
+/// The jobs of one rewound event state: the kinds of `kinds` that `[events] kinds` lists,
+/// in DIR/branches/event_<id>_<when>/<kind>.
+std::vector<BranchJob> event_jobs(const std::filesystem::path& run_dir, const EventSnapshotEntry& e,
+                                  const std::vector<const BranchKind*>& kinds,
+                                  const RunConfig& config);
+
+/// All (snapshot × kind) jobs of a run directory's manifest, snapshot by snapshot (the strain
+/// snapshots only: a campaign plans exactly these).
 std::vector<BranchJob> run_jobs(const std::filesystem::path& run_dir,
                                 const std::vector<const BranchKind*>& kinds,
                                 const RunConfig& config);
+
+/// The event_jobs of every rewound event state the manifest lists (`branch DIR` runs them after
+/// run_jobs).
+std::vector<BranchJob> run_event_jobs(const std::filesystem::path& run_dir,
+                                      const std::vector<const BranchKind*>& kinds,
+                                      const RunConfig& config);
 
 /// `config` with `settings` ("branches.KEY=VALUE", TOML syntax) applied and validated;
 /// grainfork::Error "<origin> <setting>: only [branches] keys can be set for a branch" for a

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
     cli::register_campaign(app);
     cli::register_laws(app);
     cli::register_export(app);
+    cli::register_events(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

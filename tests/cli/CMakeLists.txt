@@ -20,3 +20,8 @@ set_tests_properties(cli.law_flags PROPERTIES LABELS "cli" TIMEOUT 120 ENVIRONME
 # input (a --ref of another run, unknown format or field) exits 2 naming it.
 add_test(NAME cli.export COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/export.sh $<TARGET_FILE:grainfork>)
 set_tests_properties(cli.export PROPERTIES LABELS "cli" TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=1")
+# Events (issue 15): rewound states = fresh replays, kill + resume gives the same catalog,
+# `events`, `branch --at-event`, `replay --verify`, bad [events] keys.
+add_test(NAME cli.events COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/events.sh $<TARGET_FILE:grainfork>)
+set_tests_properties(cli.events PROPERTIES LABELS "cli" TIMEOUT 600 PROCESSORS 2
+                     ENVIRONMENT "OMP_NUM_THREADS=1")
