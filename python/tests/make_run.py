@@ -44,7 +44,9 @@ def finished(d: pathlib.Path) -> bool:
 
 def main() -> None:
     gf, d = sys.argv[1], pathlib.Path(sys.argv[2])
-    if finished(d) and (d.parent / "test-run.toml").read_text() == CONFIG:
+    # reused only if made from this config by this binary (a rebuilt one may write more keys)
+    if (finished(d) and (d.parent / "test-run.toml").read_text() == CONFIG
+            and (d / "manifest.json").stat().st_mtime > pathlib.Path(gf).stat().st_mtime):
         return
     shutil.rmtree(d, ignore_errors=True)
     d.parent.mkdir(parents=True, exist_ok=True)
