@@ -91,6 +91,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     const double dt = s.dt;
     const double frac = s.max_overlap_fraction;
     const bool advance = s.advance;
+    const bool keep = s.keep_memory;
     const AffineFlow flow = affine_flow(s);
     // Two passes over this thread's share of the pairs (a fixed split, the same for both). The
     // distance pass lists the touching pairs without a branch: which pairs touch looks random
@@ -118,6 +119,10 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         // already). `&`, not `&&`: one branch on a rarely true value, instead of a branch on
         // `touching` first.
         if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching)) {
+            if (keep) {  // remembered, apart here: no force, the memory untouched
+                pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
+                continue;
+            }
             changed = true;
             pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
             ptouch_[k] = 0;
@@ -130,13 +135,21 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     // stores one pair's result: force on i, torque factor, spring, sliding flag, overlap
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
                       double sx, double sy, bool sliding, double delta) {
+        if (keep && !ptouch_[k]) {  // not remembered: stays a pair without force or spring
+            pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
+            return;
+        }
         pforce_[k] = PairForce{fx, fy, tq, g.lx, g.ly};
         if (tally) vir_[k] = Tally{g.lx * fx, g.ly * fy};
-        pstate_[k].sx = sx;
-        pstate_[k].sy = sy;
-        changed = changed || !ptouch_[k];
-        ptouch_[k] = 1;
-        pslide_[k] = sliding ? 1 : 0;
+        if (keep) {  // a remembered contact keeps its spring
+            pslide_[k] = sliding ? 1 : 0;
+        } else {
+            pstate_[k].sx = sx;
+            pstate_[k].sy = sy;
+            changed = changed || !ptouch_[k];
+            ptouch_[k] = 1;
+            pslide_[k] = sliding ? 1 : 0;
+        }
         // delta is (r_i + r_j) − sqrt(rsq), the very value rad − sqrt(rsq) (rad = r_i + r_j)
         if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
             bad = std::min<std::size_t>(bad, k);
@@ -215,20 +228,6 @@ std::size_t PairForces::first_bad_by_key(const NeighborList& list, double frac) 
     return kNone;
 }
 
-std::vector<TangentialSpring> PairForces::springs() const {
-    std::vector<TangentialSpring> s(pstate_.size());
-    for (std::size_t k = 0; k < s.size(); ++k) s[k] = {pstate_[k].sx, pstate_[k].sy};
-    return s;
-}
-
-void PairForces::restore_springs(const std::vector<TangentialSpring>& s) {
-    for (std::size_t k = 0; k < s.size(); ++k)
-        if (ptouch_[k]) {  // a pair not touching keeps s = 0 (compute() relies on it)
-            pstate_[k].sx = s[k].sx;
-            pstate_[k].sy = s[k].sy;
-        }
-}
-
 std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactLaw& law,
                                                                   const Particles& p,
                                                                   const Setup& s,
@@ -242,6 +241,14 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
                 const PairForce& pf = pforce_[k];
                 const ContactGeometry g = pair_geometry(k, pf.lx, pf.ly, p, flow);
                 const PairState& st = pstate_[k];
+                if (!(g.rsq < pair_[k].rad * pair_[k].rad)) {  // remembered, apart here
+                    ContactForce f{};
+                    f.sx = st.sx;
+                    f.sy = st.sy;
+                    f.delta = pair_[k].rad - std::sqrt(g.rsq);
+                    out.push_back({k, g, st.sx, st.sy, f});
+                    continue;
+                }
                 out.push_back({k, g, st.sx, st.sy, l.force(g, st.sx, st.sy, s.advance, s.dt)});
             }
         },

@@ -53,6 +53,11 @@ class PairForces {
         bool consistent;  ///< Kinematics::Consistent
         bool advance;     ///< false: the run-start evaluation (springs not advanced)
         bool tally;       ///< also store each contact's Tally
+        /// Observe only: forces and torques of the configuration, while the contact memory
+        /// (touching flags and springs) stays exactly as it is. A valid state's evaluation at
+        /// load: the configuration after a step's affine remap is not the one its forces and
+        /// history were evaluated at, and deciding contacts on it would change the state.
+        bool keep_memory = false;
     };
 
     /// Room for the team of the next parallel region (call outside regions).
@@ -99,14 +104,11 @@ class PairForces {
     /// order, one pair at a time, from that evaluation's branch vectors, the grains' velocities
     /// `p` and the pairs' springs. Right after a compute() with `s.advance` false on the same
     /// `p` (the run-start evaluation), every result has the bits compute() stored (the lanes
-    /// equal the scalar); it changes nothing.
+    /// equal the scalar); it changes nothing. A remembered contact whose grains are apart in
+    /// that evaluation (only after a `keep_memory` one) gets zero forces, its spring and its
+    /// negative overlap.
     std::vector<Evaluation> evaluate_touching(const ContactLaw& law, const Particles& p,
                                               const Setup& s, const NeighborList& list) const;
-
-    /// The springs of all pairs, and putting them back on the pairs touching now (so that an
-    /// evaluation can refresh the results without changing a valid state's history).
-    std::vector<TangentialSpring> springs() const;
-    void restore_springs(const std::vector<TangentialSpring>& s);
 
   private:
     /// The rest of a pair for the contact law. The constants are computed at rebuild with the

@@ -43,13 +43,12 @@ Simulation::Simulation(State state, SimulationOptions options)
         evaluate_forces(false);
         state_.forces_valid = true;
     } else {
-        // Forces come from the state; recompute the pair arrays for observe() without touching
-        // the forces or the history (the run-start evaluation leaves a valid state unchanged
-        // unless a contact is sliding, so it is not used here).
+        // Forces and contacts come from the state. The pair arrays are evaluated for observe()
+        // with the contact memory kept as loaded (the positions are those after the last step's
+        // affine remap, not the ones the forces and contacts were evaluated at), and the forces
+        // are put back: the next step continues exactly as the saving run's did.
         const auto fx = work_.fx, fy = work_.fy, tq = work_.torque;
-        const std::vector<TangentialSpring> springs = pairs_.springs();
-        evaluate_forces(false);
-        pairs_.restore_springs(springs);
+        evaluate_forces(false, true);
         work_.fx = fx;
         work_.fy = fy;
         work_.torque = tq;
@@ -149,7 +148,7 @@ void Simulation::rebuild_with(const ContactHistory& h) {
     kin_.resize(n);
 }
 
-PairForces::Setup Simulation::pair_setup(bool advance) const {
+PairForces::Setup Simulation::pair_setup(bool advance, bool keep_memory) const {
     const Dynamics& d = state_.dynamics;
     return {state_.box,
             state_.box_rate,
@@ -157,7 +156,8 @@ PairForces::Setup Simulation::pair_setup(bool advance) const {
             d.max_overlap_fraction,
             d.kinematics == Kinematics::Consistent,
             advance,
-            tally_};
+            tally_,
+            keep_memory};
 }
 
 // Orphaned worksharing (ends with the loop's barrier): the forces of the pair phase onto the
@@ -180,9 +180,9 @@ void Simulation::gather(bool kick) {
     });
 }
 
-void Simulation::evaluate_forces(bool advance) {
+void Simulation::evaluate_forces(bool advance, bool keep_memory) {
     pairs_.fit_team();
-    const PairForces::Setup setup = pair_setup(advance);
+    const PairForces::Setup setup = pair_setup(advance, keep_memory);
 #pragma omp parallel
     {
         // the run-start evaluation reports no blow-up; each step reports its own

@@ -99,8 +99,8 @@ class Simulation {
     void rebuild();
     void rebuild_with(const ContactHistory& h);
     void update_kick_factors();
-    PairForces::Setup pair_setup(bool advance) const;
-    void evaluate_forces(bool advance);
+    PairForces::Setup pair_setup(bool advance, bool keep_memory = false) const;
+    void evaluate_forces(bool advance, bool keep_memory = false);
     void gather(bool kick);
     ObservablesCompute observables() const;
     std::string blowup_message(std::size_t pair) const;

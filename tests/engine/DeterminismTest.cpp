@@ -112,5 +112,39 @@ TEST(Determinism, SkinDoesNotChangeResults) {
     EXPECT_GT(a.builds, 2 * b.builds) << "the skins should give different rebuild schedules";
 }
 
+/// The central promise of snapshots: a Simulation built from the state of a running one at any
+/// step continues exactly like it, although the saved positions are those after the step's
+/// affine remap and the contacts were decided before it. Checked one step after a restart at
+/// every step of a stress-controlled frictional shear that crosses the cell flip and rebuilds
+/// its list (contacts open and close somewhere at almost every step), in both kinematics.
+void expect_restart_at_every_step(State s, std::uint64_t steps) {
+    Simulation running(std::move(s));
+    for (std::uint64_t k = 0; k < steps; ++k) {
+        Simulation restarted(running.state());
+        ASSERT_TRUE(test::states_bitwise_equal(running.state(), restarted.state()))
+            << "the state changed at load, step " << running.state().step;
+        ASSERT_TRUE(running.run(1));
+        ASSERT_TRUE(restarted.run(1));
+        ASSERT_TRUE(test::states_bitwise_equal(running.state(), restarted.state()))
+            << "the restart at step " << running.state().step - 1 << " diverged";
+    }
+    EXPECT_LT(running.state().box.xy, 0.0) << "no flip happened";
+    EXPECT_GT(running.neighbor_builds(), 2u);
+    EXPECT_GT(running.observe().sliding, 0u);
+}
+
+TEST(Determinism, RestartAtEveryStepContinuesBitwise) {
+    expect_restart_at_every_step(sheared_frictional(55, 128), 11000);
+}
+
+// at constant volume: the stress-controlled height would feed its own rate back through the
+// affine damping here (a loop this controller gain does not keep stable)
+TEST(Determinism, RestartAtEveryStepContinuesBitwiseConsistentKinematics) {
+    State s = sheared_frictional(56, 128);
+    s.dynamics.kinematics = Kinematics::Consistent;
+    s.dynamics.deformation.y = AxisDrive{};
+    expect_restart_at_every_step(std::move(s), 11000);
+}
+
 }  // namespace
 }  // namespace grainfork
