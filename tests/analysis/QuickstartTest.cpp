@@ -1,7 +1,10 @@
 // The whole pipeline on examples/quickstart: `grainfork run`, `grainfork analyze`,
 // `grainfork plot`; every table and figure must exist and hold finite values where a fit
-// succeeded. Slow (minutes): label "slow". Set GRAINFORK_QUICKSTART_DIR to an existing run
-// directory of the quickstart to skip the simulation and only test the analysis of it.
+// succeeded. The quickstart's own config, every key as written, but fewer snapshot strains, a
+// shorter shear, shorter relaxations and creeps and fewer rewound events (1.5 minutes instead
+// of 7 on 2 cores; the README's quickstart command runs the whole one). Set
+// GRAINFORK_QUICKSTART_DIR to an existing run directory of the quickstart to skip the simulation
+// and only test its analysis.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,6 +13,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
 #include <string>
 
 #include "analysis/CsvTable.hpp"
@@ -48,6 +53,33 @@ void expect_ok_rows_finite(const CsvTable& t, const std::string& q,
     }
 }
 
+/// `toml` with the value of `key` (the first line that assigns it, a value that may continue on
+/// the following lines up to its closing bracket) replaced by `value`; fails if it is absent, so
+/// that the test follows the quickstart's keys.
+std::string with_value(const std::string& toml, const std::string& key, const std::string& value) {
+    std::istringstream in(toml);
+    std::ostringstream out;
+    const std::regex assign("^" + key + R"(\s*=\s*(.*)$)");
+    bool done = false, skipping = false;
+    for (std::string line; std::getline(in, line);) {
+        std::smatch m;
+        if (skipping) {
+            skipping = line.find(']') == std::string::npos;
+            continue;
+        }
+        if (!done && std::regex_match(line, m, assign)) {
+            out << key << " = " << value << "\n";
+            const std::string v = m[1];
+            skipping = v.starts_with("[") && v.find(']') == std::string::npos;
+            done = true;
+            continue;
+        }
+        out << line << "\n";
+    }
+    EXPECT_TRUE(done) << "examples/quickstart/config.toml has no key " << key;
+    return out.str();
+}
+
 TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     const fs::path exe = fs::path(GRAINFORK_BINARY_DIR) / "cli" / "grainfork";
     ASSERT_TRUE(fs::exists(exe)) << exe;
@@ -57,9 +89,21 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     } else {
         dir = fs::temp_directory_path() / ("grainfork_quickstart_" + std::to_string(::getpid()));
         fs::remove_all(dir);
-        const std::string config =
-            (fs::path(GRAINFORK_SOURCE_DIR) / "examples" / "quickstart" / "config.toml").string();
-        const int rc = run(exe.string() + " run " + config + " --out " + dir.string() + " --quiet");
+        std::string toml =
+            read_text(fs::path(GRAINFORK_SOURCE_DIR) / "examples" / "quickstart" / "config.toml");
+        for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+                 {"gamma_max", "0.2"},
+                 {"strains", "[0.0, 1e-3, 1e-2, 4.6e-2, 0.2]"},
+                 {"relaxation_time", "300.0"},
+                 {"creep_time", "50.0"},
+                 {"rewind_largest", "2"}})
+            toml = with_value(toml, key, value);
+        const fs::path config = fs::temp_directory_path() /
+                                ("grainfork_quickstart_" + std::to_string(::getpid()) + ".toml");
+        write_text_atomic(config, toml);
+        const int rc =
+            run(exe.string() + " run " + config.string() + " --out " + dir.string() + " --quiet");
+        fs::remove(config);
         // 1: the run finished but a branch failed; its rows must then say so (checked below).
         ASSERT_TRUE(rc == 0 || rc == 1) << "grainfork run exit status " << rc;
     }
@@ -109,12 +153,12 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
     // the shear curves and every run figure a kind names
     std::vector<std::string> figures = {"shear_curves"};
-    // the quickstart turns the detectors on and rewinds the peak and the 5 largest drops
-    // (before and after each), with an oscillatory-shear test from every rewound state
+    // the quickstart turns the detectors on and rewinds the peak and the largest drops (2 here;
+    // before and after each), with an oscillatory-shear test from every rewound state
     ASSERT_TRUE(fs::exists(dir / "events.csv"));
     EXPECT_TRUE(manifest.value("event_warnings", nlohmann::json::array()).empty())
         << manifest["event_warnings"];
-    EXPECT_GE(manifest.value("event_snapshots", nlohmann::json::array()).size(), 10u);
+    EXPECT_GE(manifest.value("event_snapshots", nlohmann::json::array()).size(), 6u);
     for (const char* f : {"event_sizes", "events_shear_curve", "event_moduli"})
         figures.push_back(f);
     for (const auto& k : s["kinds"])
