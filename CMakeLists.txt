@@ -41,6 +41,18 @@ endif()
 if(GRAINFORK_WERROR)
   add_compile_options(-Werror)
 endif()
+# Unity builds: most translation units outside the engine spend their time in the same heavy
+# headers (CLI11, toml++, nlohmann/json, GoogleTest), so compiling them a few files at a time
+# halves the build. The engine library is compiled file by file as ever (engine/CMakeLists.txt):
+# its code generation, and so its speed, does not depend on this option. GCC's
+# -Wsubobject-linkage reads every file of a unity source as a header, so it is off then.
+option(GRAINFORK_UNITY "Unity builds of everything but the engine library" ON)
+if(GRAINFORK_UNITY)
+  set(CMAKE_UNITY_BUILD ON)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-subobject-linkage)
+  endif()
+endif()
 if(GRAINFORK_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

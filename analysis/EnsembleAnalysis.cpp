@@ -10,6 +10,7 @@
 
 #include "analysis/CsvTable.hpp"
 #include "analysis/Ensemble.hpp"
+#include "analysis/JsonNumber.hpp"
 #include "engine/Error.hpp"
 #include "io/TextFile.hpp"
 
@@ -21,13 +22,6 @@ using json = nlohmann::ordered_json;
 namespace {
 
 constexpr std::size_t kMaxCurvePoints = 2000;
-
-std::string n(double v) {
-    return csv_number(v);
-}
-json jnum(double v) {
-    return std::isfinite(v) ? json(v) : json(nullptr);
-}
 
 struct Scalar {
     std::string name;
@@ -121,7 +115,7 @@ SortedCurve sorted_curve(const ShearSeries& s) {
 }
 
 std::string stats_cells(const EnsembleStats& s) {
-    return n(s.mean) + "," + n(s.stddev) + "," + std::to_string(s.count);
+    return csv_number(s.mean) + "," + csv_number(s.stddev) + "," + std::to_string(s.count);
 }
 
 // <table>_stats.csv: condition,target_strain,runs, then mean, std, n of the snapshot strain and
@@ -151,7 +145,7 @@ std::string per_strain_stats(const EnsembleAnalysis& e, std::size_t table) {
         std::vector<std::vector<KeyedStats>> stats;
         for (const auto& v : values) stats.push_back(summarize_by_key(keys, v));
         for (std::size_t k = 0; k < runs.size(); ++k) {
-            s += c.id + "," + n(runs[k].key) + "," + std::to_string(runs[k].stats.count);
+            s += c.id + "," + csv_number(runs[k].key) + "," + std::to_string(runs[k].stats.count);
             for (const auto& st : stats) s += "," + stats_cells(st[k].stats);
             s += "\n";
         }
@@ -192,7 +186,7 @@ std::string shear_stats_csv(const EnsembleAnalysis& e) {
                 if (q == 0) runs = st.count;
                 cells += "," + stats_cells(st);
             }
-            s += c.id + "," + n(g) + "," + std::to_string(runs) + cells + "\n";
+            s += c.id + "," + csv_number(g) + "," + std::to_string(runs) + cells + "\n";
         }
     }
     return s;
@@ -208,10 +202,10 @@ std::string runs_csv(const EnsembleAnalysis& e) {
             const RunAnalysis& a = e.runs[m];
             s += csv_field(fs::absolute(a.dir).lexically_normal().string()) + "," + c.id + "," +
                  std::to_string(a.conditions.seed) + "," + std::to_string(a.conditions.n) + "," +
-                 n(a.conditions.shear_rate) + "," + n(a.conditions.sigma_yy) + "," +
-                 n(a.conditions.inertial_number_nominal) + "," + csv_field(a.shear_status) + "," +
-                 to_string(a.features.stationary_status);
-            for (const auto& q : scalars) s += "," + n(q.get(a));
+                 csv_number(a.conditions.shear_rate) + "," + csv_number(a.conditions.sigma_yy) +
+                 "," + csv_number(a.conditions.inertial_number_nominal) + "," +
+                 csv_field(a.shear_status) + "," + to_string(a.features.stationary_status);
+            for (const auto& q : scalars) s += "," + csv_number(q.get(a));
             s += "\n";
         }
     return s;
@@ -223,9 +217,9 @@ std::string conditions_csv(const EnsembleAnalysis& e) {
     for (const auto& q : scalars) s += "," + q.name + "_mean," + q.name + "_std," + q.name + "_n";
     s += "\n";
     for (const auto& c : e.conditions) {
-        s += c.id + "," + c.key + "," + n(c.shear_rate) + "," + n(c.sigma_yy) + "," +
-             n(c.inertial_number_nominal) + "," + std::to_string(c.members.size()) + "," +
-             std::to_string(c.n);
+        s += c.id + "," + c.key + "," + csv_number(c.shear_rate) + "," + csv_number(c.sigma_yy) +
+             "," + csv_number(c.inertial_number_nominal) + "," + std::to_string(c.members.size()) +
+             "," + std::to_string(c.n);
         for (const auto& q : scalars) {
             std::vector<double> v;
             for (std::size_t m : c.members) v.push_back(q.get(e.runs[m]));
@@ -245,16 +239,17 @@ json ensemble_json(const EnsembleAnalysis& e) {
         json m = json::array();
         for (std::size_t k : c.members)
             m.push_back(fs::absolute(e.runs[k].dir).lexically_normal().string());
-        j["conditions"].push_back({{"id", c.id},
-                                   {"key", c.key},
-                                   {"shear_rate", jnum(c.shear_rate)},
-                                   {"sigma_yy", jnum(c.sigma_yy)},
-                                   {"inertial_number_nominal", jnum(c.inertial_number_nominal)},
-                                   {"inertial_number_sigma_yy", jnum(c.inertial_number_nominal)},
-                                   {"inertial_number_paper", jnum(c.inertial_number_paper)},
-                                   {"n", c.n},
-                                   {"t_N", jnum(c.t_N)},
-                                   {"runs", m}});
+        j["conditions"].push_back(
+            {{"id", c.id},
+             {"key", c.key},
+             {"shear_rate", json_number(c.shear_rate)},
+             {"sigma_yy", json_number(c.sigma_yy)},
+             {"inertial_number_nominal", json_number(c.inertial_number_nominal)},
+             {"inertial_number_sigma_yy", json_number(c.inertial_number_nominal)},
+             {"inertial_number_paper", json_number(c.inertial_number_paper)},
+             {"n", c.n},
+             {"t_N", json_number(c.t_N)},
+             {"runs", m}});
     }
     const MuIFit& f = e.mu_of_i;
     j["mu_of_I"] = {{"model", "mu = mu_1 + (mu_2 - mu_1)/(I_0/I + 1)"},
@@ -262,19 +257,19 @@ json ensemble_json(const EnsembleAnalysis& e) {
                     {"reason", f.reason},
                     {"points", e.mu_of_i_points},
                     {"conditions", e.mu_of_i_distinct_i},
-                    {"mu_1", jnum(f.ok() ? f.mu_1 : kNaN)},
-                    {"mu_1_err", jnum(f.ok() ? f.mu_1_err : kNaN)},
-                    {"mu_2", jnum(f.ok() ? f.mu_2 : kNaN)},
-                    {"mu_2_err", jnum(f.ok() ? f.mu_2_err : kNaN)},
-                    {"I_0", jnum(f.ok() ? f.i_0 : kNaN)},
-                    {"I_0_err", jnum(f.ok() ? f.i_0_err : kNaN)},
+                    {"mu_1", json_number(f.ok() ? f.mu_1 : kNaN)},
+                    {"mu_1_err", json_number(f.ok() ? f.mu_1_err : kNaN)},
+                    {"mu_2", json_number(f.ok() ? f.mu_2 : kNaN)},
+                    {"mu_2_err", json_number(f.ok() ? f.mu_2_err : kNaN)},
+                    {"I_0", json_number(f.ok() ? f.i_0 : kNaN)},
+                    {"I_0_err", json_number(f.ok() ? f.i_0_err : kNaN)},
                     {"mu_1_constrained", f.ok() && f.mu_1_constrained},
                     {"mu_2_constrained", f.ok() && f.mu_2_constrained},
                     {"I_0_constrained", f.ok() && f.i_0_constrained},
-                    {"I_min", jnum(f.ok() ? f.i_min : kNaN)},
-                    {"I_max", jnum(f.ok() ? f.i_max : kNaN)},
-                    {"r2", jnum(f.ok() ? f.r_squared : kNaN)},
-                    {"rms", jnum(f.ok() ? f.rms : kNaN)}};
+                    {"I_min", json_number(f.ok() ? f.i_min : kNaN)},
+                    {"I_max", json_number(f.ok() ? f.i_max : kNaN)},
+                    {"r2", json_number(f.ok() ? f.r_squared : kNaN)},
+                    {"rms", json_number(f.ok() ? f.rms : kNaN)}};
     j["notes"] = e.notes;
     json files = {"ensemble.json", "runs.csv", "conditions.csv"};
     for (const std::string& f : stats_files(e)) files.push_back(f);

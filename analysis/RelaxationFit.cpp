@@ -569,6 +569,12 @@ RelaxationAnalysis analyze_relaxation(std::span<const double> t, std::span<const
     r.rms = std::sqrt(ssr / static_cast<double>(nf));
     if (!std::isfinite(r.t_star) || !std::isfinite(r.t_star_err) || !r.covariance.allFinite())
         return decay_not_fitted(r, S::no_fit, "non-finite fit result");
+    if (!(r.r_squared > options.min_r_squared))
+        return decay_not_fitted(r, S::no_fit,
+                                "the fitted decay describes the record no better than its mean "
+                                "(R^2 = " +
+                                    num(r.r_squared) + " <= " + num(options.min_r_squared) +
+                                    "): it is not one decay from sigma_0 to sigma_c");
     r.finished = r.t_star <= options.finished_fraction * r.duration;
     r.status = S::ok;
     return r;

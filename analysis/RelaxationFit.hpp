@@ -140,6 +140,10 @@ struct RelaxationOptions {
     double beta_min = 0.05;
     double beta_max = 10.0;
     int max_evaluations = 2000;
+    /// A fit whose R² is not above this is no_fit: the decay from σ_0 to σ_c then describes the
+    /// record no better than its mean does (a record that first moves away from σ_c, then back,
+    /// is not one decay).
+    double min_r_squared = 0.0;
     /// The free-σ_c fit reported alongside (fit_relaxation); t* beyond the record makes it
     /// no_fit there, since its σ_c would be an extrapolation.
     RelaxationFitOptions free;

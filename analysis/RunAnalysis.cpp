@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "analysis/CsvTable.hpp"
+#include "analysis/JsonNumber.hpp"
 #include "engine/Error.hpp"
 #include "engine/Units.hpp"
 #include "io/Sha256.hpp"
@@ -314,22 +315,14 @@ RunAnalysis compute_run_analysis(const fs::path& dir) {
 
 namespace {
 
-std::string n(double v) {
-    return csv_number(v);
-}
-
-json jnum(double v) {
-    return std::isfinite(v) ? json(v) : json(nullptr);  // JSON has no NaN: null
-}
-
 std::string cell_text(const Cell& c) {
-    if (const double* d = std::get_if<double>(&c)) return n(*d);
+    if (const double* d = std::get_if<double>(&c)) return csv_number(*d);
     if (const std::uint64_t* k = std::get_if<std::uint64_t>(&c)) return std::to_string(*k);
     return csv_field(std::get<std::string>(c));
 }
 
 json cell_json(const Cell& c) {
-    if (const double* d = std::get_if<double>(&c)) return jnum(*d);
+    if (const double* d = std::get_if<double>(&c)) return json_number(*d);
     if (const std::uint64_t* k = std::get_if<std::uint64_t>(&c)) return *k;
     return std::get<std::string>(c);
 }
@@ -341,7 +334,8 @@ std::string table_csv(const RunAnalysis& a, const TableResult& t) {
     s += "\n";
     for (std::size_t r = 0; r < t.rows.size(); ++r) {
         const SnapshotRow& snap = a.snapshots[r];
-        s += std::to_string(snap.index) + "," + n(snap.target_strain) + "," + n(snap.strain);
+        s += std::to_string(snap.index) + "," + csv_number(snap.target_strain) + "," +
+             csv_number(snap.strain);
         for (const Cell& c : t.rows[r]) s += "," + cell_text(c);
         s += "\n";
     }
@@ -355,7 +349,7 @@ std::string curves_csv(const AnalysisTable& table, const TableResult& t) {
     s += "\n";
     for (const auto& row : t.curves) {
         s += std::to_string(static_cast<std::size_t>(row[0]));
-        for (std::size_t k = 1; k < row.size(); ++k) s += "," + n(row[k]);
+        for (std::size_t k = 1; k < row.size(); ++k) s += "," + csv_number(row[k]);
         s += "\n";
     }
     return s;
@@ -374,11 +368,11 @@ json texts_json(const Texts& texts, json j = json::object()) {
 
 // A state of the shear curve: {strain, tau, P, Z, phi}.
 json state(double strain, double tau, double p, double z, double phi) {
-    return {{"strain", jnum(strain)},
-            {"tau", jnum(tau)},
-            {"P", jnum(p)},
-            {"Z", jnum(z)},
-            {"phi", jnum(phi)}};
+    return {{"strain", json_number(strain)},
+            {"tau", json_number(tau)},
+            {"P", json_number(p)},
+            {"Z", json_number(z)},
+            {"phi", json_number(phi)}};
 }
 
 json summary_json(const RunAnalysis& a) {
@@ -393,22 +387,22 @@ json summary_json(const RunAnalysis& a) {
                 {"shear_status", a.shear_status},
                 {"snapshots", a.snapshots.size()}};
     j["condition"] = {{"key", c.condition_key},
-                      {"shear_rate", jnum(c.shear_rate)},
-                      {"sigma_yy", jnum(c.sigma_yy)},
-                      {"inertial_number_nominal", jnum(c.inertial_number_nominal)},
-                      {"inertial_number_sigma_yy", jnum(c.inertial_number_nominal)},
-                      {"inertial_number_paper", jnum(c.inertial_number_paper)},
-                      {"t_N", jnum(c.t_N)}};
+                      {"shear_rate", json_number(c.shear_rate)},
+                      {"sigma_yy", json_number(c.sigma_yy)},
+                      {"inertial_number_nominal", json_number(c.inertial_number_nominal)},
+                      {"inertial_number_sigma_yy", json_number(c.inertial_number_nominal)},
+                      {"inertial_number_paper", json_number(c.inertial_number_paper)},
+                      {"t_N", json_number(c.t_N)}};
     j["shear"] = {
         {"status", to_string(f.status)},
         {"reason", f.reason},
         {"samples", a.shear.strain.size()},
         {"peak",
-         {{"tau", jnum(f.peak_tau)},
-          {"strain", jnum(f.peak_strain)},
-          {"P", jnum(f.peak_pressure)},
-          {"Z", jnum(f.peak_z)},
-          {"phi", jnum(f.peak_phi)}}},
+         {{"tau", json_number(f.peak_tau)},
+          {"strain", json_number(f.peak_strain)},
+          {"P", json_number(f.peak_pressure)},
+          {"Z", json_number(f.peak_z)},
+          {"phi", json_number(f.peak_phi)}}},
         {"end", state(f.end_strain, f.end_tau, f.end_pressure, f.end_z, f.end_phi)},
         {"start", state(f.start_strain, f.start_tau, f.start_pressure, f.start_z, f.start_phi)},
         {"stationary",
@@ -417,13 +411,13 @@ json summary_json(const RunAnalysis& a) {
           {"strain_begin", a.shear_options.stationary_begin},
           {"strain_end", a.shear_options.stationary_end},
           {"samples", f.stationary_count},
-          {"mu", jnum(f.stationary_mu)},
-          {"mu_std", jnum(f.stationary_mu_std)},
-          {"P", jnum(f.stationary_pressure)},
-          {"Z", jnum(f.stationary_z)},
-          {"phi", jnum(f.stationary_phi)},
-          {"inertial_number", jnum(a.inertial_number)},
-          {"inertial_number_P", jnum(a.inertial_number)}}}};
+          {"mu", json_number(f.stationary_mu)},
+          {"mu_std", json_number(f.stationary_mu_std)},
+          {"P", json_number(f.stationary_pressure)},
+          {"Z", json_number(f.stationary_z)},
+          {"phi", json_number(f.stationary_phi)},
+          {"inertial_number", json_number(a.inertial_number)},
+          {"inertial_number_P", json_number(a.inertial_number)}}}};
     for (const RunTable& t : a.tables) {
         json section = json::object();
         for (const auto& [name, c] : t.result.summary) section[name] = cell_json(c);

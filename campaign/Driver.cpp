@@ -70,7 +70,7 @@ std::string write_campaign_results(const fs::path& dir) {
     return digest;
 }
 
-using State = CampaignDriver::Item::State;
+using ItemState = CampaignDriver::Item::State;
 
 CampaignDriver::CampaignDriver(fs::path dir, CampaignBackend& backend, DriverOptions options)
     : dir_(std::move(dir)),
@@ -103,18 +103,19 @@ std::vector<std::size_t> CampaignDriver::alive_items(std::size_t s) const {
     std::vector<std::size_t> out;
     const auto& items = items_[index_.at(subs_[s].unit)];
     for (std::size_t i : subs_[s].items)
-        if (items[i].state == State::Alive && items[i].sub == static_cast<int>(s)) out.push_back(i);
+        if (items[i].state == ItemState::Alive && items[i].sub == static_cast<int>(s))
+            out.push_back(i);
     return out;
 }
 
 void CampaignDriver::mark_done_from_files() {
     for (std::size_t u = 0; u < units_.size(); ++u) {
         const bool inputs_rerun =
-            any_dependency(units_[u], [](const Item& it) { return it.state != State::Done; });
+            any_dependency(units_[u], [](const Item& it) { return it.state != ItemState::Done; });
         const auto vs = task_verdicts(dir_, plan_, units_[u]);
         for (std::size_t i = 0; i < vs.size(); ++i)
             if (vs[i].state == TaskVerdict::State::Done && !inputs_rerun) {
-                items_[u][i].state = State::Done;
+                items_[u][i].state = ItemState::Done;
                 ++done_;
             }
     }
@@ -131,7 +132,7 @@ std::size_t CampaignDriver::adopt_earlier_submissions() {
         keep.items.clear();
         keep.tainted = true;  // which of its items failed earlier is not known: wait per item
         for (std::size_t i : s.items)
-            if (i < items_[it->second].size() && items_[it->second][i].state == State::Pending)
+            if (i < items_[it->second].size() && items_[it->second][i].state == ItemState::Pending)
                 keep.items.push_back(i);
         if (!keep.items.empty()) candidates.push_back(keep);
     }
@@ -145,7 +146,7 @@ std::size_t CampaignDriver::adopt_earlier_submissions() {
         for (std::size_t i : s.items) {
             if (gone.count({s.handle, i})) continue;
             Item& it = items_[index_.at(s.unit)][i];
-            it.state = State::Alive;
+            it.state = ItemState::Alive;
             it.sub = static_cast<int>(subs_.size() - 1);
             it.attempts = 1;
             ++adopted;
@@ -161,12 +162,12 @@ void CampaignDriver::block_items_of_failed_dependencies() {
     for (std::size_t u = 0; u < units_.size(); ++u) {
         const TaskUnit& unit = units_[u];
         if (!unit.needs_deps_ok || !any_dependency(unit, [](const Item& it) {
-                return it.state == State::Failed || it.state == State::Blocked;
+                return it.state == ItemState::Failed || it.state == ItemState::Blocked;
             }))
             continue;
         for (std::size_t i = 0; i < items_[u].size(); ++i)
-            if (items_[u][i].state == State::Pending) {
-                items_[u][i].state = State::Blocked;
+            if (items_[u][i].state == ItemState::Pending) {
+                items_[u][i].state = ItemState::Blocked;
                 items_[u][i].detail = "a task it needs failed";
                 say(item_label(unit, i), "not run: a task it needs failed");
             }
@@ -178,7 +179,7 @@ void CampaignDriver::submit_ready() {
         const TaskUnit& unit = units_[u];
         std::vector<std::size_t> ready;
         for (std::size_t i = 0; i < items_[u].size(); ++i)
-            if (items_[u][i].state == State::Pending) ready.push_back(i);
+            if (items_[u][i].state == ItemState::Pending) ready.push_back(i);
         if (ready.empty()) continue;
         bool ok = true;
         std::set<std::string> after;
@@ -187,7 +188,7 @@ void CampaignDriver::submit_ready() {
             for (std::size_t i = 0; i < dep_items.size(); ++i) {
                 const Item& it = dep_items[i];
                 if (it.ended()) continue;
-                if (it.state != State::Alive || !backend_.holds_dependencies()) {
+                if (it.state != ItemState::Alive || !backend_.holds_dependencies()) {
                     ok = false;
                     continue;
                 }
@@ -203,7 +204,7 @@ void CampaignDriver::submit_ready() {
         subs_.push_back(s);
         for (std::size_t i : ready) {
             Item& it = items_[u][i];
-            it.state = State::Alive;
+            it.state = ItemState::Alive;
             it.sub = static_cast<int>(subs_.size() - 1);
             ++it.attempts;
         }
@@ -226,7 +227,7 @@ std::vector<Submission> CampaignDriver::alive_submissions() const {
 bool CampaignDriver::any_pending() const {
     for (const auto& us : items_)
         for (const auto& it : us)
-            if (it.state == State::Pending) return true;
+            if (it.state == ItemState::Pending) return true;
     return false;
 }
 
@@ -240,7 +241,7 @@ std::set<std::string> CampaignDriver::record_ended(const std::vector<EndedItem>&
         if (s < 0) continue;
         const std::size_t u = index_.at(subs_[static_cast<std::size_t>(s)].unit);
         Item& it = items_[u][g.item];
-        if (it.state != State::Alive || it.sub != s) continue;
+        if (it.state != ItemState::Alive || it.sub != s) continue;
         const TaskUnit& unit = units_[u];
         auto vit = verdicts.find(unit.id);
         if (vit == verdicts.end())
@@ -249,7 +250,7 @@ std::set<std::string> CampaignDriver::record_ended(const std::vector<EndedItem>&
         it.sub = -1;
         const std::string label = item_label(unit, g.item);
         if (v.state == TaskVerdict::State::Done) {
-            it.state = State::Done;
+            it.state = ItemState::Done;
             ++done_;
             say(label, "done");
             continue;
@@ -259,15 +260,15 @@ std::set<std::string> CampaignDriver::record_ended(const std::vector<EndedItem>&
         failed.insert(g.handle);
         failed.insert(g.handle + "_" + std::to_string(g.item));
         if (v.state == TaskVerdict::State::Failed) {
-            it.state = State::Failed;
+            it.state = ItemState::Failed;
             it.detail = v.detail;
             say(label, "FAILED: " + v.detail + " (" + g.how + "; see " +
                            (dir_ / campaign_layout::kLogs).string() + ")");
         } else if (it.attempts <= static_cast<int>(options_.retries)) {
-            it.state = State::Pending;
+            it.state = ItemState::Pending;
             say(label, "ended without a result (" + g.how + "); resubmitting");
         } else {
-            it.state = State::Failed;
+            it.state = ItemState::Failed;
             it.detail = "ended without a result after " + std::to_string(it.attempts) +
                         " attempts (last: " + g.how + ")";
             say(label, "FAILED: " + it.detail);
@@ -289,7 +290,7 @@ void CampaignDriver::withdraw_dependents(std::set<std::string> failed) {
             backend_.cancel(sub, withdraw);
             auto& items = items_[index_.at(sub.unit)];
             for (std::size_t i : withdraw) {
-                items[i].state = State::Pending;
+                items[i].state = ItemState::Pending;
                 items[i].sub = -1;
                 --items[i].attempts;  // it never ran
                 failed.insert(sub.handle + "_" + std::to_string(i));
@@ -336,9 +337,9 @@ int CampaignDriver::finish() {
     for (std::size_t u = 0; u < units_.size(); ++u)
         for (std::size_t i = 0; i < items_[u].size(); ++i) {
             const Item& it = items_[u][i];
-            failed += it.state == State::Failed;
-            blocked += it.state == State::Blocked;
-            if (it.state == State::Failed)
+            failed += it.state == ItemState::Failed;
+            blocked += it.state == ItemState::Blocked;
+            if (it.state == ItemState::Failed)
                 std::fprintf(options_.log, "grainfork: campaign: FAILED %s: %s\n",
                              item_label(units_[u], i).c_str(), it.detail.c_str());
         }

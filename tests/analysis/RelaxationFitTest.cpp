@@ -418,6 +418,28 @@ TEST(Relaxation, FlatNoisyRecordIsNoDecay) {
     EXPECT_NEAR(r.sigma_c(), 1e-4, 4e-7);
 }
 
+TEST(Relaxation, ARecordThatMovesAwayFromItsResidualStressFirstIsNoFit) {
+    // As the shear stress of a relaxation from the isotropic packing (gamma = 0 of the N = 2000
+    // run): 2.02e-6 at t = 0, a fast fall to 1.69e-6 by t ~ 0.3, then a slow rise to sigma_c =
+    // 1.90e-6. |sigma_0| - |sigma_c| is far above the noise, but no decay from sigma_0 to
+    // sigma_c describes the record (the best one has R^2 < 0).
+    const Curve grid = make_curve(1.0, 0.0, 1.0, 1.0, 0.0, 1);
+    std::vector<double> s;
+    test::GaussianNoise rng(31);
+    for (double t : grid.t)
+        s.push_back(1.90e-6 + 0.12e-6 * std::exp(-t / 0.05) -
+                    0.24e-6 * (1.0 - std::exp(-t / 0.05)) * std::exp(-std::sqrt(t / 20.0)) +
+                    (t > 0.0 ? 1e-9 * rng.normal() : 0.0));
+    const RelaxationAnalysis r = analyze_relaxation(grid.t, s);
+    EXPECT_EQ(r.status, RelaxationStatus::no_fit) << r.reason << " R^2 " << r.r_squared;
+    EXPECT_NE(r.reason.find("no better than its mean"), std::string::npos) << r.reason;
+    EXPECT_TRUE(std::isnan(r.beta) && std::isnan(r.t_star));
+    EXPECT_NEAR(r.sigma_c(), 1.9e-6, 2e-8);  // the residual stress stays
+    RelaxationOptions lax;
+    lax.min_r_squared = -1e9;  // the rule alone decides: without it the fit is accepted
+    EXPECT_EQ(analyze_relaxation(grid.t, s, lax).status, RelaxationStatus::ok);
+}
+
 TEST(Relaxation, SignificanceIsMeasuredInStandardErrorsOfTheResidualStress) {
     // a decay of 2e-7 with window noise 1e-7 (standard error ~3e-8 over ~9 samples): about 6
     // standard errors, a decay at the default 3, none when 10 are required

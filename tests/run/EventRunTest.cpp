@@ -15,6 +15,7 @@
 #include "run/Pipeline.hpp"
 #include "run/Replay.hpp"
 #include "snapshot/Snapshot.hpp"
+#include "tests/run/RunTestSupport.hpp"
 
 using namespace grainfork;
 using ::testing::HasSubstr;
@@ -37,18 +38,8 @@ const std::string kEvents =
     "rewind_before_steps = 120\nrewind_after = true\nrewind_after_steps = 30\n"
     "keyframe_every = 1500\n";
 
-fs::path scratch(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() / ("grainfork-events-" + name);
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
-
-RunOptions quiet() {
-    RunOptions o;
-    o.quiet = true;
-    return o;
-}
+using test::quiet;
+using test::scratch;
 
 fs::path run(const std::string& name, const std::string& config, RunOptions o = quiet()) {
     const fs::path dir = scratch(name);

@@ -15,6 +15,7 @@
 #include "run/Observers.hpp"
 #include "run/Pipeline.hpp"
 #include "snapshot/Snapshot.hpp"
+#include "tests/run/RunTestSupport.hpp"
 
 using namespace grainfork;
 using ::testing::HasSubstr;
@@ -31,18 +32,8 @@ const char* kConfig =
     "[snapshots]\nstrains = [0.0, 0.001, 0.002]\n"
     "[branches]\nkinds = []\n[output]\nthermo_every = 50\n";
 
-fs::path scratch(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() / ("grainfork-pipeline-" + name);
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
-
-RunOptions quiet() {
-    RunOptions o;
-    o.quiet = true;
-    return o;
-}
+using test::quiet;
+using test::scratch;
 
 /// Every file under `dir` with its content.
 std::map<std::string, std::string> tree(const fs::path& dir) {
