@@ -423,7 +423,7 @@ TEST(Relaxation, ARecordThatMovesAwayFromItsResidualStressFirstIsNoFit) {
     // run): 2.02e-6 at t = 0, a fast fall to 1.69e-6 by t ~ 0.3, then a slow rise to sigma_c =
     // 1.90e-6. |sigma_0| - |sigma_c| is far above the noise, but no decay from sigma_0 to
     // sigma_c describes the record (the best one has R^2 < 0).
-    const Curve grid = make_curve(1.0, 0.0, 1.0, 1.0, 0.0, 1);
+    const Curve grid = make_curve(1.0, 0.0, 1.0, 1.0, 0.0, 1, 180, 1.4e-3);  // as the run samples
     std::vector<double> s;
     test::GaussianNoise rng(31);
     for (double t : grid.t)
