@@ -5,7 +5,6 @@
 #include <memory>
 
 #include "cli/Command.hpp"
-#include "io/TextFile.hpp"
 #include "run/EventRewind.hpp"
 #include "run/RunDirectory.hpp"
 
@@ -23,7 +22,7 @@ void run_events(const EventsOpts& o) {
     const std::filesystem::path dir(o.dir);
     const Manifest m = Manifest::read(dir);
     if (o.csv) {
-        std::fputs(read_text(dir / layout::kEventsCsv).c_str(), stdout);
+        std::fputs(read_events_csv(dir).c_str(), stdout);
         return;
     }
     const std::vector<CatalogEvent> catalog = read_catalog(dir);

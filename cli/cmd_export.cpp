@@ -6,7 +6,6 @@
 
 #include "analysis/Plot.hpp"
 #include "cli/Command.hpp"
-#include "engine/Error.hpp"
 #include "engine/Micro.hpp"
 #include "io/MicroExport.hpp"
 #include "run/MicroTables.hpp"
@@ -28,19 +27,11 @@ void run_export(const ExportOpts& o) {
     const State state = load_snapshot(o.snap).state;
     const MicroFields fields = micro_fields(state);
     MicroFrame frame{&state, &fields};
-    NonAffine u;
-    std::vector<double> d2;
+    MicroMotion motion;
     if (with_ref) {
-        const State ref = load_snapshot(o.ref).state;
-        try {
-            u = nonaffine_displacement(ref, state);
-        } catch (const Error& e) {
-            throw Error("--ref " + o.ref + " and " + o.snap +
-                        " are not states of the same run: " + e.what());
-        }
-        d2 = d2_min(ref, state, u, micro_fields(ref).contacts);
-        frame.nonaffine = &u;
-        frame.d2min = &d2;
+        motion = micro_motion(load_snapshot(o.ref).state, state, "--ref " + o.ref, o.snap);
+        frame.nonaffine = &motion.u;
+        frame.d2min = &motion.d2min;
     }
     write_micro_export(o.out, format, frame, sel);
     for (const auto& f : export_files(o.out, format)) std::printf("%s\n", f.c_str());

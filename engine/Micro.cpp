@@ -209,4 +209,16 @@ std::vector<double> d2_min(const State& from, const State& to, const NonAffine& 
     return d2;
 }
 
+MicroMotion micro_motion(const State& ref, const State& state, const std::string& ref_name,
+                         const std::string& name) {
+    MicroMotion m;
+    try {
+        m.u = nonaffine_displacement(ref, state);
+    } catch (const Error& e) {
+        throw Error(ref_name + " and " + name + " are not states of the same run: " + e.what());
+    }
+    m.d2min = d2_min(ref, state, m.u, micro_fields(ref).contacts);
+    return m;
+}
+
 }  // namespace grainfork

@@ -3,6 +3,7 @@
 // motion between two configurations of the same run (docs/micro.md has every formula). No I/O:
 // the exports are in io/MicroExport.hpp.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "engine/Box.hpp"
@@ -74,5 +75,17 @@ std::vector<NonAffine> cumulative_nonaffine(const std::vector<State>& frames);
 /// than 2, or all collinear). Per grain of `to`'s storage order, as `u`.
 std::vector<double> d2_min(const State& from, const State& to, const NonAffine& u,
                            const std::vector<ContactField>& from_contacts);
+
+/// The motion of `state` since `ref`, a state of the same run, as an export with a reference
+/// writes it (`export --ref`, Python's Snapshot.micro(ref)): u = nonaffine_displacement(ref,
+/// state) and D²_min over ref's contacts, per grain of `state`'s storage order.
+struct MicroMotion {
+    NonAffine u;
+    std::vector<double> d2min;
+};
+/// Throws grainfork::Error "<ref_name> and <name> are not states of the same run: <why>" if the
+/// two hold different grains.
+MicroMotion micro_motion(const State& ref, const State& state, const std::string& ref_name,
+                         const std::string& name);
 
 }  // namespace grainfork

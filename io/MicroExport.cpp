@@ -12,18 +12,19 @@ namespace grainfork {
 
 namespace {
 
-/// A column: its name, whether it is an integer, and its value for grain q (storage index) or
-/// contact c.
+/// A column: its name, how it is written, and its value for grain q (storage index) or contact c.
 struct GrainColumn {
     const char* name;
-    bool integer;
+    ColumnType type;
     bool needs_reference;
     double (*get)(const MicroFrame&, std::size_t q);
+    bool integer() const { return type != ColumnType::Real; }
 };
 struct ContactColumn {
     const char* name;
-    bool integer;
+    ColumnType type;
     double (*get)(const ContactField&);
+    bool integer() const { return type != ColumnType::Real; }
 };
 
 const GrainField& g(const MicroFrame& f, std::size_t q) {
@@ -35,37 +36,37 @@ const Particles& p(const MicroFrame& f) {
 
 // The optional grain columns, in output order (docs/micro.md defines each).
 const GrainColumn kGrainColumns[] = {
-    {"vx", false, false, [](const MicroFrame& f, std::size_t q) { return p(f).vx[q]; }},
-    {"vy", false, false, [](const MicroFrame& f, std::size_t q) { return p(f).vy[q]; }},
-    {"omega", false, false, [](const MicroFrame& f, std::size_t q) { return p(f).omega[q]; }},
-    {"z", true, false,
+    {"vx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).vx[q]; }},
+    {"vy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).vy[q]; }},
+    {"omega", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).omega[q]; }},
+    {"z", ColumnType::Integer, false,
      [](const MicroFrame& f, std::size_t q) { return static_cast<double>(g(f, q).z); }},
-    {"rattler", true, false,
+    {"rattler", ColumnType::Flag, false,
      [](const MicroFrame& f, std::size_t q) { return g(f, q).rattler ? 1.0 : 0.0; }},
-    {"stress_xx", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxx; }},
-    {"stress_xy", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxy; }},
-    {"stress_yx", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyx; }},
-    {"stress_yy", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyy; }},
-    {"kinetic", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).kinetic; }},
-    {"spin", false, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).spin; }},
-    {"ux", false, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->ux[q]; }},
-    {"uy", false, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->uy[q]; }},
-    {"d2min", false, true, [](const MicroFrame& f, std::size_t q) { return (*f.d2min)[q]; }},
+    {"stress_xx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxx; }},
+    {"stress_xy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxy; }},
+    {"stress_yx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyx; }},
+    {"stress_yy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyy; }},
+    {"kinetic", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).kinetic; }},
+    {"spin", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).spin; }},
+    {"ux", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->ux[q]; }},
+    {"uy", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->uy[q]; }},
+    {"d2min", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return (*f.d2min)[q]; }},
 };
 
 const ContactColumn kContactColumns[] = {
-    {"lx", false, [](const ContactField& c) { return c.lx; }},
-    {"ly", false, [](const ContactField& c) { return c.ly; }},
-    {"overlap", false, [](const ContactField& c) { return c.overlap; }},
-    {"fnx", false, [](const ContactField& c) { return c.fnx; }},
-    {"fny", false, [](const ContactField& c) { return c.fny; }},
-    {"ftx", false, [](const ContactField& c) { return c.ftx; }},
-    {"fty", false, [](const ContactField& c) { return c.fty; }},
-    {"fn", false, [](const ContactField& c) { return c.fn; }},
-    {"ft", false, [](const ContactField& c) { return c.ft; }},
-    {"sx", false, [](const ContactField& c) { return c.sx; }},
-    {"sy", false, [](const ContactField& c) { return c.sy; }},
-    {"sliding", true, [](const ContactField& c) { return c.sliding ? 1.0 : 0.0; }},
+    {"lx", ColumnType::Real, [](const ContactField& c) { return c.lx; }},
+    {"ly", ColumnType::Real, [](const ContactField& c) { return c.ly; }},
+    {"overlap", ColumnType::Real, [](const ContactField& c) { return c.overlap; }},
+    {"fnx", ColumnType::Real, [](const ContactField& c) { return c.fnx; }},
+    {"fny", ColumnType::Real, [](const ContactField& c) { return c.fny; }},
+    {"ftx", ColumnType::Real, [](const ContactField& c) { return c.ftx; }},
+    {"fty", ColumnType::Real, [](const ContactField& c) { return c.fty; }},
+    {"fn", ColumnType::Real, [](const ContactField& c) { return c.fn; }},
+    {"ft", ColumnType::Real, [](const ContactField& c) { return c.ft; }},
+    {"sx", ColumnType::Real, [](const ContactField& c) { return c.sx; }},
+    {"sy", ColumnType::Real, [](const ContactField& c) { return c.sy; }},
+    {"sliding", ColumnType::Flag, [](const ContactField& c) { return c.sliding ? 1.0 : 0.0; }},
 };
 
 /// %.17g (round trip exact; "nan" for NaN), or an integer.
@@ -217,7 +218,7 @@ std::string format_vtu(const MicroFrame& f, const FieldSelection& sel) {
     point_array("id", true, [&](std::size_t q) { return static_cast<double>(ps.id[q]); });
     point_array("radius", false, [&](std::size_t q) { return ps.radius[q]; });
     for (std::size_t k : sel.grain)
-        point_array(kGrainColumns[k].name, kGrainColumns[k].integer,
+        point_array(kGrainColumns[k].name, kGrainColumns[k].integer(),
                     [&](std::size_t q) { return kGrainColumns[k].get(f, q); });
     out += "</PointData>\n<CellData>\n";
     auto cell_array = [&](const char* name, bool integer, auto&& value) {
@@ -232,7 +233,7 @@ std::string format_vtu(const MicroFrame& f, const FieldSelection& sel) {
     cell_array("i", true, [](const ContactField& c) { return static_cast<double>(c.i); });
     cell_array("j", true, [](const ContactField& c) { return static_cast<double>(c.j); });
     for (std::size_t k : sel.contact)
-        cell_array(kContactColumns[k].name, kContactColumns[k].integer, kContactColumns[k].get);
+        cell_array(kContactColumns[k].name, kContactColumns[k].integer(), kContactColumns[k].get);
     cell_array("periodic", true, [&](const ContactField& c) {
         const double dx = ps.x[c.a] - ps.x[c.b], dy = ps.y[c.a] - ps.y[c.b];
         return dx == c.lx && dy == c.ly ? 0.0 : 1.0;
@@ -305,7 +306,7 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
     if (disp) props += ":displacement:R:3";
     for (std::size_t k : scalars)
         props +=
-            std::string(":") + kGrainColumns[k].name + (kGrainColumns[k].integer ? ":I:1" : ":R:1");
+            std::string(":") + kGrainColumns[k].name + (kGrainColumns[k].integer() ? ":I:1" : ":R:1");
     std::string out = std::to_string(ps.size()) + "\nLattice=\"" + num(s.box.lx) + " 0 0 " +
                       num(s.box.xy) + " " + num(s.box.ly) +
                       " 0 0 0 1\" Origin=\"0 0 -0.5\" Properties=" + props +
@@ -318,7 +319,7 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
         if (disp) out += " " + num(f.nonaffine->ux[q]) + " " + num(f.nonaffine->uy[q]) + " 0";
         for (std::size_t k : scalars) {
             out += ' ';
-            put(out, kGrainColumns[k].get(f, q), kGrainColumns[k].integer);
+            put(out, kGrainColumns[k].get(f, q), kGrainColumns[k].integer());
         }
         out += '\n';
     }
@@ -341,7 +342,7 @@ std::string format_dump_local(const MicroFrame& f, const FieldSelection& sel) {
         out += std::to_string(n + 1) + " " + std::to_string(c.i) + " " + std::to_string(c.j);
         for (std::size_t k : sel.contact) {
             out += ' ';
-            put(out, kContactColumns[k].get(c), kContactColumns[k].integer);
+            put(out, kContactColumns[k].get(c), kContactColumns[k].integer());
         }
         out += '\n';
     }
@@ -359,7 +360,7 @@ std::string format_grains_csv(const MicroFrame& f, const FieldSelection& sel) {
                num(ps.radius[q]);
         for (std::size_t k : sel.grain) {
             out += ',';
-            put(out, kGrainColumns[k].get(f, q), kGrainColumns[k].integer);
+            put(out, kGrainColumns[k].get(f, q), kGrainColumns[k].integer());
         }
         out += '\n';
     }
@@ -375,9 +376,28 @@ std::string format_contacts_csv(const MicroFrame& f, const FieldSelection& sel) 
         out += std::to_string(c.i) + "," + std::to_string(c.j);
         for (std::size_t k : sel.contact) {
             out += ',';
-            put(out, kContactColumns[k].get(c), kContactColumns[k].integer);
+            put(out, kContactColumns[k].get(c), kContactColumns[k].integer());
         }
         out += '\n';
+    }
+    return out;
+}
+
+MicroColumns micro_columns(const MicroFrame& f, const FieldSelection& sel) {
+    require_frame(f);
+    MicroColumns out;
+    const std::size_t n = f.state->particles.size();
+    for (std::size_t k : sel.grain) {
+        MicroColumn c{kGrainColumns[k].name, kGrainColumns[k].type, std::vector<double>(n)};
+        for (std::size_t q = 0; q < n; ++q) c.values[q] = kGrainColumns[k].get(f, q);
+        out.grains.push_back(std::move(c));
+    }
+    const std::vector<ContactField>& cs = f.fields->contacts;
+    for (std::size_t k : sel.contact) {
+        MicroColumn c{kContactColumns[k].name, kContactColumns[k].type, {}};
+        c.values.reserve(cs.size());
+        for (const ContactField& x : cs) c.values.push_back(kContactColumns[k].get(x));
+        out.contacts.push_back(std::move(c));
     }
     return out;
 }

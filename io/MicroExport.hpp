@@ -34,6 +34,10 @@ const char* to_string(ExportFormat f);
 std::vector<std::string> grain_field_names(bool with_reference);
 std::vector<std::string> contact_field_names();
 
+/// How a column is written: a real with 17 significant digits, or a whole number (a count, or
+/// a flag 0 | 1).
+enum class ColumnType { Real, Integer, Flag };
+
 /// Which optional columns an export writes.
 struct FieldSelection {
     std::vector<std::size_t> grain, contact;  ///< indices into the name lists above
@@ -68,6 +72,19 @@ std::string format_dump_local(const MicroFrame& frame, const FieldSelection& sel
 /// CSV tables with a header line: grains in id order, contacts in (i, j) order.
 std::string format_grains_csv(const MicroFrame& frame, const FieldSelection& sel);
 std::string format_contacts_csv(const MicroFrame& frame, const FieldSelection& sel);
+
+/// The selected optional columns of a frame as the exports write them (the same values; the
+/// Python module's Snapshot.micro() reads them here): the grains in the State's storage order,
+/// the contacts in the fields' (i, j) order.
+struct MicroColumn {
+    std::string name;
+    ColumnType type;
+    std::vector<double> values;
+};
+struct MicroColumns {
+    std::vector<MicroColumn> grains, contacts;
+};
+MicroColumns micro_columns(const MicroFrame& frame, const FieldSelection& sel);
 
 /// The files an export of `format` to `out` writes: `out` itself, and for vtu also
 /// <stem>_cell.vtu (the outline), for csv <stem>_contacts.csv (out holds the grains).

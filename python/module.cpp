@@ -22,13 +22,16 @@
 #include "branches/BranchJobs.hpp"
 #include "branches/BranchRunner.hpp"
 #include "engine/Error.hpp"
+#include "engine/Micro.hpp"
 #include "engine/Simulation.hpp"
 #include "engine/Units.hpp"
 #include "grainfork/BuildInfo.hpp"
 #include "io/AtomicFile.hpp"
 #include "io/LammpsData.hpp"
+#include "io/MicroExport.hpp"
 #include "io/TextFile.hpp"
 #include "kinds/KindRegistry.hpp"
+#include "run/EventRewind.hpp"
 #include "run/Replay.hpp"
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
@@ -116,6 +119,70 @@ py::dict contacts_dict(const ContactHistory& h) {
     d["i"] = lo;
     d["j"] = hi;
     d["spring"] = spring;
+    return d;
+}
+
+/// A new 1-D array of `n` values get(k).
+template <class T, class F>
+py::array_t<T> array_of(std::size_t n, F get) {
+    py::array_t<T> a(static_cast<py::ssize_t>(n));
+    T* p = a.mutable_data();
+    for (std::size_t k = 0; k < n; ++k) p[k] = get(k);
+    return a;
+}
+
+/// An export column (io/MicroExport micro_columns) as an array: float64, int64 for a count,
+/// bool for a flag.
+py::array column_array(const MicroColumn& c) {
+    const std::vector<double>& v = c.values;
+    switch (c.type) {
+        case ColumnType::Integer:
+            return array_of<std::int64_t>(
+                v.size(), [&](std::size_t k) { return static_cast<std::int64_t>(v[k]); });
+        case ColumnType::Flag:
+            return array_of<bool>(v.size(), [&](std::size_t k) { return v[k] != 0.0; });
+        case ColumnType::Real:
+            break;
+    }
+    return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
+}
+
+/// A snapshot in a message: its file, or "(memory)".
+std::string label(const PySnapshot& s) {
+    return s.file.empty() ? std::string("(memory)") : s.file;
+}
+
+/// What `grainfork export SNAP [--ref REF]` writes, as arrays: the same library calls
+/// (micro_fields, micro_motion, micro_columns with every field), grains in storage order.
+py::dict micro_dict(const PySnapshot& s, const PySnapshot* ref) {
+    const State& state = s.snap.state;
+    MicroFields fields;
+    MicroMotion motion;
+    MicroColumns columns;
+    {
+        py::gil_scoped_release nogil;
+        fields = micro_fields(state);
+        MicroFrame frame{&state, &fields};
+        if (ref) {
+            motion = micro_motion(ref->snap.state, state, "ref " + label(*ref), label(s));
+            frame.nonaffine = &motion.u;
+            frame.d2min = &motion.d2min;
+        }
+        columns = micro_columns(frame, select_fields({}, ref != nullptr, "fields"));
+    }
+    const std::vector<ContactField>& cs = fields.contacts;
+    py::dict grains, contacts;
+    grains["id"] = array_of<std::uint64_t>(state.particles.size(),
+                                           [&](std::size_t q) { return state.particles.id[q]; });
+    for (const MicroColumn& c : columns.grains) grains[py::str(c.name)] = column_array(c);
+    contacts["i"] = array_of<std::uint64_t>(cs.size(), [&](std::size_t k) { return cs[k].i; });
+    contacts["j"] = array_of<std::uint64_t>(cs.size(), [&](std::size_t k) { return cs[k].j; });
+    contacts["a"] = array_of<std::int64_t>(cs.size(), [&](std::size_t k) { return cs[k].a; });
+    contacts["b"] = array_of<std::int64_t>(cs.size(), [&](std::size_t k) { return cs[k].b; });
+    for (const MicroColumn& c : columns.contacts) contacts[py::str(c.name)] = column_array(c);
+    py::dict d;
+    d["grains"] = grains;
+    d["contacts"] = contacts;
     return d;
 }
 
@@ -354,6 +421,21 @@ py::dict snapshot_entry_dict(const SnapshotEntry& e) {
     return d;
 }
 
+py::dict event_snapshot_dict(const EventSnapshotEntry& e) {
+    py::dict d;
+    d["event"] = e.event;
+    d["when"] = e.when;
+    d["rule"] = e.rule;
+    d["step"] = e.step;
+    d["strain"] = e.strain;
+    d["time"] = e.time;
+    d["file"] = e.file;
+    d["state_hash"] = e.state_hash;
+    d["bytes"] = e.bytes;
+    d["base"] = e.base;
+    return d;
+}
+
 /// A run directory (docs/run-directory.md), read through the libraries the CLI uses.
 struct PyRun {
     fs::path dir;
@@ -462,6 +544,13 @@ PYBIND11_MODULE(_core, m) {
                 return json_loads(snapshot_info_json(s.file, s.file_bytes, s.snap, s.state_hash()));
             },
             "The dict `grainfork info --json` prints.")
+        .def(
+            "micro",
+            [](const PySnapshot& s, const PySnapshot* ref) { return micro_dict(s, ref); },
+            py::arg("ref") = py::none(),
+            "The micro-mechanical fields `grainfork export SNAP [--ref REF]` writes "
+            "(docs/micro.md): {'grains': {...}, 'contacts': {...}} of arrays; with `ref` (a "
+            "state of the same run) also ux, uy and d2min since it.")
         .def("__repr__", [](const PySnapshot& s) {
             return "<grainfork.Snapshot n=" + std::to_string(s.snap.state.particles.size()) +
                    " step=" + std::to_string(s.snap.state.step) +
@@ -595,6 +684,29 @@ PYBIND11_MODULE(_core, m) {
                     analysis::CsvTable::read(r.dir / layout::kAnalysis / (name + ".csv")));
             },
             py::arg("name"), "analysis/<name>.csv (moduli, relaxation, ...) as a dict of columns.")
+        .def(
+            "events",
+            [](const PyRun& r) {
+                const analysis::CsvTable t = analysis::CsvTable::parse(
+                    read_events_csv(r.dir), (r.dir / layout::kEventsCsv).string());
+                py::dict d = table_dict(t);
+                d["kind"] = t.strings("kind");  // a list of str also when no event is catalogued
+                return d;
+            },
+            "events.csv (what `grainfork events DIR --csv` prints) as a dict of columns.")
+        .def(
+            "event_snapshots",
+            [](const PyRun& r) {
+                py::list l;
+                for (const EventSnapshotEntry& e : r.manifest().event_snapshots) {
+                    py::dict d = event_snapshot_dict(e);
+                    d["snapshot"] = load(r.dir / e.file);
+                    l.append(d);
+                }
+                return l;
+            },
+            "The rewound states of manifest.json `event_snapshots`: each entry with its loaded "
+            "Snapshot under 'snapshot'.")
         .def_property_readonly("summary", [](const PyRun& r) {
             return json_loads(read_text(r.dir / layout::kAnalysis / "summary.json"));
         });

@@ -129,11 +129,15 @@ std::vector<std::uint64_t> select_events(const std::vector<CatalogEvent>& catalo
                 std::to_string(catalog.size()) + " events)");
 }
 
-std::vector<CatalogEvent> read_catalog(const fs::path& dir) {
+std::string read_events_csv(const fs::path& dir) {
     const fs::path file = dir / layout::kEventsCsv;
     if (!fs::exists(file))
         throw Error(dir.string() + ": no events.csv (the run's [events] every = 0: no detectors)");
-    return parse_events_csv(read_text(file), file.string());
+    return read_text(file);
+}
+
+std::vector<CatalogEvent> read_catalog(const fs::path& dir) {
+    return parse_events_csv(read_events_csv(dir), (dir / layout::kEventsCsv).string());
 }
 
 std::vector<EventSnapshotEntry> rewind_events(const fs::path& dir, Manifest& m,

@@ -32,7 +32,10 @@ RewindSelection select_rewinds(const std::vector<CatalogEvent>& catalog,
 std::vector<std::uint64_t> select_events(const std::vector<CatalogEvent>& catalog,
                                          const std::string& selector);
 
-/// DIR/events.csv (grainfork::Error if the run has none).
+/// The text of DIR/events.csv (grainfork::Error if the run has none): what `events DIR --csv`
+/// prints and Python's Run.events() reads.
+std::string read_events_csv(const std::filesystem::path& dir);
+/// DIR/events.csv parsed (grainfork::Error if the run has none).
 std::vector<CatalogEvent> read_catalog(const std::filesystem::path& dir);
 
 /// Makes the rewound states of the chosen events, or finds them in the manifest (a file whose

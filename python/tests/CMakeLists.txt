@@ -7,7 +7,7 @@ add_test(NAME python.run
                  ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/make_run.py
                  $<TARGET_FILE:grainfork> ${_gf_run})
 set_tests_properties(python.run PROPERTIES FIXTURES_SETUP python_run LABELS python TIMEOUT 600)
-foreach(_t roundtrip info replay branch errors lifetime rundir)
+foreach(_t roundtrip info replay branch errors lifetime rundir micro events)
   add_test(NAME python.${_t}
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                    ${CMAKE_CURRENT_SOURCE_DIR}/test_${_t}.py)
