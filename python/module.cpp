@@ -418,6 +418,7 @@ py::dict snapshot_entry_dict(const SnapshotEntry& e) {
     d["state_hash"] = e.state_hash;
     d["bytes"] = e.bytes;
     if (e.thermo_rows) d["thermo_rows"] = *e.thermo_rows;
+    if (!e.events_state.empty()) d["events_state"] = json_loads(e.events_state);
     return d;
 }
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """The python tests' run directory: 64 grains prepared and sheared to γ = 0.01 with the CLI
-(`grainfork run`), an oscillatory-shear and a relaxation branch from every snapshot, analysis.
+(`grainfork run`), an oscillatory-shear and a relaxation branch from every snapshot, analysis,
+the plastic events (a few stress drops; the two largest rewound before and after).
 Usage: make_run.py GRAINFORK_BINARY DIR (kept if DIR already holds the finished run)."""
 import json
 import pathlib
@@ -31,6 +32,13 @@ cycles = 4
 fit_cycles = 2
 relaxation_time = 5.0
 relaxation_samples = 20
+[events]
+every = 20
+drop_relative = 0.002
+rewind_largest = 2
+rewind_before_steps = 100
+rewind_after = true
+rewind_after_steps = 50
 """
 
 
