@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """A worked example of the Python module (docs/python.md): open the quickstart run, plot the
-shear modulus G against strain, fork a relaxation test from a snapshot and plot its stress.
+shear modulus G against strain, draw a snapshot's force chains, fork a relaxation test from it
+and plot its stress.
 
     scripts/quickstart.sh                       # makes runs/quickstart (once)
     PYTHONPATH=build/python /usr/bin/python3 examples/python/quickstart_analysis.py \\
         [runs/quickstart] [--out figures-dir] [--relaxation-time 570]
 
-Writes g_vs_strain.png and relaxation.png into --out (default: the current directory).
+Writes g_vs_strain.png, force_chains.png and relaxation.png into --out (default: the current directory).
 """
 import argparse
 import pathlib
@@ -16,6 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
 
 import grainfork  # noqa: E402
 
@@ -60,6 +62,31 @@ def main():
     print(f"snapshot {last['file']}: γ = {snap.strain:.4g}, {len(snap.contacts['i'])} contacts, "
           f"mean speed {np.linalg.norm(snap.velocities, axis=1).mean():.3g}, "
           f"hash {snap.state_hash[:12]}")
+
+    # 3. Its force chains (the fields of `grainfork export`): each contact a segment from grain
+    #    i to the image of j at x_i - l, width by |F_n| / <|F_n|>, over the grains (rattlers pale).
+    m = snap.micro()
+    c, g = m["contacts"], m["grains"]
+    xi = snap.positions[c["a"]]
+    xj = xi - np.column_stack([c["lx"], c["ly"]])
+    f = c["fn"] / c["fn"].mean()
+    fig, ax = plt.subplots(figsize=(5, 5))
+    d = 2 * snap.radii
+    ax.add_collection(EllipseCollection(d, d, 0, units="xy", offsets=snap.positions,
+                                        offset_transform=ax.transData,
+                                        facecolors=np.where(g["rattler"], "0.95", "0.8")))
+    ax.add_collection(LineCollection(np.stack([xi, xj], axis=1), linewidths=1.5 * f,
+                                     colors="firebrick"))
+    b = snap.box
+    ax.plot([0, b["lx"], b["lx"] + b["xy"], b["xy"], 0], [0, 0, b["ly"], b["ly"], 0], "k-", lw=0.8)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(f"force chains at γ = {snap.strain:.3g}: {len(f)} contacts, "
+                 f"{int(c['sliding'].sum())} sliding")
+    fig.tight_layout()
+    fig.savefig(out / "force_chains.png", dpi=120)
+    print(f"wrote {out / 'force_chains.png'}")
+
     rel = grainfork.run_branch(snap, "relaxation", relaxation_time=a.relaxation_time)
     s = rel.result["summary"]
     print(f"relaxation: P {s['P_0']:.4g} -> {s['P_c']:.4g}, tau {s['tau_0']:.4g} -> "

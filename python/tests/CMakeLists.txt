@@ -21,5 +21,5 @@ add_test(NAME python.example
                  ${_gf_run} --out ${CMAKE_CURRENT_BINARY_DIR}/example --relaxation-time 5)
 set_tests_properties(python.example PROPERTIES
   FIXTURES_REQUIRED python_run LABELS python TIMEOUT 300
-  PASS_REGULAR_EXPRESSION "wrote .*relaxation.png"
+  PASS_REGULAR_EXPRESSION "wrote [^\n]*force_chains.png.*wrote [^\n]*relaxation.png"
   ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OMP_NUM_THREADS=1")
