@@ -34,39 +34,41 @@ const Particles& p(const MicroFrame& f) {
     return f.state->particles;
 }
 
+constexpr ColumnType kReal = ColumnType::Real, kCount = ColumnType::Count, kFlag = ColumnType::Flag;
+
 // The optional grain columns, in output order (docs/micro.md defines each).
 const GrainColumn kGrainColumns[] = {
-    {"vx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).vx[q]; }},
-    {"vy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).vy[q]; }},
-    {"omega", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return p(f).omega[q]; }},
-    {"z", ColumnType::Integer, false,
+    {"vx", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).vx[q]; }},
+    {"vy", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).vy[q]; }},
+    {"omega", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).omega[q]; }},
+    {"z", kCount, false,
      [](const MicroFrame& f, std::size_t q) { return static_cast<double>(g(f, q).z); }},
-    {"rattler", ColumnType::Flag, false,
+    {"rattler", kFlag, false,
      [](const MicroFrame& f, std::size_t q) { return g(f, q).rattler ? 1.0 : 0.0; }},
-    {"stress_xx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxx; }},
-    {"stress_xy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxy; }},
-    {"stress_yx", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyx; }},
-    {"stress_yy", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyy; }},
-    {"kinetic", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).kinetic; }},
-    {"spin", ColumnType::Real, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).spin; }},
-    {"ux", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->ux[q]; }},
-    {"uy", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->uy[q]; }},
-    {"d2min", ColumnType::Real, true, [](const MicroFrame& f, std::size_t q) { return (*f.d2min)[q]; }},
+    {"stress_xx", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxx; }},
+    {"stress_xy", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wxy; }},
+    {"stress_yx", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyx; }},
+    {"stress_yy", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).wyy; }},
+    {"kinetic", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).kinetic; }},
+    {"spin", kReal, false, [](const MicroFrame& f, std::size_t q) { return g(f, q).spin; }},
+    {"ux", kReal, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->ux[q]; }},
+    {"uy", kReal, true, [](const MicroFrame& f, std::size_t q) { return f.nonaffine->uy[q]; }},
+    {"d2min", kReal, true, [](const MicroFrame& f, std::size_t q) { return (*f.d2min)[q]; }},
 };
 
 const ContactColumn kContactColumns[] = {
-    {"lx", ColumnType::Real, [](const ContactField& c) { return c.lx; }},
-    {"ly", ColumnType::Real, [](const ContactField& c) { return c.ly; }},
-    {"overlap", ColumnType::Real, [](const ContactField& c) { return c.overlap; }},
-    {"fnx", ColumnType::Real, [](const ContactField& c) { return c.fnx; }},
-    {"fny", ColumnType::Real, [](const ContactField& c) { return c.fny; }},
-    {"ftx", ColumnType::Real, [](const ContactField& c) { return c.ftx; }},
-    {"fty", ColumnType::Real, [](const ContactField& c) { return c.fty; }},
-    {"fn", ColumnType::Real, [](const ContactField& c) { return c.fn; }},
-    {"ft", ColumnType::Real, [](const ContactField& c) { return c.ft; }},
-    {"sx", ColumnType::Real, [](const ContactField& c) { return c.sx; }},
-    {"sy", ColumnType::Real, [](const ContactField& c) { return c.sy; }},
-    {"sliding", ColumnType::Flag, [](const ContactField& c) { return c.sliding ? 1.0 : 0.0; }},
+    {"lx", kReal, [](const ContactField& c) { return c.lx; }},
+    {"ly", kReal, [](const ContactField& c) { return c.ly; }},
+    {"overlap", kReal, [](const ContactField& c) { return c.overlap; }},
+    {"fnx", kReal, [](const ContactField& c) { return c.fnx; }},
+    {"fny", kReal, [](const ContactField& c) { return c.fny; }},
+    {"ftx", kReal, [](const ContactField& c) { return c.ftx; }},
+    {"fty", kReal, [](const ContactField& c) { return c.fty; }},
+    {"fn", kReal, [](const ContactField& c) { return c.fn; }},
+    {"ft", kReal, [](const ContactField& c) { return c.ft; }},
+    {"sx", kReal, [](const ContactField& c) { return c.sx; }},
+    {"sy", kReal, [](const ContactField& c) { return c.sy; }},
+    {"sliding", kFlag, [](const ContactField& c) { return c.sliding ? 1.0 : 0.0; }},
 };
 
 /// %.17g (round trip exact; "nan" for NaN), or an integer.
@@ -305,8 +307,8 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
     if (velo) props += ":velo:R:3";
     if (disp) props += ":displacement:R:3";
     for (std::size_t k : scalars)
-        props +=
-            std::string(":") + kGrainColumns[k].name + (kGrainColumns[k].integer() ? ":I:1" : ":R:1");
+        props += std::string(":") + kGrainColumns[k].name +
+                 (kGrainColumns[k].integer() ? ":I:1" : ":R:1");
     std::string out = std::to_string(ps.size()) + "\nLattice=\"" + num(s.box.lx) + " 0 0 " +
                       num(s.box.xy) + " " + num(s.box.ly) +
                       " 0 0 0 1\" Origin=\"0 0 -0.5\" Properties=" + props +

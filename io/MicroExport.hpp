@@ -36,7 +36,7 @@ std::vector<std::string> contact_field_names();
 
 /// How a column is written: a real with 17 significant digits, or a whole number (a count, or
 /// a flag 0 | 1).
-enum class ColumnType { Real, Integer, Flag };
+enum class ColumnType { Real, Count, Flag };
 
 /// Which optional columns an export writes.
 struct FieldSelection {

@@ -136,7 +136,7 @@ py::array_t<T> array_of(std::size_t n, F get) {
 py::array column_array(const MicroColumn& c) {
     const std::vector<double>& v = c.values;
     switch (c.type) {
-        case ColumnType::Integer:
+        case ColumnType::Count:
             return array_of<std::int64_t>(
                 v.size(), [&](std::size_t k) { return static_cast<std::int64_t>(v[k]); });
         case ColumnType::Flag:
@@ -546,8 +546,7 @@ PYBIND11_MODULE(_core, m) {
             },
             "The dict `grainfork info --json` prints.")
         .def(
-            "micro",
-            [](const PySnapshot& s, const PySnapshot* ref) { return micro_dict(s, ref); },
+            "micro", [](const PySnapshot& s, const PySnapshot* ref) { return micro_dict(s, ref); },
             py::arg("ref") = py::none(),
             "The micro-mechanical fields `grainfork export SNAP [--ref REF]` writes "
             "(docs/micro.md): {'grains': {...}, 'contacts': {...}} of arrays; with `ref` (a "
