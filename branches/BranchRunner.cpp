@@ -114,7 +114,7 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
     out.summary = spec.kind->summary(out.record, spec.params, sim.dynamics().dt);
     nlohmann::ordered_json summary = nlohmann::ordered_json::object();
     for (const auto& [name, v] : out.summary)
-        std::visit([&](const auto& x) { summary[name] = json_cell(x); }, v);
+        std::visit([&, &key = name](const auto& x) { summary[key] = json_cell(x); }, v);
     nlohmann::ordered_json j;
     j["kind"] = spec.kind->name;
     j["status"] = "ok";

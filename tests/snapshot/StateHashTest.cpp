@@ -38,9 +38,9 @@ std::vector<Mutation> single_field_mutations() {
         {"torque", &Particles::torque}};
     for (const auto& [name, col] : cols) {
         add(std::string("particles.") + name + "[0]",
-            [col](State& s) { nudge((s.particles.*col)[0]); });
+            [col = col](State& s) { nudge((s.particles.*col)[0]); });
         add(std::string("particles.") + name + "[last]",
-            [col](State& s) { nudge((s.particles.*col).back()); });
+            [col = col](State& s) { nudge((s.particles.*col).back()); });
     }
     add("particles: one more grain", [](State& s) { s.particles.add(100000, 0.5, 1.0, 1.0); });
     add("particles: storage order", [](State& s) {
@@ -51,9 +51,9 @@ std::vector<Mutation> single_field_mutations() {
     });
     for (const auto& [name, box] :
          {std::pair{"box", &State::box}, std::pair{"box_rate", &State::box_rate}}) {
-        add(std::string(name) + ".lx", [box](State& s) { nudge((s.*box).lx); });
-        add(std::string(name) + ".ly", [box](State& s) { nudge((s.*box).ly); });
-        add(std::string(name) + ".xy", [box](State& s) { nudge((s.*box).xy); });
+        add(std::string(name) + ".lx", [box = box](State& s) { nudge((s.*box).lx); });
+        add(std::string(name) + ".ly", [box = box](State& s) { nudge((s.*box).ly); });
+        add(std::string(name) + ".xy", [box = box](State& s) { nudge((s.*box).xy); });
     }
     add("contacts.lo", [](State& s) { s.contacts[1].lo += 1; });
     add("contacts.hi", [](State& s) { s.contacts[1].hi += 1; });
@@ -83,7 +83,7 @@ std::vector<Mutation> single_field_mutations() {
          {std::pair{"x", &Deformation::x}, std::pair{"y", &Deformation::y},
           std::pair{"xy", &Deformation::xy}}) {
         const std::string a = std::string("deformation.") + axis;
-        auto d = [drive](State& s) -> AxisDrive& { return s.dynamics.deformation.*drive; };
+        auto d = [drive = drive](State& s) -> AxisDrive& { return s.dynamics.deformation.*drive; };
         add(a + ".mode", [d](State& s) { d(s).mode = AxisDrive::Mode::Fixed; });
         add(a + ".rate", [d](State& s) { d(s).rate += 1.0; });
         add(a + ".target", [d](State& s) { d(s).target += 1.0; });
