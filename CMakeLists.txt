@@ -22,8 +22,8 @@ option(GRAINFORK_PYTHON "Build the Python module (needs pybind11, numpy)" ON)
 # no compiler flag, so no bit of the results.
 find_program(GRAINFORK_CCACHE ccache)
 if(GRAINFORK_CCACHE)
-  set(CMAKE_C_COMPILER_LAUNCHER ${GRAINFORK_CCACHE})
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${GRAINFORK_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${GRAINFORK_CCACHE} CACHE STRING "")
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${GRAINFORK_CCACHE} CACHE STRING "")
 endif()
 
 # Determinism: no FMA contraction, no fast-math, no -march=native. The same binary flags are

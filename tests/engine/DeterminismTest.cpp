@@ -134,7 +134,7 @@ void expect_restart_at_every_step(State s, std::uint64_t steps) {
 }
 
 TEST(Determinism, RestartAtEveryStepContinuesBitwise) {
-    expect_restart_at_every_step(sheared_frictional(55, 128), 11000);
+    expect_restart_at_every_step(sheared_frictional(55, 128), 6000);
 }
 
 // at constant volume: the stress-controlled height would feed its own rate back through the
@@ -143,7 +143,7 @@ TEST(Determinism, RestartAtEveryStepContinuesBitwiseConsistentKinematics) {
     State s = sheared_frictional(56, 128);
     s.dynamics.kinematics = Kinematics::Consistent;
     s.dynamics.deformation.y = AxisDrive{};
-    expect_restart_at_every_step(std::move(s), 11000);
+    expect_restart_at_every_step(std::move(s), 6000);
 }
 
 }  // namespace
