@@ -17,6 +17,12 @@ option(GRAINFORK_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(GRAINFORK_BENCH "Build the benchmarks (bench/)" ON)
 # The Python module (python/, docs/python.md): ON when pybind11 and numpy are found.
 option(GRAINFORK_PYTHON "Build the Python module (needs pybind11, numpy)" ON)
+# The grainfork executable and the tests that run it (end-to-end scripts, process tests). The
+# sanitized tree (scripts/sanitized-build.sh) leaves it out: its pass runs the unit tests.
+option(GRAINFORK_CLI "Build the grainfork executable and the tests that run it" ON)
+# A static library's objects need not wait for the libraries it links (only the final links
+# do), so the whole build keeps both cores busy along the library chain.
+set(CMAKE_OPTIMIZE_DEPENDENCIES ON)
 
 # ccache, when installed, makes rebuilds (other build trees, other worktrees) cheap; it changes
 # no compiler flag, so no bit of the results.
@@ -30,7 +36,6 @@ endif()
 # recorded in every snapshot's provenance.
 set(GRAINFORK_DETERMINISM_FLAGS -ffp-contract=off -fno-fast-math)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 add_compile_options(${GRAINFORK_DETERMINISM_FLAGS} -Wall -Wextra)
 # GCC 12's -Wrestrict reports impossible overlaps inside libstdc++ for `"text" + std::string`
 # (GCC bug 105329, fixed in GCC 13); where it fires depends on inlining, so it is turned off
@@ -116,7 +121,9 @@ add_subdirectory(analysis)
 add_subdirectory(kinds)
 add_subdirectory(branches)
 add_subdirectory(campaign)
-add_subdirectory(cli)
+if(GRAINFORK_CLI)
+  add_subdirectory(cli)
+endif()
 if(GRAINFORK_PYTHON)
   add_subdirectory(python)
 endif()
@@ -132,7 +139,7 @@ if(GRAINFORK_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
-  if(GRAINFORK_PYTHON)
+  if(GRAINFORK_PYTHON AND GRAINFORK_CLI)
     add_subdirectory(python/tests)
   endif()
 endif()

@@ -3,7 +3,7 @@
 # Skips apt entirely when every package is already present (fast on a warm machine).
 set -euo pipefail
 packages=(
-  build-essential cmake pkg-config
+  build-essential cmake ninja-build pkg-config
   libeigen3-dev capnproto libcapnp-dev libzstd-dev libgtest-dev libgmock-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libarchive-dev
   libssl-dev python3 python3-matplotlib python3-numpy ccache

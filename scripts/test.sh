@@ -10,10 +10,11 @@ if [ "${1:-}" = "--sanitize" ]; then
   build="$root/build-san"
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # The unit tests; the end-to-end runs (whole pipelines through the binary) are left to the
-  # Release pass, they exercise the same code at 3-5x the cost under the sanitizers. Two at a
-  # time: they are single-threaded but for a few, and passive OpenMP waits keep those from
-  # spinning against each other (results do not depend on it).
-  exclude="Quickstart|^cli\\.|^campaign\\.|^lammps\\.|Plot\\.|Protocol\\.Preparation"
+  # Release pass, they exercise the same code at 3-5x the cost under the sanitizers: this tree
+  # has no grainfork executable, so they are not defined here, and the branch-process tests that
+  # start it skip. Two at a time: they are single-threaded but for a few, and passive OpenMP
+  # waits keep those from spinning against each other (results do not depend on it).
+  exclude="Plot\\.|Protocol\\.Preparation"
   OMP_WAIT_POLICY=passive ctest --test-dir "$build" --output-on-failure --timeout 1800 \
     -j"$(nproc)" -E "$exclude"
   exit

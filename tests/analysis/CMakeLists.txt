@@ -13,10 +13,10 @@ grainfork_add_test(NAME test_run_analysis
   LABELS analysis)
 
 # the quickstart pipeline end to end through the CLI (minutes; label "slow")
-grainfork_add_test(NAME test_quickstart_analysis
-  SOURCES QuickstartTest.cpp
-  LIBS grainfork_run_analysis
-  LABELS analysis slow)
-if(TARGET grainfork)
+if(GRAINFORK_CLI)
+  grainfork_add_test(NAME test_quickstart_analysis
+    SOURCES QuickstartTest.cpp
+    LIBS grainfork_run_analysis
+    LABELS analysis slow)
   add_dependencies(test_quickstart_analysis grainfork)
 endif()

@@ -95,7 +95,8 @@ inline fs::path grainfork_binary() {
 #define GRAINFORK_REQUIRE_BINARY()                                           \
     do {                                                                     \
         if (!std::filesystem::exists(::grainfork::test::grainfork_binary())) \
-            GTEST_SKIP() << "build the grainfork target first: "             \
+            GTEST_SKIP() << "no grainfork executable in this build tree "    \
+                         << "(GRAINFORK_CLI=OFF, e.g. the sanitized one): "  \
                          << ::grainfork::test::grainfork_binary();           \
     } while (0)
 

@@ -5,7 +5,8 @@ grainfork_add_test(NAME test_branches
   SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp CreepTest.cpp KindRegistryTest.cpp
           SchedulerTest.cpp BranchProcessTest.cpp BranchAtStrainTest.cpp
   LIBS grainfork_branches grainfork_run_analysis
-  LABELS branches)
+  LABELS branches
+  TWO_CORES "BranchProcess.*:BranchAtStrain.*")
 if(TARGET grainfork)
   add_dependencies(test_branches grainfork)
 endif()

@@ -17,4 +17,5 @@ grainfork_add_test(NAME grainfork_engine_tests
     UnitsTest.cpp
     SingleThreadEnvironment.cpp
   LIBS grainfork_engine
-  LABELS engine)
+  LABELS engine
+  TWO_CORES "Determinism.*")
