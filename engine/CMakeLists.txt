@@ -7,8 +7,3 @@ target_link_libraries(grainfork_engine PUBLIC OpenMP::OpenMP_CXX)
 # file by file whatever GRAINFORK_UNITY says: the hot loops' code generation stays that of
 # their own translation unit
 set_target_properties(grainfork_engine PROPERTIES UNITY_BUILD OFF)
-# The sanitized tree compiles at -O0 (its compile time is half that of -O1), but the engine's
-# hot loops keep -O1, which is most of what the sanitized tests execute.
-if(GRAINFORK_SANITIZE)
-  target_compile_options(grainfork_engine PRIVATE -O1)
-endif()

@@ -1,10 +1,10 @@
-// The whole pipeline on examples/quickstart: `grainfork run`, `grainfork analyze`,
-// `grainfork plot`; every table and figure must exist and hold finite values where a fit
-// succeeded. The quickstart's own config, every key as written, but fewer snapshot strains, a
-// shorter shear, shorter relaxations and creeps and fewer rewound events (1.5 minutes instead
-// of 7 on 2 cores; the README's quickstart command runs the whole one). Set
-// GRAINFORK_QUICKSTART_DIR to an existing run directory of the quickstart to skip the simulation
-// and only test its analysis.
+// The whole pipeline on examples/quickstart: `grainfork run` (which analyses and draws at its
+// end), then `grainfork analyze` again; every table and figure must exist and hold finite
+// values where a fit succeeded. The quickstart's own config, every key as written, but fewer
+// snapshot strains, a shorter shear, shorter relaxations and creeps and fewer rewound events
+// (1.5 minutes instead of 7 on 2 cores; the README's quickstart command runs the whole one).
+// Set GRAINFORK_QUICKSTART_DIR to an existing run directory of the quickstart to skip the
+// simulation and only test its analysis and figures.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -150,7 +150,10 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
 
     if (!have_matplotlib())
         GTEST_SKIP() << plot_python() << " lacks matplotlib: figures not checked";
-    ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
+    // the figures `grainfork run` drew at its end (the same call as `grainfork plot DIR`; with
+    // GRAINFORK_QUICKSTART_DIR the directory's figures are redrawn first)
+    if (std::getenv("GRAINFORK_QUICKSTART_DIR"))
+        ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
     // the shear curves and every run figure a kind names
     std::vector<std::string> figures = {"shear_curves"};
     // the quickstart turns the detectors on and rewinds the peak and the largest drops (2 here;
