@@ -120,7 +120,8 @@ JobStatus job_status(const BranchJob& job) {
         s.state = JobState::Running;
         return s;
     }
-    if (has_valid_result(job.dir, job.spec)) {
+    const std::string problem = result_problem(job.dir, job.spec);
+    if (problem.empty()) {
         s.state = JobState::Done;
         return s;
     }
@@ -140,7 +141,7 @@ JobStatus job_status(const BranchJob& job) {
         }
         return s;
     }
-    if (fs::exists(job.dir / job_files::kResult, ec)) s.detail = "damaged or stale result";
+    if (fs::exists(job.dir / job_files::kResult, ec)) s.detail = "damaged or stale result: " + problem;
     return s;
 }
 

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "branches/FaultHook.hpp"
@@ -82,13 +83,94 @@ struct FirstStepClock final : Observer {
     }
 };
 
+/// Keeps the state at the first step whose time from the stage start reaches each of `times`
+/// (τ): step whole_steps(t, Δt) of the stage's Δt, the rounding of the stage's own length, so
+/// a time equal to the branch's duration is its last step. Reads the simulation only.
+class FrameKeeper final : public Observer {
+  public:
+    explicit FrameKeeper(const std::vector<double>& times) : times_(times) {}
+    std::uint64_t every() const override { return 1; }
+    void on_event(const Event& e, Simulation& sim) override {
+        if (e.kind == Event::Kind::StageStarted) {
+            step0_ = sim.step_count();
+            t0_ = sim.time();
+            for (double t : times_) steps_.push_back(whole_steps(t, sim.dynamics().dt));
+        } else if (e.kind != Event::Kind::Every) {
+            return;
+        }
+        const std::uint64_t k = sim.step_count() - step0_;
+        while (frames.size() < steps_.size() && steps_[frames.size()] == k) {
+            const std::size_t i = frames.size();
+            frames.push_back(
+                {times_[i], sim.time() - t0_, k, job_files::frame_file(i), sim.state()});
+        }
+    }
+    std::vector<BranchFrame> frames;
+
+  private:
+    const std::vector<double>& times_;
+    std::vector<std::uint64_t> steps_;
+    std::uint64_t step0_ = 0;
+    double t0_ = 0.0;
+};
+
+std::string times_text(const std::vector<double>& t) {
+    if (t.empty()) return "none";
+    std::string s;
+    char buf[32];
+    for (double x : t) {
+        std::snprintf(buf, sizeof buf, "%.6g", x);
+        s += (s.empty() ? "" : ", ") + std::string(buf);
+    }
+    return s + " tau";
+}
+
+/// What differs between the spec that made a result and `now` ("relaxation_time 20 -> 30,
+/// frames none -> 375.4, 750.8 tau").
+std::string spec_changes(const BranchSpec& before, const BranchSpec& now) {
+    if (before.kind != now.kind) return "kind " + before.kind->name + " -> " + now.kind->name;
+    std::string d;
+    for (const KindParam& p : now.kind->params) {
+        const auto a = before.params.find(p.key), b = now.params.find(p.key);
+        if (a != before.params.end() && b != now.params.end() && a->second != b->second)
+            d += (d.empty() ? "" : ", ") + p.key + " " + param_text(a->second) + " -> " +
+                 param_text(b->second);
+    }
+    if (before.frames != now.frames)
+        d += (d.empty() ? "" : ", ") + std::string("frames ") + times_text(before.frames) +
+             " -> " + times_text(now.frames);
+    return d;
+}
+
+/// The frames part of result.json for `spec` (nothing without frames): "frames", one entry per
+/// frame reached, and "frames_skipped", the times beyond the branch's end.
+void add_frames_json(nlohmann::ordered_json& j, const BranchSpec& spec,
+                     const std::vector<BranchFrame>& frames, std::uint64_t steps, double dt) {
+    if (spec.frames.empty()) return;
+    j["frames"] = nlohmann::ordered_json::array();
+    for (const BranchFrame& f : frames)
+        j["frames"].push_back({{"time_asked", f.time_asked},
+                               {"time", f.time},
+                               {"step", f.step},
+                               {"file", f.file},
+                               {"state_hash", state_hash(f.state)}});
+    j["frames_skipped"] = nlohmann::ordered_json::array();
+    char reason[160];
+    std::snprintf(reason, sizeof reason,
+                  "beyond the branch's end (%llu steps of %.6g tau: %.6g tau)",
+                  static_cast<unsigned long long>(steps), dt, static_cast<double>(steps) * dt);
+    for (std::size_t k = frames.size(); k < spec.frames.size(); ++k)
+        j["frames_skipped"].push_back({{"time_asked", spec.frames[k]}, {"reason", reason}});
+}
+
 }  // namespace
 
+std::string job_files::frame_file(std::size_t k) {
+    return std::string(kFrames) + "/t_" + std::to_string(k) + ".gfsnap";
+}
+
 State branch_start_state(State parent, const BranchSpec& spec) {
-    parent.protocol = ProtocolState{};
-    spec.kind->start(parent, spec.params);
-    parent.box_rate = Box{0.0, 0.0, 0.0};
-    return parent;
+    return spec.kind->start_state(std::move(parent), spec.params);
 }
 
 BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOptions& options) {
@@ -100,7 +182,11 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
     protocol.push_back(spec.kind->stage(spec.params));
     const std::unique_ptr<BranchRecorder> recorder = spec.kind->recorder(spec.params, sim);
     FirstStepClock clock;
-    const RunOutcome outcome = run_protocol(protocol, sim, {recorder.get(), &clock});
+    std::vector<Observer*> observers{recorder.get(), &clock};
+    // an observer only when there are frames: a branch without them runs as it always did
+    std::optional<FrameKeeper> frames;
+    if (!spec.frames.empty()) observers.push_back(&frames.emplace(spec.frames));
+    const RunOutcome outcome = run_protocol(protocol, sim, observers);
     out.setup_seconds = seconds(clock.at - t_start);
     out.first_step_monotonic_ns = clock.at_monotonic_ns;
     if (outcome.kind != RunOutcome::Kind::Finished) {
@@ -123,6 +209,11 @@ BranchOutput run_branch(State parent, const BranchSpec& spec, const SimulationOp
     j["final_state_hash"] = state_hash(out.final_state);
     j["timeseries_sha256"] = sha256_hex(out.timeseries);
     j["summary"] = summary;
+    if (frames) {
+        out.frames = std::move(frames->frames);
+        add_frames_json(j, spec, out.frames, sim.step_count() - sim.protocol().stage_start_step,
+                        sim.dynamics().dt);
+    }
     out.result_json = j.dump(2) + "\n";
     return out;
 }
@@ -172,6 +263,16 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
         return 3;
     }
     write_text_atomic(dir / job_files::kTimeseries, out.timeseries);
+    if (!out.frames.empty()) fs::create_directories(dir / job_files::kFrames);
+    for (const BranchFrame& f : out.frames) {
+        Provenance fp = current_provenance();
+        fp.parent_hash = spec.parent_hash;
+        char note[160];
+        std::snprintf(note, sizeof note, "grainfork branch %s: frame at t = %.17g tau (step %llu)",
+                      spec.kind->name.c_str(), f.time, static_cast<unsigned long long>(f.step));
+        fp.note = note;
+        save_snapshot(dir / f.file, f.state, fp);
+    }
     nlohmann::ordered_json p;
     p["grainfork_version"] = build::kVersion;
     p["git_commit"] = build::kGitCommit;
@@ -202,22 +303,55 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     return 0;
 }
 
-bool has_valid_result(const fs::path& job_dir, const BranchSpec& spec) {
+std::string result_problem(const fs::path& job_dir, const BranchSpec& spec) {
     std::error_code ec;
-    if (!fs::is_regular_file(job_dir / job_files::kResult, ec) ||
-        !fs::is_regular_file(job_dir / job_files::kTimeseries, ec))
-        return false;
+    if (!fs::is_regular_file(job_dir / job_files::kResult, ec)) return "no result.json";
+    if (!fs::is_regular_file(job_dir / job_files::kTimeseries, ec)) return "no timeseries.csv";
     try {
         const nlohmann::json j = nlohmann::json::parse(read_text(job_dir / job_files::kResult));
-        if (j.at("status").get<std::string>() != "ok") return false;
-        if (j.at("kind").get<std::string>() != spec.kind->name) return false;
-        if (j.at("parent_hash").get<std::string>() != spec.parent_hash) return false;
-        if (j.at("spec_hash").get<std::string>() != spec.spec_hash()) return false;
-        return j.at("timeseries_sha256").get<std::string>() ==
-               sha256_hex(read_text(job_dir / job_files::kTimeseries));
-    } catch (const std::exception&) {
-        return false;  // unreadable or malformed: damaged
+        if (const std::string status = j.at("status").get<std::string>(); status != "ok")
+            return status == "failed" ? "its last run failed" : "status is not ok";
+        if (j.at("kind").get<std::string>() != spec.kind->name) return "a result of another kind";
+        if (j.at("parent_hash").get<std::string>() != spec.parent_hash)
+            return "a result of another parent state";
+        const std::string made_by = j.at("spec_hash").get<std::string>();
+        if (made_by != spec.spec_hash()) {
+            std::string why = "a result of another spec";
+            try {  // the spec.json next to it, if that one made it, says what changed
+                const BranchSpec before = BranchSpec::from_json(
+                    read_text(job_dir / job_files::kSpec), job_files::kSpec);
+                if (before.spec_hash() == made_by) why += " (" + spec_changes(before, spec) + ")";
+            } catch (const std::exception&) {
+            }
+            return why;
+        }
+        if (j.at("timeseries_sha256").get<std::string>() !=
+            sha256_hex(read_text(job_dir / job_files::kTimeseries)))
+            return "timeseries.csv does not match its timeseries_sha256";
+        if (spec.frames.empty()) return "";
+        const auto& frames = j.at("frames");
+        if (frames.size() + j.at("frames_skipped").size() != spec.frames.size())
+            return "result.json does not account for every frame of the spec";
+        for (const auto& f : frames) {
+            const std::string file = f.at("file").get<std::string>();
+            if (!fs::is_regular_file(job_dir / file, ec)) return "frame " + file + " is missing";
+            std::string h;
+            try {
+                h = state_hash(load_snapshot(job_dir / file).state);
+            } catch (const std::exception& e) {
+                return std::string("frame damaged: ") + e.what();
+            }
+            if (h != f.at("state_hash").get<std::string>())
+                return "frame " + file + " has another state than result.json records";
+        }
+        return "";
+    } catch (const std::exception& e) {
+        return std::string("unreadable result.json: ") + e.what();  // malformed: damaged
     }
+}
+
+bool has_valid_result(const fs::path& job_dir, const BranchSpec& spec) {
+    return result_problem(job_dir, spec).empty();
 }
 
 }  // namespace grainfork

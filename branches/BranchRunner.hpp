@@ -9,6 +9,17 @@
 
 namespace grainfork {
 
+/// A state a branch saved at one of its spec's frame times (docs/branches.md "Frames").
+struct BranchFrame {
+    double time_asked = 0.0;  ///< the spec's time, τ from the branch start
+    double time = 0.0;        ///< the time reached: the state's time − the start's [τ]
+    /// Steps from the branch start: the first whose time reaches time_asked, counted as the
+    /// stage counts its own length (whole_steps(time_asked, Δt)).
+    std::uint64_t step = 0;
+    std::string file;  ///< job_files::frame_file(k), relative to the job directory
+    State state;
+};
+
 /// What one branch produced, before anything is written.
 struct BranchOutput {
     bool ok = true;  ///< false after a numerical blow-up (`message` says where)
@@ -18,6 +29,9 @@ struct BranchOutput {
     std::string timeseries;      ///< timeseries.csv (record.csv())
     Fields summary;              ///< result.json "summary" (the kind's summary of the record)
     std::string result_json;     ///< result.json (status "ok"), empty if !ok
+    /// The frames reached, in the order of spec.frames (the times beyond the branch's end are
+    /// only listed in result.json, "frames_skipped").
+    std::vector<BranchFrame> frames;
     double setup_seconds = 0.0;  ///< from the call until the first step (start state + forces)
     std::int64_t first_step_monotonic_ns = 0;  ///< CLOCK_MONOTONIC when the first step began
 };
@@ -40,8 +54,8 @@ std::filesystem::path resolve_parent(const std::filesystem::path& job_dir, const
 
 /// `grainfork branch-exec SPEC.json`: the body of one branch process. Reads the spec, loads
 /// and checks the parent (its state hash must equal spec.parent_hash), runs the branch and
-/// writes, atomically and in this order, timeseries.csv, provenance.json and result.json (the
-/// last marks the job done) next to the spec. `attempt` goes to provenance.json. Honours the
+/// writes, atomically and in this order, timeseries.csv, the frames (snapshots), provenance.json
+/// and result.json (the last marks the job done) next to the spec. `attempt` goes to provenance.json. Honours the
 /// test hook GRAINFORK_TEST_BRANCH_FAULT (branches/FaultHook.hpp). Returns the exit code: 0, 3
 /// for a numerical blow-up (message on stderr); grainfork::Error propagates (exit 2).
 int exec_branch_job(const std::filesystem::path& spec_file, int attempt);
@@ -55,11 +69,19 @@ inline constexpr const char* kProvenance = "provenance.json";
 inline constexpr const char* kFailure = "failure.json";
 inline constexpr const char* kStderr = "stderr.log";
 inline constexpr const char* kLock = ".lock";
+inline constexpr const char* kFrames = "frames";
+/// "frames/t_<k>.gfsnap": the frame of spec.frames[k].
+std::string frame_file(std::size_t k);
 }  // namespace job_files
 
-/// True if `job_dir` holds a finished, undamaged result of exactly `spec`: result.json parses,
-/// has status "ok", the spec's parent_hash and spec_hash, and timeseries.csv has the SHA-256
-/// that result.json records.
+/// Why `job_dir` holds no finished, undamaged result of exactly `spec`, or "" if it does:
+/// result.json parses, has status "ok", the spec's parent_hash and spec_hash, timeseries.csv
+/// has the SHA-256 that result.json records, and (with frames) every frame result.json lists
+/// is a readable snapshot with the state hash it records. A result of another spec is
+/// described by what differs from it (the spec.json next to it, when that one made it).
+std::string result_problem(const std::filesystem::path& job_dir, const BranchSpec& spec);
+
+/// result_problem(job_dir, spec).empty().
 bool has_valid_result(const std::filesystem::path& job_dir, const BranchSpec& spec);
 
 }  // namespace grainfork

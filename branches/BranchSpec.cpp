@@ -1,6 +1,7 @@
 #include "branches/BranchSpec.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "engine/Error.hpp"
@@ -33,7 +34,8 @@ ParamValue param_from_json(const KindParam& p, const nlohmann::json& j) {
 }  // namespace
 
 std::string BranchSpec::spec_hash() const {
-    const nlohmann::json j{{"kind", kind->name}, {"params", params_json(*this)}};
+    nlohmann::json j{{"kind", kind->name}, {"params", params_json(*this)}};
+    if (!frames.empty()) j["frames"] = frames;
     return sha256_hex(std::string(kSpecTag) + j.dump());
 }
 
@@ -43,6 +45,7 @@ std::string BranchSpec::to_json() const {
     j["parent_snapshot"] = parent_snapshot;
     j["parent_hash"] = parent_hash;
     j["params"] = params_json(*this);
+    if (!frames.empty()) j["frames"] = frames;
     j["spec_hash"] = spec_hash();
     return j.dump(2) + "\n";
 }
@@ -59,6 +62,7 @@ BranchSpec BranchSpec::from_json(const std::string& text, const std::string& nam
             s.params[k.key] = k.omit_default && !p.contains(k.field)
                                   ? k.fallback
                                   : param_from_json(k, p.at(k.field));
+        if (j.contains("frames")) s.frames = j.at("frames").get<std::vector<double>>();
         if (j.at("spec_hash").get<std::string>() != s.spec_hash())
             throw Error(name + ": spec_hash does not match the spec's kind and params");
     } catch (const nlohmann::json::exception& e) {
@@ -74,6 +78,10 @@ void BranchSpec::validate() const {
         !problem.empty())
         throw Error(problem);
     if (parent_hash.size() != 64) throw Error("branch spec: parent_hash must be 64 hex digits");
+    for (std::size_t k = 0; k < frames.size(); ++k)
+        if (!(std::isfinite(frames[k]) && frames[k] > 0.0 && (k == 0 || frames[k] > frames[k - 1])))
+            throw Error("branch spec: frames[" + std::to_string(k) + "] = " +
+                        param_text(frames[k]) + ": must be > 0 and greater than the previous time");
 }
 
 BranchSpec make_spec(const BranchKind& kind, const RunConfig& c, const std::string& parent_snapshot,
@@ -83,6 +91,7 @@ BranchSpec make_spec(const BranchKind& kind, const RunConfig& c, const std::stri
     s.parent_snapshot = parent_snapshot;
     s.parent_hash = parent_hash;
     s.params = params_of(kind, c.branches.params);
+    s.frames = c.frame_times(kind);
     return s;
 }
 

@@ -17,12 +17,18 @@ struct BranchSpec {
     std::string parent_snapshot;
     std::string parent_hash;  ///< state hash of the parent
     ParamValues params;       ///< the kind's parameters, by [branches] key
+    /// Times from the branch start, in τ, at which the branch saves its whole state ([branches]
+    /// frames × t_N for the kinds of frame_kinds, converted where the spec is made); increasing,
+    /// > 0; empty: none (docs/branches.md "Frames").
+    std::vector<double> frames;
 
     /// Lowercase hex SHA-256 of "grainfork.branch.v1\n" + the canonical JSON (sorted keys,
     /// shortest round-trip numbers) of {"kind", "params"}, params by their spec.json fields
-    /// (a parameter with omit_default left out while it has its default).
+    /// (a parameter with omit_default left out while it has its default), plus "frames" when
+    /// there are any (so a spec without frames keeps the address it had before frames existed).
     std::string spec_hash() const;
-    /// spec.json: {"kind", "parent_snapshot", "parent_hash", "params", "spec_hash"}.
+    /// spec.json: {"kind", "parent_snapshot", "parent_hash", "params", "frames" (only when there
+    /// are any), "spec_hash"}.
     std::string to_json() const;
     /// Parses spec.json; grainfork::Error names `name` and the problem (a spec_hash that does
     /// not match the content counts as damage).

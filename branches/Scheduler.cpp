@@ -138,11 +138,16 @@ void Scheduler::start(std::size_t index) {
     const BranchJob& job = e.job;
     try {
         fs::create_directories(job.dir);
-        if (has_valid_result(job.dir, job.spec)) {
+        const std::string problem = result_problem(job.dir, job.spec);
+        if (problem.empty()) {
             end(e, JobReport::Outcome::Skipped, "valid result present");
             if (!options_.quiet) log_line("grainfork: branch %s: already done%s\n", job.label, "");
             return;
         }
+        // a result that is there but not this job's (damaged, or of another spec: e.g. one
+        // made before its kind saved frames) is replaced: say why
+        if (!options_.quiet && fs::exists(job.dir / job_files::kResult))
+            log_line("grainfork: branch %s: running it again: %s\n", job.label, problem);
         // a job process of a parent just killed releases the lock once it has finished dying
         e.lock_fd = try_lock_job(job.dir, std::chrono::seconds(3));
         if (e.lock_fd < 0) {
@@ -153,6 +158,7 @@ void Scheduler::start(std::size_t index) {
         // whatever is left of an earlier, unfinished or failed run goes; the new attempt's
         // files replace it atomically
         for (const char* f : {job_files::kResult, job_files::kFailure}) fs::remove(job.dir / f);
+        fs::remove_all(job.dir / job_files::kFrames);
         write_text_atomic(job.dir / job_files::kSpec, job.spec.to_json());
     } catch (const std::exception& ex) {
         end(e, JobReport::Outcome::Failed, ex.what());

@@ -100,7 +100,8 @@ void register_plot(CLI::App& app) {
         ->check(CLI::ExistingDirectory);
     cmd->add_flag("--micro", *micro,
                   "the micro-mechanical figures of a run instead (force chains, coordination "
-                  "maps, force distribution, sliding fraction; docs/micro.md)");
+                  "maps, force distribution, sliding fraction, and the force chains and "
+                  "non-affine displacement of a relaxation's frames; docs/micro.md)");
     cmd->callback([dir, micro] {
         const fs::path d = *dir;
         if (*micro) {

@@ -42,7 +42,8 @@ void run_export(const ExportOpts& o) {
 }  // namespace
 
 void plot_micro(const std::filesystem::path& dir) {
-    write_micro_tables(dir);
+    const std::string relaxation = write_micro_tables(dir);
+    std::fprintf(stderr, "grainfork: %s\n", relaxation.c_str());
     analysis::plot(dir, false, true);
 }
 

@@ -37,6 +37,13 @@ void TableResult::add_stat(std::string name, const std::vector<double>& per_row)
     for (std::size_t r = 0; r < stats.size(); ++r) stats[r].push_back(per_row.at(r));
 }
 
+State BranchKind::start_state(State parent, const ParamValues& p) const {
+    parent.protocol = ProtocolState{};
+    start(parent, p);
+    parent.box_rate = Box{0.0, 0.0, 0.0};
+    return parent;
+}
+
 namespace {
 std::uint64_t elapsed(const Simulation& sim) {
     return sim.step_count() - sim.protocol().stage_start_step;

@@ -127,6 +127,10 @@ class BranchKind {
     /// Adjusts the start state made from the parent (the protocol record is already cleared;
     /// the box rate, still the parent's, is zeroed right after this).
     virtual void start(State& s, const ParamValues& p) const = 0;
+    /// The state a test of this kind starts from, made from its parent: the protocol record
+    /// cleared (the branch is a one-stage protocol of its own), start() applied and the affine
+    /// box rate zeroed (the box stops moving with the parent's shear).
+    State start_state(State parent, const ParamValues& p) const;
     /// The branch's one stage (it names itself after the kind).
     virtual std::unique_ptr<Stage> stage(const ParamValues& p) const = 0;
     /// What it records, for a simulation at its start state.
@@ -134,6 +138,10 @@ class BranchKind {
                                                      const Simulation& sim) const = 0;
     /// result.json "summary" from the finished record; `dt` is the branch's time step.
     virtual Fields summary(const Record& r, const ParamValues& p, double dt) const = 0;
+    /// The test's length in τ as its parameters set it (its whole steps cover it, at most one
+    /// step more): the frames a configuration asks for beyond it are never reached (docs/
+    /// branches.md "Frames").
+    virtual double duration(const ParamValues& p) const = 0;
 
     // --- analysis (of its timeseries.csv, in grainfork analyze)
     virtual const AnalysisTable& table() const = 0;

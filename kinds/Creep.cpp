@@ -171,6 +171,7 @@ class CreepKind final : public BranchKind {
                 {"steps", rec.rows() == 0 ? std::uint64_t{0} : rec.step(rec.rows() - 1)},
                 {"dt", dt}};
     }
+    double duration(const ParamValues& p) const override { return real_param(p, "creep_time"); }
     const AnalysisTable& table() const override {
         static const CreepTable t;
         return t;

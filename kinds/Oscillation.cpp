@@ -282,6 +282,11 @@ Fields OscillationKind::summary(const Record& r, const ParamValues& p, double) c
             {"steps", op.steps()}};
 }
 
+double OscillationKind::duration(const ParamValues& p) const {
+    const OscillationParams op = OscillationParams::from(p);
+    return static_cast<double>(op.cycles) * op.period;
+}
+
 const AnalysisTable& OscillationKind::table() const {
     return moduli_table();
 }

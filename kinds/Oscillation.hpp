@@ -43,6 +43,8 @@ class OscillationKind final : public BranchKind {
     std::unique_ptr<BranchRecorder> recorder(const ParamValues& p,
                                              const Simulation& sim) const override;
     Fields summary(const Record& r, const ParamValues& p, double dt) const override;
+    /// cycles · period
+    double duration(const ParamValues& p) const override;
     const AnalysisTable& table() const override;
     std::vector<Column> columns() const override;
     std::vector<std::string> stats() const override;

@@ -241,6 +241,9 @@ class RelaxationKind final : public BranchKind {
                 {"steps", n == 0 ? std::uint64_t{0} : r.step(n - 1)},
                 {"dt", dt}};
     }
+    double duration(const ParamValues& p) const override {
+        return RelaxationParams::from(p).duration;
+    }
     const AnalysisTable& table() const override {
         static const RelaxationTable t;
         return t;

@@ -355,6 +355,9 @@ struct PyBranch {
     std::string result_json;
     std::string timeseries;
     std::shared_ptr<PySnapshot> final_state;
+    /// The frames the branch reached (result.json "frames", in its order); a branch process
+    /// writes them as the "file" entries there, this one keeps them in memory.
+    std::vector<std::shared_ptr<PySnapshot>> frames;
 };
 
 PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
@@ -389,6 +392,12 @@ PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
     b.final_state->snap.provenance = current_provenance();
     b.final_state->snap.provenance.parent_hash = parent.state_hash();
     b.final_state->snap.provenance.note = "grainfork python branch " + kind_name;
+    for (BranchFrame& f : out.frames) {
+        auto snap = std::make_shared<PySnapshot>();
+        snap->snap.state = std::move(f.state);
+        snap->snap.provenance = b.final_state->snap.provenance;
+        b.frames.push_back(std::move(snap));
+    }
     return b;
 }
 
@@ -604,6 +613,8 @@ PYBIND11_MODULE(_core, m) {
                 return table_dict(analysis::CsvTable::parse(b.timeseries, "timeseries.csv"));
             })
         .def_readonly("final_state", &PyBranch::final_state)
+        .def_readonly("frames", &PyBranch::frames,
+                      "The saved frames, as result['frames'] lists them (in memory).")
         .def_readonly("timeseries_csv", &PyBranch::timeseries);
     m.def("run_branch", &run_branch_py, py::arg("snapshot"), py::arg("kind"),
           "Runs one branch test in this process: result, timeseries and final state.");

@@ -175,6 +175,49 @@ void write_events(std::ostream& o, const RunConfig::Events& e) {
     o << "]\n\n";
 }
 
+/// [branches] frames and frame_kinds: positive increasing times, known kinds listed once, and
+/// (unless the list is the default, which a shorter branch skips) every time reached by the
+/// longest kind of frame_kinds.
+void check_frames(const TomlReader& p, const RunConfig& c) {
+    const auto& br = c.branches;
+    for (std::size_t k = 0; k < br.frames.size(); ++k) {
+        const std::string key = "branches.frames[" + std::to_string(k) + "]";
+        p.check(pos(br.frames[k]) && br.frames[k] <= 1e12, key, br.frames[k], "in (0, 1e12] t_N");
+        if (k > 0)
+            p.check(br.frames[k] > br.frames[k - 1], key, br.frames[k],
+                    "greater than the previous time");
+    }
+    const BranchKind* longest = nullptr;
+    double duration = 0.0;
+    for (std::size_t k = 0; k < br.frame_kinds.size(); ++k) {
+        const std::string key = "branches.frame_kinds[" + std::to_string(k) + "]";
+        const BranchKind* kind = nullptr;
+        try {
+            kind = &find_kind(br.frame_kinds[k], key);
+        } catch (const Error& e) {
+            p.fail(e.what());
+        }
+        for (std::size_t j = 0; j < k; ++j)
+            if (br.frame_kinds[j] == br.frame_kinds[k])
+                p.fail(key + " = \"" + br.frame_kinds[k] + "\": listed twice");
+        const double d = kind->duration(params_of(*kind, br.params));
+        if (!longest || d > duration) {
+            longest = kind;
+            duration = d;
+        }
+    }
+    if (!longest || br.frames == RunConfig::Branches::default_frames()) return;
+    const double t_n = c.t_N();
+    for (std::size_t k = 0; k < br.frames.size(); ++k)
+        if (br.frames[k] * t_n > duration)
+            p.fail("branches.frames[" + std::to_string(k) + "] = " + num(br.frames[k]) +
+                   " t_N (" + num(br.frames[k] * t_n) +
+                   " tau): beyond every kind of branches.frame_kinds (the longest, " +
+                   longest->name + ", lasts " + num(duration) + " tau = " +
+                   num(duration / t_n) +
+                   " t_N); only the default frames are skipped by a shorter branch");
+}
+
 }  // namespace
 
 RunConfig RunConfig::from_file(const std::filesystem::path& file) {
@@ -184,14 +227,14 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system", "material",  "preparation",
-                                         "shear",  "snapshots", "branches",
-                                         "output", "units",     "events"};
+    const std::set<std::string> sections{"system",   "material", "preparation", "shear",
+                                         "snapshots", "branches", "output",      "units",
+                                         "events",    "micro"};
     for (const auto& [k, v] : root)
         if (!sections.count(std::string(k.str())))
             p.fail("unknown section or key '" + std::string(k.str()) +
                    "' (known: system, material, preparation, shear, snapshots, branches, output, "
-                   "units, events)");
+                   "units, events, micro)");
     RunConfig c;
     read_material(p, root, c.material);
     const auto* sys = p.section(root, "system", {"n", "seed", "size_ratio"});
@@ -237,7 +280,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     const auto* snp = p.section(root, "snapshots", {"strains"});
     p.get(snp, "snapshots", "strains", c.snapshot_strains);
     auto& br = c.branches;
-    std::set<std::string> branch_keys{"kinds", "jobs", "retries", "timeout_seconds", "at"};
+    std::set<std::string> branch_keys{"kinds",  "jobs",        "retries", "timeout_seconds",
+                                      "frames", "frame_kinds", "at"};
     for (const KindParam& k : kind_params()) branch_keys.insert(k.key);
     const auto* brs = p.section(root, "branches", branch_keys);
     p.get(brs, "branches", "kinds", br.kinds);
@@ -246,6 +290,8 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(brs, "branches", "jobs", br.jobs);
     p.get(brs, "branches", "retries", br.retries);
     p.get(brs, "branches", "timeout_seconds", br.timeout_seconds);
+    p.get(brs, "branches", "frames", br.frames);
+    p.get(brs, "branches", "frame_kinds", br.frame_kinds);
     if (const toml::node* n = brs ? brs->get("at") : nullptr) {
         const toml::table* at = n->as_table();
         if (!at) p.fail("[branches.at] must be a table of kind = [snapshot strains]");
@@ -263,6 +309,12 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
     p.get(out, "output", "checkpoint_minutes", c.output.checkpoint_minutes);
     read_events(p, root, c.events);
+    if (const auto* mic = p.section(root, "micro", {"relaxation_strain"}))
+        if (mic->get("relaxation_strain")) {
+            double g = 0.0;
+            p.get(mic, "micro", "relaxation_strain", g);
+            c.micro.relaxation_strain = g;
+        }
     // [units] is derived (to_toml writes it for the reader): its keys are type-checked and their
     // values ignored, so that a resolved file with other [material] settings merged over it
     // (campaign overrides, --set) stays valid; the values are always recomputed.
@@ -362,6 +414,12 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.check(br.retries <= 100, "branches.retries", static_cast<double>(br.retries), "in [0, 100]");
     p.check(nonneg(br.timeout_seconds), "branches.timeout_seconds", br.timeout_seconds,
             ">= 0 (0: no limit)");
+    check_frames(p, c);
+    if (c.micro.relaxation_strain &&
+        std::find(c.snapshot_strains.begin(), c.snapshot_strains.end(),
+                  *c.micro.relaxation_strain) == c.snapshot_strains.end())
+        p.fail("micro.relaxation_strain = " + num(*c.micro.relaxation_strain) +
+               ": not one of snapshots.strains (the frames are those of a snapshot's relaxation)");
     p.check(c.output.thermo_every >= 1, "output.thermo_every",
             static_cast<double>(c.output.thermo_every), ">= 1");
     p.check(nonneg(c.output.checkpoint_minutes) && c.output.checkpoint_minutes <= 1e6,
@@ -407,7 +465,12 @@ std::string RunConfig::to_toml() const {
     for (const KindParam& k : kind_params())
         o << "\n" << k.key << " = " << param_toml(b.params.at(k.key));
     o << "\njobs = " << b.jobs << "\nretries = " << b.retries
-      << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\n\n";
+      << "\ntimeout_seconds = " << num(b.timeout_seconds) << "\nframes = [";
+    for (std::size_t k = 0; k < b.frames.size(); ++k) o << (k ? ", " : "") << num(b.frames[k]);
+    o << "]  # t_N\nframe_kinds = [";
+    for (std::size_t k = 0; k < b.frame_kinds.size(); ++k)
+        o << (k ? ", " : "") << '"' << b.frame_kinds[k] << '"';
+    o << "]\n\n";
     if (!b.at.empty()) {
         o << "[branches.at]\n";
         for (const auto& [kind, strains] : b.at) {
@@ -422,11 +485,15 @@ std::string RunConfig::to_toml() const {
       << "\ncheckpoint_every = " << output.checkpoint_every
       << "\ncheckpoint_minutes = " << num(output.checkpoint_minutes) << "\n\n";
     write_events(o, events);
+    o << "[micro]\n";
+    if (micro.relaxation_strain)
+        o << "relaxation_strain = " << num(*micro.relaxation_strain) << "\n\n";
+    else
+        o << "# relaxation_strain not set: the largest snapshot strain whose relaxation saved "
+             "frames\n\n";
     o << "[units]  # derived, for the reader (ignored when read back: recomputed from [material])\n"
       << "time_unit = \"tau\"  # every time above is in tau = d*sqrt(rho/E)\n"
-      << "t_N = "
-      << num(units::normal_contact_period(
-             Laws::visit(material.law, [](auto, const auto& q) { return q.kn; })))
+      << "t_N = " << num(t_N())
       << "  # the paper's time unit 2*pi*sqrt(m/(d*K_N)), in tau, with m = t_N_mass\n"
       << "t_N_mass = " << num(units::kPaperMeanMass) << "  # the paper's mean grain mass, pi/4\n"
       << "mixture_mean_mass = " << num(units::mixture_mean_mass(system.size_ratio))
@@ -497,6 +564,20 @@ bool RunConfig::Branches::runs_at(const std::string& kind, double target_strain)
     for (double g : it->second)
         if (g == target_strain) return true;
     return false;
+}
+
+double RunConfig::t_N() const {
+    return units::normal_contact_period(
+        Laws::visit(material.law, [](auto, const auto& q) { return q.kn; }));
+}
+
+std::vector<double> RunConfig::frame_times(const BranchKind& kind) const {
+    const auto& listed = branches.frame_kinds;
+    if (std::find(listed.begin(), listed.end(), kind.name) == listed.end()) return {};
+    std::vector<double> t;
+    const double t_n = t_N();
+    for (double f : branches.frames) t.push_back(f * t_n);
+    return t;
 }
 
 ContactLawSpec RunConfig::preparation_law() const {

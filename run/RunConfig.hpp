@@ -2,6 +2,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -78,7 +79,20 @@ struct RunConfig {
         std::map<std::string, std::vector<double>> at;
         /// Whether `kind` runs from the snapshot at `target_strain`.
         bool runs_at(const std::string& kind, double target_strain) const;
+        /// `frames`: times from the branch start, in the paper's t_N, at which the branches of
+        /// `frame_kinds` save their whole state (docs/branches.md "Frames"); [] for none. By
+        /// default the paper's t_A, t_B, t_C (its relaxation maps), skipped by a branch that
+        /// ends before them; any other list must be reached by some kind of frame_kinds.
+        std::vector<double> frames = default_frames();
+        std::vector<std::string> frame_kinds = {"relaxation"};
+        static std::vector<double> default_frames() { return {1e2, 2e2, 4.2e3}; }
     } branches;
+    /// `[micro]`: the micro-mechanical tables and figures (docs/micro.md).
+    struct Micro {
+        /// The snapshot (by target strain, one of snapshots.strains) whose relaxation frames
+        /// are drawn; unset: the largest strain whose relaxation saved frames.
+        std::optional<double> relaxation_strain;
+    } micro;
     struct Output {
         std::uint64_t thermo_every = 1000;
         std::uint64_t checkpoint_every =
@@ -127,6 +141,12 @@ struct RunConfig {
                             const std::string& origin) const;
 
     const ContactLawSpec& material_law() const { return material.law; }
+    /// The paper's time unit t_N = 2π·sqrt(m̄/(d̄·K_N)) of the material's K_N, in τ
+    /// (engine/Units.hpp).
+    double t_N() const;
+    /// The times, in τ from the branch start, at which a branch of `kind` saves frames:
+    /// branches.frames × t_N() if `kind` is one of branches.frame_kinds, else none.
+    std::vector<double> frame_times(const BranchKind& kind) const;
     /// The law used during preparation: the material with μ_g = 0 and K_T = 0 (MODEL.md §7.2).
     ContactLawSpec preparation_law() const;
     Kinematics kinematics() const;

@@ -3,7 +3,7 @@
 # that target and skip if it is missing.
 grainfork_add_test(NAME test_branches
   SOURCES BranchConfigTest.cpp BranchPhysicsTest.cpp CreepTest.cpp KindRegistryTest.cpp
-          SchedulerTest.cpp BranchProcessTest.cpp BranchAtStrainTest.cpp
+          SchedulerTest.cpp BranchProcessTest.cpp BranchAtStrainTest.cpp BranchFramesTest.cpp
   LIBS grainfork_branches grainfork_run_analysis
   LABELS branches)
 if(TARGET grainfork)
