@@ -345,7 +345,17 @@ std::string toml_literal(const py::handle& v, const std::string& key) {
     }
     if (py::isinstance<py::str>(v))
         return py::module_::import("json").attr("dumps")(v).cast<std::string>();
-    throw py::type_error(key + ": expected a bool, int, float or str, got " +
+    // a list for the [branches] keys that are lists (frames=[1e2, 2e2]); a kind's parameters
+    // are single values
+    const auto& params = kind_params();
+    const bool param = std::any_of(params.begin(), params.end(),
+                                   [&](const KindParam& p) { return p.key == key; });
+    if (!param && (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v))) {
+        std::string s = "[";
+        for (const py::handle& x : v) s += (s.size() > 1 ? ", " : "") + toml_literal(x, key);
+        return s + "]";
+    }
+    throw py::type_error(key + ": expected a bool, int, float, str or a list of them, got " +
                          py::str(v.get_type().attr("__name__")).cast<std::string>());
 }
 

@@ -87,7 +87,9 @@ def main():
     fig.savefig(out / "force_chains.png", dpi=120)
     print(f"wrote {out / 'force_chains.png'}")
 
-    rel = grainfork.run_branch(snap, "relaxation", relaxation_time=a.relaxation_time)
+    # frames=[]: no saved states (the run's own relaxations hold its frames, docs/branches.md);
+    # the run's frame times may lie beyond this shorter relaxation
+    rel = grainfork.run_branch(snap, "relaxation", relaxation_time=a.relaxation_time, frames=[])
     s = rel.result["summary"]
     print(f"relaxation: P {s['P_0']:.4g} -> {s['P_c']:.4g}, tau {s['tau_0']:.4g} -> "
           f"{s['tau_c']:.4g} (T_r = {a.relaxation_time} τ)")

@@ -95,6 +95,7 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
                  {"gamma_max", "0.2"},
                  {"strains", "[0.0, 1e-3, 1e-2, 4.6e-2, 0.2]"},
                  {"relaxation_time", "300.0"},
+                 {"frames", "[10.0, 20.0, 50.0]"},  // t_N: within the 300 τ = 80 t_N
                  {"creep_time", "50.0"},
                  {"rewind_largest", "2"}})
             toml = with_value(toml, key, value);
@@ -168,6 +169,12 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     for (const auto& f : figures)
         for (const char* ext : {".png", ".pdf"})
             EXPECT_TRUE(fs::exists(a / "figures" / (f + ext))) << f << ext;
+    // the micro-mechanical maps, with those of the relaxation frames of the last snapshot
+    ASSERT_EQ(run(exe.string() + " plot " + dir.string() + " --micro > /dev/null"), 0);
+    for (const char* f : {"micro_force_chains", "micro_coordination",
+                          "micro_relaxation_force_chains", "micro_relaxation_nonaffine"})
+        EXPECT_TRUE(fs::exists(a / "figures" / (std::string(f) + ".png"))) << f;
+    EXPECT_EQ(CsvTable::read(a / "micro" / "relaxation" / "frames.csv").rows(), 3u);
     if (!std::getenv("GRAINFORK_QUICKSTART_DIR") && !std::getenv("GRAINFORK_KEEP_FIGURES"))
         fs::remove_all(dir);
 }

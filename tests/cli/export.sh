@@ -3,7 +3,9 @@
 # python3-meshio) has N points, one line cell per contact and the fields of the CSV export;
 # the extended XYZ parses back (frame, Lattice, columns) and agrees with the CSV; the dump-local
 # contacts agree with the CSV; a --ref of another run, an unknown format and an unknown field
-# exit 2 naming them. Usage: export.sh GRAINFORK_BINARY
+# exit 2 naming them; a relaxation's frames are snapshots (info, replay) and the relaxation
+# maps are drawn from them, or not drawn (saying why) without them. Usage: export.sh
+# GRAINFORK_BINARY
 set -euo pipefail
 gf="$1"
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -11,9 +13,13 @@ source "$here/common.sh"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cd "$work"
-{ small_run_config | sed -e '/^\[branches\]/,/^jobs/d'; printf '[branches]\nkinds = []\n'; } > run.toml
+# one relaxation (from the last snapshot, 20 τ = 5.3 t_N) with frames at small times
+{ small_run_config | sed -e '/^\[branches\]/,/^jobs/d'
+  printf '[branches]\nkinds = ["relaxation"]\nrelaxation_time = 20.0\nrelaxation_samples = 10\n'
+  printf 'frames = [0.5, 1.5, 5.0]\n[branches.at]\nrelaxation = [0.04]\n'; } > run.toml
 "$gf" prepare run.toml --out run --quiet > /dev/null
 "$gf" shear run --quiet > /dev/null
+"$gf" branch run --quiet 2> /dev/null
 snap="$(ls run/snapshots/*.gfsnap | tail -1)"
 ref="$(ls run/snapshots/*.gfsnap | sed -n 3p)"
 for f in vtu csv xyz contacts; do
@@ -130,15 +136,45 @@ set +e
 "$gf" export "$snap" --format csv --fields d2min --out bad.csv 2> err.txt; rc=$?
 set -e
 test "$rc" = 2 && grep -q 'needs a reference' err.txt || { cat err.txt; exit 1; }
+# the relaxation's frames: snapshots like any other (info checks the stored hash; replaying the
+# first to the second's step gives the second's state)
+job=run/branches/03_gamma_4.0000e-02/relaxation
+"$gf" info "$job/frames/t_0.gfsnap" --json > t0.json
+"$gf" info "$job/frames/t_1.gfsnap" --json > t1.json
+step1="$(/usr/bin/python3 -c 'import json; print(json.load(open("t1.json"))["step"])')"
+"$gf" replay "$job/frames/t_0.gfsnap" --to-step "$step1" --out t1_again.gfsnap > /dev/null
+"$gf" info t1_again.gfsnap --json > t1_again.json
+/usr/bin/python3 - "$job" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1] + "/result.json"))
+f = r["frames"]
+assert [x["file"] for x in f] == ["frames/t_%d.gfsnap" % k for k in range(3)], f
+assert r["frames_skipped"] == [], r["frames_skipped"]
+assert json.load(open("t0.json"))["state_hash"] == f[0]["state_hash"]
+assert json.load(open("t1.json"))["state_hash"] == f[1]["state_hash"]
+assert json.load(open("t1_again.json"))["state_hash"] == f[1]["state_hash"]
+print("frames ok:", [x["step"] for x in f])
+PY
 # grainfork plot DIR --micro: the real figure script; each figure exists and is not blank
 unset GRAINFORK_PLOT_SCRIPT
-"$gf" plot run --micro > plotted.txt
+"$gf" plot run --micro > plotted.txt 2> plot.log
 test -s run/analysis/micro/frames.csv
+grep -q "relaxation frames: 3 of 03_gamma_4.0000e-02" plot.log || { cat plot.log; exit 1; }
 /usr/bin/python3 - <<'PY'
+import csv, math
 import matplotlib.image as mpimg
 import numpy as np
+rows = list(csv.DictReader(open("run/analysis/micro/relaxation/frames.csv")))
+assert [float(r["t_asked_tN"]) for r in rows] == [0.5, 1.5, 5.0], rows
+for r in rows:  # the cumulative non-affine displacement from the start, tabulated per frame
+    g = list(csv.DictReader(open("run/analysis/micro/relaxation/%s.csv" % r["file"])))
+    assert len(g) == 64 and {"ux", "uy", "d2min", "z"} <= set(g[0])
+    u = max(math.hypot(float(x["ux"]), float(x["uy"])) for x in g)
+    assert abs(u - float(r["u_max"])) <= 1e-12 * u and u > 0, (u, r["u_max"])
+    assert int(r["contacts"]) == len(open("run/analysis/micro/relaxation/%s_contacts.csv"
+                                          % r["file"]).readlines()) - 1
 names = ["micro_force_chains", "micro_coordination", "micro_force_distribution",
-         "micro_sliding_fraction"]
+         "micro_sliding_fraction", "micro_relaxation_force_chains", "micro_relaxation_nonaffine"]
 listed = open("plotted.txt").read()
 for n in names:
     f = "run/analysis/figures/%s.png" % n
@@ -150,4 +186,15 @@ for n in names:
     assert (rgb.min(axis=1) < 0.9).mean() > 0.01, n
 print("plot --micro ok")
 PY
+# a run without relaxation frames: the relaxation maps are not drawn (the old ones removed), and
+# the log says why
+cp -r run nofr
+rm -rf nofr/branches
+"$gf" plot nofr --micro > /dev/null 2> nofr.log
+grep -q "relaxation frames: none" nofr.log && grep -q "micro_relaxation_nonaffine not drawn" nofr.log || {
+  cat nofr.log; exit 1; }
+test -e nofr/analysis/figures/micro_force_chains.png
+test ! -e nofr/analysis/figures/micro_relaxation_force_chains.png
+test ! -e nofr/analysis/figures/micro_relaxation_nonaffine.pdf
+test ! -e nofr/analysis/micro/relaxation
 echo "export.sh: all checks passed"
