@@ -141,7 +141,8 @@ JobStatus job_status(const BranchJob& job) {
         }
         return s;
     }
-    if (fs::exists(job.dir / job_files::kResult, ec)) s.detail = "damaged or stale result: " + problem;
+    if (fs::exists(job.dir / job_files::kResult, ec))
+        s.detail = "damaged or stale result: " + problem;
     return s;
 }
 

@@ -10,8 +10,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "branches/FaultHook.hpp"
 #include "engine/Error.hpp"
@@ -137,8 +137,8 @@ std::string spec_changes(const BranchSpec& before, const BranchSpec& now) {
                  param_text(b->second);
     }
     if (before.frames != now.frames)
-        d += (d.empty() ? "" : ", ") + std::string("frames ") + times_text(before.frames) +
-             " -> " + times_text(now.frames);
+        d += (d.empty() ? "" : ", ") + std::string("frames ") + times_text(before.frames) + " -> " +
+             times_text(now.frames);
     return d;
 }
 
@@ -318,8 +318,8 @@ std::string result_problem(const fs::path& job_dir, const BranchSpec& spec) {
         if (made_by != spec.spec_hash()) {
             std::string why = "a result of another spec";
             try {  // the spec.json next to it, if that one made it, says what changed
-                const BranchSpec before = BranchSpec::from_json(
-                    read_text(job_dir / job_files::kSpec), job_files::kSpec);
+                const BranchSpec before =
+                    BranchSpec::from_json(read_text(job_dir / job_files::kSpec), job_files::kSpec);
                 if (before.spec_hash() == made_by) why += " (" + spec_changes(before, spec) + ")";
             } catch (const std::exception&) {
             }

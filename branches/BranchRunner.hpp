@@ -25,10 +25,10 @@ struct BranchOutput {
     bool ok = true;  ///< false after a numerical blow-up (`message` says where)
     std::string message;
     State final_state;
-    Record record;               ///< what the kind's recorder recorded
-    std::string timeseries;      ///< timeseries.csv (record.csv())
-    Fields summary;              ///< result.json "summary" (the kind's summary of the record)
-    std::string result_json;     ///< result.json (status "ok"), empty if !ok
+    Record record;            ///< what the kind's recorder recorded
+    std::string timeseries;   ///< timeseries.csv (record.csv())
+    Fields summary;           ///< result.json "summary" (the kind's summary of the record)
+    std::string result_json;  ///< result.json (status "ok"), empty if !ok
     /// The frames reached, in the order of spec.frames (the times beyond the branch's end are
     /// only listed in result.json, "frames_skipped").
     std::vector<BranchFrame> frames;
@@ -55,9 +55,10 @@ std::filesystem::path resolve_parent(const std::filesystem::path& job_dir, const
 /// `grainfork branch-exec SPEC.json`: the body of one branch process. Reads the spec, loads
 /// and checks the parent (its state hash must equal spec.parent_hash), runs the branch and
 /// writes, atomically and in this order, timeseries.csv, the frames (snapshots), provenance.json
-/// and result.json (the last marks the job done) next to the spec. `attempt` goes to provenance.json. Honours the
-/// test hook GRAINFORK_TEST_BRANCH_FAULT (branches/FaultHook.hpp). Returns the exit code: 0, 3
-/// for a numerical blow-up (message on stderr); grainfork::Error propagates (exit 2).
+/// and result.json (the last marks the job done) next to the spec. `attempt` goes to
+/// provenance.json. Honours the test hook GRAINFORK_TEST_BRANCH_FAULT (branches/FaultHook.hpp).
+/// Returns the exit code: 0, 3 for a numerical blow-up (message on stderr); grainfork::Error
+/// propagates (exit 2).
 int exec_branch_job(const std::filesystem::path& spec_file, int attempt);
 
 /// File names inside a job directory (docs/branches.md).

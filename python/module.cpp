@@ -348,8 +348,8 @@ std::string toml_literal(const py::handle& v, const std::string& key) {
     // a list for the [branches] keys that are lists (frames=[1e2, 2e2]); a kind's parameters
     // are single values
     const auto& params = kind_params();
-    const bool param = std::any_of(params.begin(), params.end(),
-                                   [&](const KindParam& p) { return p.key == key; });
+    const bool param =
+        std::any_of(params.begin(), params.end(), [&](const KindParam& p) { return p.key == key; });
     if (!param && (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v))) {
         std::string s = "[";
         for (const py::handle& x : v) s += (s.size() > 1 ? ", " : "") + toml_literal(x, key);

@@ -1,5 +1,6 @@
 #include "run/MicroTables.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -112,9 +113,9 @@ std::string write_relaxation_tables(const fs::path& dir) {
                       stem.c_str(), snap->strain, asked / t_n, time / t_n, time,
                       static_cast<unsigned long long>(e.at("step").get<std::uint64_t>()));
         std::string row = buf + frame_cells(s, f);
-        std::snprintf(buf, sizeof buf, ",%.17g,%.17g\n",
-                      std::sqrt(sum / static_cast<double>(std::max<std::size_t>(u[k].ux.size(), 1))),
-                      max);
+        std::snprintf(
+            buf, sizeof buf, ",%.17g,%.17g\n",
+            std::sqrt(sum / static_cast<double>(std::max<std::size_t>(u[k].ux.size(), 1))), max);
         table += row + buf;
         std::snprintf(buf, sizeof buf, "%s%.4g", times.empty() ? "" : ", ", asked / t_n);
         times += buf;

@@ -210,11 +210,10 @@ void check_frames(const TomlReader& p, const RunConfig& c) {
     const double t_n = c.t_N();
     for (std::size_t k = 0; k < br.frames.size(); ++k)
         if (br.frames[k] * t_n > duration)
-            p.fail("branches.frames[" + std::to_string(k) + "] = " + num(br.frames[k]) +
-                   " t_N (" + num(br.frames[k] * t_n) +
+            p.fail("branches.frames[" + std::to_string(k) + "] = " + num(br.frames[k]) + " t_N (" +
+                   num(br.frames[k] * t_n) +
                    " tau): beyond every kind of branches.frame_kinds (the longest, " +
-                   longest->name + ", lasts " + num(duration) + " tau = " +
-                   num(duration / t_n) +
+                   longest->name + ", lasts " + num(duration) + " tau = " + num(duration / t_n) +
                    " t_N); only the default frames are skipped by a shorter branch");
 }
 
@@ -227,7 +226,7 @@ RunConfig RunConfig::from_file(const std::filesystem::path& file) {
 RunConfig RunConfig::from_string(const std::string& text, const std::string& name) {
     const TomlReader p{name};
     const toml::table root = p.parse(text);
-    const std::set<std::string> sections{"system",   "material", "preparation", "shear",
+    const std::set<std::string> sections{"system",    "material", "preparation", "shear",
                                          "snapshots", "branches", "output",      "units",
                                          "events",    "micro"};
     for (const auto& [k, v] : root)

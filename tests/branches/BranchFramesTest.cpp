@@ -85,7 +85,8 @@ TEST_F(Frames, DoNotChangeTheBranchAndAreThePlainSimulationsStates) {
     // bitwise the same branch
     EXPECT_EQ(a.timeseries, b.timeseries);
     EXPECT_EQ(state_hash(a.final_state), state_hash(b.final_state));
-    EXPECT_EQ(json_of(a.result_json)["final_state_hash"], json_of(b.result_json)["final_state_hash"]);
+    EXPECT_EQ(json_of(a.result_json)["final_state_hash"],
+              json_of(b.result_json)["final_state_hash"]);
     EXPECT_EQ(json_of(a.result_json)["summary"], json_of(b.result_json)["summary"]);
     EXPECT_FALSE(json_of(a.result_json).contains("frames"));
     EXPECT_TRUE(a.frames.empty());

@@ -19,7 +19,7 @@ cd "$work"
   printf 'frames = [0.5, 1.5, 5.0]\n[branches.at]\nrelaxation = [0.04]\n'; } > run.toml
 "$gf" prepare run.toml --out run --quiet > /dev/null
 "$gf" shear run --quiet > /dev/null
-"$gf" branch run --quiet 2> /dev/null
+"$gf" branch run --quiet > /dev/null
 snap="$(ls run/snapshots/*.gfsnap | tail -1)"
 ref="$(ls run/snapshots/*.gfsnap | sed -n 3p)"
 for f in vtu csv xyz contacts; do
