@@ -187,7 +187,7 @@ TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
     // [micro] relaxation_strain: one of the snapshot strains
     EXPECT_THAT(error_of("[micro]\nrelaxation_strain = 0.002\n"),
                 HasSubstr("micro.relaxation_strain = 0.002: not one of snapshots.strains"));
-    for (const std::string extra :
+    for (const char* extra :
          {"", "frames = []\n", "frames = [0.5, 1.0]\nframe_kinds = [\"relaxation\", \"creep\"]\n",
           "[micro]\nrelaxation_strain = 0.003\n"}) {
         SCOPED_TRACE(extra);
