@@ -143,9 +143,11 @@ TEST(BranchSpec, HashAddressesContentOnly) {
     // ... and so does every kind but the relaxation by default, which saves the paper's t_A,
     // t_B, t_C (a deliberate change: {"frames":[375.4165969614158,750.8331939228316,
     // 15767.497072379463],"kind":"relaxation",...}, 1e2, 2e2, 4.2e3 × t_N = 3.754165969614158)
-    for (const auto& [k, h] : pinned)
-        if (std::string(k) != "relaxation")
+    for (const auto& [k, h] : pinned) {
+        if (std::string(k) != "relaxation") {
             EXPECT_EQ(make_spec(kind(k), c, "p", kHash).spec_hash(), h) << k;
+        }
+    }
     EXPECT_EQ(make_spec(kind("relaxation"), c, "p", kHash).spec_hash(),
               "097e6ae45a4165df8d15293e4073904d2b973e576463b92bde3e64a63c9ae6cb");
 }

@@ -23,27 +23,27 @@ using ::testing::HasSubstr;
 
 namespace {
 
-const char* kParent = "snapshots/02_gamma_3.0000e-03.gfsnap";  // of make_tiny_run
+const char* kFramesParent = "snapshots/02_gamma_3.0000e-03.gfsnap";  // of make_tiny_run
 
-const BranchKind& kind(const std::string& name) {
+const BranchKind& frame_test_kind(const std::string& name) {
     return find_kind(name, "test");
 }
 
 /// tiny_config() (relaxation_time = 5 τ = 1.33 t_N) with `extra` [branches] keys.
-RunConfig config(const std::string& extra) {
+RunConfig frames_config(const std::string& extra) {
     return RunConfig::from_string(tiny_config(extra), "frames.toml");
 }
 
-std::string error_of(const std::string& extra) {
+std::string frames_error(const std::string& extra) {
     try {
-        config(extra);
+        frames_config(extra);
     } catch (const Error& e) {
         return e.what();
     }
     return "";
 }
 
-nlohmann::json json_of(const std::string& text) {
+nlohmann::json parsed(const std::string& text) {
     return nlohmann::json::parse(text);
 }
 
@@ -59,16 +59,17 @@ class Frames : public ::testing::Test {
         dir_ = nullptr;
     }
     static fs::path run() { return dir_->path() / "run"; }
-    static State parent() { return load_snapshot(run() / kParent).state; }
+    static State parent() { return load_snapshot(run() / kFramesParent).state; }
     static BranchSpec spec(const RunConfig& c, const std::string& k = "relaxation") {
-        return make_spec(kind(k), c, kParent, state_hash(parent()));
+        return make_spec(frame_test_kind(k), c, kFramesParent, state_hash(parent()));
     }
     static TempDir* dir_;
 };
 TempDir* Frames::dir_ = nullptr;
 
 TEST_F(Frames, DoNotChangeTheBranchAndAreThePlainSimulationsStates) {
-    const RunConfig off = config("frames = []\n"), on = config("frames = [0.1, 0.5, 1.0]\n");
+    const RunConfig off = frames_config("frames = []\n"),
+                    on = frames_config("frames = [0.1, 0.5, 1.0]\n");
     const BranchSpec plain = spec(off), framed = spec(on);
     ASSERT_TRUE(plain.frames.empty());
     // converted to τ where the spec is made, with the project's t_N (engine/Units)
@@ -85,18 +86,17 @@ TEST_F(Frames, DoNotChangeTheBranchAndAreThePlainSimulationsStates) {
     // bitwise the same branch
     EXPECT_EQ(a.timeseries, b.timeseries);
     EXPECT_EQ(state_hash(a.final_state), state_hash(b.final_state));
-    EXPECT_EQ(json_of(a.result_json)["final_state_hash"],
-              json_of(b.result_json)["final_state_hash"]);
-    EXPECT_EQ(json_of(a.result_json)["summary"], json_of(b.result_json)["summary"]);
-    EXPECT_FALSE(json_of(a.result_json).contains("frames"));
+    EXPECT_EQ(parsed(a.result_json)["final_state_hash"], parsed(b.result_json)["final_state_hash"]);
+    EXPECT_EQ(parsed(a.result_json)["summary"], parsed(b.result_json)["summary"]);
+    EXPECT_FALSE(parsed(a.result_json).contains("frames"));
     EXPECT_TRUE(a.frames.empty());
 
     // each frame: the state of a plain Simulation stepped from the branch start (the stage set
     // up as run_protocol sets it up) at the first step whose time reaches the asked one
     ASSERT_EQ(b.frames.size(), 3u);
-    const auto listed = json_of(b.result_json)["frames"];
+    const auto listed = parsed(b.result_json)["frames"];
     ASSERT_EQ(listed.size(), 3u);
-    EXPECT_TRUE(json_of(b.result_json)["frames_skipped"].empty());
+    EXPECT_TRUE(parsed(b.result_json)["frames_skipped"].empty());
     Simulation sim(branch_start_state(p, framed));
     const std::unique_ptr<Stage> stage = framed.kind->stage(framed.params);
     ProtocolState& ps = sim.protocol();
@@ -128,7 +128,7 @@ TEST_F(Frames, DoNotChangeTheBranchAndAreThePlainSimulationsStates) {
 
 TEST_F(Frames, TimesBeyondABranchsEndAreSkippedAndNoted) {
     // the default t_A, t_B, t_C (1e2, 2e2, 4.2e3 t_N) are beyond a 5 τ relaxation: skipped
-    const RunConfig d = config("");
+    const RunConfig d = frames_config("");
     EXPECT_EQ(d.branches.frames, (std::vector<double>{1e2, 2e2, 4.2e3}));
     EXPECT_EQ(d.branches.frame_kinds, std::vector<std::string>{"relaxation"});
     const BranchSpec s = spec(d);
@@ -136,7 +136,7 @@ TEST_F(Frames, TimesBeyondABranchsEndAreSkippedAndNoted) {
     const BranchOutput out = run_branch(parent(), s);
     ASSERT_TRUE(out.ok);
     EXPECT_TRUE(out.frames.empty());
-    const auto j = json_of(out.result_json);
+    const auto j = parsed(out.result_json);
     EXPECT_TRUE(j["frames"].empty());
     ASSERT_EQ(j["frames_skipped"].size(), 3u);
     EXPECT_EQ(j["frames_skipped"][2]["time_asked"], 4.2e3 * d.t_N());
@@ -146,52 +146,52 @@ TEST_F(Frames, TimesBeyondABranchsEndAreSkippedAndNoted) {
     EXPECT_TRUE(spec(d, "oscillatory-shear").frames.empty());
     // a configured time within one kind of frame_kinds and beyond another: the shorter skips it
     const RunConfig both =
-        config("frames = [0.5]\nframe_kinds = [\"oscillatory-shear\", \"relaxation\"]\n");
+        frames_config("frames = [0.5]\nframe_kinds = [\"oscillatory-shear\", \"relaxation\"]\n");
     const BranchOutput osc = run_branch(parent(), spec(both, "oscillatory-shear"));
     const BranchOutput rel = run_branch(parent(), spec(both));
     ASSERT_TRUE(osc.ok && rel.ok);
-    EXPECT_EQ(json_of(osc.result_json)["frames_skipped"].size(), 1u);
+    EXPECT_EQ(parsed(osc.result_json)["frames_skipped"].size(), 1u);
     EXPECT_EQ(rel.frames.size(), 1u);
     // a time equal to the duration (5 τ) is its last step
-    BranchSpec at_end = spec(config("frames = []\n"));
+    BranchSpec at_end = spec(frames_config("frames = []\n"));
     at_end.frames = {5.0};
     const BranchOutput last = run_branch(parent(), at_end);
     ASSERT_TRUE(last.ok);
     ASSERT_EQ(last.frames.size(), 1u);
     EXPECT_EQ(last.frames[0].step, 1000u);
-    EXPECT_EQ(json_of(last.result_json)["summary"]["steps"], 1000u);
+    EXPECT_EQ(parsed(last.result_json)["summary"]["steps"], 1000u);
     EXPECT_EQ(state_hash(last.frames[0].state), state_hash(last.final_state));
 }
 
 TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
-    EXPECT_THAT(error_of("frames = [-1.0]\n"),
+    EXPECT_THAT(frames_error("frames = [-1.0]\n"),
                 HasSubstr("branches.frames[0] = -1: must be in (0, 1e12] t_N"));
-    EXPECT_THAT(error_of("frames = [1.0, 0.5]\n"),
+    EXPECT_THAT(frames_error("frames = [1.0, 0.5]\n"),
                 HasSubstr("branches.frames[1] = 0.5: must be greater than the previous time"));
-    EXPECT_THAT(error_of("frames = [\"t_A\"]\n"),
+    EXPECT_THAT(frames_error("frames = [\"t_A\"]\n"),
                 HasSubstr("branches.frames must be an array of numbers"));
-    EXPECT_THAT(error_of("frame_kinds = [\"relax\"]\n"),
+    EXPECT_THAT(frames_error("frame_kinds = [\"relax\"]\n"),
                 HasSubstr("branches.frame_kinds[0] = \"relax\": must be one of"));
-    EXPECT_THAT(error_of("frame_kinds = [\"relaxation\", \"relaxation\"]\n"),
+    EXPECT_THAT(frames_error("frame_kinds = [\"relaxation\", \"relaxation\"]\n"),
                 HasSubstr("branches.frame_kinds[1] = \"relaxation\": listed twice"));
     // a configured time that no kind of frame_kinds reaches (5 τ = 1.33 t_N): an error naming it
-    EXPECT_THAT(error_of("frames = [1.0, 2.0]\n"),
+    EXPECT_THAT(frames_error("frames = [1.0, 2.0]\n"),
                 HasSubstr("branches.frames[1] = 2.0 t_N (7.50833"));
-    EXPECT_THAT(error_of("frames = [1.0, 2.0]\n"),
+    EXPECT_THAT(frames_error("frames = [1.0, 2.0]\n"),
                 HasSubstr("beyond every kind of branches.frame_kinds (the longest, relaxation"));
     // ... but not the default list, and not without frame kinds
-    EXPECT_EQ(error_of(""), "");
-    EXPECT_EQ(error_of("frames = [2.0]\nframe_kinds = []\n"), "");
-    EXPECT_THAT(error_of("frames = [2.0]\nframe_kinds = [\"creep\"]\ncreep_time = 5.5\n"),
+    EXPECT_EQ(frames_error(""), "");
+    EXPECT_EQ(frames_error("frames = [2.0]\nframe_kinds = []\n"), "");
+    EXPECT_THAT(frames_error("frames = [2.0]\nframe_kinds = [\"creep\"]\ncreep_time = 5.5\n"),
                 HasSubstr("the longest, creep, lasts 5.5 tau"));
     // [micro] relaxation_strain: one of the snapshot strains
-    EXPECT_THAT(error_of("[micro]\nrelaxation_strain = 0.002\n"),
+    EXPECT_THAT(frames_error("[micro]\nrelaxation_strain = 0.002\n"),
                 HasSubstr("micro.relaxation_strain = 0.002: not one of snapshots.strains"));
     for (const char* extra :
          {"", "frames = []\n", "frames = [0.5, 1.0]\nframe_kinds = [\"relaxation\", \"creep\"]\n",
           "[micro]\nrelaxation_strain = 0.003\n"}) {
         SCOPED_TRACE(extra);
-        const RunConfig c = config(extra);
+        const RunConfig c = frames_config(extra);
         const RunConfig back = RunConfig::from_string(c.to_toml(), "resolved.toml");
         EXPECT_EQ(back.to_toml(), c.to_toml());
         EXPECT_EQ(back.branches.frames, c.branches.frames);
@@ -199,17 +199,17 @@ TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
         EXPECT_EQ(back.micro.relaxation_strain, c.micro.relaxation_strain);
         EXPECT_TRUE(back.differences(c).empty());
     }
-    EXPECT_EQ(config("[micro]\nrelaxation_strain = 0.003\n").micro.relaxation_strain, 0.003);
+    EXPECT_EQ(frames_config("[micro]\nrelaxation_strain = 0.003\n").micro.relaxation_strain, 0.003);
 }
 
 TEST_F(Frames, AResultWithoutItsFramesIsDamaged) {
-    const BranchSpec s = spec(config("frames = [0.1, 0.5]\n"));
+    const BranchSpec s = spec(frames_config("frames = [0.1, 0.5]\n"));
     const fs::path job = run() / "branches" / "02_gamma_3.0000e-03" / "relaxation";
     fs::create_directories(job);
     write_text_atomic(job / job_files::kSpec, s.to_json());
     ASSERT_EQ(exec_branch_job(job / job_files::kSpec, 1), 0);
     EXPECT_EQ(result_problem(job, s), "");
-    const auto j = json_of(slurp(job / job_files::kResult));
+    const auto j = parsed(slurp(job / job_files::kResult));
     ASSERT_EQ(j["frames"].size(), 2u);
     // each frame is a snapshot like any other: its stored hash is checked when it is read
     for (const auto& f : j["frames"]) {
@@ -229,7 +229,7 @@ TEST_F(Frames, AResultWithoutItsFramesIsDamaged) {
     write_text_atomic(f1, good);
     EXPECT_TRUE(has_valid_result(job, s));
     // the same result against the spec without frames: another spec, and the message says so
-    const BranchSpec off = spec(config("frames = []\n"));
+    const BranchSpec off = spec(frames_config("frames = []\n"));
     EXPECT_THAT(result_problem(job, off),
                 HasSubstr("a result of another spec (frames 0.375417, 1.87708 tau -> none)"));
     fs::remove_all(job);
@@ -259,7 +259,7 @@ TEST_F(Frames, ARunWhoseRelaxationsHadNoFramesRunsThemAgainSayingWhy) {
     EXPECT_THAT(log, HasSubstr("00_gamma_0.0000e+00/relaxation: running it again: a result of "
                                "another spec (frames none -> 0.375417, 1.87708 tau)"));
     const RunConfig c = RunConfig::from_file(cfg);
-    for (const JobStatus& s : run_status(r, {&kind("relaxation")}, c))
+    for (const JobStatus& s : run_status(r, {&frame_test_kind("relaxation")}, c))
         EXPECT_EQ(s.state, JobState::Done) << s.label << ": " << s.detail;
     EXPECT_TRUE(fs::exists(r / "branches" / "02_gamma_3.0000e-03" / "relaxation" / "frames" /
                            "t_1.gfsnap"));
