@@ -160,7 +160,11 @@ TEST_F(Frames, TimesBeyondABranchsEndAreSkippedAndNoted) {
     ASSERT_EQ(last.frames.size(), 1u);
     EXPECT_EQ(last.frames[0].step, 1000u);
     EXPECT_EQ(parsed(last.result_json)["summary"]["steps"], 1000u);
-    EXPECT_EQ(state_hash(last.frames[0].state), state_hash(last.final_state));
+    // the final state is that one with the stage finished in its protocol record
+    State at_last_step = last.frames[0].state;
+    EXPECT_NE(at_last_step.protocol, last.final_state.protocol);
+    at_last_step.protocol = last.final_state.protocol;
+    EXPECT_EQ(state_hash(at_last_step), state_hash(last.final_state));
 }
 
 TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
