@@ -176,10 +176,10 @@ def plot_relaxation(rel, outdir, save, made):
                  % (snapshot, WINDOW_GRAINS), fontsize=10)
     save(fig, outdir, RELAXATION_FIGURES[0], made)
     # cumulative non-affine displacement: arrows magnified so that the largest panel's 95th
-    # percentile of |u| is drawn about one mean diameter long
+    # percentile of |u| is drawn up to two mean diameters long (one factor for every panel)
     mags = [np.hypot(g["ux"], g["uy"]) for fr, g, c in rel]
     p95 = max(float(np.percentile(m, 95)) for m in mags)
-    factor = nice_factor(1.0 / p95) if p95 > 0 else 1
+    factor = nice_factor(2.0 / p95) if p95 > 0 else 1
     norm = plt.Normalize(0.0, max(float(np.percentile(m, 99)) for m in mags) or 1.0)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.9), squeeze=False)
     q = None
