@@ -81,6 +81,11 @@ class FakeExecutor final : public Executor {
                                  {"parent_hash", s.parent_hash},
                                  {"spec_hash", s.spec_hash()},
                                  {"timeseries_sha256", sha256_hex(csv)}};
+                if (!s.frames.empty()) {  // (a relaxation's default frames) all beyond its end
+                    j["frames"] = nlohmann::json::array();
+                    for (double t : s.frames)
+                        j["frames_skipped"].push_back({{"time_asked", t}, {"reason", "short"}});
+                }
                 write_text_atomic(dir / "timeseries.csv", csv);
                 write_text_atomic(dir / "result.json", j.dump());
                 break;
