@@ -6,7 +6,7 @@ grainfork_add_test(NAME test_branches
           SchedulerTest.cpp BranchProcessTest.cpp BranchAtStrainTest.cpp BranchFramesTest.cpp
   LIBS grainfork_branches grainfork_run_analysis
   LABELS branches
-  TWO_CORES "BranchProcess.*:BranchAtStrain.*")
+  TWO_CORES "BranchProcess.*:BranchAtStrain.*:Frames.ARunWhose*")
 if(TARGET grainfork)
   add_dependencies(test_branches grainfork)
 endif()
