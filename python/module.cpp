@@ -345,7 +345,17 @@ std::string toml_literal(const py::handle& v, const std::string& key) {
     }
     if (py::isinstance<py::str>(v))
         return py::module_::import("json").attr("dumps")(v).cast<std::string>();
-    throw py::type_error(key + ": expected a bool, int, float or str, got " +
+    // a list for the [branches] keys that are lists (frames=[1e2, 2e2]); a kind's parameters
+    // are single values
+    const auto& params = kind_params();
+    const bool param =
+        std::any_of(params.begin(), params.end(), [&](const KindParam& p) { return p.key == key; });
+    if (!param && (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v))) {
+        std::string s = "[";
+        for (const py::handle& x : v) s += (s.size() > 1 ? ", " : "") + toml_literal(x, key);
+        return s + "]";
+    }
+    throw py::type_error(key + ": expected a bool, int, float, str or a list of them, got " +
                          py::str(v.get_type().attr("__name__")).cast<std::string>());
 }
 
@@ -355,6 +365,9 @@ struct PyBranch {
     std::string result_json;
     std::string timeseries;
     std::shared_ptr<PySnapshot> final_state;
+    /// The frames the branch reached (result.json "frames", in its order); a branch process
+    /// writes them as the "file" entries there, this one keeps them in memory.
+    std::vector<std::shared_ptr<PySnapshot>> frames;
 };
 
 PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
@@ -389,6 +402,12 @@ PyBranch run_branch_py(const PySnapshot& parent, const std::string& kind_name,
     b.final_state->snap.provenance = current_provenance();
     b.final_state->snap.provenance.parent_hash = parent.state_hash();
     b.final_state->snap.provenance.note = "grainfork python branch " + kind_name;
+    for (BranchFrame& f : out.frames) {
+        auto snap = std::make_shared<PySnapshot>();
+        snap->snap.state = std::move(f.state);
+        snap->snap.provenance = b.final_state->snap.provenance;
+        b.frames.push_back(std::move(snap));
+    }
     return b;
 }
 
@@ -604,6 +623,8 @@ PYBIND11_MODULE(_core, m) {
                 return table_dict(analysis::CsvTable::parse(b.timeseries, "timeseries.csv"));
             })
         .def_readonly("final_state", &PyBranch::final_state)
+        .def_readonly("frames", &PyBranch::frames,
+                      "The saved frames, as result['frames'] lists them (in memory).")
         .def_readonly("timeseries_csv", &PyBranch::timeseries);
     m.def("run_branch", &run_branch_py, py::arg("snapshot"), py::arg("kind"),
           "Runs one branch test in this process: result, timeseries and final state.");
