@@ -153,8 +153,9 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
         GTEST_SKIP() << plot_python() << " lacks matplotlib: figures not checked";
     // the figures `grainfork run` drew at its end (the same call as `grainfork plot DIR`; with
     // GRAINFORK_QUICKSTART_DIR the directory's figures are redrawn first)
-    if (std::getenv("GRAINFORK_QUICKSTART_DIR"))
+    if (std::getenv("GRAINFORK_QUICKSTART_DIR")) {
         ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
+    }
     // the shear curves and every run figure a kind names
     std::vector<std::string> figures = {"shear_curves"};
     // the quickstart turns the detectors on and rewinds the peak and the largest drops (2 here;
