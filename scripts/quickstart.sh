@@ -5,7 +5,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${1:-$root/runs/quickstart}"
-"$root/scripts/build.sh"
+"$root/scripts/build.sh" --target grainfork  # the executable only: scripts/test.sh builds the rest
 rm -rf "$out"
 "$root/build/cli/grainfork" run "$root/examples/quickstart/config.toml" --out "$out"
 echo "quickstart: results in $out (manifest.json, thermo.csv, snapshots/, branches/, analysis/)"
