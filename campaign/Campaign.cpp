@@ -302,6 +302,29 @@ CampaignPlan CampaignPlan::from_json(const std::string& text, const std::string&
     }
 }
 
+std::string CampaignPlan::difference(const CampaignPlan& expanded) const {
+    const CampaignPlan& stored = *this;
+    if (stored.runs.size() != expanded.runs.size())
+        return std::to_string(stored.runs.size()) + " runs in the directory, " +
+               std::to_string(expanded.runs.size()) + " from the file";
+    for (std::size_t k = 0; k < stored.runs.size(); ++k) {
+        const CampaignRun &a = stored.runs[k], &b = expanded.runs[k];
+        if (a.id != b.id || a.condition != b.condition || a.seed != b.seed)
+            return "run " + a.id + " in the directory, " + b.id + " from the file";
+        const auto diff = RunConfig::from_string(a.config_toml, "plan.json run " + a.id)
+                              .differences(RunConfig::from_string(b.config_toml, b.id));
+        if (!diff.empty())
+            return "run " + a.id + ": " + diff.front().key + " = " + diff.front().mine +
+                   " in the directory, " + diff.front().theirs + " from the file" +
+                   (diff.size() > 1 ? " (and " + std::to_string(diff.size() - 1) + " more)" : "");
+    }
+    CampaignPlan a = stored, b = expanded;
+    a.runs.clear();
+    b.runs.clear();
+    if (a.to_json() == b.to_json()) return "";
+    return "the loading conditions, kinds or analysis differ (plan.json)";
+}
+
 CampaignPlan CampaignPlan::read(const fs::path& dir) {
     const fs::path f = dir / campaign_layout::kPlan;
     if (!fs::exists(f))

@@ -99,6 +99,12 @@ struct CampaignPlan {
     std::string to_json() const;
     static CampaignPlan from_json(const std::string& text, const std::string& name);
     static CampaignPlan read(const std::filesystem::path& campaign_dir);
+    /// What differs between this plan (a campaign directory's) and `expanded` (what a campaign
+    /// file expands to now), or "" if they are the same campaign. Run configs are compared key
+    /// by key as this grainfork resolves them (RunConfig::differences): a plan written by an
+    /// earlier version lacks newer keys, and the comments of a resolved file ("# from
+    /// paper_inertial_number = ...") do not survive a re-read.
+    std::string difference(const CampaignPlan& expanded) const;
 
     std::vector<TaskUnit> units() const;
     const CampaignRun& run(const std::string& id) const;

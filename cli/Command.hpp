@@ -31,7 +31,7 @@ void register_campaign(CLI::App& app);
 void register_laws(CLI::App& app);
 void register_export(CLI::App& app);
 /// `grainfork plot DIR --micro` (cmd_export.cpp): the micro tables, then the figures.
-void plot_micro(const std::filesystem::path& dir);
+void plot_micro(const std::filesystem::path& dir, bool quiet = false);
 void register_events(CLI::App& app);
 
 }  // namespace grainfork::cli

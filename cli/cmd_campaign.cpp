@@ -31,27 +31,19 @@ struct CampaignOpts {
     std::vector<std::string> sbatch_options;
 };
 
-/// plan.json of `plan` with every run's config resolved again by this grainfork, so that a plan
-/// written by an earlier version (whose resolved configs lack newer keys) compares equal.
-std::string resolved_json(CampaignPlan plan) {
-    for (auto& r : plan.runs) r.config_toml = RunConfig::from_string(r.config_toml, r.id).to_toml();
-    return plan.to_json();
-}
-
 /// Creates DIR with the expanded plan, or checks that DIR holds this very campaign.
 void create_or_check(const CampaignPlan& plan, const fs::path& file, const fs::path& dir) {
-    const std::string text = plan.to_json();
     const fs::path p = dir / campaign_layout::kPlan;
     if (fs::exists(p)) {
-        if (resolved_json(CampaignPlan::from_json(read_text(p), p.string())) != text)
-            throw Error(dir.string() +
-                        ": holds another campaign (its plan.json differs from what " +
-                        file.string() + " expands to); choose another --out");
+        const std::string diff = CampaignPlan::from_json(read_text(p), p.string()).difference(plan);
+        if (!diff.empty())
+            throw Error(dir.string() + ": holds another campaign: " + file.string() +
+                        " expands to another plan (" + diff + "); choose another --out");
         return;
     }
     fs::create_directories(dir);
     write_text_atomic(dir / "campaign.toml", read_text(file));
-    write_text_atomic(p, text);
+    write_text_atomic(p, plan.to_json());
 }
 
 void run_campaign(const CampaignOpts& o, CLI::App* cmd) {

@@ -41,10 +41,10 @@ void run_export(const ExportOpts& o) {
 
 }  // namespace
 
-void plot_micro(const std::filesystem::path& dir) {
+void plot_micro(const std::filesystem::path& dir, bool quiet) {
     const std::string relaxation = write_micro_tables(dir);
-    std::fprintf(stderr, "grainfork: %s\n", relaxation.c_str());
-    analysis::plot(dir, false, true);
+    if (!quiet) std::fprintf(stderr, "grainfork: %s\n", relaxation.c_str());
+    analysis::plot(dir, quiet, true);
 }
 
 void register_export(CLI::App& app) {

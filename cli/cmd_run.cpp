@@ -38,6 +38,16 @@ int code(RunStatus s) {
     return static_cast<int>(s);
 }
 
+/// [micro] figures: as `plot --micro`, a failure reported (the run's results stand).
+void draw_micro_figures(const std::filesystem::path& dir, bool quiet) {
+    try {
+        plot_micro(dir, quiet);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "grainfork: micro-mechanical figures of %s not drawn: %s\n",
+                     dir.c_str(), e.what());
+    }
+}
+
 }  // namespace
 
 void register_run(CLI::App& app) {
@@ -125,7 +135,10 @@ void register_run(CLI::App& app) {
             s = shear_run(o->out, true, opts);
             const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
             // tables and figures; a failure here is reported and does not change the exit code
-            if (s == RunStatus::Ok) analysis::analyze_and_plot(o->out, opts.quiet);
+            if (s == RunStatus::Ok) {
+                analysis::analyze_and_plot(o->out, opts.quiet);
+                if (c.micro.figures) draw_micro_figures(o->out, opts.quiet);
+            }
             // stopped during the analysis or figures: some may be missing, a rerun redraws them
             if (s == RunStatus::Ok && opts.stop->load()) s = RunStatus::Interrupted;
             set_exit(s == RunStatus::Ok ? r.exit_code() : code(s));

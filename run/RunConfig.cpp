@@ -308,12 +308,14 @@ RunConfig RunConfig::from_string(const std::string& text, const std::string& nam
     p.get(out, "output", "checkpoint_every", c.output.checkpoint_every);
     p.get(out, "output", "checkpoint_minutes", c.output.checkpoint_minutes);
     read_events(p, root, c.events);
-    if (const auto* mic = p.section(root, "micro", {"relaxation_strain"}))
+    if (const auto* mic = p.section(root, "micro", {"relaxation_strain", "figures"})) {
         if (mic->get("relaxation_strain")) {
             double g = 0.0;
             p.get(mic, "micro", "relaxation_strain", g);
             c.micro.relaxation_strain = g;
         }
+        p.get(mic, "micro", "figures", c.micro.figures);
+    }
     // [units] is derived (to_toml writes it for the reader): its keys are type-checked and their
     // values ignored, so that a resolved file with other [material] settings merged over it
     // (campaign overrides, --set) stays valid; the values are always recomputed.
@@ -486,10 +488,11 @@ std::string RunConfig::to_toml() const {
     write_events(o, events);
     o << "[micro]\n";
     if (micro.relaxation_strain)
-        o << "relaxation_strain = " << num(*micro.relaxation_strain) << "\n\n";
+        o << "relaxation_strain = " << num(*micro.relaxation_strain) << "\n";
     else
         o << "# relaxation_strain not set: the largest snapshot strain whose relaxation saved "
-             "frames\n\n";
+             "frames\n";
+    o << "figures = " << (micro.figures ? "true" : "false") << "\n\n";
     o << "[units]  # derived, for the reader (ignored when read back: recomputed from [material])\n"
       << "time_unit = \"tau\"  # every time above is in tau = d*sqrt(rho/E)\n"
       << "t_N = " << num(t_N())

@@ -92,6 +92,8 @@ struct RunConfig {
         /// The snapshot (by target strain, one of snapshots.strains) whose relaxation frames
         /// are drawn; unset: the largest strain whose relaxation saved frames.
         std::optional<double> relaxation_strain;
+        /// `grainfork run` draws the micro-mechanical figures too (as `plot --micro`).
+        bool figures = false;
     } micro;
     struct Output {
         std::uint64_t thermo_every = 1000;

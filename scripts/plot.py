@@ -15,6 +15,7 @@ Reduced units throughout (MODEL.md §1): d̄ = ρ = E = 1; stress in E·d̄ (for
 """
 
 import csv
+import functools
 import json
 import math
 import os
@@ -34,6 +35,19 @@ except ImportError as e:  # pragma: no cover
         "  apt-get install python3-matplotlib python3-numpy (and run /usr/bin/python3)\n" % e
     )
     sys.exit(3)
+
+
+def _enlarge_mathtext_cache():
+    """matplotlib keeps 50 parsed mathtext strings: the log-axis tick labels and the labels of
+    one figure are more than that, so each format parsed them all again (a quarter of the time
+    of a run's figures). A pure cache: the output does not change."""
+    from matplotlib import mathtext
+    cached = getattr(mathtext.MathTextParser, "_parse_cached", None)
+    if cached is not None and hasattr(cached, "__wrapped__"):
+        mathtext.MathTextParser._parse_cached = functools.lru_cache(4096)(cached.__wrapped__)
+
+
+_enlarge_mathtext_cache()
 
 STRESS = r"E$\,\bar{d}$"  # unit of stress (and of moduli: stress per unit strain)
 TIME = r"$t_0$"
@@ -154,15 +168,21 @@ def unit_label(name, e, unit=STRESS):
 
 
 def save(fig, outdir, name, made):
+    """Writes FORMATS with the units note under the panels, cropped to what is drawn.
+
+    The layout and the crop box are computed once, by one draw, for every format (savefig's
+    bbox_inches="tight" and a layout engine would each lay the figure out again per format:
+    twice the time of the drawing itself)."""
     os.makedirs(outdir, exist_ok=True)
+    fig.canvas.draw()  # runs the layout engine (constrained layout), places the legends
     y = -0.005
-    if fig.legends:  # a figure-level legend below the panels: the note goes under it
-        fig.canvas.draw()
-        for leg in fig.legends:
-            y = min(y, leg.get_window_extent().transformed(fig.transFigure.inverted()).y0 - 0.005)
+    for leg in fig.legends:  # a figure-level legend below the panels: the note goes under it
+        y = min(y, leg.get_window_extent().transformed(fig.transFigure.inverted()).y0 - 0.005)
     fig.text(0.995, y, UNITS_NOTE, ha="right", va="top", fontsize=7, color="0.45")
+    fig.set_layout_engine(None)  # keep the layout just computed (sizes are in points: any dpi)
+    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(plt.rcParams["savefig.pad_inches"])
     for ext in FORMATS:
-        fig.savefig(os.path.join(outdir, name + "." + ext), bbox_inches="tight")
+        fig.savefig(os.path.join(outdir, name + "." + ext), bbox_inches=box)
     plt.close(fig)
     made.append(name)
 

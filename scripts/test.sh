@@ -14,7 +14,10 @@ if [ "${1:-}" = "--sanitize" ]; then
   # has no grainfork executable, so they are not defined here, and the branch-process tests that
   # start it skip. Two at a time: they are single-threaded but for a few, and passive OpenMP
   # waits keep those from spinning against each other (results do not depend on it).
-  exclude="Plot\\.|Protocol\\.Preparation"
+  # Also left out: the determinism tests that repeat one path many times over (a restart or a
+  # neighbor-list rebuild at every step, a whole protocol twice): the same code as the tests
+  # that run here once, at 10-20 s each under the sanitizers.
+  exclude="Plot\\.|Protocol\\.Preparation|Protocol\\.SameSeed|Determinism\\.RestartAtEveryStep|Determinism\\.RebuildEveryStep"
   OMP_WAIT_POLICY=passive ctest --test-dir "$build" --output-on-failure --timeout 1800 \
     -j"$(nproc)" -E "$exclude"
   exit

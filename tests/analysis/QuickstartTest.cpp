@@ -155,6 +155,7 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     // GRAINFORK_QUICKSTART_DIR the directory's figures are redrawn first)
     if (std::getenv("GRAINFORK_QUICKSTART_DIR")) {
         ASSERT_EQ(run(exe.string() + " plot " + dir.string()), 0);
+        ASSERT_EQ(run(exe.string() + " plot " + dir.string() + " --micro > /dev/null"), 0);
     }
     // the shear curves and every run figure a kind names
     std::vector<std::string> figures = {"shear_curves"};
@@ -173,11 +174,13 @@ TEST(Quickstart, RunAnalyzePlotProducesEveryTableAndFigure) {
     for (const auto& f : figures)
         for (const char* ext : {".png", ".pdf"})
             EXPECT_TRUE(fs::exists(a / "figures" / (f + ext))) << f << ext;
-    // the micro-mechanical maps, with those of the relaxation frames of the last snapshot
-    ASSERT_EQ(run(exe.string() + " plot " + dir.string() + " --micro > /dev/null"), 0);
-    for (const char* f : {"micro_force_chains", "micro_coordination",
-                          "micro_relaxation_force_chains", "micro_relaxation_nonaffine"})
-        EXPECT_TRUE(fs::exists(a / "figures" / (std::string(f) + ".png"))) << f;
+    // the micro-mechanical maps ([micro] figures = true), with those of the relaxation frames of
+    // the last snapshot
+    for (const char* f :
+         {"micro_force_chains", "micro_coordination", "micro_force_distribution",
+          "micro_sliding_fraction", "micro_relaxation_force_chains", "micro_relaxation_nonaffine"})
+        for (const char* ext : {".png", ".pdf"})
+            EXPECT_TRUE(fs::exists(a / "figures" / (f + std::string(ext)))) << f << ext;
     EXPECT_EQ(CsvTable::read(a / "micro" / "relaxation" / "frames.csv").rows(), 3u);
     if (!std::getenv("GRAINFORK_QUICKSTART_DIR") && !std::getenv("GRAINFORK_KEEP_FIGURES"))
         fs::remove_all(dir);

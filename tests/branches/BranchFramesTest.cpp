@@ -193,7 +193,7 @@ TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
                 HasSubstr("micro.relaxation_strain = 0.002: not one of snapshots.strains"));
     for (const char* extra :
          {"", "frames = []\n", "frames = [0.5, 1.0]\nframe_kinds = [\"relaxation\", \"creep\"]\n",
-          "[micro]\nrelaxation_strain = 0.003\n"}) {
+          "[micro]\nrelaxation_strain = 0.003\n", "[micro]\nfigures = true\n"}) {
         SCOPED_TRACE(extra);
         const RunConfig c = frames_config(extra);
         const RunConfig back = RunConfig::from_string(c.to_toml(), "resolved.toml");
@@ -201,9 +201,15 @@ TEST(FramesConfig, BadKeysAreNamedAndTheResolvedFileRoundTrips) {
         EXPECT_EQ(back.branches.frames, c.branches.frames);
         EXPECT_EQ(back.branches.frame_kinds, c.branches.frame_kinds);
         EXPECT_EQ(back.micro.relaxation_strain, c.micro.relaxation_strain);
+        EXPECT_EQ(back.micro.figures, c.micro.figures);
         EXPECT_TRUE(back.differences(c).empty());
     }
     EXPECT_EQ(frames_config("[micro]\nrelaxation_strain = 0.003\n").micro.relaxation_strain, 0.003);
+    // [micro] figures: off unless asked for, a boolean
+    EXPECT_FALSE(frames_config("").micro.figures);
+    EXPECT_TRUE(frames_config("[micro]\nfigures = true\n").micro.figures);
+    EXPECT_THAT(frames_error("[micro]\nfigures = 1\n"),
+                HasSubstr("micro.figures must be true or false"));
 }
 
 TEST_F(Frames, AResultWithoutItsFramesIsDamaged) {

@@ -115,6 +115,42 @@ TEST_F(CampaignFile, ConditionsMaySetNAndThePapersInertialNumber) {
     EXPECT_EQ(old.to_json().find("paper_inertial_number"), std::string::npos);
 }
 
+// The driver's check that a directory holds this campaign (a rerun resumes it): the same file
+// is the same campaign, whatever the resolved text's comments (a paper_inertial_number condition
+// writes "rate = ...  # from paper_inertial_number" that a re-read drops) and however an earlier
+// version wrote the configs; another rate, seed list or condition is named.
+TEST_F(CampaignFile, APlanReadBackIsTheSameCampaignAndAnotherIsNamed) {
+    const std::string text =
+        "[campaign]\nname = \"t\"\nbase = \"base.toml\"\nseeds = [1, 2]\n"
+        "[[loading]]\nid = \"I1e-2\"\nsigma_yy = 1.014e-4\npaper_inertial_number = 1e-2\n";
+    const gf::CampaignPlan p = gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(text)));
+    ASSERT_NE(p.runs[0].config_toml.find("# from paper_inertial_number"), std::string::npos);
+    const gf::CampaignPlan stored = gf::CampaignPlan::from_json(p.to_json(), "plan.json");
+    EXPECT_EQ(stored.difference(p), "");
+    // a plan whose configs were resolved once more (as an earlier version's, without comments)
+    gf::CampaignPlan reread = stored;
+    for (auto& r : reread.runs)
+        r.config_toml = gf::RunConfig::from_string(r.config_toml, r.id).to_toml();
+    ASSERT_NE(reread.to_json(), p.to_json());
+    EXPECT_EQ(reread.difference(p), "");
+    // another campaign
+    std::string faster = text;
+    faster.replace(faster.find("1e-2\n"), 5, "2e-2\n");
+    EXPECT_THAT(
+        stored.difference(gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(faster)))),
+        HasSubstr("run I1e-2_s1: shear.rate = "));
+    std::string one_seed = text;
+    one_seed.replace(one_seed.find("[1, 2]"), 6, "[1]");
+    EXPECT_EQ(
+        stored.difference(gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(one_seed)))),
+        "2 runs in the directory, 1 from the file");
+    std::string renamed = text;
+    renamed.replace(renamed.find("name = \"t\""), 10, "name = \"u\"");
+    EXPECT_THAT(
+        stored.difference(gf::CampaignPlan::expand(gf::CampaignSpec::from_file(write(renamed)))),
+        HasSubstr("plan.json"));
+}
+
 // Every campaign file of examples/ expands into valid run configs; the μ(I) campaigns reach past
 // the paper's I_0 = 0.19 and the size campaigns vary N at one loading.
 TEST(ExampleCampaigns, ExpandIntoValidRuns) {
