@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.20)
 # C is enabled besides CXX because Debian 12's CapnProtoConfig.cmake probes libatomic with a C test.
-project(grainfork VERSION 0.1.0 LANGUAGES C CXX)
+project(grainfork VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -79,6 +79,31 @@ execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_
                 OUTPUT_VARIABLE GRAINFORK_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT GRAINFORK_GIT_COMMIT)
   set(GRAINFORK_GIT_COMMIT "unknown")
+else()
+  # A new commit (or checkout) reconfigures at the next build, so that the commit baked in is
+  # the one built, not the one configured first.
+  execute_process(COMMAND git rev-parse --git-path HEAD --git-path packed-refs --symbolic-full-name HEAD
+                  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE _git_refs
+                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  string(REPLACE "\n" ";" _git_refs "${_git_refs}")
+  list(GET _git_refs 0 _git_head)
+  list(GET _git_refs 1 _git_packed)
+  set(_git_watch ${_git_head} ${_git_packed})
+  list(LENGTH _git_refs _n)
+  if(_n GREATER 2)
+    list(GET _git_refs 2 _git_ref)
+    execute_process(COMMAND git rev-parse --git-path ${_git_ref} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                    OUTPUT_VARIABLE _git_ref_file OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    if(_git_ref_file)
+      list(APPEND _git_watch ${_git_ref_file})
+    endif()
+  endif()
+  foreach(_f IN LISTS _git_watch)
+    get_filename_component(_f "${_f}" ABSOLUTE BASE_DIR ${CMAKE_SOURCE_DIR})
+    if(EXISTS "${_f}")
+      set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_f}")
+    endif()
+  endforeach()
 endif()
 string(TOUPPER "${CMAKE_BUILD_TYPE}" _bt)
 set(GRAINFORK_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")

@@ -13,6 +13,7 @@ void Particles::add(std::uint64_t grain_id, double r, double px, double py, doub
     x.push_back(px);
     y.push_back(py);
     for (auto* v : {&vx, &vy, &omega, &fx, &fy, &torque}) v->push_back(0.0);
+    if (theta.size() + 1 == id.size()) theta.push_back(0.0);  // tracked unless it was not
 }
 
 namespace {
@@ -28,6 +29,7 @@ void Particles::permute(const std::vector<std::size_t>& perm) {
     apply(id, perm);
     for (auto* v : {&radius, &mass, &inertia, &x, &y, &vx, &vy, &omega, &fx, &fy, &torque})
         apply(*v, perm);
+    if (tracks_theta()) apply(theta, perm);
 }
 
 }  // namespace grainfork

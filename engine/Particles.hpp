@@ -15,8 +15,15 @@ struct Particles {
     std::vector<double> x, y, vx, vy, omega;
     std::vector<double> fx, fy,
         torque;  // from the last force evaluation (used by the next half kick)
+    /// Rotation angle θ (radians, counter-clockwise, not wrapped): the sum of dt·ω over the
+    /// steps since the grain was added (or imported). Nothing depends on it (a disk's contacts
+    /// see its spin, not its angle); it is kept for the exports (OVITO's Orientation). Empty:
+    /// not tracked — a state from a snapshot written before grainfork tracked it, which then
+    /// continues, and hashes, exactly as under the version that wrote it.
+    std::vector<double> theta;
 
     std::size_t size() const { return id.size(); }
+    bool tracks_theta() const { return !theta.empty(); }
 
     /// Appends a uniform disk of areal density `density` at rest.
     void add(std::uint64_t grain_id, double r, double px, double py, double density = 1.0);

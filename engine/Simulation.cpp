@@ -65,6 +65,9 @@ void Simulation::validate_state() const {
     for (auto* v : {&p.radius, &p.mass, &p.inertia, &p.x, &p.y, &p.vx, &p.vy, &p.omega, &p.fx,
                     &p.fy, &p.torque})
         if (v->size() != n) throw Error("state: particle arrays have inconsistent lengths");
+    if (p.tracks_theta() && p.theta.size() != n)
+        throw Error("state: particles.theta has " + std::to_string(p.theta.size()) +
+                    " entries for " + std::to_string(n) + " particles (0: not tracked)");
     for (std::size_t i = 0; i < n; ++i) {
         const std::string who = "particle id " + std::to_string(p.id[i]);
         require(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, who + " radius", p.radius[i],
@@ -74,6 +77,8 @@ void Simulation::validate_state() const {
                 "> 0");
         for (double v : {p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i]})
             require(std::isfinite(v), who + " position/velocity", v, "finite");
+        if (p.tracks_theta())
+            require(std::isfinite(p.theta[i]), who + " theta", p.theta[i], "finite");
     }
     check_box();
 }
@@ -108,6 +113,8 @@ void Simulation::sync_particles() const {
         out.fy[o] = w.fy[k];
         out.torque[o] = w.torque[k];
     }
+    if (w.tracks_theta())
+        for (std::size_t k = 0; k < n; ++k) out.theta[orig_[k]] = w.theta[k];
     particles_dirty_ = false;
 }
 
@@ -243,6 +250,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
+    const bool theta = p.tracks_theta();
     // shared between the threads; written in `single` blocks, read after their barrier
     std::size_t bad_particle = kNone;
     std::string message;
@@ -265,6 +273,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 p.omega[i] += kick_w_[i] * p.torque[i];  // kick_w_[i] = 0.5 * dt / inertia[i]
                 p.x[i] += dt * p.vx[i];
                 p.y[i] += dt * p.vy[i];
+                if (theta) p.theta[i] += dt * p.omega[i];  // θ as x: with the half-step spin
                 if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {
                     bad = std::min<std::size_t>(bad, orig_[i]);
                     continue;

@@ -33,13 +33,17 @@ int main(int argc, char** argv) {
         small.contacts = {snap.state.contacts.front()};
         write_file_atomic(out / "small.gfsnap", encode_snapshot(small, Provenance{}));
         write_file_atomic(out / "small.message", encode_snapshot_message(small, Provenance{}));
+        State turned = small;  // schema version 2: with the rotation angles
+        turned.particles.theta = {0.5, -1.25, 6.5};
+        write_file_atomic(out / "small-v2.gfsnap", encode_snapshot(turned, Provenance{}));
+        write_file_atomic(out / "small-v2.message", encode_snapshot_message(turned, Provenance{}));
         auto damaged = file;
         damaged.resize(file.size() / 2);
         write_file_atomic(out / "truncated.gfsnap", damaged);
         damaged = file;
         damaged[damaged.size() / 2] ^= 0x40;
         write_file_atomic(out / "flipped.gfsnap", damaged);
-        std::printf("%s: 6 seeds\n", out.c_str());
+        std::printf("%s: 8 seeds\n", out.c_str());
     } catch (const std::exception& e) {
         std::fprintf(stderr, "%s\n", e.what());
         return 2;

@@ -213,6 +213,7 @@ State parse_lammps_data(const std::string& text, const std::string& file, BoxOri
         p.fx.push_back(0.0);
         p.fy.push_back(0.0);
         p.torque.push_back(0.0);
+        p.theta.push_back(0.0);  // the rotation angle, counted from the import
     }
     return s;
 }

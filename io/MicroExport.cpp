@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 
 #include "engine/Error.hpp"
@@ -41,6 +42,10 @@ const GrainColumn kGrainColumns[] = {
     {"vx", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).vx[q]; }},
     {"vy", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).vy[q]; }},
     {"omega", kReal, false, [](const MicroFrame& f, std::size_t q) { return p(f).omega[q]; }},
+    {"theta", kReal, false,
+     [](const MicroFrame& f, std::size_t q) {
+         return p(f).tracks_theta() ? p(f).theta[q] : std::numeric_limits<double>::quiet_NaN();
+     }},
     {"z", kCount, false,
      [](const MicroFrame& f, std::size_t q) { return static_cast<double>(g(f, q).z); }},
     {"rattler", kFlag, false,
@@ -293,7 +298,9 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
     const Particles& ps = s.particles;
     // the grain fields as OVITO properties: velocity and displacement as 3-vectors
     std::string props = "id:I:1:radius:R:1:pos:R:3";
-    bool velo = false, disp = false;
+    // theta as OVITO's Orientation, the quaternion (0, 0, sin θ/2, cos θ/2) of a rotation by θ
+    // about z, X Y Z W (none for a state that does not track it)
+    bool velo = false, disp = false, orientation = false;
     std::vector<std::size_t> scalars;
     for (std::size_t k : sel.grain) {
         const std::string n = kGrainColumns[k].name;
@@ -301,9 +308,12 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
             velo = true;
         else if (n == "ux" || n == "uy")
             disp = true;
+        else if (n == "theta")
+            orientation = ps.tracks_theta();
         else
             scalars.push_back(k);
     }
+    if (orientation) props += ":Orientation:R:4";
     if (velo) props += ":velo:R:3";
     if (disp) props += ":displacement:R:3";
     for (std::size_t k : scalars)
@@ -317,6 +327,9 @@ std::string format_micro_xyz(const MicroFrame& f, const FieldSelection& sel) {
     for (std::size_t q : by_id(ps)) {
         out += std::to_string(ps.id[q]) + " " + num(ps.radius[q]) + " " + num(ps.x[q]) + " " +
                num(ps.y[q]) + " 0";
+        if (orientation)
+            out +=
+                " 0 0 " + num(std::sin(0.5 * ps.theta[q])) + " " + num(std::cos(0.5 * ps.theta[q]));
         if (velo) out += " " + num(ps.vx[q]) + " " + num(ps.vy[q]) + " 0";
         if (disp) out += " " + num(f.nonaffine->ux[q]) + " " + num(f.nonaffine->uy[q]) + " 0";
         for (std::size_t k : scalars) {

@@ -527,6 +527,15 @@ PYBIND11_MODULE(_core, m) {
                                    return view(self.cast<PySnapshot&>().snap.state.particles.omega,
                                                self);
                                })
+        .def_property_readonly(
+            "angles",
+            [](py::object self) -> py::object {
+                const auto& theta = self.cast<PySnapshot&>().snap.state.particles.theta;
+                if (theta.empty()) return py::none();  // not tracked (a version-1 snapshot)
+                return view(theta, self);
+            },
+            "rotation angles θ [rad] (∫ω dt, counter-clockwise; storage order), or None for a "
+            "snapshot written before grainfork tracked them")
         .def_property_readonly("torques",
                                [](py::object self) {
                                    return view(self.cast<PySnapshot&>().snap.state.particles.torque,

@@ -183,6 +183,9 @@ std::optional<std::string> structure_problem(const State& s) {
         if (size != n)
             return "particles." + std::string(field) + " has " + std::to_string(size) +
                    " entries but particles.id has " + std::to_string(n);
+    if (p.tracks_theta() && p.theta.size() != n)
+        return "particles.theta has " + std::to_string(p.theta.size()) +
+               " entries but particles.id has " + std::to_string(n) + " (0: not tracked)";
 
     // Membership test for ids: a bitmap when ids are dense (the usual 1..N in any storage
     // order), else a sorted copy.
@@ -366,6 +369,7 @@ void put_state(schema::State::Builder b, const State& s, const EncodeOptions& o)
     put_column(pb.initFx(), p.fx, words);
     put_column(pb.initFy(), p.fy, words);
     put_column(pb.initTorque(), p.torque, words);
+    if (p.tracks_theta()) put_column(pb.initTheta(), p.theta, words);
 
     put_box(b.initBox(), s.box);
     put_box(b.initBoxRate(), s.box_rate);
@@ -590,6 +594,7 @@ State get_state(schema::State::Reader b) {
     get_column(pb.getFx(), n, "particles.fx", p.fx);
     get_column(pb.getFy(), n, "particles.fy", p.fy);
     get_column(pb.getTorque(), n, "particles.torque", p.torque);
+    if (pb.hasTheta() && n > 0) get_column(pb.getTheta(), n, "particles.theta", p.theta);
 
     s.box = get_box(b.getBox());
     s.box_rate = get_box(b.getBoxRate());
@@ -779,11 +784,11 @@ std::unique_ptr<capnp::MallocMessageBuilder> build_message(const State& state,
     const std::size_t n = state.particles.size(), m = state.contacts.size();
     // Sized so the whole message is one segment: blobs, the contact columns, and slack for the
     // small structs and texts.
-    const std::size_t words = 12 * n + 4 * m + 1024;
+    const std::size_t words = 13 * n + 4 * m + 1024;
     auto builder = std::make_unique<capnp::MallocMessageBuilder>(static_cast<capnp::uint>(
         std::min<std::size_t>(words, std::numeric_limits<std::uint32_t>::max() / 8)));
     auto root = builder->initRoot<schema::Snapshot>();
-    root.setSchemaVersion(kSchemaVersion);
+    root.setSchemaVersion(schema_version_of(state));
     put_state(root.initState(), state, options);
     put_provenance(root.initProvenance(), provenance);
     root.setStateHash(state_hash(state));
@@ -791,6 +796,10 @@ std::unique_ptr<capnp::MallocMessageBuilder> build_message(const State& state,
 }
 
 }  // namespace
+
+std::uint32_t schema_version_of(const State& state) {
+    return state.particles.tracks_theta() ? 2 : 1;
+}
 
 std::vector<std::uint8_t> encode_snapshot_message(const State& state,
                                                   const Provenance& provenance) {
@@ -818,7 +827,7 @@ std::vector<std::uint8_t> encode_snapshot(const State& state, const Provenance& 
     for (const auto& seg : segments)
         chunks.emplace_back(reinterpret_cast<const std::uint8_t*>(seg.begin()),
                             seg.size() * sizeof(capnp::word));
-    return frame_chunks(chunks, total, kSchemaVersion, options.zstd_level);
+    return frame_chunks(chunks, total, schema_version_of(state), options.zstd_level);
 }
 
 Snapshot decode_snapshot(std::span<const std::uint8_t> bytes, const std::string& name_for_errors) {

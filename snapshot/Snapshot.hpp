@@ -11,9 +11,13 @@
 
 namespace grainfork {
 
-/// Schema version written by this grainfork; readers accept files with a version <= their own
-/// (docs/snapshot-format.md §4 says when it is bumped).
-inline constexpr std::uint32_t kSchemaVersion = 1;
+/// The newest schema version this grainfork reads and writes; readers accept files with a
+/// version <= their own (docs/snapshot-format.md §4 says when it is bumped). 2: the grains'
+/// rotation angle (particles.theta), which a version-1 reader would drop.
+inline constexpr std::uint32_t kSchemaVersion = 2;
+/// The version a state is written with: 2 if it tracks the rotation angle, else 1 (a state
+/// read from a version-1 file is written back as one, byte for byte).
+std::uint32_t schema_version_of(const State& state);
 
 /// Where a snapshot came from. Not part of the state hash.
 struct Provenance {

@@ -19,8 +19,8 @@ static_assert(std::endian::native == std::endian::little,
 [[maybe_unused]] void field_count_guard(const State& s) {
     [[maybe_unused]] const auto& [particles, box, box_rate, contacts, step, time, strain,
                                   forces_valid, dynamics, protocol, seed] = s;
-    [[maybe_unused]] const auto& [id, radius, mass, inertia, x, y, vx, vy, omega, fx, fy, torque] =
-        s.particles;
+    [[maybe_unused]] const auto& [id, radius, mass, inertia, x, y, vx, vy, omega, fx, fy, torque,
+                                  theta] = s.particles;
     [[maybe_unused]] const auto& [lx, ly, xy] = s.box;
     [[maybe_unused]] const auto& [lo, hi, sx, sy] = ContactRecord{};
     [[maybe_unused]] const auto& [law, dt, kinematics, deformation, max_overlap] = s.dynamics;
@@ -114,6 +114,12 @@ class Canonical {
         u32(q.next_event);
         f64(q.aux);
         u64(s.seed);
+        // last, and only when tracked: a state without it (from a snapshot of a version that
+        // did not track it) keeps the hash that version gave it
+        if (p.tracks_theta()) {
+            text("theta");
+            column(p.theta);
+        }
     }
 
   private:

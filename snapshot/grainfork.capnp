@@ -63,6 +63,7 @@ struct Particles {
   fx @10 :Column;
   fy @11 :Column;
   torque @12 :Column;
+  theta @13 :Column;   # rotation angle, shuffle; absent: not tracked (written before it was)
 }
 
 struct Contacts {

@@ -44,3 +44,13 @@ def test_state_from_a_simulation_saves_and_loads_bitwise(run_dir, manifest, tmp_
     assert back.state_hash == st.state_hash == sim.state_hash
     assert back.provenance["parent_hash"] == s.state_hash
     assert isinstance(pathlib.Path(back.file), pathlib.Path)
+
+
+def test_rotation_angles(run_dir, manifest):
+    # tracked in every state this build makes (schema version 2), absent from a version-1 file
+    s = grainfork.Snapshot.load(run_dir / manifest["snapshots"][-1]["file"])
+    assert s.schema_version == 2
+    assert s.angles.shape == s.spins.shape and s.angles.dtype == s.spins.dtype
+    assert (s.angles != 0).any()  # the grains turned during the shear
+    old = grainfork.Snapshot.load(FIXTURE)
+    assert old.schema_version == 1 and old.angles is None

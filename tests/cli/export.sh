@@ -68,7 +68,7 @@ props = head.split("Properties=")[1].split()[0].split(":")
 cols = []
 for k in range(0, len(props), 3):
     cols += [props[k]] * int(props[k + 2]) if int(props[k + 2]) == 1 else \
-        [props[k] + "_" + "xyz"[d] for d in range(int(props[k + 2]))]
+        [props[k] + "_" + "xyzw"[d] for d in range(int(props[k + 2]))]
 assert cols[:3] == ["id", "radius", "pos_x"], cols
 for k, line in enumerate(lines_[2:]):
     row = dict(zip(cols, line.split()))
@@ -76,6 +76,12 @@ for k, line in enumerate(lines_[2:]):
     assert row["id"] == g["id"] and float(row["pos_x"]) == float(g["x"])
     assert float(row["velo_x"]) == float(g["vx"]) and float(row["displacement_y"]) == float(g["uy"])
     assert row["z"] == g["z"] and float(row["stress_xy"]) == float(g["stress_xy"])
+    # OVITO's Orientation: the quaternion of a rotation by the CSV's theta about z
+    th = float(g["theta"])
+    assert row["Orientation_x"] == "0" and row["Orientation_y"] == "0", row
+    assert abs(float(row["Orientation_z"]) - math.sin(th / 2)) <= 1e-15, (row, th)
+    assert abs(float(row["Orientation_w"]) - math.cos(th / 2)) <= 1e-15, (row, th)
+assert any(float(g["theta"]) != 0 for g in grains), "no grain has rotated"
 
 # dump local: the contacts' entries, in the CSV's order
 d = open("frame.contacts").read().splitlines()

@@ -15,6 +15,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     DeterminismTest.cpp
     TiltStressTest.cpp
     UnitsTest.cpp
+    RotationAngleTest.cpp
     SingleThreadEnvironment.cpp
   LIBS grainfork_engine
   LABELS engine

@@ -67,6 +67,24 @@ State fixture_state() {
     return s;
 }
 
+State fixture_state_v2() {
+    State s = fixture_state();
+    // rotation angles of both signs, an integer multiple of 2π away and a -0.0, in storage order
+    Particles& p = s.particles;
+    for (std::size_t k = 0; k < p.size(); ++k)
+        p.theta.push_back(0.375 * (static_cast<double>(k) - 9.0) +
+                          (k == 4 ? 12.566370614359172 : 0.0));
+    p.theta[9] = -0.0;
+    return s;
+}
+
+Provenance fixture_provenance_v2() {
+    Provenance p = fixture_provenance();
+    p.version = "0.2.0";
+    p.note = "schema v2 compatibility fixture (rotation angles); never regenerate";
+    return p;
+}
+
 Provenance fixture_provenance() {
     Provenance p;
     p.version = "0.1.0";

@@ -14,5 +14,8 @@ namespace grainfork::test {
 /// an xy shear rate, valid forces and a protocol mid-stage.
 State fixture_state();
 Provenance fixture_provenance();
+/// tests/data/snapshot-v2.gfsnap: fixture_state() with rotation angles (particles.theta).
+State fixture_state_v2();
+Provenance fixture_provenance_v2();
 
 }  // namespace grainfork::test

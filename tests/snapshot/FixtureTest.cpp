@@ -213,6 +213,46 @@ TEST(SnapshotFixture, ReencodingKeepsTheHash) {
     const Snapshot snap = load_snapshot(kFixture);
     const Snapshot again = decode_snapshot(encode_snapshot(snap.state, snap.provenance), "again");
     EXPECT_EQ(state_hash(again.state), kFixtureHash);
+    EXPECT_EQ(again.schema_version, 1u);  // a version-1 state is written back as version 1
+    EXPECT_FALSE(again.state.particles.tracks_theta());
+}
+
+// Schema version 2: the v1 fixture's state with rotation angles (tests/snapshot/FixtureState.cpp
+// fixture_state_v2, written by grainfork 0.2.0).
+const char* const kFixtureV2 = GRAINFORK_SOURCE_DIR "/tests/data/snapshot-v2.gfsnap";
+const char* const kFixtureV2Hash =
+    "0f9f1d3508ce46de157552671f2f491ed6392f12f7953ad7e0135a99f36b51b4";
+constexpr double theta_v2[20] = {
+    -0x1.b000000000000p+1, -0x1.8000000000000p+1,
+    -0x1.5000000000000p+1, -0x1.2000000000000p+1,
+    0x1.561fb54442d18p+3,  -0x1.8000000000000p+0,
+    -0x1.2000000000000p+0, -0x1.8000000000000p-1,
+    -0x1.8000000000000p-2, -0x0.0p+0,
+    0x1.8000000000000p-2,  0x1.8000000000000p-1,
+    0x1.2000000000000p+0,  0x1.8000000000000p+0,
+    0x1.e000000000000p+0,  0x1.2000000000000p+1,
+    0x1.5000000000000p+1,  0x1.8000000000000p+1,
+    0x1.b000000000000p+1,  0x1.e000000000000p+1,
+};
+
+TEST(SnapshotFixture, V2LoadsWithTheRotationAngles) {
+    const Snapshot snap = load_snapshot(kFixtureV2);
+    EXPECT_EQ(snap.schema_version, 2u);
+    ASSERT_TRUE(snap.state.particles.tracks_theta());
+    expect_column(snap.state.particles.theta, theta_v2, "theta");
+    EXPECT_TRUE(std::signbit(snap.state.particles.theta[9]));
+    // everything else is the v1 fixture's state, field by field (its hash)
+    State rest = snap.state;
+    rest.particles.theta.clear();
+    EXPECT_EQ(state_hash(rest), kFixtureHash);
+    EXPECT_EQ(snap.provenance.version, "0.2.0");
+    EXPECT_EQ(snap.provenance.note,
+              "schema v2 compatibility fixture (rotation angles); never regenerate");
+    EXPECT_EQ(state_hash(snap.state), kFixtureV2Hash);
+    EXPECT_EQ(state_hash(test::fixture_state_v2()), kFixtureV2Hash);
+    const Snapshot again = decode_snapshot(encode_snapshot(snap.state, snap.provenance), "again");
+    EXPECT_EQ(again.schema_version, 2u);
+    EXPECT_EQ(state_hash(again.state), kFixtureV2Hash);
 }
 
 }  // namespace

@@ -29,7 +29,7 @@ std::string decode_edited(const std::function<void(schema::Snapshot::Builder)>& 
     const auto flat = capnp::messageToFlatArray(builder);
     const auto bytes = flat.asBytes();
     const auto file = frame_snapshot_message(
-        std::span<const std::uint8_t>(bytes.begin(), bytes.size()), kSchemaVersion);
+        std::span<const std::uint8_t>(bytes.begin(), bytes.size()), schema_version_of(s));
     try {
         decode_snapshot(file, "edited.gfsnap");
     } catch (const Error& e) {
@@ -47,6 +47,15 @@ void expect_error(const std::function<void(schema::Snapshot::Builder)>& edit,
 
 TEST(SnapshotMalformedMessage, UneditedMessageDecodes) {
     EXPECT_EQ(decode_edited([](schema::Snapshot::Builder) {}), "");
+}
+
+TEST(SnapshotMalformedMessage, RotationAnglesOfWrongLength) {
+    State s = test::sample_state(12, 7);
+    s.particles.theta.assign(12, 0.5);
+    EXPECT_EQ(decode_edited([](schema::Snapshot::Builder) {}, s), "");
+    expect_error(
+        [](schema::Snapshot::Builder r) { r.getState().getParticles().getTheta().initData(88); },
+        "particles.theta holds 88 bytes, expected 12 values", s);
 }
 
 TEST(SnapshotMalformedMessage, ColumnOfWrongLength) {

@@ -23,15 +23,21 @@ Provenance some_provenance() {
 }
 
 TEST(SnapshotRoundTrip, EqualAfterEncodeDecode) {
-    for (std::size_t n : {0u, 1u, 7u, 8u, 9u, 100u, 1001u}) {
-        const State s = sample_state(n, n + 3);
-        const Provenance prov = some_provenance();
-        const Snapshot back = decode_snapshot(encode_snapshot(s, prov), "mem");
-        EXPECT_TRUE(back.state == s) << "n = " << n;
-        EXPECT_TRUE(bitwise_equal(back.state, s)) << "n = " << n;
-        EXPECT_EQ(back.provenance, prov);
-        EXPECT_EQ(back.schema_version, kSchemaVersion);
-    }
+    for (std::size_t n : {0u, 1u, 7u, 8u, 9u, 100u, 1001u})
+        for (bool angles : {false, true}) {
+            State s = sample_state(n, n + 3);
+            // the rotation angles, tracked: schema version 2; not tracked: version 1
+            if (angles)
+                for (std::size_t k = 0; k < n; ++k)
+                    s.particles.theta.push_back(0.01 * static_cast<double>(k) - 3.0);
+            const Provenance prov = some_provenance();
+            const Snapshot back = decode_snapshot(encode_snapshot(s, prov), "mem");
+            EXPECT_TRUE(back.state == s) << "n = " << n;
+            EXPECT_TRUE(bitwise_equal(back.state, s)) << "n = " << n;
+            EXPECT_EQ(back.provenance, prov);
+            EXPECT_EQ(back.schema_version, angles && n > 0 ? 2u : 1u) << "n = " << n;
+        }
+    EXPECT_EQ(kSchemaVersion, 2u);
 }
 
 TEST(SnapshotRoundTrip, DefaultStateRoundTrips) {

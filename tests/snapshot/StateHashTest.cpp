@@ -1,7 +1,9 @@
 // The state hash: covers every field, bitwise, and nothing of the provenance.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <set>
 
@@ -171,6 +173,35 @@ TEST(StateHash, IsTheSha256OfTheDocumentedEncoding) {
                                  8 + 4 + 3 * (2 * 4 + 8 * 8) + 8 + 8 + 4 + 8 + 2 * 8 + 4 + 8 + 8;
     EXPECT_EQ(bytes.size(), expected);
     EXPECT_EQ(state_hash(s), "851c6d8062a0bca4627323a13d67ff8ca645ddd748acca3632214d004a45abbc");
+}
+
+// The rotation angles, when tracked, come last: a state without them (read from a schema-v1
+// snapshot) keeps the hash its version gave it.
+TEST(StateHash, TrackedRotationAnglesAreAppendedToTheEncoding) {
+    State s;
+    s.particles.add(1, 0.5, 1.0, 1.0);
+    s.particles.add(2, 0.5, 3.0, 1.0);
+    s.particles.theta = {0.25, -1.5};
+    State u = s;
+    u.particles.theta.clear();
+    const std::vector<std::uint8_t> a = canonical_state_bytes(s), b = canonical_state_bytes(u);
+    ASSERT_EQ(a.size(), b.size() + (8 + 5) + (8 + 2 * 8));
+    EXPECT_TRUE(std::equal(b.begin(), b.end(), a.begin()));
+    std::vector<std::uint8_t> tail;
+    const auto put = [&](const void* p, std::size_t n) {
+        tail.insert(tail.end(), static_cast<const std::uint8_t*>(p),
+                    static_cast<const std::uint8_t*>(p) + n);
+    };
+    const std::uint64_t five = 5, two = 2;
+    put(&five, 8);
+    put("theta", 5);
+    put(&two, 8);
+    put(s.particles.theta.data(), 16);
+    EXPECT_TRUE(std::equal(tail.begin(), tail.end(), a.begin() + static_cast<long>(b.size())));
+    EXPECT_NE(state_hash(s), state_hash(u));
+    State t = s;
+    t.particles.theta[1] = std::nextafter(-1.5, 0.0);  // any bit of any angle changes the hash
+    EXPECT_NE(state_hash(t), state_hash(s));
 }
 
 }  // namespace
