@@ -251,8 +251,9 @@ json ensemble_json(const EnsembleAnalysis& e) {
              {"t_N", json_number(c.t_N)},
              {"runs", m}});
     }
-    const MuIFit& f = e.mu_of_i;
-    j["mu_of_I"] = {{"model", "mu = mu_1 + (mu_2 - mu_1)/(I_0/I + 1)"},
+    const auto mu_of_i = [&](const MuIFit& f, const char* axis) {
+        return json{{"model", "mu = mu_1 + (mu_2 - mu_1)/(I_0/I + 1)"},
+                    {"I", axis},
                     {"status", to_string(f.status)},
                     {"reason", f.reason},
                     {"points", e.mu_of_i_points},
@@ -270,6 +271,10 @@ json ensemble_json(const EnsembleAnalysis& e) {
                     {"I_max", json_number(f.ok() ? f.i_max : kNaN)},
                     {"r2", json_number(f.ok() ? f.r_squared : kNaN)},
                     {"rms", json_number(f.ok() ? f.rms : kNaN)}};
+    };
+    j["mu_of_I"] = mu_of_i(e.mu_of_i, "gamma_dot d sqrt(rho/P), P the run's stationary mean");
+    j["mu_of_I_paper"] =
+        mu_of_i(e.mu_of_i_paper, "the paper's label 1.917 gamma_dot d sqrt(rho/sigma_yy)");
     j["notes"] = e.notes;
     json files = {"ensemble.json", "runs.csv", "conditions.csv"};
     for (const std::string& f : stats_files(e)) files.push_back(f);
@@ -321,7 +326,7 @@ EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
 
     // μ(I): one point per run, unweighted; the fit's covariance is scaled by the residual
     // variance, so the seed-to-seed scatter within a condition enters the uncertainties.
-    std::vector<double> is, mus;
+    std::vector<double> is, labels, mus;
     std::set<std::string> distinct;
     for (const auto& c : e.conditions)
         for (std::size_t m : c.members) {
@@ -329,6 +334,7 @@ EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
             if (std::isfinite(a.inertial_number) && a.features.stationary_status == Status::ok &&
                 std::isfinite(a.features.stationary_mu)) {
                 is.push_back(a.inertial_number);
+                labels.push_back(a.conditions.inertial_number_paper);
                 mus.push_back(a.features.stationary_mu);
                 distinct.insert(c.id);
             }
@@ -339,8 +345,15 @@ EnsembleAnalysis combine_runs(std::vector<RunAnalysis> runs) {
         e.mu_of_i.status = Status::no_fit;
         e.mu_of_i.reason = "mu(I) needs runs at >= 3 loading conditions (different I); got " +
                            std::to_string(distinct.size()) + " with a stationary mu and an I";
+        e.mu_of_i_paper = e.mu_of_i;
     } else {
         e.mu_of_i = fit_mu_of_i(is, mus);
+        if (std::all_of(labels.begin(), labels.end(), [](double l) { return std::isfinite(l); })) {
+            e.mu_of_i_paper = fit_mu_of_i(labels, mus);
+        } else {
+            e.mu_of_i_paper.status = Status::no_fit;
+            e.mu_of_i_paper.reason = "a run has no paper I label (its config gives no sigma_yy)";
+        }
     }
     return e;
 }

@@ -25,7 +25,10 @@ struct EnsembleAnalysis {
     std::vector<RunAnalysis> runs;
     std::vector<ConditionGroup> conditions;
     /// μ(I) over all runs: one point (I, stationary μ) per run with both finite.
-    MuIFit mu_of_i;
+    MuIFit mu_of_i;  ///< over I = γ̇ d̄ sqrt(ρ/P) from each run's measured stationary P
+    /// The same fit over the paper's I labels (1.917 γ̇ d̄ sqrt(ρ/σ_yy), docs/analysis.md), the
+    /// axis of its μ(I) figure and of its μ_1, μ_2, I_0.
+    MuIFit mu_of_i_paper;
     std::size_t mu_of_i_points = 0;
     std::size_t mu_of_i_distinct_i = 0;
     std::vector<std::string> notes;

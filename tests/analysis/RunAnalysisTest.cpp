@@ -1,3 +1,4 @@
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -487,6 +488,16 @@ TEST(Ensemble, StatisticsPerStrainAndMuOfI) {
     EXPECT_EQ(j["mu_of_I"]["I_0_constrained"], e.mu_of_i.i_0_constrained);
     EXPECT_TRUE(j["mu_of_I"]["I_0_constrained"].get<bool>());
     EXPECT_NEAR(j["mu_of_I"]["I_max"].get<double>(), 0.1, 1e-9);
+    // the same fit over the paper's labels, 1.917 sqrt(P/σ_yy) = 1.917 sqrt(1.02) times I(P) here:
+    // the same μ_1, μ_2 and I_0 scaled by that factor (the model depends on I/I_0 only)
+    const double label = 1.917 * std::sqrt(1.02);
+    ASSERT_EQ(j["mu_of_I_paper"]["status"], "ok") << j["mu_of_I_paper"]["reason"];
+    EXPECT_NEAR(j["mu_of_I_paper"]["mu_1"].get<double>(), e.mu_of_i.mu_1, 1e-6);
+    EXPECT_NEAR(j["mu_of_I_paper"]["mu_2"].get<double>(), e.mu_of_i.mu_2, 1e-6);
+    EXPECT_NEAR(j["mu_of_I_paper"]["I_0"].get<double>(), label * e.mu_of_i.i_0,
+                1e-6 * label * e.mu_of_i.i_0);
+    EXPECT_NEAR(j["mu_of_I_paper"]["I_max"].get<double>(), label * 0.1, 1e-9);
+    EXPECT_THAT(j["mu_of_I_paper"]["I"].get<std::string>(), ::testing::HasSubstr("paper"));
     EXPECT_EQ(j["conditions"].size(), 4u);
     EXPECT_NEAR(j["conditions"][0]["t_N"].get<double>(), 3.754, 5e-4);
     EXPECT_EQ(j["conditions"][0]["n"], 600);
@@ -546,6 +557,7 @@ TEST(Ensemble, OneConditionGivesNoMuOfIFit) {
     const auto j = nlohmann::json::parse(read_text(root / "out" / "ensemble.json"));
     EXPECT_EQ(j["mu_of_I"]["status"], "no_fit");
     EXPECT_TRUE(j["mu_of_I"]["mu_1"].is_null());
+    EXPECT_EQ(j["mu_of_I_paper"]["status"], "no_fit");
     fs::remove_all(root);
 }
 

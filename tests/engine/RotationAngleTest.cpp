@@ -65,7 +65,8 @@ TEST(RotationAngle, EachStepAddsTheHalfStepSpinTimesDt) {
         ASSERT_TRUE(sim.step());
         const Particles& after = sim.particles();
         for (std::size_t k = 0; k < after.size(); ++k)
-            ASSERT_EQ(after.theta[k], theta[after.id[k]]) << "grain " << after.id[k] << " step " << n;
+            ASSERT_EQ(after.theta[k], theta[after.id[k]])
+                << "grain " << after.id[k] << " step " << n;
     }
     for (const auto& [id, t] : theta) turned = std::max(turned, std::abs(t));
     EXPECT_GT(turned, 1e-3);  // the grains did turn
