@@ -109,4 +109,10 @@ void apply_threads(int threads) {
     if (threads > 0) omp_set_num_threads(threads);
 }
 
+int shear_threads_beside_pool(std::uint64_t jobs) {
+    const int cores = std::max(1, omp_get_num_procs());
+    const std::uint64_t pool = jobs > 0 ? jobs : static_cast<std::uint64_t>(cores);
+    return pool >= static_cast<std::uint64_t>(cores) ? 1 : cores - static_cast<int>(pool);
+}
+
 }  // namespace grainfork::cli

@@ -1,5 +1,6 @@
 #pragma once
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <map>
 #include <string>
 
@@ -30,5 +31,10 @@ struct MaterialFlags {
 /// --threads T: the OpenMP thread count (default: all cores). Results do not depend on it.
 void add_threads_flag(CLI::App* cmd, int& threads);
 void apply_threads(int threads);
+/// The shear's threads when a branch pool of `jobs` processes (0: one per core) runs beside it:
+/// the cores the pool leaves, at least one. Two OpenMP threads of a shear that share the cores
+/// with branch processes wait for each other at every step's barriers (measured on the
+/// quickstart test run: 131 CPU-s and 79 s with two threads, 61 CPU-s and 46 s with one).
+int shear_threads_beside_pool(std::uint64_t jobs);
 
 }  // namespace grainfork::cli

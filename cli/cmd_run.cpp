@@ -1,5 +1,7 @@
 // grainfork prepare | shear | run: the shear-run pipeline (MODEL.md §7.1–7.5); run adds the
 // branch tests of every snapshot (§7.6–7.7).
+#include <omp.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -127,6 +129,9 @@ void register_run(CLI::App& app) {
                              o->out.c_str());
             RunStatus s = prepare_run(c, o->out, opts);
             if (s != RunStatus::Ok) return set_exit(code(s));
+            // the branch pool runs beside the shear: the shear takes the cores it leaves
+            if (o->common.threads == 0 && (!c.branches.kinds.empty() || !c.events.kinds.empty()))
+                omp_set_num_threads(shear_threads_beside_pool(c.branches.jobs));
             ShearBranches branches(o->out, c, opts.stop, opts.quiet);
             opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
             opts.on_event_snapshot = [&](const EventSnapshotEntry& e) {

@@ -7,6 +7,13 @@ function(grainfork_add_test)
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
   target_compile_definitions(${T_NAME} PRIVATE
     GRAINFORK_SOURCE_DIR="${CMAKE_SOURCE_DIR}" GRAINFORK_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  # The test bodies at -O1 in a Release tree (a third less compile time for the heavy
+  # GoogleTest TUs): the code under test is the libraries', compiled as released; IEEE
+  # operations give the same bits at any -O (no fast-math, no contraction), so oracles computed
+  # here compare bit for bit as before.
+  if(CMAKE_BUILD_TYPE STREQUAL "Release")
+    target_compile_options(${T_NAME} PRIVATE -O1)
+  endif()
   # One thread unless a test sets its own count: ctest may run tests side by side, and
   # oversubscribed OpenMP barriers are very slow. Results do not depend on the count. The tests
   # that use both cores (thread-count comparisons, branch processes: the TWO_CORES filter;

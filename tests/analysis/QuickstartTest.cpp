@@ -13,7 +13,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -59,18 +58,21 @@ void expect_ok_rows_finite(const CsvTable& t, const std::string& q,
 std::string with_value(const std::string& toml, const std::string& key, const std::string& value) {
     std::istringstream in(toml);
     std::ostringstream out;
-    const std::regex assign("^" + key + R"(\s*=\s*(.*)$)");
     bool done = false, skipping = false;
     for (std::string line; std::getline(in, line);) {
-        std::smatch m;
         if (skipping) {
             skipping = line.find(']') == std::string::npos;
             continue;
         }
-        if (!done && std::regex_match(line, m, assign)) {
+        // "key = value", spaces around '=' optional
+        const std::size_t eq = line.find('=');
+        const bool assigns = !done && line.starts_with(key) && eq != std::string::npos &&
+                             line.find_first_not_of(' ', key.size()) == eq;
+        if (assigns) {
             out << key << " = " << value << "\n";
-            const std::string v = m[1];
-            skipping = v.starts_with("[") && v.find(']') == std::string::npos;
+            const std::size_t v = line.find_first_not_of(' ', eq + 1);
+            skipping =
+                v != std::string::npos && line[v] == '[' && line.find(']', v) == std::string::npos;
             done = true;
             continue;
         }
