@@ -13,7 +13,8 @@ void Particles::add(std::uint64_t grain_id, double r, double px, double py, doub
     x.push_back(px);
     y.push_back(py);
     for (auto* v : {&vx, &vy, &omega, &fx, &fy, &torque}) v->push_back(0.0);
-    if (theta.size() + 1 == id.size()) theta.push_back(0.0);  // tracked unless it was not
+    // θ from 0, unless the grains added before this one were not tracking it
+    if (theta.size() + 1 == id.size()) theta.push_back(0.0);
 }
 
 namespace {
