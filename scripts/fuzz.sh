@@ -23,6 +23,9 @@ names=()
 for t in "${targets[@]}"; do names+=("fuzz_$t"); done
 "$root/scripts/sanitized-build.sh" "${names[@]}" grainfork_fuzz_seeds
 
+# The targets run side by side (each for SECONDS of wall time), each into its own log, printed
+# when it ends; the script fails if any fails.
+pids=()
 for t in "${targets[@]}"; do
   seeds="$root/fuzz/seeds/$t"
   corpus="$build/fuzz/corpus/$t"
@@ -38,5 +41,17 @@ for t in "${targets[@]}"; do
   echo "fuzz.sh: fuzzing $t for ${seconds}s" >&2
   "$build/fuzz/fuzz_$t" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" \
-    "$corpus" "$seeds" "$root/fuzz/regressions/$t"
+    "$corpus" "$seeds" "$root/fuzz/regressions/$t" > "$build/fuzz/$t.log" 2>&1 &
+  pids+=("$!")
 done
+failed=()
+for k in "${!targets[@]}"; do
+  t="${targets[$k]}"
+  if wait "${pids[$k]}"; then
+    echo "fuzz.sh: $t: $(grep -E '^Done [0-9]+ runs' "$build/fuzz/$t.log" || echo 'done')" >&2
+  else
+    cat "$build/fuzz/$t.log" >&2
+    failed+=("$t")
+  fi
+done
+[ ${#failed[@]} -eq 0 ] || { echo "fuzz.sh: FAILED: ${failed[*]} (inputs in $build/fuzz/artifacts/)" >&2; exit 1; }
