@@ -19,6 +19,8 @@ struct ExecJob {
     /// A descriptor the process inherits as fd 3 (the job lock, so the lock outlives a killed
     /// scheduler while the job still runs); -1: none. Executors that run elsewhere ignore it.
     int inherit_fd = -1;
+    /// Queued ahead of every queued attempt that is not (e.g. a rewind that branches wait for).
+    bool urgent = false;
 };
 
 /// How an attempt ended.

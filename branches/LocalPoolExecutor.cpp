@@ -9,6 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -99,7 +100,11 @@ LocalPoolExecutor::~LocalPoolExecutor() {
 }
 
 void LocalPoolExecutor::submit(const ExecJob& job) {
-    queue_.push_back(job);
+    if (!job.urgent) return queue_.push_back(job);
+    // after the urgent ones already queued, before the rest (each in its order of submission)
+    const auto first_plain =
+        std::find_if(queue_.begin(), queue_.end(), [](const ExecJob& q) { return !q.urgent; });
+    queue_.insert(first_plain, job);
 }
 
 void LocalPoolExecutor::start_queued(std::vector<ExecResult>& done) {

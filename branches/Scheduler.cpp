@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 /// `SPEC --attempt N`: the arguments of `grainfork branch-exec`.
-std::vector<std::string> exec_args(const BranchJob& job, int attempt) {
+std::vector<std::string> exec_args(const PoolJob& job, int attempt) {
     return {(job.dir / job_files::kSpec).string(), "--attempt", std::to_string(attempt)};
 }
 
@@ -60,6 +60,19 @@ bool retryable(const ExecResult& r) {
 
 }  // namespace
 
+PoolJob pool_job(const BranchJob& job) {
+    PoolJob p;
+    p.dir = job.dir;
+    p.label = job.label;
+    p.kind = job.spec.kind->name;
+    p.parent_hash = job.spec.parent_hash;
+    p.spec_hash = job.spec.spec_hash();
+    p.spec_json = job.spec.to_json();
+    p.problem = [dir = job.dir, spec = job.spec] { return result_problem(dir, spec); };
+    p.stale = {job_files::kFrames};
+    return p;
+}
+
 std::size_t SchedulerReport::count(JobReport::Outcome o) const {
     std::size_t n = 0;
     for (const auto& j : jobs) n += j.outcome == o;
@@ -91,13 +104,23 @@ Scheduler::~Scheduler() {
         if (e.lock_fd >= 0) ::close(e.lock_fd);
 }
 
-void Scheduler::add(BranchJob job) {
+void Scheduler::add(PoolJob job) {
     {
         std::lock_guard<std::mutex> g(mutex_);
         if (closed_) throw Error("Scheduler::add after finish()");
-        incoming_.push_back(std::move(job));
+        if (!stopped_) {
+            incoming_.push_back(std::move(job));
+            wake_.notify_all();
+            return;
+        }
     }
-    wake_.notify_all();
+    // the worker has stopped (interrupted): the job ends at once
+    JobReport r;
+    r.label = job.label;
+    r.dir = job.dir;
+    r.outcome = JobReport::Outcome::Cancelled;
+    r.detail = "interrupted";
+    if (job.on_end) job.on_end(r);
 }
 
 void Scheduler::add(const std::vector<BranchJob>& jobs) {
@@ -117,8 +140,10 @@ SchedulerReport Scheduler::finish() {
     return r;
 }
 
-void Scheduler::log_line(const char* fmt, const std::string& a, const std::string& b) {
+void Scheduler::log_line(const char* noun, const char* fmt, const std::string& a,
+                         const std::string& b) {
     if (!options_.log) return;
+    std::fprintf(options_.log, "grainfork: %s ", noun);
     std::fprintf(options_.log, fmt, a.c_str(), b.c_str());
     std::fflush(options_.log);
 }
@@ -131,38 +156,40 @@ void Scheduler::end(Entry& e, JobReport::Outcome o, const std::string& detail) {
         ::close(e.lock_fd);
         e.lock_fd = -1;
     }
+    if (e.job.on_end) e.job.on_end(e.report);
 }
 
 void Scheduler::start(std::size_t index) {
     Entry& e = entries_[index];
-    const BranchJob& job = e.job;
+    const PoolJob& job = e.job;
+    const char* noun = job.noun.c_str();
     try {
         fs::create_directories(job.dir);
-        const std::string problem = result_problem(job.dir, job.spec);
+        const std::string problem = job.problem();
         if (problem.empty()) {
             end(e, JobReport::Outcome::Skipped, "valid result present");
-            if (!options_.quiet) log_line("grainfork: branch %s: already done%s\n", job.label, "");
+            if (!options_.quiet) log_line(noun, "%s: already done%s\n", job.label, "");
             return;
         }
         // a result that is there but not this job's (damaged, or of another spec: e.g. one
         // made before its kind saved frames) is replaced: say why
         if (!options_.quiet && fs::exists(job.dir / job_files::kResult))
-            log_line("grainfork: branch %s: running it again: %s\n", job.label, problem);
+            log_line(noun, "%s: running it again: %s\n", job.label, problem);
         // a job process of a parent just killed releases the lock once it has finished dying
         e.lock_fd = try_lock_job(job.dir, std::chrono::seconds(3));
         if (e.lock_fd < 0) {
             end(e, JobReport::Outcome::Busy, "another process is running this job");
-            log_line("grainfork: branch %s: %s\n", job.label, e.report.detail);
+            log_line(noun, "%s: %s\n", job.label, e.report.detail);
             return;
         }
         // whatever is left of an earlier, unfinished or failed run goes; the new attempt's
         // files replace it atomically
         for (const char* f : {job_files::kResult, job_files::kFailure}) fs::remove(job.dir / f);
-        fs::remove_all(job.dir / job_files::kFrames);
-        write_text_atomic(job.dir / job_files::kSpec, job.spec.to_json());
+        for (const std::string& f : job.stale) fs::remove_all(job.dir / f);
+        write_text_atomic(job.dir / job_files::kSpec, job.spec_json);
     } catch (const std::exception& ex) {
         end(e, JobReport::Outcome::Failed, ex.what());
-        log_line("grainfork: branch %s: failed: %s\n", job.label, ex.what());
+        log_line(noun, "%s: failed: %s\n", job.label, ex.what());
         return;
     }
     e.report.attempts = 1;
@@ -173,14 +200,16 @@ void Scheduler::start(std::size_t index) {
     x.log_file = job.dir / job_files::kStderr;
     x.timeout_seconds = options_.timeout_seconds;
     x.inherit_fd = e.lock_fd;
+    x.urgent = job.urgent;
     executor_->submit(x);
 }
 
 void Scheduler::handle(const ExecResult& r) {
     Entry& e = entries_.at(r.id);
-    const BranchJob& job = e.job;
+    const PoolJob& job = e.job;
+    const char* noun = job.noun.c_str();
     ExecResult res = r;
-    if (res.ok() && !has_valid_result(job.dir, job.spec)) {
+    if (res.ok() && !job.problem().empty()) {
         res.kind = ExecResult::Kind::Exited;
         res.exit_code = 1;
         res.message = "exited with status 0 but left no valid result";
@@ -190,13 +219,13 @@ void Scheduler::handle(const ExecResult& r) {
         if (!options_.quiet) {
             char buf[64];
             std::snprintf(buf, sizeof buf, " (%.1f s)", res.wall_seconds);
-            log_line("grainfork: branch %s: done%s\n", job.label, buf);
+            log_line(noun, "%s: done%s\n", job.label, buf);
         }
         return;
     }
     const std::string why = res.message.empty() ? res.describe() : res.message;
     if (retryable(res) && e.report.attempts <= static_cast<int>(options_.retries)) {
-        log_line("grainfork: branch %s: %s; retrying\n", job.label, why);
+        log_line(noun, "%s: %s; retrying\n", job.label, why);
         ExecJob x;
         x.id = r.id;
         x.attempt = ++e.report.attempts;
@@ -204,13 +233,14 @@ void Scheduler::handle(const ExecResult& r) {
         x.log_file = job.dir / job_files::kStderr;
         x.timeout_seconds = options_.timeout_seconds;
         x.inherit_fd = e.lock_fd;
+        x.urgent = job.urgent;
         executor_->submit(x);
         return;
     }
     nlohmann::ordered_json f;
-    f["kind"] = job.spec.kind->name;
-    f["parent_hash"] = job.spec.parent_hash;
-    f["spec_hash"] = job.spec.spec_hash();
+    f["kind"] = job.kind;
+    f["parent_hash"] = job.parent_hash;
+    f["spec_hash"] = job.spec_hash;
     f["attempts"] = e.report.attempts;
     f["reason"] = why;
     f["exit_status"] = res.kind == ExecResult::Kind::Exited ? nlohmann::ordered_json(res.exit_code)
@@ -219,27 +249,27 @@ void Scheduler::handle(const ExecResult& r) {
     f["timed_out"] = res.kind == ExecResult::Kind::TimedOut;
     f["stderr_tail"] = tail_of(job.dir / job_files::kStderr);
     nlohmann::ordered_json result;
-    result["kind"] = job.spec.kind->name;
+    result["kind"] = job.kind;
     result["status"] = "failed";
-    result["parent_hash"] = job.spec.parent_hash;
-    result["spec_hash"] = job.spec.spec_hash();
+    result["parent_hash"] = job.parent_hash;
+    result["spec_hash"] = job.spec_hash;
     result["reason"] = why;
     try {
         write_text_atomic(job.dir / job_files::kFailure, f.dump(2) + "\n");
         write_text_atomic(job.dir / job_files::kResult, result.dump(2) + "\n");
     } catch (const std::exception& ex) {
-        log_line("grainfork: branch %s: cannot record the failure: %s\n", job.label, ex.what());
+        log_line(noun, "%s: cannot record the failure: %s\n", job.label, ex.what());
     }
     end(e, JobReport::Outcome::Failed, why);
     char buf[64];
     std::snprintf(buf, sizeof buf, " after %d attempt%s", e.report.attempts,
                   e.report.attempts == 1 ? "" : "s");
-    log_line("grainfork: branch %s: FAILED: %s\n", job.label, why + buf);
+    log_line(noun, "%s: FAILED: %s\n", job.label, why + buf);
 }
 
 void Scheduler::loop() {
     for (;;) {
-        std::deque<BranchJob> fresh;
+        std::deque<PoolJob> fresh;
         bool closed = false;
         {
             std::unique_lock<std::mutex> lk(mutex_);
@@ -251,9 +281,13 @@ void Scheduler::loop() {
         }
         if (interrupted_) {
             executor_->cancel_all();
+            std::lock_guard<std::mutex> g(mutex_);  // what add() queues from now on ends there
+            stopped_ = true;
+            for (PoolJob& j : incoming_) fresh.push_back(std::move(j));
+            incoming_.clear();
             for (Entry& e : entries_)
                 if (!e.finished) end(e, JobReport::Outcome::Cancelled, "interrupted");
-            for (BranchJob& j : fresh) {
+            for (PoolJob& j : fresh) {
                 entries_.push_back({std::move(j), {}, -1, false});
                 entries_.back().report.label = entries_.back().job.label;
                 entries_.back().report.dir = entries_.back().job.dir;
@@ -261,7 +295,7 @@ void Scheduler::loop() {
             }
             return;
         }
-        for (BranchJob& j : fresh) {
+        for (PoolJob& j : fresh) {
             entries_.push_back({std::move(j), {}, -1, false});
             Entry& e = entries_.back();
             e.report.label = e.job.label;

@@ -3,6 +3,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -49,6 +50,27 @@ struct SchedulerReport {
     int exit_code() const;
 };
 
+/// What the scheduler needs of a job: its directory and label, the spec.json an attempt runs
+/// (`grainfork branch-exec DIR/spec.json`, which dispatches on the spec's "kind"), how to tell
+/// a valid result, and what to clear before a new attempt. Branch jobs (pool_job(BranchJob))
+/// and the rewinds of events (branches/RunBranches.cpp) are both made into these.
+struct PoolJob {
+    std::filesystem::path dir;
+    std::string label;          ///< for messages and the report
+    std::string noun = "branch";  ///< how log lines name it: "branch", "rewind"
+    std::string kind, parent_hash, spec_hash;  ///< for failure.json and a failed result.json
+    std::string spec_json;                     ///< written to DIR/spec.json before an attempt
+    /// "" if DIR holds this job's valid result, else what is missing or wrong.
+    std::function<std::string()> problem;
+    std::vector<std::string> stale;  ///< removed (files or directories, relative to DIR) first
+    bool urgent = false;             ///< started before every queued job that is not
+    /// Called in the scheduler's thread when the job has ended (whatever the outcome).
+    std::function<void(const JobReport&)> on_end;
+};
+
+/// The pool job of a branch job (its problem is result_problem; frames/ is stale).
+PoolJob pool_job(const BranchJob& job);
+
 /// Runs branch jobs on an executor, pipelined with whatever adds them: add() only queues (it
 /// never waits for a job, so the shear loop can call it from its snapshot event), a worker
 /// thread does the rest. Per job, in that thread:
@@ -67,15 +89,16 @@ class Scheduler {
     Scheduler(const Scheduler&) = delete;
     Scheduler& operator=(const Scheduler&) = delete;
 
-    /// Queues a job; thread-safe and non-blocking.
-    void add(BranchJob job);
+    /// Queues a job; thread-safe and non-blocking (also from an on_end callback).
+    void add(PoolJob job);
+    void add(const BranchJob& job) { add(pool_job(job)); }
     void add(const std::vector<BranchJob>& jobs);
     /// No more jobs: waits until every job has ended and returns the report.
     SchedulerReport finish();
 
   private:
     struct Entry {
-        BranchJob job;
+        PoolJob job;
         JobReport report;
         int lock_fd = -1;
         bool finished = false;
@@ -84,14 +107,16 @@ class Scheduler {
     void start(std::size_t index);
     void handle(const ExecResult& r);
     void end(Entry& e, JobReport::Outcome o, const std::string& detail);
-    void log_line(const char* fmt, const std::string& a, const std::string& b);
+    /// "grainfork: <noun> " + fmt with a and b.
+    void log_line(const char* noun, const char* fmt, const std::string& a, const std::string& b);
 
     std::unique_ptr<Executor> executor_;
     SchedulerOptions options_;
     std::mutex mutex_;
     std::condition_variable wake_;
-    std::deque<BranchJob> incoming_;  // guarded by mutex_
+    std::deque<PoolJob> incoming_;  // guarded by mutex_
     bool closed_ = false;             // guarded by mutex_
+    bool stopped_ = false;            // the worker has stopped on the stop flag; guarded by mutex_
     std::atomic<bool> interrupted_{false};
     std::vector<Entry> entries_;  // worker thread only (until finish() joins)
     std::thread worker_;

@@ -204,7 +204,11 @@ void register_branch(CLI::App& app) {
         cmd->group("");  // hidden: the scheduler's entry point into a fresh process
         cmd->add_option("SPEC", o->spec, "JOB/spec.json")->required();
         cmd->add_option("--attempt", o->attempt, "attempt number (recorded in provenance.json)");
-        cmd->callback([o] { set_exit(exec_branch_job(o->spec, o->attempt)); });
+        cmd->callback([o] {
+            // a rewind of the events (run/EventRewind) or a branch test
+            set_exit(is_rewind_spec(o->spec) ? exec_rewind_job(o->spec)
+                                             : exec_branch_job(o->spec, o->attempt));
+        });
     }
 }
 

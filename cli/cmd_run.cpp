@@ -130,13 +130,16 @@ void register_run(CLI::App& app) {
             RunStatus s = prepare_run(c, o->out, opts);
             if (s != RunStatus::Ok) return set_exit(code(s));
             // the branch pool runs beside the shear: the shear takes the cores it leaves
-            if (o->common.threads == 0 && (!c.branches.kinds.empty() || !c.events.kinds.empty()))
+            const bool pool =
+                !c.branches.kinds.empty() || !c.events.kinds.empty() || c.events.rewinds();
+            if (o->common.threads == 0 && pool)
                 omp_set_num_threads(shear_threads_beside_pool(c.branches.jobs));
             ShearBranches branches(o->out, c, opts.stop, opts.quiet);
             opts.on_snapshot = [&](const SnapshotEntry& e) { branches.add_snapshot(e); };
             opts.on_event_snapshot = [&](const EventSnapshotEntry& e) {
                 branches.add_event_snapshot(e);
             };
+            if (c.events.rewinds()) opts.rewinder = &branches;
             s = shear_run(o->out, true, opts);
             const SchedulerReport r = branches.finish();  // the snapshots' jobs run to the end
             // tables and figures; a failure here is reported and does not change the exit code

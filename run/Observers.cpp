@@ -97,6 +97,7 @@ void EventObserver::on_event(const Event& e, Simulation& sim) {
         const std::string row = event_row(ev);
         if (std::fputs(row.c_str(), out_) < 0 || std::fflush(out_) != 0)
             throw_file_error(file_, "write failed", errno);
+        if (on_confirmed) on_confirmed(ev);
     }
 }
 

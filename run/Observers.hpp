@@ -100,6 +100,8 @@ class EventObserver final : public Observer {
     void on_event(const Event& e, Simulation& sim) override;
     /// The detectors' state (stored with each resume point).
     std::string state() const { return detectors_.state_json(); }
+    /// Called with each event once its row is in the file.
+    std::function<void(const CatalogEvent&)> on_confirmed;
 
   private:
     std::filesystem::path file_;

@@ -112,12 +112,28 @@ class Recorder {
 };
 
 /// The event snapshots of a complete shear: the configured rewinds (made where missing), each
-/// handed to on_event_snapshot.
-void finish_events(const fs::path& dir, Manifest& m, const RunConfig& config,
-                   const RunOptions& options) {
-    for (const EventSnapshotEntry& e :
-         rewind_configured(dir, m, config, options.skin, options.quiet))
+/// handed to on_event_snapshot. Interrupted if the stop flag ended a rewind in the pool.
+RunStatus finish_events(const fs::path& dir, Manifest& m, const RunConfig& config,
+                        const RunOptions& options) {
+    std::vector<EventSnapshotEntry> made;
+    try {
+        made = rewind_configured(dir, m, config, options.skin, options.quiet, options.rewinder);
+    } catch (const Error&) {
+        if (options.stop && options.stop->load()) return RunStatus::Interrupted;
+        throw;
+    }
+    for (const EventSnapshotEntry& e : made)
         if (options.on_event_snapshot) options.on_event_snapshot(e);
+    return RunStatus::Ok;
+}
+
+/// Hands the rewinder the rewinds that the rules select as soon as `e` is confirmed.
+void queue_early_rewind(const Manifest& m, const RunConfig& config, const RunOptions& options,
+                        const CatalogEvent& e) {
+    if (!options.rewinder) return;
+    const std::string rule = early_rule(e, config.events);
+    if (!rule.empty())
+        options.rewinder->queue(plan_rewind(m, config.events, e, rule, config.events.rewind_after));
 }
 
 /// An interrupted or blown-up preparation (`shear` false) or shear: a checkpoint to resume
@@ -280,8 +296,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
             std::fprintf(stderr, "grainfork: shear already complete in %s\n", dir.c_str());
         if (options.on_snapshot)
             for (const auto& e : m.snapshots) options.on_snapshot(e);
-        finish_events(dir, m, config, options);
-        return RunStatus::Ok;
+        return finish_events(dir, m, config, options);
     }
     // the starting point: prepared state, or the latest resume point
     settle_checkpoint(dir, m);
@@ -341,10 +356,17 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
         events = std::make_unique<EventObserver>(dir / layout::kEventsCsv, std::move(detectors));
     }
     std::erase_if(m.keyframes, [&](const KeyframeEntry& k) { return k.step > start_step; });
-    m.event_snapshots.clear();  // made once the shear is complete
+    m.event_snapshots.clear();  // listed once the shear is complete
     const std::uint64_t stage_ends = truncate_thermo(dir / layout::kThermo, start_step, start_rows);
     // drop manifest entries the resumed run will write again
     std::erase_if(m.snapshots, [&](const SnapshotEntry& e) { return e.step > start_step; });
+    if (events) {
+        // the early rewinds of the events seen before the start point, then of each as it comes
+        for (const CatalogEvent& e : read_catalog(dir)) queue_early_rewind(m, config, options, e);
+        events->on_confirmed = [&](const CatalogEvent& e) {
+            queue_early_rewind(m, config, options, e);
+        };
+    }
     m.shear_status = "running";
     m.final_hash.clear();
     m.message.clear();
@@ -392,11 +414,12 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
             m.write(dir);
         },
         keyframe_every);
-    // the detectors first: every resume point after them records what they have seen
+    // keyframes first: an event confirmed at a step rewinds from the bases written up to it;
+    // then the detectors: every resume point after them records what they have seen
     std::vector<Observer*> more;
+    if (keyframe_every > 0) more.push_back(&keyframes);
     if (events) more.push_back(events.get());
     more.push_back(&snapshots);
-    if (keyframe_every > 0) more.push_back(&keyframes);
     rec.set_events(events.get());
     const RunOutcome out =
         run_protocol(protocol, sim, rec.observers(protocol, options.quiet, more), options.stop);
@@ -407,8 +430,7 @@ RunStatus shear_run(const fs::path& dir, bool resume, const RunOptions& options)
     m.shear_status = "complete";
     m.final_hash = state_hash(sim.state());
     m.write(dir);
-    finish_events(dir, m, config, options);
-    return RunStatus::Ok;
+    return finish_events(dir, m, config, options);
 }
 
 }  // namespace grainfork

@@ -11,6 +11,8 @@
 
 namespace grainfork {
 
+class Rewinder;
+
 struct RunOptions {
     bool quiet = false;                       ///< no progress display on stderr
     const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT/SIGTERM: checkpoint and return
@@ -22,6 +24,10 @@ struct RunOptions {
     /// Called for each rewound event state (`[events]` rewinds) once the shear is complete,
     /// those the manifest already lists included (their branch jobs are queued here too).
     std::function<void(const EventSnapshotEntry&)> on_event_snapshot;
+    /// Where the `[events]` rewinds are made (`grainfork run`: the branch pool, which starts
+    /// those of the peak and of the drops above rewind_above as soon as they are confirmed,
+    /// while the shear goes on); null: in this process once the shear is complete.
+    Rewinder* rewinder = nullptr;
 };
 
 /// The provenance of a state the run writes: this build, the run's config hash and `parent`.

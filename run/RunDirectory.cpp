@@ -25,6 +25,12 @@ std::string layout::event_snapshot_file(std::uint64_t id, const std::string& whe
     return buf;
 }
 
+std::string layout::rewind_job_dir(std::uint64_t id) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s/rewind_%04llu", kEvents, static_cast<unsigned long long>(id));
+    return buf;
+}
+
 std::string layout::keyframe_file(std::uint64_t step) {
     char buf[96];
     std::snprintf(buf, sizeof buf, "%s/keyframes/step_%012llu.gfsnap", kEvents,

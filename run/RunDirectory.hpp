@@ -39,6 +39,8 @@ inline constexpr const char* kEventsCsv = "events.csv";
 inline constexpr const char* kEvents = "events";
 /// Relative path of the rewound state of event `id`, `when` = "before" | "after".
 std::string event_snapshot_file(std::uint64_t id, const std::string& when);
+/// Relative path of the job directory of the rewind of event `id` (docs/events.md).
+std::string rewind_job_dir(std::uint64_t id);
 /// Relative path of the keyframe (a kept rewind base) at `step`.
 std::string keyframe_file(std::uint64_t step);
 /// Relative path of snapshot `index` taken at target strain `target`.

@@ -77,6 +77,25 @@ cmp A/events.csv B/events.csv || fail "events.csv differs after kill + resume"
 [ "$(event_states B)" = "$ref" ] || fail "rewound states differ after kill + resume"
 echo "ok: SIGKILL + resume gives the same catalog and rewound states"
 
+# `run` makes the rewinds in its branch pool (events/rewind_<id>/, a job each, the states as
+# `shear` makes them in its own process); SIGKILL mid-shear and rerun: the same states again
+n=$(ls A/events/rewind_*/result.json 2> /dev/null | wc -l)
+[ "$n" -ge 3 ] || fail "run made $n rewinds in the pool"
+ls A/events/rewind_*/stderr.log > /dev/null || fail "no pool process ran the rewinds"
+"$gf" prepare cfg.toml --out C --quiet
+export GRAINFORK_PYTHON=/bin/true  # C's figures are not what this checks: not drawn
+"$gf" run cfg.toml --out C --quiet & pid=$!
+for _ in $(seq 1 1000); do
+  [ "$(count_snaps C)" -ge 2 ] && break
+  sleep 0.01
+done
+kill -9 "$pid" 2>/dev/null || fail "the run finished before it could be killed"
+wait "$pid" 2>/dev/null || true
+"$gf" run cfg.toml --out C --quiet 2> rerun.log || fail "rerun failed: $(cat rerun.log)"
+[ "$(event_states C)" = "$ref" ] || fail "rewound states differ after kill + rerun of run"
+unset GRAINFORK_PYTHON
+echo "ok: run's pool rewinds, SIGKILL + rerun gives the same rewound states"
+
 "$gf" events A > events.txt
 grep -q " peak " events.txt || fail "events does not list the peak: $(cat events.txt)"
 grep -q "events/event_" events.txt || fail "events does not list the rewound states"

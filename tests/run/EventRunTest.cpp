@@ -204,3 +204,87 @@ TEST(EventRun, ANoEventRuleWarnsAndAtEventRewindsOnDemand) {
     EXPECT_EQ(event_states(dir, c, "largest:2", 0.3, true).size(), 2u);
     EXPECT_THROW(event_states(dir, c, "peak2", 0.3, true), Error);
 }
+
+namespace {
+
+/// A rewinder that logs what it is handed, among the shear's snapshots, and makes the rewinds
+/// in this process when their results are asked for.
+struct LoggingRewinder final : Rewinder {
+    fs::path dir;
+    std::vector<std::string> log;
+    std::vector<std::string> queued;       // spec hash + base hash of each queue() call
+    std::vector<RewindTask> final_tasks;   // what results() was asked for
+    void queue(const RewindTask& t) override {
+        log.push_back("queue " + std::to_string(t.event) + " " + t.rule);
+        queued.push_back(t.spec_hash() + t.base_hash);
+    }
+    std::vector<RewindResult> results(const std::vector<RewindTask>& tasks) override {
+        log.push_back("results");
+        final_tasks = tasks;
+        std::vector<RewindResult> out;
+        for (const RewindTask& t : tasks) out.push_back(make_rewind(dir, t, 0.3, true));
+        return out;
+    }
+};
+
+}  // namespace
+
+// With a rewinder (the branch pool of `grainfork run`), the peak and the drops above
+// rewind_above are handed over as soon as they are confirmed, while the shear goes on, as the
+// very tasks the final selection asks for (so the pool makes each once); the rest (the largest
+// drops) once the shear is complete; the states are those of the in-process rewinds.
+TEST(EventRun, ARewinderGetsThePeakAndTheDropsAboveWhileTheShearGoesOn) {
+    const fs::path ref = reference();
+    std::vector<double> sizes;
+    for (const auto& e : read_catalog(ref))
+        if (e.kind == "drop") sizes.push_back(e.size);
+    ASSERT_GE(sizes.size(), 3u);
+    std::sort(sizes.rbegin(), sizes.rend());
+    ASSERT_GT(sizes[1], sizes[2]);
+    char above[64];  // a threshold that exactly the two largest drops exceed
+    std::snprintf(above, sizeof above, "rewind_above = %.17g\n", 0.5 * (sizes[1] + sizes[2]));
+
+    const fs::path dir = scratch("rewinder");
+    const RunConfig c = RunConfig::from_string(kBase + kEvents + above, "c");
+    LoggingRewinder rewinder;
+    rewinder.dir = dir;
+    RunOptions o = quiet();
+    o.rewinder = &rewinder;
+    o.on_snapshot = [&](const SnapshotEntry& e) {
+        rewinder.log.push_back("snapshot " + std::to_string(e.index));
+    };
+    ASSERT_EQ(prepare_run(c, dir, o), RunStatus::Ok);
+    ASSERT_EQ(shear_run(dir, false, o), RunStatus::Ok);
+
+    const auto& log = rewinder.log;
+    SCOPED_TRACE(::testing::PrintToString(log));
+    const auto last = std::find(log.begin(), log.end(), "snapshot 3");
+    ASSERT_NE(last, log.end());
+    EXPECT_EQ(std::count_if(log.begin(), last, [](const std::string& l) {
+                  return l.rfind("queue ", 0) == 0;
+              }),
+              3);  // the peak and the two drops above, all before the end of the shear
+    EXPECT_EQ(std::count_if(log.begin(), log.end(), [](const std::string& l) {
+                  return l.rfind("queue ", 0) == 0;
+              }),
+              3);
+    EXPECT_EQ(log.back(), "results");
+    // every early task is one the final selection asks for again (same spec, same base)
+    std::vector<std::string> final_keys;
+    for (const RewindTask& t : rewinder.final_tasks) final_keys.push_back(t.spec_hash() + t.base_hash);
+    EXPECT_GE(final_keys.size(), 4u);  // + the third largest drop
+    for (const std::string& k : rewinder.queued)
+        EXPECT_NE(std::find(final_keys.begin(), final_keys.end(), k), final_keys.end());
+    // the results are valid jobs, and the states those of the reference run's rewinds
+    for (const RewindTask& t : rewinder.final_tasks) EXPECT_EQ(rewind_problem(dir, t), "");
+    const Manifest a = Manifest::read(dir), b = Manifest::read(ref);
+    EXPECT_EQ(a.final_hash, b.final_hash);
+    std::map<std::string, std::string> ref_states;
+    for (const auto& e : b.event_snapshots) ref_states[e.file] = e.state_hash;
+    for (const auto& e : b.event_snapshots) {
+        const auto it = std::find_if(a.event_snapshots.begin(), a.event_snapshots.end(),
+                                     [&](const EventSnapshotEntry& x) { return x.file == e.file; });
+        ASSERT_NE(it, a.event_snapshots.end()) << e.file;
+        EXPECT_EQ(it->state_hash, e.state_hash) << e.file;
+    }
+}
