@@ -56,8 +56,8 @@ struct SchedulerReport {
 /// and the rewinds of events (branches/RunBranches.cpp) are both made into these.
 struct PoolJob {
     std::filesystem::path dir;
-    std::string label;          ///< for messages and the report
-    std::string noun = "branch";  ///< how log lines name it: "branch", "rewind"
+    std::string label;                         ///< for messages and the report
+    std::string noun = "branch";               ///< how log lines name it: "branch", "rewind"
     std::string kind, parent_hash, spec_hash;  ///< for failure.json and a failed result.json
     std::string spec_json;                     ///< written to DIR/spec.json before an attempt
     /// "" if DIR holds this job's valid result, else what is missing or wrong.
@@ -115,8 +115,8 @@ class Scheduler {
     std::mutex mutex_;
     std::condition_variable wake_;
     std::deque<PoolJob> incoming_;  // guarded by mutex_
-    bool closed_ = false;             // guarded by mutex_
-    bool stopped_ = false;            // the worker has stopped on the stop flag; guarded by mutex_
+    bool closed_ = false;           // guarded by mutex_
+    bool stopped_ = false;          // the worker has stopped on the stop flag; guarded by mutex_
     std::atomic<bool> interrupted_{false};
     std::vector<Entry> entries_;  // worker thread only (until finish() joins)
     std::thread worker_;

@@ -3,6 +3,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>  // SSE2: part of every x86-64 CPU, so no -m flag is needed
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>  // AVX2 (D4): used only under the "avx2" target, chosen at run time
+#endif
 
 namespace grainfork::lanes {
 
@@ -131,6 +134,71 @@ inline D2 select(M2 m, D2 x, D2 y) {
 }
 #endif
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#define GRAINFORK_HAVE_D4 1
+// Four doubles side by side (AVX2), for the code paths compiled for AVX2 and chosen at run time
+// where the CPU has it (engine/PairForces.cpp: avx2_available()). The same IEEE-754 operations
+// per lane as D2 and as double — vaddpd, vsubpd, vmulpd, vdivpd, vsqrtpd are correctly rounded,
+// and no fused multiply-add is enabled ("avx2" does not imply "fma", and -ffp-contract=off) —
+// so the lanes give the bits of D2 and of the scalar formula. Everything here carries the
+// "avx2" target (GRAINFORK_AVX2): only functions compiled for AVX2 may call it.
+#define GRAINFORK_AVX2 __attribute__((target("avx2")))
+struct D4 {
+    __m256d v;
+    D4() = default;
+    GRAINFORK_AVX2 explicit D4(__m256d x) : v(x) {}
+    GRAINFORK_AVX2 D4(double x)
+        : v(_mm256_set1_pd(x)) {}  // NOLINT: broadcasts, like a scalar in a formula
+    GRAINFORK_AVX2 static D4 load(const double* a) { return D4(_mm256_loadu_pd(a)); }
+    GRAINFORK_AVX2 void store(double* a) const { _mm256_storeu_pd(a, v); }
+};
+struct M4 {
+    __m256d m;
+};
+GRAINFORK_AVX2 inline D4 operator+(D4 a, D4 b) {
+    return D4(_mm256_add_pd(a.v, b.v));
+}
+GRAINFORK_AVX2 inline D4 operator-(D4 a, D4 b) {
+    return D4(_mm256_sub_pd(a.v, b.v));
+}
+GRAINFORK_AVX2 inline D4 operator*(D4 a, D4 b) {
+    return D4(_mm256_mul_pd(a.v, b.v));
+}
+GRAINFORK_AVX2 inline D4 operator/(D4 a, D4 b) {
+    return D4(_mm256_div_pd(a.v, b.v));
+}
+GRAINFORK_AVX2 inline D4 operator-(D4 a) {
+    return D4(_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0)));
+}
+GRAINFORK_AVX2 inline D4 sqrt(D4 a) {
+    return D4(_mm256_sqrt_pd(a.v));
+}
+GRAINFORK_AVX2 inline D4 abs(D4 a) {
+    return D4(_mm256_andnot_pd(_mm256_set1_pd(-0.0), a.v));
+}
+// ordered, quiet: false on NaN, as > (and as _mm_cmpgt_pd)
+GRAINFORK_AVX2 inline M4 operator>(D4 a, D4 b) {
+    return M4{_mm256_cmp_pd(a.v, b.v, _CMP_GT_OQ)};
+}
+// unordered, quiet: true on NaN, as != (and as _mm_cmpneq_pd)
+GRAINFORK_AVX2 inline M4 operator!=(D4 a, D4 b) {
+    return M4{_mm256_cmp_pd(a.v, b.v, _CMP_NEQ_UQ)};
+}
+GRAINFORK_AVX2 inline M4 operator&(M4 a, M4 b) {
+    return {_mm256_and_pd(a.m, b.m)};
+}
+GRAINFORK_AVX2 inline bool any(M4 a) {
+    return _mm256_movemask_pd(a.m) != 0;
+}
+/// Bit k set: lane k is true.
+GRAINFORK_AVX2 inline unsigned bits(M4 a) {
+    return static_cast<unsigned>(_mm256_movemask_pd(a.m));
+}
+GRAINFORK_AVX2 inline D4 select(M4 m, D4 a, D4 b) {
+    return D4(_mm256_blendv_pd(b.v, a.v, m.m));
+}
+#endif
+
 // The same vocabulary for plain doubles, so one formula serves both.
 using std::abs;
 using std::sqrt;
@@ -151,6 +219,12 @@ template <>
 struct MaskOf<D2> {
     using type = M2;
 };
+#if defined(GRAINFORK_HAVE_D4)
+template <>
+struct MaskOf<D4> {
+    using type = M4;
+};
+#endif
 template <class V>
 using Mask = typename MaskOf<V>::type;
 

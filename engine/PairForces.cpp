@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine/Error.hpp"
+
 namespace grainfork {
 
 void PairForces::rebuild(const NeighborList& list, const Particles& p, const ContactHistory& h) {
@@ -77,6 +79,115 @@ inline ContactGeometry PairForces::pair_geometry(std::uint32_t k, double lx, dou
     }
     g.wsum = st.ri * p.omega[i] + st.rj * p.omega[j];
     return g;
+}
+
+namespace {
+
+/// The lanes of the contact law: W pairs side by side, W = 2 (D2) or 4 (D4).
+template <class V>
+constexpr std::size_t kLaneWidth = sizeof(V) / sizeof(double);
+
+inline void lane_store(lanes::D2 v, double* a) {
+    a[0] = v.lane0();
+    a[1] = v.lane1();
+}
+inline lanes::D2 lane_load(const double* a, lanes::D2*) {
+    return lanes::D2::of(a[0], a[1]);
+}
+inline unsigned lane_bits(lanes::M2 m) {
+    return (lanes::lane0(m) ? 1u : 0u) | (lanes::lane1(m) ? 2u : 0u);
+}
+#if defined(GRAINFORK_HAVE_D4)
+GRAINFORK_AVX2 inline void lane_store(lanes::D4 v, double* a) {
+    v.store(a);
+}
+GRAINFORK_AVX2 inline lanes::D4 lane_load(const double* a, lanes::D4*) {
+    return lanes::D4::load(a);
+}
+GRAINFORK_AVX2 inline unsigned lane_bits(lanes::M4 m) {
+    return lanes::bits(m);
+}
+#endif
+
+/// The contact law on the touching pairs touch[u…nt) W at a time, as long as W remain: each
+/// pair's geometry (`geometry(touch)`) into lanes, the law, each lane's result to
+/// `finish(k, g, fx, fy, tq, sx, sy, sliding, delta)`. Returns the first pair left.
+template <class V, class Law, class Touch, class State, class Geometry, class Finish>
+inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u, std::size_t nt,
+                               const State* st, bool advance, double dt, Geometry& geometry,
+                               Finish& finish) {
+    constexpr std::size_t W = kLaneWidth<V>;
+    for (; u + W <= nt; u += W) {
+        ContactGeometry g[W];
+        double lx[W], ly[W], rsq[W], ri[W], rj[W], meff[W], vrx[W], vry[W], wsum[W], sx[W], sy[W];
+        for (std::size_t w = 0; w < W; ++w) {
+            g[w] = geometry(touch[u + w]);
+            lx[w] = g[w].lx;
+            ly[w] = g[w].ly;
+            rsq[w] = g[w].rsq;
+            ri[w] = g[w].ri;
+            rj[w] = g[w].rj;
+            meff[w] = g[w].meff;
+            vrx[w] = g[w].vrx;
+            vry[w] = g[w].vry;
+            wsum[w] = g[w].wsum;
+            sx[w] = st[touch[u + w].k].sx;
+            sy[w] = st[touch[u + w].k].sy;
+        }
+        V* const tag = nullptr;
+        ContactGeometryT<V> gv;
+        gv.lx = lane_load(lx, tag);
+        gv.ly = lane_load(ly, tag);
+        gv.rsq = lane_load(rsq, tag);
+        gv.ri = lane_load(ri, tag);
+        gv.rj = lane_load(rj, tag);
+        gv.meff = lane_load(meff, tag);
+        gv.vrx = lane_load(vrx, tag);
+        gv.vry = lane_load(vry, tag);
+        gv.wsum = lane_load(wsum, tag);
+        const ContactForceT<V> f =
+            law.force(gv, lane_load(sx, tag), lane_load(sy, tag), advance, dt);
+        double fx[W], fy[W], tq[W], nsx[W], nsy[W], delta[W];
+        lane_store(f.fx(), fx);
+        lane_store(f.fy(), fy);
+        lane_store(f.tq, tq);
+        lane_store(f.sx, nsx);
+        lane_store(f.sy, nsy);
+        lane_store(f.delta, delta);
+        const unsigned sliding = lane_bits(f.sliding);
+        for (std::size_t w = 0; w < W; ++w)
+            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w],
+                   ((sliding >> w) & 1u) != 0, delta[w]);
+    }
+    return u;
+}
+
+#if defined(GRAINFORK_HAVE_D4)
+/// force_pairs with four lanes, compiled for AVX2 (flatten: the law and the lambdas are
+/// inlined into it, so all of it is AVX2 code); called only where the CPU has AVX2.
+template <class Law, class Touch, class State, class Geometry, class Finish>
+GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
+    const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
+    bool advance, double dt, Geometry& geometry, Finish& finish) {
+    return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
+}
+#endif
+
+}  // namespace
+
+bool avx2_available() {
+#if defined(GRAINFORK_HAVE_D4)
+    static const bool yes = __builtin_cpu_supports("avx2");
+    return yes;
+#else
+    return false;
+#endif
+}
+
+void PairForces::set_lanes(LaneWidth w) {
+    if (w == LaneWidth::Avx2 && !avx2_available())
+        throw Error("lanes avx2: this CPU (or build) has no AVX2");
+    wide_ = w == LaneWidth::Avx2 || (w == LaneWidth::Auto && avx2_available());
 }
 
 std::size_t PairForces::compute(const ContactLaw& law, const Particles& p, const Setup& s) {
@@ -154,32 +265,14 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
             bad = std::min<std::size_t>(bad, k);
     };
-    // The contact law on two pairs at a time (SSE2 lanes: same bits as one at a time, about
-    // twice the division and square-root throughput), the odd one out alone.
+    // The contact law on four pairs at a time where the CPU has AVX2, then two at a time (SSE2),
+    // the odd one out alone: every lane width gives the bits of one pair at a time.
     std::size_t u = begin;
-    for (; u + 1 < nt; u += 2) {
-        const Touch ta = touch[u], tb = touch[u + 1];
-        const ContactGeometry a = geometry(ta), b = geometry(tb);
-        using lanes::D2;
-        ContactGeometryT<D2> g2;
-        g2.lx = D2::of(a.lx, b.lx);
-        g2.ly = D2::of(a.ly, b.ly);
-        g2.rsq = D2::of(a.rsq, b.rsq);
-        g2.ri = D2::of(a.ri, b.ri);
-        g2.rj = D2::of(a.rj, b.rj);
-        g2.meff = D2::of(a.meff, b.meff);
-        g2.vrx = D2::of(a.vrx, b.vrx);
-        g2.vry = D2::of(a.vry, b.vry);
-        g2.wsum = D2::of(a.wsum, b.wsum);
-        const PairState &sa = pstate_[ta.k], &sb = pstate_[tb.k];
-        const ContactForceT<D2> f =
-            law.force(g2, D2::of(sa.sx, sb.sx), D2::of(sa.sy, sb.sy), advance, dt);
-        const D2 fx = f.fx(), fy = f.fy();
-        finish(ta.k, a, fx.lane0(), fy.lane0(), f.tq.lane0(), f.sx.lane0(), f.sy.lane0(),
-               lanes::lane0(f.sliding), f.delta.lane0());
-        finish(tb.k, b, fx.lane1(), fy.lane1(), f.tq.lane1(), f.sx.lane1(), f.sy.lane1(),
-               lanes::lane1(f.sliding), f.delta.lane1());
-    }
+#if defined(GRAINFORK_HAVE_D4)
+    if (wide_)
+        u = force_pairs_avx2(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
+#endif
+    u = force_pairs<lanes::D2>(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
     if (u < nt) {
         const ContactGeometry g = geometry(touch[u]);
         const ContactForce f =

@@ -22,6 +22,13 @@ namespace grainfork {
 /// working order); pair indices are the list's. compute() and gather() are orphaned worksharing:
 /// every thread of a team calls them (or one thread outside a parallel region), after
 /// fit_team() outside the region.
+/// The widest lanes of the contact law: Auto = AVX2 where the CPU has it, else SSE2; Sse2 and
+/// Avx2 force one (Avx2 on a CPU without it is an error). Every choice gives the same bits.
+enum class LaneWidth { Auto, Sse2, Avx2 };
+
+/// True if this build and CPU can run the AVX2 lanes.
+bool avx2_available();
+
 class PairForces {
   public:
     /// A neighbor-list pair as the distance pass reads it (16 bytes: most pairs are not touching
@@ -59,6 +66,11 @@ class PairForces {
         /// history were evaluated at, and deciding contacts on it would change the state.
         bool keep_memory = false;
     };
+
+    /// The lane width of compute() (grainfork::Error for Avx2 where it is not available).
+    void set_lanes(LaneWidth w);
+    /// True if compute() runs four pairs at a time (AVX2).
+    bool wide() const { return wide_; }
 
     /// Room for the team of the next parallel region (call outside regions).
     void fit_team() { slots_.fit_team(); }
@@ -151,6 +163,7 @@ class PairForces {
     // read are refreshed only when the touching set changed.
     mutable std::vector<std::uint32_t> touching_by_key_;
     mutable bool touching_stale_ = true;
+    bool wide_ = avx2_available();  // four lanes (AVX2)
 };
 
 template <class Finish>

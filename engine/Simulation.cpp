@@ -21,6 +21,7 @@ Simulation::Simulation(State state, SimulationOptions options)
       list_(options.skin, options.search) {
     require(std::isfinite(options_.skin) && options_.skin > 0.0, "skin", options_.skin, "> 0");
     state_.dynamics.validate();
+    pairs_.set_lanes(options.lanes);
     for (double r : state_.particles.radius) rmax_ = std::max(rmax_, r);
     validate_state();
     const std::size_t n = state_.particles.size();

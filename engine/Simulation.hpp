@@ -30,6 +30,8 @@ struct SimulationOptions {
         kDefaultSkin;  ///< Verlet skin in d̄ (performance only: results do not depend on it)
     NeighborSearch search = NeighborSearch::Cells;
     bool rebuild_every_step = false;  ///< for tests: proves results ignore rebuild timing
+    /// The contact law's lane width (performance only: every width gives the same bits).
+    LaneWidth lanes = LaneWidth::Auto;
 };
 
 /// Runs the dynamics of one State: velocity Verlet for translation and spin, then the box
@@ -79,6 +81,8 @@ class Simulation {
     ProtocolState& protocol() { return state_.protocol; }
     const ProtocolState& protocol() const { return state_.protocol; }
 
+    /// True if the contact law runs four pairs at a time (AVX2; SimulationOptions::lanes).
+    bool wide_lanes() const { return pairs_.wide(); }
     std::uint64_t neighbor_builds() const { return list_.builds(); }
     std::size_t size() const { return state_.particles.size(); }
     /// Elastic energy stored in normal springs (for conservation checks).

@@ -162,8 +162,8 @@ fs::path job_dir(const fs::path& dir, const RewindTask& t) {
 }
 
 nlohmann::ordered_json entry_json(const EventSnapshotEntry& e) {
-    return {{"event", e.event}, {"when", e.when},     {"step", e.step},
-            {"strain", e.strain}, {"time", e.time},   {"file", e.file},
+    return {{"event", e.event},           {"when", e.when},   {"step", e.step},
+            {"strain", e.strain},         {"time", e.time},   {"file", e.file},
             {"state_hash", e.state_hash}, {"bytes", e.bytes}, {"base", e.base}};
 }
 
@@ -232,8 +232,10 @@ RewindTask plan_rewind(const Manifest& m, const RunConfig::Events& ev, const Cat
     // the latest base at or before the first target
     std::vector<Base> bases{{m.prepared_step, -std::numeric_limits<double>::infinity(),
                              layout::kPrepared, m.prepared_hash}};
-    for (const SnapshotEntry& s : m.snapshots) bases.push_back({s.step, s.strain, s.file, s.state_hash});
-    for (const KeyframeEntry& k : m.keyframes) bases.push_back({k.step, k.strain, k.file, k.state_hash});
+    for (const SnapshotEntry& s : m.snapshots)
+        bases.push_back({s.step, s.strain, s.file, s.state_hash});
+    for (const KeyframeEntry& k : m.keyframes)
+        bases.push_back({k.step, k.strain, k.file, k.state_hash});
     std::stable_sort(bases.begin(), bases.end(),
                      [](const Base& a, const Base& b) { return a.step < b.step; });
     const Base* base = &bases.front();
@@ -275,16 +277,12 @@ RewindResult read_rewind_result(const fs::path& dir, const RewindTask& task) {
     try {
         const nlohmann::json j = nlohmann::json::parse(read_text(file));
         for (const auto& x : j.at("entries"))
-            r.entries.push_back({x.at("event").get<std::uint64_t>(),
-                                 x.at("when").get<std::string>(),
-                                 "",
-                                 x.at("step").get<std::uint64_t>(),
-                                 x.at("strain").get<double>(),
-                                 x.at("time").get<double>(),
-                                 x.at("file").get<std::string>(),
-                                 x.at("state_hash").get<std::string>(),
-                                 x.at("bytes").get<std::uint64_t>(),
-                                 x.at("base").get<std::string>()});
+            r.entries.push_back(
+                {x.at("event").get<std::uint64_t>(), x.at("when").get<std::string>(), "",
+                 x.at("step").get<std::uint64_t>(), x.at("strain").get<double>(),
+                 x.at("time").get<double>(), x.at("file").get<std::string>(),
+                 x.at("state_hash").get<std::string>(), x.at("bytes").get<std::uint64_t>(),
+                 x.at("base").get<std::string>()});
         for (const auto& w : j.at("warnings")) r.warnings.push_back(w.get<std::string>());
     } catch (const nlohmann::json::exception& e) {
         throw Error(file.string() + ": " + e.what());
@@ -316,9 +314,8 @@ RewindResult make_rewind(const fs::path& dir, const RewindTask& task, double ski
         const State& st = driver.simulation().state();
         const std::string rel = layout::event_snapshot_file(task.event, when);
         save_snapshot(dir / rel, st, run_provenance(dir, task.base_hash));
-        r.entries.push_back({task.event, when, "", st.step, st.strain, st.time, rel,
-                             state_hash(st), static_cast<std::uint64_t>(fs::file_size(dir / rel)),
-                             task.base_file});
+        r.entries.push_back({task.event, when, "", st.step, st.strain, st.time, rel, state_hash(st),
+                             static_cast<std::uint64_t>(fs::file_size(dir / rel)), task.base_file});
     }
     nlohmann::ordered_json j;
     j["kind"] = "rewind";
@@ -336,7 +333,8 @@ int exec_rewind_job(const fs::path& spec_file) {
     const RewindTask task = RewindTask::from_json(read_text(spec_file), spec_file.string());
     // DIR/events/rewind_<id>/spec.json
     const fs::path dir = fs::absolute(spec_file).parent_path().parent_path().parent_path();
-    if (fs::absolute(spec_file).parent_path() != fs::absolute(dir / layout::rewind_job_dir(task.event)))
+    if (fs::absolute(spec_file).parent_path() !=
+        fs::absolute(dir / layout::rewind_job_dir(task.event)))
         throw Error(spec_file.string() + ": not in the run directory's " +
                     layout::rewind_job_dir(task.event));
     try {
@@ -395,9 +393,10 @@ std::vector<EventSnapshotEntry> rewind_events(const fs::path& dir, Manifest& m,
         }
         for (EventSnapshotEntry e : results[k].entries) {
             e.rule = tasks[k].rule;
-            const auto l = std::find_if(
-                m.event_snapshots.begin(), m.event_snapshots.end(),
-                [&](const EventSnapshotEntry& s) { return s.event == e.event && s.when == e.when; });
+            const auto l = std::find_if(m.event_snapshots.begin(), m.event_snapshots.end(),
+                                        [&](const EventSnapshotEntry& s) {
+                                            return s.event == e.event && s.when == e.when;
+                                        });
             if (l != m.event_snapshots.end())
                 *l = e;
             else

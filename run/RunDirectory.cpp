@@ -27,7 +27,8 @@ std::string layout::event_snapshot_file(std::uint64_t id, const std::string& whe
 
 std::string layout::rewind_job_dir(std::uint64_t id) {
     char buf[64];
-    std::snprintf(buf, sizeof buf, "%s/rewind_%04llu", kEvents, static_cast<unsigned long long>(id));
+    std::snprintf(buf, sizeof buf, "%s/rewind_%04llu", kEvents,
+                  static_cast<unsigned long long>(id));
     return buf;
 }
 

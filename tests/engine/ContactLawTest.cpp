@@ -245,6 +245,90 @@ TYPED_TEST(ContactLawTest, TwoLanesEqualTheScalarEvaluationBitwise) {
     EXPECT_GT(sticking, 10000);
 }
 
+#if defined(GRAINFORK_HAVE_D4)
+/// The law on four pairs as lanes::D4, each lane's results out as arrays (compiled for AVX2:
+/// called only where the CPU has it).
+template <class L>
+GRAINFORK_AVX2 __attribute__((flatten)) void force4(const L& law, const ContactGeometry* g,
+                                                    const double* sx, const double* sy,
+                                                    bool advance, ContactForce* out) {
+    using lanes::D4;
+    double a[9][4], s0[4], s1[4];
+    for (int l = 0; l < 4; ++l) {
+        const double v[9] = {g[l].lx,   g[l].ly,  g[l].rsq, g[l].ri,  g[l].rj,
+                             g[l].meff, g[l].vrx, g[l].vry, g[l].wsum};
+        for (int c = 0; c < 9; ++c) a[c][l] = v[c];
+        s0[l] = sx[l];
+        s1[l] = sy[l];
+    }
+    ContactGeometryT<D4> g4;
+    g4.lx = D4::load(a[0]);
+    g4.ly = D4::load(a[1]);
+    g4.rsq = D4::load(a[2]);
+    g4.ri = D4::load(a[3]);
+    g4.rj = D4::load(a[4]);
+    g4.meff = D4::load(a[5]);
+    g4.vrx = D4::load(a[6]);
+    g4.vry = D4::load(a[7]);
+    g4.wsum = D4::load(a[8]);
+    const auto f = law.force(g4, D4::load(s0), D4::load(s1), advance, 1e-3);
+    double r[9][4];
+    f.fnx.store(r[0]);
+    f.fny.store(r[1]);
+    f.ftx.store(r[2]);
+    f.fty.store(r[3]);
+    f.tq.store(r[4]);
+    f.sx.store(r[5]);
+    f.sy.store(r[6]);
+    f.delta.store(r[7]);
+    const unsigned sliding = lanes::bits(f.sliding);
+    for (int l = 0; l < 4; ++l) {
+        out[l] = ContactForce{r[0][l], r[1][l], r[2][l], r[3][l],
+                              r[4][l], r[5][l], r[6][l], ((sliding >> l) & 1u) != 0,
+                              r[7][l]};
+    }
+}
+
+TYPED_TEST(ContactLawTest, FourLanesEqualTheScalarEvaluationBitwise) {
+    // The pair loop's AVX2 path (force<lanes::D4>), on the cases of the two-lane test above.
+    if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU";
+    using L = TypeParam;
+    Rng rng;
+    int sliding = 0, sticking = 0;
+    for (const auto& prm : parameter_sets<L>()) {
+        const L law(prm);
+        for (int k = 0; k < 10000; ++k) {
+            ContactGeometry g[4];
+            double sx[4], sy[4];
+            for (int l = 0; l < 4; ++l) {
+                g[l] = random_pair(rng);
+                const bool zero_spring = (k + l) % 7 == 0;
+                sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
+                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
+            }
+            const bool advance = k % 3 != 0;
+            ContactForce f4[4];
+            force4(law, g, sx, sy, advance, f4);
+            for (int l = 0; l < 4; ++l) {
+                const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
+                ASSERT_EQ(bits(f.fnx), bits(f4[l].fnx));
+                ASSERT_EQ(bits(f.fny), bits(f4[l].fny));
+                ASSERT_EQ(bits(f.ftx), bits(f4[l].ftx));
+                ASSERT_EQ(bits(f.fty), bits(f4[l].fty));
+                ASSERT_EQ(bits(f.tq), bits(f4[l].tq));
+                ASSERT_EQ(bits(f.sx), bits(f4[l].sx));
+                ASSERT_EQ(bits(f.sy), bits(f4[l].sy));
+                ASSERT_EQ(bits(f.delta), bits(f4[l].delta));
+                ASSERT_EQ(f.sliding, f4[l].sliding);
+                (f.sliding ? sliding : sticking) += 1;
+            }
+        }
+    }
+    EXPECT_GT(sliding, 10000);
+    EXPECT_GT(sticking, 10000);
+}
+#endif
+
 TYPED_TEST(ContactLawTest, ParametersAreValidatedByTheirTable) {
     using L = TypeParam;
     EXPECT_NO_THROW(validate(typename L::Params{}));  // the defaults are allowed

@@ -112,6 +112,26 @@ TEST(Determinism, SkinDoesNotChangeResults) {
     EXPECT_GT(a.builds, 2 * b.builds) << "the skins should give different rebuild schedules";
 }
 
+TEST(Determinism, LaneWidthsGiveTheSameBits) {
+    // The contact law four pairs at a time (AVX2, where the CPU has it) against two at a time
+    // (SSE2): a frictional shear with sliding contacts, rebuilds and a cell flip, on 1 and on 2
+    // threads (so the lanes meet different remainders of touching pairs per thread).
+    if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 lanes run";
+    const State s = sheared_frictional(55, 160);
+    SimulationOptions sse2, avx2;
+    sse2.lanes = LaneWidth::Sse2;
+    avx2.lanes = LaneWidth::Avx2;
+    EXPECT_FALSE(Simulation(s, sse2).wide_lanes());
+    EXPECT_TRUE(Simulation(s, avx2).wide_lanes());
+    for (int threads : {1, 2}) {
+        const ThreadCount tc(threads);
+        const RunResult a = run(s, 10000, sse2), b = run(s, 10000, avx2);
+        EXPECT_TRUE(test::states_bitwise_equal(a.state, b.state)) << threads << " threads";
+        EXPECT_GT(a.sliding, 0u);
+        EXPECT_GT(a.builds, 2u);
+    }
+}
+
 /// The central promise of snapshots: a Simulation built from the state of a running one at any
 /// step continues exactly like it, although the saved positions are those after the step's
 /// affine remap and the contacts were decided before it. Checked one step after a restart at

@@ -212,8 +212,8 @@ namespace {
 struct LoggingRewinder final : Rewinder {
     fs::path dir;
     std::vector<std::string> log;
-    std::vector<std::string> queued;       // spec hash + base hash of each queue() call
-    std::vector<RewindTask> final_tasks;   // what results() was asked for
+    std::vector<std::string> queued;      // spec hash + base hash of each queue() call
+    std::vector<RewindTask> final_tasks;  // what results() was asked for
     void queue(const RewindTask& t) override {
         log.push_back("queue " + std::to_string(t.event) + " " + t.rule);
         queued.push_back(t.spec_hash() + t.base_hash);
@@ -260,18 +260,17 @@ TEST(EventRun, ARewinderGetsThePeakAndTheDropsAboveWhileTheShearGoesOn) {
     SCOPED_TRACE(::testing::PrintToString(log));
     const auto last = std::find(log.begin(), log.end(), "snapshot 3");
     ASSERT_NE(last, log.end());
-    EXPECT_EQ(std::count_if(log.begin(), last, [](const std::string& l) {
-                  return l.rfind("queue ", 0) == 0;
-              }),
+    EXPECT_EQ(std::count_if(log.begin(), last,
+                            [](const std::string& l) { return l.rfind("queue ", 0) == 0; }),
               3);  // the peak and the two drops above, all before the end of the shear
-    EXPECT_EQ(std::count_if(log.begin(), log.end(), [](const std::string& l) {
-                  return l.rfind("queue ", 0) == 0;
-              }),
+    EXPECT_EQ(std::count_if(log.begin(), log.end(),
+                            [](const std::string& l) { return l.rfind("queue ", 0) == 0; }),
               3);
     EXPECT_EQ(log.back(), "results");
     // every early task is one the final selection asks for again (same spec, same base)
     std::vector<std::string> final_keys;
-    for (const RewindTask& t : rewinder.final_tasks) final_keys.push_back(t.spec_hash() + t.base_hash);
+    for (const RewindTask& t : rewinder.final_tasks)
+        final_keys.push_back(t.spec_hash() + t.base_hash);
     EXPECT_GE(final_keys.size(), 4u);  // + the third largest drop
     for (const std::string& k : rewinder.queued)
         EXPECT_NE(std::find(final_keys.begin(), final_keys.end(), k), final_keys.end());
