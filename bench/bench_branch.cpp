@@ -12,6 +12,8 @@
 // platform's floor (process creation, exec and exit with nothing to load), for comparison.
 //
 //   grainfork_bench_branch [--n 10000] [--repeats 20] [--binary PATH] [--json FILE] [--keep]
+#include <omp.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -204,8 +206,38 @@ int main(int argc, char** argv) {
     std::vector<double> floor = run_serial(floor_exec, vjobs);
     floor.erase(floor.begin());
 
+    // an oscillatory test of the paper's length ([branches] defaults), in this process: the
+    // whole branch (run_branch: start state, stage, recorder, summary) against the same number
+    // of plain steps of its start state (the box still: the stepping alone); one thread, as
+    // the pool runs every branch process
+    omp_set_num_threads(1);
+    gf::BranchSpec paper =
+        gf::make_spec(gf::find_kind("oscillatory-shear", "bench"),
+                      gf::RunConfig::from_string("", "(defaults)"), snap.string(), hash);
+    const auto b0 = Clock::now();
+    const gf::BranchOutput full = gf::run_branch(state, paper);
+    const double branch_s = std::chrono::duration<double>(Clock::now() - b0).count();
+    if (!full.ok) {
+        std::fprintf(stderr, "grainfork_bench_branch: paper-length branch: %s\n",
+                     full.message.c_str());
+        return 3;
+    }
+    const std::uint64_t branch_steps = full.final_state.step - state.step;
+    gf::State plain = gf::branch_start_state(state, paper);
+    plain.dynamics.dt = gf::real_param(paper.params, "dt_oscillation");
+    gf::Simulation stepping(std::move(plain));
+    const auto s0 = Clock::now();
+    check(stepping.run(branch_steps), "stepping");
+    const double stepping_s = std::chrono::duration<double>(Clock::now() - s0).count();
+
     const Stats ls = stats(launch);
     nlohmann::json out{
+        {"paper_oscillation",
+         {{"steps", branch_steps},
+          {"branch_seconds", branch_s},
+          {"stepping_seconds", stepping_s},
+          {"branch_over_stepping", branch_s / stepping_s},
+          {"target_ratio", 1.2}}},
         {"n", n},
         {"contacts", state.contacts.size()},
         {"snapshot_bytes", fs::file_size(snap)},
@@ -225,6 +257,11 @@ int main(int argc, char** argv) {
                  "launch overhead (spawn -> first step), N = %zu: median %.1f ms, min %.1f ms, p90 "
                  "%.1f ms (target < 20 ms)\n",
                  n, 1e3 * ls.median, 1e3 * ls.min, 1e3 * ls.p90);
+    std::fprintf(stderr,
+                 "oscillatory test of the paper's length (%llu steps): %.3f s, %.2fx the %.3f s "
+                 "of its steps alone (target <= 1.2x)\n",
+                 static_cast<unsigned long long>(branch_steps), branch_s, branch_s / stepping_s,
+                 stepping_s);
     if (!json_out.empty()) gf::write_text_atomic(json_out, out.dump(2) + "\n");
     std::error_code ec;
     if (keep)

@@ -137,11 +137,12 @@ struct Measurement {
 
 /// Runs up to `steps` steps, in chunks of 1% so that a wall-time cap can stop it early (a
 /// multi-thread run on an oversubscribed machine can be 10-50x slower than expected).
-Measurement measure(const gf::State& start, std::uint64_t steps, int threads, double max_seconds) {
+Measurement measure(const gf::State& start, std::uint64_t steps, int threads, double max_seconds,
+                    const gf::SimulationOptions& options) {
     omp_set_num_threads(threads);
     Measurement m;
     m.threads = threads;
-    gf::Simulation sim(start);  // forces valid: construction does not alter the state
+    gf::Simulation sim(start, options);  // forces valid: construction does not alter the state
     const std::uint64_t builds0 = sim.neighbor_builds();
     const std::uint64_t chunk = std::max<std::uint64_t>(1, steps / 100);
     const auto t0 = Clock::now();
@@ -156,6 +157,35 @@ Measurement measure(const gf::State& start, std::uint64_t steps, int threads, do
     m.end = sim.observe();
     m.state = sim.state();
     return m;
+}
+
+/// A against B on one thread, in alternating chunks of 1% of `steps` (so that a shared machine's
+/// slow and fast phases fall on both alike): the rates of each and whether the states agree.
+struct Versus {
+    double rate_a = 0.0, rate_b = 0.0;
+    std::uint64_t rebuilds_a = 0, rebuilds_b = 0;
+    bool identical = false;
+};
+Versus versus(const gf::State& start, std::uint64_t steps, const gf::SimulationOptions& a,
+              const gf::SimulationOptions& b) {
+    omp_set_num_threads(1);
+    gf::Simulation sa(start, a), sb(start, b);
+    const std::uint64_t ba = sa.neighbor_builds(), bb = sb.neighbor_builds();
+    const std::uint64_t chunk = std::max<std::uint64_t>(1, steps / 100);
+    double ta = 0.0, tb = 0.0;
+    for (std::uint64_t done = 0; done < steps;) {
+        const std::uint64_t k = std::min(chunk, steps - done);
+        auto t0 = Clock::now();
+        check(sa.run(k), "shear A");
+        ta += seconds_since(t0);
+        t0 = Clock::now();
+        check(sb.run(k), "shear B");
+        tb += seconds_since(t0);
+        done += k;
+    }
+    const double ps = static_cast<double>(sa.size()) * static_cast<double>(steps);
+    return {ps / ta, ps / tb, sa.neighbor_builds() - ba, sb.neighbor_builds() - bb,
+            sa.state() == sb.state()};
 }
 
 std::vector<std::size_t> parse_sizes(const std::string& text) {
@@ -190,7 +220,31 @@ int main(int argc, char** argv) {
     app.add_option("--seed", seed, "packing seed");
     app.add_option("--max-seconds", max_seconds, "wall-time cap of one measurement");
     app.add_option("--json", json_path, "write results as JSON to this file");
+    std::string lanes = "auto";
+    app.add_option("--lanes", lanes, "contact-law lanes: auto, sse2 or avx2 (the same bits)")
+        ->check(CLI::IsMember({"auto", "sse2", "avx2"}));
+    double skin = gf::SimulationOptions{}.skin;
+    app.add_option("--skin", skin, "neighbor-list skin [d̄] (the same bits)");
+    std::string versus_lanes;
+    double versus_skin = 0.0;
+    app.add_option("--versus-lanes", versus_lanes,
+                   "also run B with these lanes beside A (--lanes/--skin) on 1 thread, "
+                   "alternating chunks: the robust A/B ratio on a shared machine")
+        ->check(CLI::IsMember({"auto", "sse2", "avx2"}));
+    app.add_option("--versus-skin", versus_skin, "B's skin for --versus-* (0: A's)");
     CLI11_PARSE(app, argc, argv);
+    const auto lane_width = [](const std::string& l) {
+        return l == "sse2"   ? gf::LaneWidth::Sse2
+               : l == "avx2" ? gf::LaneWidth::Avx2
+                             : gf::LaneWidth::Auto;
+    };
+    gf::SimulationOptions options;
+    options.skin = skin;
+    options.lanes = lane_width(lanes);
+    const bool ab = !versus_lanes.empty() || versus_skin > 0.0;
+    gf::SimulationOptions options_b = options;
+    if (!versus_lanes.empty()) options_b.lanes = lane_width(versus_lanes);
+    if (versus_skin > 0.0) options_b.skin = versus_skin;
     std::vector<std::size_t> sizes;
     try {
         sizes = parse_sizes(sizes_text);
@@ -210,19 +264,23 @@ int main(int argc, char** argv) {
                        {"compiler", gf::build::kCompiler},
                        {"flags", gf::build::kFlags},
                        {"build_type", gf::build::kBuildType}};
-    report["workload"] = {{"law", "hertz/history"},
-                          {"kn", 2.2},
-                          {"kt", 1.81},
-                          {"gamma_n", 99.8},
-                          {"gamma_t", 94.2},
-                          {"mu", 0.7},
-                          {"dt", 1.4e-3},
-                          {"shear_rate", 2.625e-5},
-                          {"sigma_yy_target", "packing's own after preparation"},
-                          {"t_p", 2.0},
-                          {"b_ref", 1e-2},
-                          {"skin", gf::SimulationOptions{}.skin},
-                          {"warmup_steps", warmup}};
+    report["workload"] = {
+        {"law", "hertz/history"},
+        {"kn", 2.2},
+        {"kt", 1.81},
+        {"gamma_n", 99.8},
+        {"gamma_t", 94.2},
+        {"mu", 0.7},
+        {"dt", 1.4e-3},
+        {"shear_rate", 2.625e-5},
+        {"sigma_yy_target", "packing's own after preparation"},
+        {"t_p", 2.0},
+        {"b_ref", 1e-2},
+        {"skin", options.skin},
+        {"lanes", lanes},
+        {"wide_lanes", options.lanes == gf::LaneWidth::Avx2 ||
+                           (options.lanes == gf::LaneWidth::Auto && gf::avx2_available())},
+        {"warmup_steps", warmup}};
     std::printf("grainfork_bench  %s  %s  %s  nproc=%u  threads(all)=%d\n", gf::build::kGitCommit,
                 gf::build::kCompiler, gf::build::kFlags, std::thread::hardware_concurrency(), all);
     std::printf("%9s %7s %9s %7s %6s %9s | %12s %9s | %12s %9s %7s | %s\n", "N", "steps", "prep[s]",
@@ -255,8 +313,36 @@ int main(int argc, char** argv) {
                 : std::clamp<std::uint64_t>(
                       static_cast<std::uint64_t>(2e7 / static_cast<double>(n)), 200, 20000);
         const std::string load = read_first_line("/proc/loadavg");
-        const Measurement par = measure(start, steps, all, max_seconds);
-        const Measurement one = measure(start, par.steps, 1, max_seconds);
+        if (ab) {
+            const Versus v = versus(start, steps, options, options_b);
+            std::printf(
+                "%9zu %7llu  A %s skin %.3g: %.4g (rebuilds %llu)  B %s skin %.3g: %.4g "
+                "(rebuilds %llu)  B/A %.3f  identical %s\n",
+                n, static_cast<unsigned long long>(steps), lanes.c_str(), options.skin, v.rate_a,
+                static_cast<unsigned long long>(v.rebuilds_a),
+                (versus_lanes.empty() ? lanes : versus_lanes).c_str(), options_b.skin, v.rate_b,
+                static_cast<unsigned long long>(v.rebuilds_b), v.rate_b / v.rate_a,
+                v.identical ? "yes" : "NO");
+            report["results"].push_back({{"n", n},
+                                         {"steps", steps},
+                                         {"a",
+                                          {{"lanes", lanes},
+                                           {"skin", options.skin},
+                                           {"particle_steps_per_second", v.rate_a},
+                                           {"neighbor_rebuilds", v.rebuilds_a}}},
+                                         {"b",
+                                          {{"lanes", versus_lanes.empty() ? lanes : versus_lanes},
+                                           {"skin", options_b.skin},
+                                           {"particle_steps_per_second", v.rate_b},
+                                           {"neighbor_rebuilds", v.rebuilds_b}}},
+                                         {"b_over_a", v.rate_b / v.rate_a},
+                                         {"loadavg_before_runs", load},
+                                         {"bitwise_identical", v.identical}});
+            if (!v.identical) std::cerr << "grainfork_bench: N=" << n << ": A and B disagree!\n";
+            continue;
+        }
+        const Measurement par = measure(start, steps, all, max_seconds, options);
+        const Measurement one = measure(start, par.steps, 1, max_seconds, options);
         const bool identical = one.steps == par.steps && one.state == par.state;
         std::printf("%9zu %7llu %9.1f %7.4f %6.3f %9.3g | %12.4g %9llu | %12.4g %9llu %7.2f | %s\n",
                     n, static_cast<unsigned long long>(one.steps), prep.seconds, o0.phi, o0.z,

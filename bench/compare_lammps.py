@@ -6,7 +6,8 @@ Workload: the shear benchmark of bench/lammps/in.shear (Hertz/history with the p
 0.25) from one LAMMPS data file per N that both codes read (bench/lammps/in.bench for LAMMPS,
 `grainfork md --sigma-yy` for grainfork; docs/validation.md). Cases per N: grainfork on 1 and
 2 threads (final states must be bitwise identical: state hashes compared), LAMMPS serial and
-on 2 MPI ranks. Each case is repeated and the median particle-steps/s reported, with neighbor
+on 2 MPI ranks, and the machine's ceiling: two independent 1-thread grainfork runs started
+together (their summed rate; gf2/ceil is the 2-thread run's share of it). Each case is repeated and the median particle-steps/s reported, with neighbor
 list builds of both codes. Timings are each code's stepping loop only (LAMMPS "Loop time",
 grainfork md's "loop"), no file reading or setup.
 
@@ -20,6 +21,11 @@ N is prepared directly. Every packing goes through grainfork once (`md --steps 0
                           [--steps 0] [--repeats 3] [--json FILE] [--work DIR] [--force]
   bench/compare_lammps.py --scaling [--sizes 1e3,1e4,1e5,1e6]    # 1 thread / serial only,
                           time per particle-step and peak memory per particle
+  --branch: also the branch launch and a paper-length oscillatory test (grainfork_bench_branch)
+  --lanes auto|sse2|avx2: grainfork's contact-law lanes (the same bits)
+
+Every grainfork run also reports the engine's own memory (state, working grains, neighbor list,
+pair arrays: `md`'s engine-bytes line), per grain in the JSON and the tables.
 
 It refuses to run when the machine is not idle (1-minute load average above --max-load, or
 other processes using more than --max-busy cores just before a case) unless --force is given,
@@ -145,23 +151,57 @@ class Bench:
             self.disturbed.append(msg)
         return b
 
+    def gf_cmd(self, data, steps, threads, csv):
+        return [self.gf, "md", "--data", data, "--steps", str(steps), "--dt", repr(DT),
+                "--shear-rate", repr(RATE), "--sigma-yy", repr(SIGMA), "--t-p", repr(T_P),
+                "--b-ref", repr(B_REF), "--skin", repr(SKIN), "--threads", str(threads),
+                "--every", str(steps), "--thermo", csv, "--hash", "--lanes", self.a.lanes]
+
     def run_grainfork(self, data, n, steps, threads):
         csv = os.path.join(self.work, "gf_thermo.csv")
-        out, rss = run([self.gf, "md", "--data", data, "--steps", str(steps), "--dt", repr(DT),
-                        "--shear-rate", repr(RATE), "--sigma-yy", repr(SIGMA), "--t-p", repr(T_P),
-                        "--b-ref", repr(B_REF), "--skin", repr(SKIN), "--threads", str(threads),
-                        "--every", str(steps), "--thermo", csv, "--hash"],
-                       self.work, "grainfork md", dict(os.environ, OMP_NUM_THREADS=str(threads)))
+        out, rss = run(self.gf_cmd(data, steps, threads, csv), self.work, "grainfork md",
+                       dict(os.environ, OMP_NUM_THREADS=str(threads)))
+        return self.parse_grainfork(out, csv, n, steps, rss)
+
+    def run_grainfork_pair(self, data, n, steps):
+        """The machine's ceiling: two independent 1-thread runs started together."""
+        procs = []
+        for k in range(2):
+            csv = os.path.join(self.work, "gf_thermo_pair%d.csv" % k)
+            log = open(os.path.join(self.work, "pair%d.log" % k), "w")
+            procs.append((subprocess.Popen(self.gf_cmd(data, steps, 1, csv), cwd=self.work,
+                                           stdout=subprocess.PIPE, stderr=log, text=True,
+                                           env=dict(os.environ, OMP_NUM_THREADS="1")), csv, log))
+        rs = []
+        for p, csv, log in procs:
+            out = p.stdout.read()
+            p.wait()
+            log.close()
+            if p.returncode != 0:
+                die("grainfork md (ceiling pair) failed (exit %d)" % p.returncode)
+            rs.append(self.parse_grainfork(out, csv, n, steps, None))
+        return {"seconds": max(r["seconds"] for r in rs), "rate": sum(r["rate"] for r in rs),
+                "rates": [r["rate"] for r in rs], "rebuilds": rs[0]["rebuilds"],
+                "hash": rs[0]["hash"] if rs[0]["hash"] == rs[1]["hash"] else "DIFFERENT",
+                "peak_rss": None}
+
+    def parse_grainfork(self, out, csv, n, steps, rss):
         m = re.search(r"^loop (\S+) s steps (\d+) threads (\d+) particle-steps/s (\S+) "
                       r"neighbor-builds (\d+)$", out, re.M)
         h = re.search(r"^state_hash (\S+)$", out, re.M)
+        mem = re.search(r"^engine-bytes (\d+) state (\d+) grains (\d+) list (\d+) pairs (\d+)",
+                        out, re.M)
         if not m or not h:
             die("unexpected grainfork md output:\n" + out)
         last = open(csv).read().splitlines()
         row = dict(zip(last[0].split(","), last[-1].split(",")))
-        return {"seconds": float(m.group(1)), "rate": n * steps / float(m.group(1)),
-                "rebuilds": int(m.group(5)), "hash": h.group(1), "peak_rss": rss,
-                "syy": float(row["syy"]), "tau": float(row["tau"])}
+        r = {"seconds": float(m.group(1)), "rate": n * steps / float(m.group(1)),
+             "rebuilds": int(m.group(5)), "hash": h.group(1), "peak_rss": rss,
+             "syy": float(row["syy"]), "tau": float(row["tau"])}
+        if mem:
+            r["engine_bytes"] = dict(zip(("total", "state", "grains", "list", "pairs"),
+                                         (int(x) for x in mem.groups())))
+        return r
 
     def run_lammps(self, data, n, steps, ranks):
         log = "lmp_bench.log"
@@ -187,13 +227,14 @@ class Bench:
 
     def cases(self, n, steps, scaling):
         data = self.packing(n)
-        plan = [("grainfork", 1)] + ([] if scaling else [("grainfork", 2)]) + \
+        plan = [("grainfork", 1)] + ([] if scaling else [("grainfork", 2), ("ceiling", 2)]) + \
             [("lammps", 1)] + ([] if scaling else [("lammps", 2)])
         res = {c: [] for c in plan}
         for rep in range(self.a.repeats):
             for code, k in plan:
                 busy = self.idle_check("N = %d, %s x%d, repeat %d" % (n, code, k, rep + 1))
                 r = (self.run_grainfork(data, n, steps, k) if code == "grainfork"
+                     else self.run_grainfork_pair(data, n, steps) if code == "ceiling"
                      else self.run_lammps(data, n, steps, k))
                 r["busy_cores_before"] = busy
                 res[(code, k)].append(r)
@@ -224,6 +265,11 @@ def main():
     ap.add_argument("--max-busy", type=float, default=0.3,
                     help="refuse (or with --force, mark) a case when other processes used more cores than this just before it")
     ap.add_argument("--force", action="store_true", help="measure even on a busy machine (results marked)")
+    ap.add_argument("--lanes", default="auto", choices=["auto", "sse2", "avx2"],
+                    help="grainfork md --lanes (the same bits)")
+    ap.add_argument("--branch", action="store_true",
+                    help="also run build/bench/grainfork_bench_branch (launch overhead, a paper-length "
+                         "oscillatory test against its stepping) and add its JSON as 'branch'")
     a = ap.parse_args()
     sizes = [int(float(s)) for s in (a.sizes or ("1e3,1e4,1e5,1e6" if a.scaling else "1e3,1e4,1e5")).split(",")]
     if a.quick_prep:
@@ -275,7 +321,17 @@ def main():
                           "median_seconds": median(rs, "seconds"),
                           "neighbor_builds": sorted({r["rebuilds"] for r in rs}),
                           "peak_rss_bytes": median(rs, "peak_rss")}
-        hashes = sorted({r["hash"] for (c, _), rs in res.items() if c == "grainfork" for r in rs})
+        hashes = sorted({r["hash"] for (c, _), rs in res.items() if c in ("grainfork", "ceiling")
+                         for r in rs})
+        if ("ceiling", 2) in res:
+            entry["two_threads_over_ceiling"] = (entry["grainfork_2"]["median_particle_steps_per_second"] /
+                                                 entry["ceiling_2"]["median_particle_steps_per_second"])
+            entry["ceiling_over_one_thread"] = (entry["ceiling_2"]["median_particle_steps_per_second"] /
+                                                entry["grainfork_1"]["median_particle_steps_per_second"])
+        eb = [r["engine_bytes"]["total"] for r in res[("grainfork", 1)] if "engine_bytes" in r]
+        if eb:
+            entry["engine_bytes_per_grain"] = statistics.median(eb) / n
+            entry["engine_bytes"] = res[("grainfork", 1)][0]["engine_bytes"]
         entry["grainfork_bitwise_identical"] = len(hashes) == 1
         entry["grainfork_state_hash"] = hashes
         g1, l1 = res[("grainfork", 1)][0], res[("lammps", 1)][0]
@@ -285,6 +341,16 @@ def main():
         report["results"].append(entry)
         rows.append(entry)
         print_row(entry, a.scaling, header=len(rows) == 1)
+    if a.branch:
+        bb = os.path.join(os.path.dirname(b.gf), "..", "bench", "grainfork_bench_branch")
+        out, _ = run([bb, "--n", "10000", "--repeats", "10", "--binary", b.gf], b.work,
+                     "grainfork_bench_branch")
+        report["branch"] = json.loads(out)
+        br = report["branch"]
+        print("branch launch (spawn -> first step), N = 1e4: median %.1f ms (target <= 20); "
+              "paper-length oscillatory test %.2fx its stepping (target <= 1.2)" % (
+                  br["launch_to_first_step"]["median_ms"],
+                  br["paper_oscillation"]["branch_over_stepping"]))
     report["disturbed"] = b.disturbed
     report["machine"]["loadavg_at_end"] = loadavg()
     print_summary(rows, a.scaling)
@@ -309,24 +375,28 @@ def print_row(e, scaling, header):
     builds = lambda k: "/".join(str(x) for x in e[k]["neighbor_builds"]) if k in e else "-"
     if scaling:
         if header:
-            print("\n%9s %6s | %10s %9s %8s %9s | %10s %9s %8s %9s" % (
+            print("\n%9s %6s | %10s %9s %8s %9s | %10s %9s %8s %9s | %s" % (
                 "N", "steps", "gf ps/s", "ns/p-step", "B/grain", "rebuilds",
-                "lmp ps/s", "ns/p-step", "B/grain", "rebuilds"))
+                "lmp ps/s", "ns/p-step", "B/grain", "rebuilds", "gf engine B/grain"))
         cells = []
         for k in ("grainfork_1", "lammps_1"):
             r = rate(k)
             rss = e[k]["peak_rss_bytes"]
             cells.append("%s %9.1f %8.0f %9s" % (fmt(r), 1e9 / r, rss / e["n"] if rss else float("nan"), builds(k)))
-        print("%9d %6d | %s | %s" % (e["n"], e["steps"], cells[0], cells[1]), flush=True)
+        print("%9d %6d | %s | %s | %.0f" % (e["n"], e["steps"], cells[0], cells[1],
+                                             e.get("engine_bytes_per_grain", float("nan"))),
+              flush=True)
         return
     if header:
         print("\nparticle-steps/s, median of repeats (neighbor builds in brackets: grainfork / LAMMPS)")
-        print("%9s %6s | %10s %10s | %10s %10s | %8s %8s %8s | %s" % (
-            "N", "steps", "gf 1 thr", "gf 2 thr", "lmp 1", "lmp 2 MPI", "gf1/lmp1", "gf2/lmp2",
-            "gf2/gf1", "bitwise, builds"))
-    g1, g2, l1, l2 = (rate(k) for k in ("grainfork_1", "grainfork_2", "lammps_1", "lammps_2"))
-    print("%9d %6d | %s %s | %s %s | %8.2f %8.2f %8.2f | %s, [%s / %s]" % (
-        e["n"], e["steps"], fmt(g1), fmt(g2), fmt(l1), fmt(l2), g1 / l1, g2 / l2, g2 / g1,
+        print("%9s %6s | %10s %10s %10s | %10s %10s | %8s %8s %8s %8s %7s | %s" % (
+            "N", "steps", "gf 1 thr", "gf 2 thr", "2 x 1 thr", "lmp 1", "lmp 2 MPI", "gf1/lmp1",
+            "gf2/lmp2", "gf2/gf1", "gf2/ceil", "B/grain", "bitwise, builds"))
+    g1, g2, c2, l1, l2 = (rate(k) for k in ("grainfork_1", "grainfork_2", "ceiling_2", "lammps_1",
+                                            "lammps_2"))
+    print("%9d %6d | %s %s %s | %s %s | %8.2f %8.2f %8.2f %8.2f %7.0f | %s, [%s / %s]" % (
+        e["n"], e["steps"], fmt(g1), fmt(g2), fmt(c2), fmt(l1), fmt(l2), g1 / l1, g2 / l2, g2 / g1,
+        g2 / c2, e.get("engine_bytes_per_grain", float("nan")),
         "identical" if e["grainfork_bitwise_identical"] else "DIFFERENT",
         builds("grainfork_1"), builds("lammps_1")), flush=True)
 

@@ -38,7 +38,16 @@ struct MdOptions {
     std::string dump;
     bool hash = false;
     double skin = 0.3;
+    std::string lanes = "auto";
 };
+
+/// --lanes auto|sse2|avx2.
+LaneWidth lane_width(const std::string& name) {
+    if (name == "auto") return LaneWidth::Auto;
+    if (name == "sse2") return LaneWidth::Sse2;
+    if (name == "avx2") return LaneWidth::Avx2;
+    throw Error("--lanes " + name + ": expected auto, sse2 or avx2");
+}
 
 /// Per-particle table of the final state, one grain per line in id order, every double with
 /// 17 significant digits (exact): id x y vx vy omega fx fy torque. Forces and torques are
@@ -78,7 +87,10 @@ void run_md(const MdOptions& o) {
             AxisDrive::stress(o.sigma_yy, StressComponent::YY, o.t_p, o.b_ref);
     }
     if (o.every == 0) throw Error("--every = 0: must be >= 1");
-    Simulation sim(std::move(s), SimulationOptions{o.skin});
+    SimulationOptions so;
+    so.skin = o.skin;
+    so.lanes = lane_width(o.lanes);
+    Simulation sim(std::move(s), so);
     const std::uint64_t builds0 = sim.neighbor_builds();
     double loop_seconds = 0.0;
     std::unique_ptr<ThermoCsv> thermo;
@@ -119,6 +131,10 @@ void run_md(const MdOptions& o) {
                 loop_seconds, static_cast<unsigned long long>(o.steps), omp_get_max_threads(),
                 loop_seconds > 0.0 ? steps * static_cast<double>(sim.size()) / loop_seconds : 0.0,
                 static_cast<unsigned long long>(sim.neighbor_builds() - builds0));
+    const Simulation::Memory mem = sim.memory();
+    std::printf("engine-bytes %zu state %zu grains %zu list %zu pairs %zu per-grain %.1f\n",
+                mem.total(), mem.state, mem.grains, mem.list, mem.pairs,
+                static_cast<double>(mem.total()) / static_cast<double>(sim.size()));
     if (o.hash) std::printf("state_hash %s\n", state_hash(sim.state()).c_str());
 }
 
@@ -156,6 +172,9 @@ void register_md(CLI::App& app) {
         "17 digits)");
     cmd->add_flag("--hash", o->hash, "print the final state hash (bitwise comparison of runs)");
     cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only; default 0.3)");
+    cmd->add_option("--lanes", o->lanes,
+                    "contact-law lanes: auto (AVX2 where the CPU has it), sse2 or avx2 "
+                    "(performance only: the same bits)");
     cmd->callback([o] { run_md(*o); });
 }
 

@@ -165,4 +165,13 @@ NeighborList::Validity NeighborList::validity(const Box& box) const {
     return v;
 }
 
+std::size_t NeighborList::memory_bytes() const {
+    std::size_t b = vector_bytes(pairs_) + vector_bytes(adj_start_) + vector_bytes(adj_) +
+                    vector_bytes(key_order_) + vector_bytes(xb_) + vector_bytes(yb_) +
+                    vector_bytes(cell_start_) + vector_bytes(cell_items_) + vector_bytes(cell_of_) +
+                    vector_bytes(partners_);
+    for (const auto& v : partners_) b += vector_bytes(v);
+    return b;
+}
+
 }  // namespace grainfork

@@ -61,6 +61,8 @@ class NeighborList {
     std::uint32_t adj(std::uint32_t e) const { return adj_[e]; }
     const std::vector<std::uint32_t>& key_order() const { return key_order_; }
     std::uint64_t builds() const { return builds_; }
+    /// Bytes of the list and its scratch (capacities).
+    std::size_t memory_bytes() const;
 
   private:
     struct Grid {

@@ -16,11 +16,12 @@ struct Observables {
     double tau = 0.0;       ///< simple-shear stress τ = −σ_xy (positive when it resists shear)
     double pure_shear = 0.0;    ///< (σ_xx − σ_yy)/2
     double z = 0.0;             ///< coordination number 2 N_c / N
-    double z_nonrattler = 0.0;  ///< Z over grains with >= 2 contacts (removed iteratively)
+    double z_nonrattler = 0.0;  ///< Z over grains with >= 2 contacts (removed iteratively);
+                                ///< NaN from Simulation::observe_mechanics()
     double phi = 0.0;           ///< packing fraction Σ π r² / A
     double ke = 0.0;            ///< kinetic energy, translation (non-affine) + spin
     std::uint64_t contacts = 0, sliding = 0;
-    std::uint64_t rattlers = 0;
+    std::uint64_t rattlers = 0;  ///< 0 from Simulation::observe_mechanics()
     double lx = 0.0, ly = 0.0, xy = 0.0;
 };
 

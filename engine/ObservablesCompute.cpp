@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace grainfork {
@@ -64,35 +65,37 @@ StressSample ObservablesCompute::stress_from_tally(
     return {(kxx + wxx) / area, (kyy + wyy) / area};
 }
 
-Observables ObservablesCompute::observe() const {
+Observables ObservablesCompute::observe(bool with_rattlers) const {
     const Particles& p = p_;
-    const NeighborList& list = list_;
     const std::size_t n = p.size();
     Observables o;
     double wxx = 0, wyy = 0, wxy = 0, wyx = 0, kxx = 0, kyy = 0, kxy = 0, ke = 0, area_p = 0;
-    std::uint64_t nc = 0, ns = 0;
-    for (std::uint32_t q : order_by_id_) {  // fixed (id) order for every global sum
-        for (std::uint32_t e = list.adj_begin(q); e < list.adj_end(q); ++e) {
-            const std::uint32_t a = list.adj(e);
-            const std::uint32_t k = a >> 1;
-            if (!pairs_.touching(k)) continue;
-            if (a & 1u) continue;  // counted from the pair's i
+    std::uint64_t ns = 0;
+    // the contacts in (id_i, id_j) order and the grains in id order: the fixed order of every
+    // global sum (the sums stress() and stress_from_tally() take, in the same order)
+    const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
+    interleaved(
+        touching.size(), order_by_id_.size(),
+        [&](std::size_t t) {
+            const std::uint32_t k = touching[t];
             const PairForces::PairForce& f = pairs_.force(k);
             wxx += f.lx * f.fx;
             wyy += f.ly * f.fy;
             wxy += f.lx * f.fy;
             wyx += f.ly * f.fx;
-            ++nc;
             ns += pairs_.sliding(k) ? 1 : 0;
-        }
-        const double m = p.mass[q];
-        kxx += m * p.vx[q] * p.vx[q];
-        kyy += m * p.vy[q] * p.vy[q];
-        kxy += m * p.vx[q] * p.vy[q];
-        ke += 0.5 * (m * (p.vx[q] * p.vx[q] + p.vy[q] * p.vy[q]) +
-                     p.inertia[q] * p.omega[q] * p.omega[q]);
-        area_p += std::numbers::pi * p.radius[q] * p.radius[q];
-    }
+        },
+        [&](std::size_t t) {
+            const std::uint32_t q = order_by_id_[t];
+            const double m = p.mass[q];
+            kxx += m * p.vx[q] * p.vx[q];
+            kyy += m * p.vy[q] * p.vy[q];
+            kxy += m * p.vx[q] * p.vy[q];
+            ke += 0.5 * (m * (p.vx[q] * p.vx[q] + p.vy[q] * p.vy[q]) +
+                         p.inertia[q] * p.omega[q] * p.omega[q]);
+            area_p += std::numbers::pi * p.radius[q] * p.radius[q];
+        });
+    const std::uint64_t nc = touching.size();
     const double area = box_.area();
     o.sxx = (kxx + wxx) / area;
     o.syy = (kyy + wyy) / area;
@@ -109,14 +112,17 @@ Observables ObservablesCompute::observe() const {
     o.lx = box_.lx;
     o.ly = box_.ly;
     o.xy = box_.xy;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> touching;
-    touching.reserve(nc);
-    for (std::uint32_t k : pairs_.touching_by_key(list))
-        touching.emplace_back(pairs_.pair(k).i, pairs_.pair(k).j);
-    const std::vector<std::uint8_t> removed = rattlers(n, touching);
+    if (!with_rattlers) {
+        o.z_nonrattler = std::numeric_limits<double>::quiet_NaN();
+        return o;
+    }
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> contacts;
+    contacts.reserve(nc);
+    for (std::uint32_t k : touching) contacts.emplace_back(pairs_.pair(k).i, pairs_.pair(k).j);
+    const std::vector<std::uint8_t> removed = rattlers(n, contacts);
     std::uint64_t kept = 0, kept_contacts2 = 0;
     for (std::uint32_t q = 0; q < n; ++q) kept += removed[q] ? 0 : 1;
-    for (const auto& [a, b] : touching) kept_contacts2 += (removed[a] || removed[b]) ? 0 : 2;
+    for (const auto& [a, b] : contacts) kept_contacts2 += (removed[a] || removed[b]) ? 0 : 2;
     o.rattlers = n - kept;
     o.z_nonrattler = kept ? static_cast<double>(kept_contacts2) / static_cast<double>(kept) : 0.0;
     return o;

@@ -32,8 +32,9 @@ class ObservablesCompute {
                        const std::vector<std::uint32_t>& order_by_id, const Box& box)
         : p_(p), pairs_(pairs), list_(list), order_by_id_(order_by_id), box_(box) {}
 
-    /// Everything but step, time and strain (the caller's).
-    Observables observe() const;
+    /// Everything but step, time and strain (the caller's). Without `rattlers`, the rattler
+    /// analysis is skipped: rattlers = 0 and z_nonrattler = NaN, every other field the same bits.
+    Observables observe(bool rattlers = true) const;
     /// σ_xx, σ_yy and σ_xy, the controllers' input: the same sums in the same order as observe().
     StressSample stress() const;
     /// stress() from the products the force loop (PairForces::tally) and the gather (`kinetic`,

@@ -101,8 +101,9 @@ inline unsigned lane_bits(lanes::M2 m) {
 GRAINFORK_AVX2 inline void lane_store(lanes::D4 v, double* a) {
     v.store(a);
 }
+// from the lanes' registers (a 256-bit load of four scalars just stored would wait for them)
 GRAINFORK_AVX2 inline lanes::D4 lane_load(const double* a, lanes::D4*) {
-    return lanes::D4::load(a);
+    return lanes::D4(_mm256_set_pd(a[3], a[2], a[1], a[0]));
 }
 GRAINFORK_AVX2 inline unsigned lane_bits(lanes::M4 m) {
     return lanes::bits(m);
@@ -347,6 +348,12 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
         },
         law);
     return out;
+}
+
+std::size_t PairForces::memory_bytes() const {
+    return vector_bytes(pair_) + vector_bytes(pstate_) + vector_bytes(touch_scratch_) +
+           vector_bytes(pforce_) + vector_bytes(vir_) + vector_bytes(ptouch_) +
+           vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }
 
 }  // namespace grainfork

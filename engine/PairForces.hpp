@@ -93,6 +93,8 @@ class PairForces {
     void gather(const NeighborList& list, const Particles& p, Finish&& finish) const;
 
     std::size_t size() const { return pair_.size(); }
+    /// Bytes of the pair arrays (capacities).
+    std::size_t memory_bytes() const;
     const PairData& pair(std::size_t k) const { return pair_[k]; }
     bool touching(std::size_t k) const { return ptouch_[k] != 0; }
     bool sliding(std::size_t k) const { return pslide_[k] != 0; }

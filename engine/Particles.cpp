@@ -33,4 +33,12 @@ void Particles::permute(const std::vector<std::size_t>& perm) {
     if (tracks_theta()) apply(theta, perm);
 }
 
+std::size_t Particles::memory_bytes() const {
+    std::size_t b = vector_bytes(id);
+    for (const auto* v :
+         {&radius, &mass, &inertia, &x, &y, &vx, &vy, &omega, &fx, &fy, &torque, &theta})
+        b += vector_bytes(*v);
+    return b;
+}
+
 }  // namespace grainfork

@@ -32,6 +32,14 @@ struct Particles {
     void permute(const std::vector<std::size_t>& perm);
 
     bool operator==(const Particles&) const = default;
+    /// Bytes of the arrays (their capacity).
+    std::size_t memory_bytes() const;
 };
+
+/// Bytes of a vector's storage (its capacity).
+template <class T>
+std::size_t vector_bytes(const std::vector<T>& v) {
+    return v.capacity() * sizeof(T);
+}
 
 }  // namespace grainfork

@@ -364,6 +364,24 @@ Observables Simulation::observe() const {
     return o;
 }
 
+Simulation::Memory Simulation::memory() const {
+    Memory m;
+    m.state = state_.particles.memory_bytes() + vector_bytes(state_.contacts);
+    m.grains = work_.memory_bytes() + vector_bytes(orig_) + vector_bytes(order_by_id_) +
+               vector_bytes(kick_v_) + vector_bytes(kick_w_) + vector_bytes(kin_);
+    m.list = list_.memory_bytes();
+    m.pairs = pairs_.memory_bytes();
+    return m;
+}
+
+Observables Simulation::observe_mechanics() const {
+    Observables o = observables().observe(false);
+    o.step = state_.step;
+    o.time = state_.time;
+    o.strain = eval_strain_;
+    return o;
+}
+
 StressSample Simulation::stress_sample() const {
     return observables().stress();
 }

@@ -68,6 +68,9 @@ class Simulation {
 
     /// Observables of the configuration of the last force evaluation.
     Observables observe() const;
+    /// observe() without the rattler analysis (rattlers = 0, z_nonrattler = NaN; every other
+    /// field the same bits), for what samples every step: about half the cost.
+    Observables observe_mechanics() const;
     /// Stress of the last force evaluation only (cheaper than observe()).
     StressSample stress_sample() const;
 
@@ -85,6 +88,14 @@ class Simulation {
     bool wide_lanes() const { return pairs_.wide(); }
     std::uint64_t neighbor_builds() const { return list_.builds(); }
     std::size_t size() const { return state_.particles.size(); }
+    /// What the engine holds, in bytes (vector capacities): the state (its particles and
+    /// contact history), the working copy of the grains and the per-grain factors, the
+    /// neighbor list, the pair arrays.
+    struct Memory {
+        std::size_t state = 0, grains = 0, list = 0, pairs = 0;
+        std::size_t total() const { return state + grains + list + pairs; }
+    };
+    Memory memory() const;
     /// Elastic energy stored in normal springs (for conservation checks).
     double normal_energy() const;
 

@@ -74,7 +74,8 @@ class OscillationRecorder final : public BranchRecorder {
           kind_(k) {}
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind == Event::Kind::StageStarted) {
-            const Observables o = sim.observe();  // the run-start evaluation: the start box
+            // the run-start evaluation: the start box
+            const Observables o = sim.observe_mechanics();
             b0_ = Box{o.lx, o.ly, o.xy};
             t0_ = sim.time();
             step0_ = sim.step_count();
@@ -88,7 +89,7 @@ class OscillationRecorder final : public BranchRecorder {
 
   private:
     void add(const Simulation& sim) {
-        const Observables o = sim.observe();
+        const Observables o = sim.observe_mechanics();  // every step: no rattler analysis
         const auto [strain, stress] = kind_.measure(o, b0_);
         record_.add(o.step - step0_, {o.time - t0_, strain, stress, o.sxx, o.syy, o.sxy, o.pressure,
                                       o.tau, o.z, o.ke});

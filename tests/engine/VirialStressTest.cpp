@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <ostream>
 #include <string>
 
@@ -136,6 +137,26 @@ TEST(VirialStress, KineticPartIsMassWeightedVelocityProduct) {
     EXPECT_NEAR(o.sxy, kxy / a, 1e-14 * kxx / a);
     EXPECT_NEAR(o.pressure, 0.5 * (o.sxx + o.syy), 1e-16);
     EXPECT_EQ(o.tau, -o.sxy);
+}
+
+TEST(VirialStress, ObserveMechanicsIsObserveWithoutTheRattlerAnalysis) {
+    // What the oscillatory tests record every step: every field with the bits of observe()
+    // but the two of the rattler analysis.
+    State s = test::dense_packing();
+    Simulation sim(s);
+    ASSERT_TRUE(sim.run(50));
+    const Observables a = sim.observe(), b = sim.observe_mechanics();
+    ASSERT_GT(a.contacts, 0u);
+    ASSERT_GT(a.rattlers, 0u) << "the packing should have rattlers for this test to mean much";
+    EXPECT_TRUE(std::isnan(b.z_nonrattler));
+    EXPECT_EQ(b.rattlers, 0u);
+    Observables c = b;
+    c.z_nonrattler = a.z_nonrattler;
+    c.rattlers = a.rattlers;
+    const auto same = [](const Observables& x, const Observables& y) {
+        return std::memcmp(&x, &y, sizeof x) == 0;  // every field bitwise (no padding in it)
+    };
+    EXPECT_TRUE(same(a, c));
 }
 
 }  // namespace
