@@ -46,6 +46,16 @@ py() { /usr/bin/python3 -c "$@"; }
 hash_of() { "$gf" info --json "$1" | py 'import json,sys; print(json.load(sys.stdin)["state_hash"])'; }
 event_states() { py "import json,sys; m=json.load(open(sys.argv[1]+'/manifest.json')); print(' '.join(e['file']+':'+e['state_hash'] for e in m.get('event_snapshots', [])))" "$1"; }
 count_snaps() { py "import json,sys; print(len(json.load(open(sys.argv[1]+'/manifest.json'))['snapshots']))" "$1" 2>/dev/null || echo 0; }
+# kill_mid_shear DIR PID WHAT: SIGKILL once DIR lists 2 snapshots (of 4), before the end
+kill_mid_shear() {
+  for _ in $(seq 1 1000); do
+    [ "$(count_snaps "$1")" -ge 2 ] && break
+    sleep 0.01
+  done
+  kill -9 "$2" 2>/dev/null || fail "the $3 finished before it could be killed"
+  wait "$2" 2>/dev/null || true
+  [ "$(count_snaps "$1")" -lt 4 ] || fail "the $3 was killed too late"
+}
 
 "$gf" run cfg.toml --out A --quiet 2> run.log || fail "run failed: $(cat run.log)"
 [ -s A/events.csv ] || fail "no events.csv"
@@ -65,13 +75,7 @@ echo "ok: $n rewound states are those of a fresh replay from prepared.gfsnap"
 # SIGKILL mid-shear, then resume: the same catalog and rewound states
 "$gf" prepare cfg.toml --out B --quiet
 "$gf" shear B --quiet & pid=$!
-for _ in $(seq 1 1000); do
-  [ "$(count_snaps B)" -ge 2 ] && break
-  sleep 0.01
-done
-kill -9 "$pid" 2>/dev/null || fail "the shear finished before it could be killed"
-wait "$pid" 2>/dev/null || true
-[ "$(count_snaps B)" -lt 4 ] || fail "killed too late"
+kill_mid_shear B "$pid" shear
 "$gf" shear B --resume --quiet
 cmp A/events.csv B/events.csv || fail "events.csv differs after kill + resume"
 [ "$(event_states B)" = "$ref" ] || fail "rewound states differ after kill + resume"
@@ -85,12 +89,7 @@ ls A/events/rewind_*/stderr.log > /dev/null || fail "no pool process ran the rew
 "$gf" prepare cfg.toml --out C --quiet
 export GRAINFORK_PYTHON=/bin/true  # C's figures are not what this checks: not drawn
 "$gf" run cfg.toml --out C --quiet & pid=$!
-for _ in $(seq 1 1000); do
-  [ "$(count_snaps C)" -ge 2 ] && break
-  sleep 0.01
-done
-kill -9 "$pid" 2>/dev/null || fail "the run finished before it could be killed"
-wait "$pid" 2>/dev/null || true
+kill_mid_shear C "$pid" run
 "$gf" run cfg.toml --out C --quiet 2> rerun.log || fail "rerun failed: $(cat rerun.log)"
 [ "$(event_states C)" = "$ref" ] || fail "rewound states differ after kill + rerun of run"
 unset GRAINFORK_PYTHON
