@@ -61,25 +61,56 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const B
     return perm;
 }
 
+template <class Visit>
+void NeighborList::cell_partners(const Particles& p, const Box& box, const Grid& g,
+                                 std::uint32_t i, Visit&& visit) const {
+    const int ncx = g.ncx, ncy = g.ncy;
+    const int cx = static_cast<int>(cell_of_[i] % ncx), cy = static_cast<int>(cell_of_[i] / ncx);
+    for (int oy = -1; oy <= 1; ++oy)
+        for (int ox = -1; ox <= 1; ++ox) {
+            const int c = ((cy + oy + ncy) % ncy) * ncx + (cx + ox + ncx) % ncx;
+            for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+                const std::uint32_t j = cell_items_[k];
+                if (j > i && within(p, box, i, j, skin_)) visit(j);
+            }
+        }
+}
+
 void NeighborList::build(const Particles& p, const Box& box,
                          const std::vector<std::uint32_t>& order_by_id) {
     const std::size_t n = p.size();
     rmax_ = max_radius(p);
-    partners_.resize(n);
-    for (auto& v : partners_) v.clear();
-
     Grid g;
-    if (search_ == NeighborSearch::Cells && cells_usable(box, rmax_, g))
-        find_cells(p, box, g);
-    else
-        find_brute(p, box);
-
-    // pairs in storage order of their first member, oriented by id
-    pairs_.clear();
-    for (std::uint32_t a = 0; a < n; ++a) {
-        auto& list = partners_[a];
-        std::sort(list.begin(), list.end());
-        for (std::uint32_t b : list) pairs_.push_back(p.id[a] < p.id[b] ? Pair{a, b} : Pair{b, a});
+    const bool cells = search_ == NeighborSearch::Cells && cells_usable(box, rmax_, g);
+    if (cells) fill_cells(p, box, g);
+    // Each grain's partners of higher storage index, in two passes (count, then fill in place),
+    // so the pairs need no array besides their own: pairs in storage order of their first
+    // member, each grain's by partner index, then oriented by id.
+    std::vector<std::uint32_t> start(n + 1, 0);
+    auto partners = [&](std::uint32_t i, auto&& visit) {
+        if (cells)
+            cell_partners(p, box, g, i, visit);
+        else
+            for (std::uint32_t j = i + 1; j < n; ++j)
+                if (within(p, box, i, j, skin_)) visit(j);
+    };
+#pragma omp parallel for schedule(static) if (cells)
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint32_t c = 0;
+        partners(static_cast<std::uint32_t>(i), [&](std::uint32_t) { ++c; });
+        start[i + 1] = c;
+    }
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    pairs_.resize(start[n]);
+#pragma omp parallel for schedule(static) if (cells)
+    for (std::size_t i = 0; i < n; ++i) {
+        const auto a = static_cast<std::uint32_t>(i);
+        Pair* const out = pairs_.data() + start[i];
+        std::uint32_t c = 0;
+        partners(a, [&](std::uint32_t b) { out[c++] = Pair{a, b}; });
+        std::sort(out, out + c, [](const Pair& u, const Pair& v) { return u.j < v.j; });
+        for (std::uint32_t t = 0; t < c; ++t)
+            if (p.id[out[t].j] < p.id[a]) out[t] = Pair{out[t].j, a};
     }
     // adjacency, each grain's entries sorted by partner id
     adj_start_.assign(n + 1, 0);
@@ -114,17 +145,9 @@ void NeighborList::build(const Particles& p, const Box& box,
     ++builds_;
 }
 
-void NeighborList::find_brute(const Particles& p, const Box& box) {
+void NeighborList::fill_cells(const Particles& p, const Box& box, const Grid& g) {
     const std::size_t n = p.size();
-    for (std::uint32_t a = 0; a < n; ++a)
-        for (std::uint32_t b = a + 1; b < n; ++b)
-            if (within(p, box, a, b, skin_)) partners_[a].push_back(b);
-}
-
-void NeighborList::find_cells(const Particles& p, const Box& box, const Grid& g) {
-    const std::size_t n = p.size();
-    const int ncx = g.ncx, ncy = g.ncy;
-    const std::size_t ncell = static_cast<std::size_t>(ncx) * ncy;
+    const std::size_t ncell = static_cast<std::size_t>(g.ncx) * g.ncy;
     cell_start_.assign(ncell + 1, 0);
     cell_of_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -135,20 +158,6 @@ void NeighborList::find_cells(const Particles& p, const Box& box, const Grid& g)
     cell_items_.resize(n);
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (std::uint32_t i = 0; i < n; ++i) cell_items_[fill[cell_of_[i]]++] = i;
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-        const int cx = static_cast<int>(cell_of_[i] % ncx),
-                  cy = static_cast<int>(cell_of_[i] / ncx);
-        for (int oy = -1; oy <= 1; ++oy)
-            for (int ox = -1; ox <= 1; ++ox) {
-                const int c = ((cy + oy + ncy) % ncy) * ncx + (cx + ox + ncx) % ncx;
-                for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-                    const std::uint32_t j = cell_items_[k];
-                    if (j > i && within(p, box, static_cast<std::uint32_t>(i), j, skin_))
-                        partners_[i].push_back(j);
-                }
-            }
-    }
 }
 
 NeighborList::Validity NeighborList::validity(const Box& box) const {
@@ -168,9 +177,7 @@ NeighborList::Validity NeighborList::validity(const Box& box) const {
 std::size_t NeighborList::memory_bytes() const {
     std::size_t b = vector_bytes(pairs_) + vector_bytes(adj_start_) + vector_bytes(adj_) +
                     vector_bytes(key_order_) + vector_bytes(xb_) + vector_bytes(yb_) +
-                    vector_bytes(cell_start_) + vector_bytes(cell_items_) + vector_bytes(cell_of_) +
-                    vector_bytes(partners_);
-    for (const auto& v : partners_) b += vector_bytes(v);
+                    vector_bytes(cell_start_) + vector_bytes(cell_items_) + vector_bytes(cell_of_);
     return b;
 }
 

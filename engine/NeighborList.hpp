@@ -70,8 +70,12 @@ class NeighborList {
         std::uint32_t cell(const Box& box, double x, double y) const;
     };
     bool cells_usable(const Box& box, double rmax, Grid& g) const;
-    void find_cells(const Particles& p, const Box& box, const Grid& g);
-    void find_brute(const Particles& p, const Box& box);
+    /// The cell list of `p` (cell_start_, cell_items_, cell_of_).
+    void fill_cells(const Particles& p, const Box& box, const Grid& g);
+    /// visit(j) for every grain j > i within the list range of i, from the cell list.
+    template <class Visit>
+    void cell_partners(const Particles& p, const Box& box, const Grid& g, std::uint32_t i,
+                       Visit&& visit) const;
 
     double skin_;
     NeighborSearch search_;
@@ -83,7 +87,6 @@ class NeighborList {
     std::uint64_t builds_ = 0;
     // scratch, kept to avoid allocation per build
     std::vector<std::uint32_t> cell_start_, cell_items_, cell_of_;
-    std::vector<std::vector<std::uint32_t>> partners_;  // higher storage index partners
 };
 
 }  // namespace grainfork

@@ -14,12 +14,10 @@ void PairForces::rebuild(const NeighborList& list, const Particles& p, const Con
     const std::size_t m = pairs.size();
     pair_.resize(m);
     pstate_.resize(m);
-    touch_scratch_.resize(m);
     for (std::size_t k = 0; k < m; ++k) {
         const std::uint32_t i = pairs[k].i, j = pairs[k].j;
         pair_[k] = PairData{i, j, p.radius[i] + p.radius[j]};
-        pstate_[k] = PairState{p.radius[i], p.radius[j],
-                               p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
+        pstate_[k] = PairState{p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
     }
     pforce_.assign(m, PairForce{0.0, 0.0, 0.0, 0.0, 0.0});
     vir_.resize(m);
@@ -68,8 +66,8 @@ inline ContactGeometry PairForces::pair_geometry(std::uint32_t k, double lx, dou
     g.lx = lx;
     g.ly = ly;
     g.rsq = lx * lx + ly * ly;
-    g.ri = st.ri;
-    g.rj = st.rj;
+    g.ri = p.radius[i];
+    g.rj = p.radius[j];
     g.meff = st.meff;
     g.vrx = p.vx[i] - p.vx[j];
     g.vry = p.vy[i] - p.vy[j];
@@ -77,7 +75,7 @@ inline ContactGeometry PairForces::pair_geometry(std::uint32_t k, double lx, dou
         g.vrx += flow.g00 * lx + flow.g01 * ly;
         g.vry += flow.g11 * ly;
     }
-    g.wsum = st.ri * p.omega[i] + st.rj * p.omega[j];
+    g.wsum = g.ri * p.omega[i] + g.rj * p.omega[j];
     return g;
 }
 
@@ -205,44 +203,22 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     const bool advance = s.advance;
     const bool keep = s.keep_memory;
     const AffineFlow flow = affine_flow(s);
-    // Two passes over this thread's share of the pairs (a fixed split, the same for both). The
-    // distance pass lists the touching pairs without a branch: which pairs touch looks random
+    // This thread's share of the pairs (a fixed split) in chunks, two passes each. The distance
+    // pass lists the chunk's touching pairs without a branch: which pairs touch looks random
     // from one pair to the next (about a third do), so branching on it would be mispredicted
-    // at every other pair. The force pass then runs the contact law on that list only.
+    // at every other pair. The force pass then runs the contact law on whole lane groups of that
+    // list; the few pairs left over go to the front of the next chunk's list, and the last ones
+    // two at a time (SSE2), the odd one out alone. Every lane width gives the bits of one pair
+    // at a time, so the grouping changes no result; the list stays in L1 (no array per pair).
     const std::size_t m = pair_.size();
     const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
     const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t begin = m * tid / nth, end = m * (tid + 1) / nth;
-    Touch* const touch = touch_scratch_.data();
+    constexpr std::size_t kChunk = 256;
+    Touch touch[kChunk + 4] = {};  // a chunk and the fewer than four left over
     const bool tally = s.tally;
-    std::size_t nt = begin;
     std::size_t bad = kNone;
     bool changed = false;
-    for (std::size_t k = begin; k < end; ++k) {
-        const PairData& d = pair_[k];
-        double lx = x[d.i] - x[d.j];
-        double ly = y[d.i] - y[d.j];
-        box.minimum_image(lx, ly);
-        const double rsq = lx * lx + ly * ly;
-        const bool touching = rsq < d.rad * d.rad;
-        touch[nt] = Touch{static_cast<std::uint32_t>(k), lx, ly};
-        nt += touching ? 1 : 0;
-        // It stopped touching: the spring is deleted (a pair that was not touching holds zeros
-        // already). `&`, not `&&`: one branch on a rarely true value, instead of a branch on
-        // `touching` first.
-        if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching)) {
-            if (keep) {  // remembered, apart here: no force, the memory untouched
-                pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
-                continue;
-            }
-            changed = true;
-            pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
-            ptouch_[k] = 0;
-            pslide_[k] = 0;
-            pstate_[k].sx = 0.0;
-            pstate_[k].sy = 0.0;
-        }
-    }
     auto geometry = [&](const Touch& t) { return pair_geometry(t.k, t.lx, t.ly, p, flow); };
     // stores one pair's result: force on i, torque factor, spring, sliding flag, overlap
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
@@ -266,14 +242,47 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
             bad = std::min<std::size_t>(bad, k);
     };
-    // The contact law on four pairs at a time where the CPU has AVX2, then two at a time (SSE2),
-    // the odd one out alone: every lane width gives the bits of one pair at a time.
-    std::size_t u = begin;
+    std::size_t nt = 0;  // pairs in touch[]
+    for (std::size_t k0 = begin; k0 < end; k0 += kChunk) {
+        const std::size_t k1 = std::min(end, k0 + kChunk);
+        for (std::size_t k = k0; k < k1; ++k) {
+            const PairData& d = pair_[k];
+            double lx = x[d.i] - x[d.j];
+            double ly = y[d.i] - y[d.j];
+            box.minimum_image(lx, ly);
+            const double rsq = lx * lx + ly * ly;
+            const bool touching = rsq < d.rad * d.rad;
+            touch[nt] = Touch{static_cast<std::uint32_t>(k), lx, ly};
+            nt += touching ? 1 : 0;
+            // It stopped touching: the spring is deleted (a pair that was not touching holds
+            // zeros already). `&`, not `&&`: one branch on a rarely true value, instead of a
+            // branch on `touching` first.
+            if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching)) {
+                if (keep) {  // remembered, apart here: no force, the memory untouched
+                    pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
+                    continue;
+                }
+                changed = true;
+                pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
+                ptouch_[k] = 0;
+                pslide_[k] = 0;
+                pstate_[k].sx = 0.0;
+                pstate_[k].sy = 0.0;
+            }
+        }
+        std::size_t u = 0;
 #if defined(GRAINFORK_HAVE_D4)
-    if (wide_)
-        u = force_pairs_avx2(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
+        if (wide_)
+            u = force_pairs_avx2(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
 #endif
-    u = force_pairs<lanes::D2>(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
+        if (!wide_)
+            u = force_pairs<lanes::D2>(law, touch, u, nt, pstate_.data(), advance, dt, geometry,
+                                       finish);
+        std::copy(touch + u, touch + nt, touch);
+        nt -= u;
+    }
+    std::size_t u = force_pairs<lanes::D2>(law, touch, 0, nt, pstate_.data(), advance, dt,
+                                           geometry, finish);
     if (u < nt) {
         const ContactGeometry g = geometry(touch[u]);
         const ContactForce f =
@@ -310,12 +319,13 @@ const std::vector<std::uint32_t>& PairForces::touching_by_key(const NeighborList
     return touching_by_key_;
 }
 
-std::size_t PairForces::first_bad_by_key(const NeighborList& list, double frac) const {
+std::size_t PairForces::first_bad_by_key(const NeighborList& list, const Particles& p,
+                                         double frac) const {
     for (std::uint32_t k : list.key_order()) {
         if (!ptouch_[k]) continue;
         const PairForce& f = pforce_[k];
         const double delta = pair_[k].rad - std::sqrt(f.lx * f.lx + f.ly * f.ly);
-        if (!(delta <= frac * std::min(pstate_[k].ri, pstate_[k].rj)) ||
+        if (!(delta <= frac * std::min(p.radius[pair_[k].i], p.radius[pair_[k].j])) ||
             !std::isfinite(f.fx + f.fy + f.tq))
             return k;
     }
@@ -351,7 +361,7 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
 }
 
 std::size_t PairForces::memory_bytes() const {
-    return vector_bytes(pair_) + vector_bytes(pstate_) + vector_bytes(touch_scratch_) +
+    return vector_bytes(pair_) + vector_bytes(pstate_) +
            vector_bytes(pforce_) + vector_bytes(vir_) + vector_bytes(ptouch_) +
            vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }

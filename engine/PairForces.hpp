@@ -104,7 +104,8 @@ class PairForces {
     const std::vector<std::uint32_t>& touching_by_key(const NeighborList& list) const;
     /// compute()'s blow-up test replayed on its results in (id_i, id_j) order: the first
     /// offending pair, or kNone.
-    std::size_t first_bad_by_key(const NeighborList& list, double max_overlap_fraction) const;
+    std::size_t first_bad_by_key(const NeighborList& list, const Particles& p,
+                                 double max_overlap_fraction) const;
 
     /// One touching pair as the contact law saw it: its geometry, the spring it started from
     /// and the law's whole result (normal and tangential force, spring, sliding, overlap).
@@ -125,14 +126,15 @@ class PairForces {
                                               const Setup& s, const NeighborList& list) const;
 
   private:
-    /// The rest of a pair for the contact law. The constants are computed at rebuild with the
-    /// very expressions the force loop used to evaluate (so the same bits).
+    /// The rest of a pair for the contact law (the radii are read from the grains). meff is
+    /// computed at rebuild with the very expression the force loop used to evaluate (so the
+    /// same bits).
     struct PairState {
-        double ri, rj;
         double meff;    ///< m_i m_j / (m_i + m_j)
         double sx, sy;  ///< tangential spring (ContactRecord convention)
     };
-    /// A touching pair found by the distance pass, for the force pass.
+    /// A touching pair found by the distance pass, for the force pass (a chunk's worth on the
+    /// stack: see compute_with).
     struct Touch {
         std::uint32_t k;
         double lx, ly;
@@ -156,7 +158,6 @@ class PairForces {
 
     std::vector<PairData> pair_;
     std::vector<PairState> pstate_;
-    std::vector<Touch> touch_scratch_;  // per-thread ranges, compute() only
     std::vector<PairForce> pforce_;
     std::vector<Tally> vir_;
     std::vector<std::uint8_t> ptouch_, pslide_;

@@ -27,7 +27,9 @@ Simulation::Simulation(State state, SimulationOptions options)
     const std::size_t n = state_.particles.size();
     for (std::size_t i = 0; i < n; ++i)
         state_.box.wrap(state_.particles.x[i], state_.particles.y[i]);
-    work_ = state_.particles;
+    // the grains move into the working copy; state() makes the export copy when asked
+    work_ = std::move(state_.particles);
+    state_.particles = Particles{};
     orig_.resize(n);
     std::iota(orig_.begin(), orig_.end(), 0u);
     order_by_id_ = orig_;
@@ -38,6 +40,7 @@ Simulation::Simulation(State state, SimulationOptions options)
         if (id[order_by_id_[k]] == id[order_by_id_[k - 1]])
             throw Error("particle id " + std::to_string(id[order_by_id_[k]]) + " appears twice");
     rebuild_with(state_.contacts);
+    state_.contacts = ContactHistory{};  // now in the pair arrays
     eval_box_ = state_.box;
     eval_strain_ = state_.strain;
     if (!state_.forces_valid) {
@@ -99,6 +102,13 @@ void Simulation::sync_particles() const {
     Particles& out = state_.particles;
     const Particles& w = work_;
     const std::size_t n = w.size();
+    if (out.size() != n) {  // released by run(): allocate it again
+        for (auto* v : {&out.radius, &out.mass, &out.inertia, &out.x, &out.y, &out.vx, &out.vy,
+                        &out.omega, &out.fx, &out.fy, &out.torque})
+            v->resize(n);
+        out.id.resize(n);
+        out.theta.resize(w.tracks_theta() ? n : 0);
+    }
     for (std::size_t k = 0; k < n; ++k) {
         const std::uint32_t o = orig_[k];
         out.id[o] = w.id[k];
@@ -117,6 +127,13 @@ void Simulation::sync_particles() const {
     if (w.tracks_theta())
         for (std::size_t k = 0; k < n; ++k) out.theta[orig_[k]] = w.theta[k];
     particles_dirty_ = false;
+}
+
+void Simulation::release_export() {
+    if (!state_.particles.id.empty()) state_.particles = Particles{};
+    if (!state_.contacts.empty()) state_.contacts = ContactHistory{};
+    particles_dirty_ = true;
+    history_dirty_ = true;
 }
 
 const Particles& Simulation::particles() const {
@@ -243,6 +260,7 @@ void Simulation::update_kick_factors() {
 
 StepStatus Simulation::run(std::uint64_t nsteps) {
     if (nsteps == 0) return {};
+    release_export();
     drift_slots_.fit_team();
     pairs_.fit_team();
     if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
@@ -310,7 +328,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 history_dirty_ = true;
                 if (bad_pair != kNone) {
                     message = blowup_message(
-                        pairs_.first_bad_by_key(list_, state_.dynamics.max_overlap_fraction));
+                        pairs_.first_bad_by_key(list_, work_, state_.dynamics.max_overlap_fraction));
                     stop = true;
                 }
                 try {
@@ -346,7 +364,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     if (error) std::rethrow_exception(error);
     if (bad_particle != kNone)
         return {false, "numerical blow-up at step " + std::to_string(state_.step) + ": particle " +
-                           std::to_string(state_.particles.id[bad_particle]) +
+                           std::to_string(work_.id[bad_particle]) +
                            " has a non-finite position"};
     if (!message.empty()) return {false, message};
     return {};

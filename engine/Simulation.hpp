@@ -50,8 +50,10 @@ class Simulation {
   public:
     explicit Simulation(State state, SimulationOptions options = {});
 
-    /// The full state, contact history included (synchronised from the pair list on demand,
-    /// O(contacts): use the cheap accessors below inside loops).
+    /// The full state, contact history included (made from the working copy and the pair list
+    /// on demand, O(N + contacts): use the cheap accessors below inside loops). The reference
+    /// stays valid, but its grains and contacts are freed by the next run(): copy what must
+    /// outlive it.
     const State& state();
     std::uint64_t step_count() const { return state_.step; }
     double time() const { return state_.time; }
@@ -87,10 +89,11 @@ class Simulation {
     /// True if the contact law runs four pairs at a time (AVX2; SimulationOptions::lanes).
     bool wide_lanes() const { return pairs_.wide(); }
     std::uint64_t neighbor_builds() const { return list_.builds(); }
-    std::size_t size() const { return state_.particles.size(); }
-    /// What the engine holds, in bytes (vector capacities): the state (its particles and
-    /// contact history), the working copy of the grains and the per-grain factors, the
-    /// neighbor list, the pair arrays.
+    std::size_t size() const { return work_.size(); }
+    /// What the engine holds, in bytes (vector capacities): the state's export copy of the
+    /// grains and contact history (made by state() or particles(), freed by the next run()),
+    /// the working copy of the grains and the per-grain factors, the neighbor list, the pair
+    /// arrays.
     struct Memory {
         std::size_t state = 0, grains = 0, list = 0, pairs = 0;
         std::size_t total() const { return state + grains + list + pairs; }
@@ -111,6 +114,9 @@ class Simulation {
     void validate_state() const;
     void check_box() const;
     void sync_particles() const;
+    /// Frees the export copy of the grains and the contact history (state(), particles()):
+    /// while the simulation runs, the grains live in the working copy and the pair arrays only.
+    void release_export();
     void rebuild();
     void rebuild_with(const ContactHistory& h);
     void update_kick_factors();
@@ -120,7 +126,9 @@ class Simulation {
     ObservablesCompute observables() const;
     std::string blowup_message(std::size_t pair) const;
 
-    mutable State state_;  // particles: export copy, refreshed by sync_particles()
+    // particles, contacts: the export copy, made by sync_particles() and state() on demand
+    // and freed by run() (release_export)
+    mutable State state_;
     mutable bool particles_dirty_ = false;
     SimulationOptions options_;
     ContactLaw law_;
