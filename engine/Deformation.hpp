@@ -71,6 +71,21 @@ struct Deformation {
     double shear_rate() const { return xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0; }
     /// The tilt stress controlled (it needs σ_xy).
     bool tilt_stress() const { return xy.mode == AxisDrive::Mode::Stress; }
+    /// The normal stresses the length drives read: σ_xx for an xx or pressure target, σ_yy for
+    /// a yy or pressure target.
+    struct NormalStressNeeds {
+        bool xx = false, yy = false;
+        bool any() const { return xx || yy; }
+    };
+    NormalStressNeeds normal_stress_needs() const {
+        NormalStressNeeds need;
+        for (const AxisDrive* d : {&x, &y}) {
+            if (d->mode != AxisDrive::Mode::Stress) continue;
+            need.xx = need.xx || d->component != StressComponent::YY;
+            need.yy = need.yy || d->component != StressComponent::XX;
+        }
+        return need;
+    }
     bool is_fixed() const {
         return x.mode == AxisDrive::Mode::Fixed && y.mode == AxisDrive::Mode::Fixed &&
                xy.mode == AxisDrive::Mode::Fixed;

@@ -45,24 +45,40 @@ StressSample ObservablesCompute::stress() const {
     return {(kxx + wxx) / area, (kyy + wyy) / area, (kxy + wxy) / area};
 }
 
-StressSample ObservablesCompute::stress_from_tally(
-    const std::vector<PairForces::Tally>& kinetic) const {
+StressSample ObservablesCompute::stress_from_tally(const std::vector<double>& kin_xx,
+                                                   const std::vector<double>& kin_yy,
+                                                   Deformation::NormalStressNeeds need) const {
     const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
-    double wxx = 0, wyy = 0, kxx = 0, kyy = 0;
-    interleaved(
-        touching.size(), order_by_id_.size(),
-        [&](std::size_t t) {
-            const PairForces::Tally& v = pairs_.tally(touching[t]);
-            wxx += v.xx;
-            wyy += v.yy;
-        },
-        [&](std::size_t t) {
-            const PairForces::Tally& v = kinetic[order_by_id_[t]];
-            kxx += v.xx;
-            kyy += v.yy;
-        });
-    const double area = box_.area();
-    return {(kxx + wxx) / area, (kyy + wyy) / area};
+    const std::uint32_t* const key = touching.data();
+    const std::uint32_t* const grain = order_by_id_.data();
+    const std::size_t nc = touching.size(), n = order_by_id_.size();
+    // The contacts' terms are scattered over the pair arrays (key order is not storage order),
+    // and on several threads half of them were written by another core: prefetching a few
+    // dozen terms ahead keeps enough loads in flight that the additions, not the loads, set
+    // the pace.
+    constexpr std::size_t kAhead = 32;
+    // σ_αα = (Σ_grains m v_α² + Σ_contacts l_α F_α) / area, each sum in its fixed order
+    auto component = [&](const std::vector<double>& contact, const std::vector<double>& kinetic) {
+        const double* const c = contact.data();
+        const double* const k = kinetic.data();
+        double w = 0, kin = 0;
+        interleaved(
+            nc, n,
+            [&](std::size_t t) {
+                if (t + kAhead < nc) __builtin_prefetch(c + key[t + kAhead]);
+                w += c[key[t]];
+            },
+            [&](std::size_t t) {
+                if (t + kAhead < n) __builtin_prefetch(k + grain[t + kAhead]);
+                kin += k[grain[t]];
+            });
+        return (kin + w) / box_.area();
+    };
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    StressSample s{nan, nan, nan};
+    if (need.xx) s.xx = component(pairs_.tally_xx(), kin_xx);
+    if (need.yy) s.yy = component(pairs_.tally_yy(), kin_yy);
+    return s;
 }
 
 Observables ObservablesCompute::observe(bool with_rattlers) const {

@@ -37,9 +37,13 @@ class ObservablesCompute {
     Observables observe(bool rattlers = true) const;
     /// σ_xx, σ_yy and σ_xy, the controllers' input: the same sums in the same order as observe().
     StressSample stress() const;
-    /// stress() from the products the force loop (PairForces::tally) and the gather (`kinetic`,
-    /// per grain) stored during a step: the same products, so the same bits.
-    StressSample stress_from_tally(const std::vector<PairForces::Tally>& kinetic) const;
+    /// σ_xx and σ_yy of stress() from the products the force loop (PairForces::tally_xx,
+    /// tally_yy) and the gather (`kin_xx`, `kin_yy`: m v_x², m v_y² per grain) stored during a
+    /// step: the same products added in the same order, so the same bits. Only the components
+    /// in `need` are summed; the others are NaN (xy is always NaN).
+    StressSample stress_from_tally(const std::vector<double>& kin_xx,
+                                   const std::vector<double>& kin_yy,
+                                   Deformation::NormalStressNeeds need) const;
     /// Elastic energy stored in the normal springs (for conservation checks).
     double normal_energy(const ContactLaw& law) const;
 

@@ -20,7 +20,8 @@ void PairForces::rebuild(const NeighborList& list, const Particles& p, const Con
         pstate_[k] = PairState{p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
     }
     pforce_.assign(m, PairForce{0.0, 0.0, 0.0, 0.0, 0.0});
-    vir_.resize(m);
+    vir_xx_.resize(m);
+    vir_yy_.resize(m);
     ptouch_.assign(m, 0);
     pslide_.assign(m, 0);
     // the history: merge two lists sorted by (lo, hi)
@@ -216,7 +217,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     const std::size_t begin = m * tid / nth, end = m * (tid + 1) / nth;
     constexpr std::size_t kChunk = 256;
     Touch touch[kChunk + 4] = {};  // a chunk and the fewer than four left over
-    const bool tally = s.tally;
+    const bool tally_xx = s.tally_xx, tally_yy = s.tally_yy;
     std::size_t bad = kNone;
     bool changed = false;
     auto geometry = [&](const Touch& t) { return pair_geometry(t.k, t.lx, t.ly, p, flow); };
@@ -228,7 +229,8 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             return;
         }
         pforce_[k] = PairForce{fx, fy, tq, g.lx, g.ly};
-        if (tally) vir_[k] = Tally{g.lx * fx, g.ly * fy};
+        if (tally_xx) vir_xx_[k] = g.lx * fx;
+        if (tally_yy) vir_yy_[k] = g.ly * fy;
         if (keep) {  // a remembered contact keeps its spring
             pslide_[k] = sliding ? 1 : 0;
         } else {
@@ -362,7 +364,7 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
 
 std::size_t PairForces::memory_bytes() const {
     return vector_bytes(pair_) + vector_bytes(pstate_) +
-           vector_bytes(pforce_) + vector_bytes(vir_) + vector_bytes(ptouch_) +
+           vector_bytes(pforce_) + vector_bytes(vir_xx_) + vector_bytes(vir_yy_) + vector_bytes(ptouch_) +
            vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }
 

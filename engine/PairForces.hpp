@@ -46,11 +46,6 @@ class PairForces {
         double tq;      ///< torque factor: torque on i is r_i tq, on j r_j tq
         double lx, ly;  ///< branch vector x_i − x_j
     };
-    /// A product pair the controller's stress sums add (l_x F_x, l_y F_y per contact; m v_x²,
-    /// m v_y² per grain), stored where it is computed (see Simulation::run).
-    struct Tally {
-        double xx, yy;
-    };
     /// What an evaluation needs besides the grains and the law.
     struct Setup {
         Box box;       ///< the cell of the configuration
@@ -59,7 +54,9 @@ class PairForces {
         double max_overlap_fraction;
         bool consistent;  ///< Kinematics::Consistent
         bool advance;     ///< false: the run-start evaluation (springs not advanced)
-        bool tally;       ///< also store each contact's Tally
+        /// Also store each contact's l_x F_x (tally_xx) and l_y F_y (tally_yy), the products
+        /// the controller's stress sums add, where they are computed (see Simulation::run).
+        bool tally_xx, tally_yy;
         /// Observe only: forces and torques of the configuration, while the contact memory
         /// (touching flags and springs) stays exactly as it is. A valid state's evaluation at
         /// load: the configuration after a step's affine remap is not the one its forces and
@@ -99,7 +96,9 @@ class PairForces {
     bool touching(std::size_t k) const { return ptouch_[k] != 0; }
     bool sliding(std::size_t k) const { return pslide_[k] != 0; }
     const PairForce& force(std::size_t k) const { return pforce_[k]; }
-    const Tally& tally(std::size_t k) const { return vir_[k]; }
+    /// The products of the last compute() with Setup::tally_xx / tally_yy.
+    const std::vector<double>& tally_xx() const { return vir_xx_; }
+    const std::vector<double>& tally_yy() const { return vir_yy_; }
     /// The touching pairs in (id_i, id_j) order (recomputed only when the set changed).
     const std::vector<std::uint32_t>& touching_by_key(const NeighborList& list) const;
     /// compute()'s blow-up test replayed on its results in (id_i, id_j) order: the first
@@ -159,7 +158,7 @@ class PairForces {
     std::vector<PairData> pair_;
     std::vector<PairState> pstate_;
     std::vector<PairForce> pforce_;
-    std::vector<Tally> vir_;
+    std::vector<double> vir_xx_, vir_yy_;
     std::vector<std::uint8_t> ptouch_, pslide_;
     PerThread<Slot> slots_;
     // Contacts form and break rarely, so the (id_i, id_j)-ordered touching pairs the stress sums

@@ -170,7 +170,8 @@ void Simulation::rebuild_with(const ContactHistory& h) {
     update_kick_factors();  // in the new order
     list_.build(work_, state_.box, order_by_id_);
     pairs_.rebuild(list_, work_, h);
-    kin_.resize(n);
+    kin_xx_.resize(n);
+    kin_yy_.resize(n);
 }
 
 PairForces::Setup Simulation::pair_setup(bool advance, bool keep_memory) const {
@@ -181,7 +182,8 @@ PairForces::Setup Simulation::pair_setup(bool advance, bool keep_memory) const {
             d.max_overlap_fraction,
             d.kinematics == Kinematics::Consistent,
             advance,
-            tally_,
+            tally_.xx,
+            tally_.yy,
             keep_memory};
 }
 
@@ -189,7 +191,7 @@ PairForces::Setup Simulation::pair_setup(bool advance, bool keep_memory) const {
 // grains; with `kick`, the second half kick of velocity Verlet follows at once.
 void Simulation::gather(bool kick) {
     Particles& p = work_;
-    const bool tally = tally_ && kick;
+    const bool tally_xx = tally_.xx && kick, tally_yy = tally_.yy && kick;
     pairs_.gather(list_, p, [&](std::size_t q, double fx, double fy, double tq) {
         p.fx[q] = fx;
         p.fy[q] = fy;
@@ -198,9 +200,8 @@ void Simulation::gather(bool kick) {
             p.vx[q] += kick_v_[q] * fx;
             p.vy[q] += kick_v_[q] * fy;
             p.omega[q] += kick_w_[q] * tq;
-            if (tally)
-                kin_[q] =
-                    PairForces::Tally{p.mass[q] * p.vx[q] * p.vx[q], p.mass[q] * p.vy[q] * p.vy[q]};
+            if (tally_xx) kin_xx_[q] = p.mass[q] * p.vx[q] * p.vx[q];
+            if (tally_yy) kin_yy_[q] = p.mass[q] * p.vy[q] * p.vy[q];
         }
     });
 }
@@ -265,7 +266,9 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     pairs_.fit_team();
     if (kick_v_.size() != work_.size() || kick_dt_ != state_.dynamics.dt) update_kick_factors();
     // a stress-controlled tilt needs σ_xy, which is not tallied: it takes stress_sample() instead
-    tally_ = state_.dynamics.deformation.any_stress() && !state_.dynamics.deformation.tilt_stress();
+    const Deformation& deformation = state_.dynamics.deformation;
+    tally_ = deformation.tilt_stress() ? Deformation::NormalStressNeeds{}
+                                       : deformation.normal_stress_needs();
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
@@ -338,7 +341,9 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     // a stress-controlled tilt needs σ_xy, which is not tallied
                     const StressSample sigma = state_.dynamics.deformation.tilt_stress()
                                                    ? observables().stress()
-                                               : tally_ ? observables().stress_from_tally(kin_)
+                                               : tally_.any()
+                                                   ? observables().stress_from_tally(
+                                                         kin_xx_, kin_yy_, tally_)
                                                         : StressSample{};
                     box_step = BoxControl::advance(state_, sigma);
                     if (box_step.moved) check_box();
@@ -360,11 +365,11 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
         }
     }
     particles_dirty_ = true;
-    tally_ = false;
+    tally_ = {};
     if (error) std::rethrow_exception(error);
     if (bad_particle != kNone)
         return {false, "numerical blow-up at step " + std::to_string(state_.step) + ": particle " +
-                           std::to_string(work_.id[bad_particle]) +
+                           std::to_string(particles().id[bad_particle]) +
                            " has a non-finite position"};
     if (!message.empty()) return {false, message};
     return {};
@@ -386,7 +391,8 @@ Simulation::Memory Simulation::memory() const {
     Memory m;
     m.state = state_.particles.memory_bytes() + vector_bytes(state_.contacts);
     m.grains = work_.memory_bytes() + vector_bytes(orig_) + vector_bytes(order_by_id_) +
-               vector_bytes(kick_v_) + vector_bytes(kick_w_) + vector_bytes(kin_);
+               vector_bytes(kick_v_) + vector_bytes(kick_w_) +
+               vector_bytes(kin_xx_) + vector_bytes(kin_yy_);
     m.list = list_.memory_bytes();
     m.pairs = pairs_.memory_bytes();
     return m;

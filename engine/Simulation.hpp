@@ -150,8 +150,8 @@ class Simulation {
     // serial sums then read 16 bytes per term instead of pulling the pair records and the
     // velocities into one core's cache, which would make the other core's next writes to them
     // miss (measured: it cost more than the sums themselves on 2 threads).
-    std::vector<PairForces::Tally> kin_;
-    bool tally_ = false;
+    std::vector<double> kin_xx_, kin_yy_;
+    Deformation::NormalStressNeeds tally_;  // none: no tally
     // configuration of the last force evaluation
     Box eval_box_;
     double eval_strain_ = 0.0;

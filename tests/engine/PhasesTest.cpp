@@ -73,6 +73,27 @@ TEST(BoxControl, FixedDeformationOnlyZeroesTheBoxRate) {
     EXPECT_EQ(s.strain, 0.125);
 }
 
+TEST(BoxControl, TheNormalStressesSummedAreTheOnesTheLengthDrivesRead) {
+    auto needs = [](AxisDrive x, AxisDrive y) {
+        Deformation d;
+        d.x = x;
+        d.y = y;
+        d.xy = AxisDrive::with_rate(1e-4);
+        const Deformation::NormalStressNeeds n = d.normal_stress_needs();
+        return std::pair{n.xx, n.yy};
+    };
+    using C = StressComponent;
+    const AxisDrive yy = AxisDrive::stress(1e-4, C::YY, 2.0, 1e-2);
+    const AxisDrive xx = AxisDrive::stress(1e-4, C::XX, 2.0, 1e-2);
+    const AxisDrive p = AxisDrive::stress(1e-4, C::Pressure, 2.0, 1e-2);
+    EXPECT_EQ(needs(AxisDrive::fixed(), yy), std::pair(false, true));  // the paper's shear
+    EXPECT_EQ(needs(xx, AxisDrive::fixed()), std::pair(true, false));
+    EXPECT_EQ(needs(xx, yy), std::pair(true, true));
+    EXPECT_EQ(needs(p, p), std::pair(true, true));  // isotropic pressure control
+    EXPECT_EQ(needs(AxisDrive::fixed(), p), std::pair(true, true));
+    EXPECT_EQ(needs(AxisDrive::with_rate(-1e-3), AxisDrive::fixed()), std::pair(false, false));
+}
+
 TEST(BoxControl, FlipReducesTheTiltByLxAndKeepsTheStrainAndTheGrains) {
     State s = box_state();
     s.box.xy = 4.99;
@@ -238,7 +259,8 @@ TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
     pairs.fit_team();
     pairs.rebuild(list, p, s.contacts);
     EXPECT_EQ(pairs.history(list, p), s.contacts);  // every record of the state is in range
-    const PairForces::Setup setup{s.box, s.box_rate, s.dynamics.dt, 0.5, false, false, true, false};
+    const PairForces::Setup setup{s.box, s.box_rate, s.dynamics.dt, 0.5, false, false, true, true,
+                                  false};
     ASSERT_EQ(pairs.compute(ContactLaw(law), p, setup), kNone);
     std::vector<double> fx(n), fy(n), tq(n);
     pairs.gather(list, p, [&](std::size_t q, double a, double b, double c) {
@@ -293,12 +315,22 @@ TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
     const StressSample sig = obs.stress();
     EXPECT_EQ(sig.xx, o.sxx);
     EXPECT_EQ(sig.yy, o.syy);
-    std::vector<PairForces::Tally> kin(n);
-    for (std::size_t q = 0; q < n; ++q)
-        kin[q] = {p.mass[q] * p.vx[q] * p.vx[q], p.mass[q] * p.vy[q] * p.vy[q]};
-    const StressSample tal = obs.stress_from_tally(kin);
+    std::vector<double> kin_xx(n), kin_yy(n);
+    for (std::size_t q = 0; q < n; ++q) {
+        kin_xx[q] = p.mass[q] * p.vx[q] * p.vx[q];
+        kin_yy[q] = p.mass[q] * p.vy[q] * p.vy[q];
+    }
+    const StressSample tal = obs.stress_from_tally(kin_xx, kin_yy, {true, true});
     EXPECT_EQ(tal.xx, sig.xx);
     EXPECT_EQ(tal.yy, sig.yy);
+    EXPECT_TRUE(std::isnan(tal.xy));
+    // only what the controller reads is summed: the same bits, the rest NaN
+    const StressSample only_yy = obs.stress_from_tally(kin_xx, kin_yy, {false, true});
+    EXPECT_EQ(only_yy.yy, sig.yy);
+    EXPECT_TRUE(std::isnan(only_yy.xx));
+    const StressSample only_xx = obs.stress_from_tally(kin_xx, kin_yy, {true, false});
+    EXPECT_EQ(only_xx.xx, sig.xx);
+    EXPECT_TRUE(std::isnan(only_xx.yy));
 }
 
 }  // namespace
