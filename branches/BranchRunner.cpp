@@ -255,8 +255,8 @@ int exec_branch_job(const fs::path& spec_file, int attempt) {
     if (!ec) prefault_heap(std::min<std::uintmax_t>(12 * file_bytes, std::uintmax_t{1} << 30));
     Snapshot parent = load_snapshot(parent_file);
     const auto t_loaded = Clock::now();
-    // The snapshot's stored hash was re-checked by the decoder; this ties it to the spec.
-    const std::string h = state_hash(parent.state);
+    // The decoder checked the state against its stored hash; this ties it to the spec.
+    const std::string& h = parent.read_hash;
     if (h != spec.parent_hash)
         throw Error(parent_file.string() + ": state hash " + h +
                     " differs from the spec's parent_hash " + spec.parent_hash +

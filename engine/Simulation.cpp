@@ -72,17 +72,17 @@ void Simulation::validate_state() const {
     if (p.tracks_theta() && p.theta.size() != n)
         throw Error("state: particles.theta has " + std::to_string(p.theta.size()) +
                     " entries for " + std::to_string(n) + " particles (0: not tracked)");
+    auto check = [&](bool ok, std::size_t i, const char* what, double v, const char* allowed) {
+        if (!ok) require(false, "particle id " + std::to_string(p.id[i]) + " " + what, v, allowed);
+    };
     for (std::size_t i = 0; i < n; ++i) {
-        const std::string who = "particle id " + std::to_string(p.id[i]);
-        require(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, who + " radius", p.radius[i],
-                "> 0");
-        require(std::isfinite(p.mass[i]) && p.mass[i] > 0.0, who + " mass", p.mass[i], "> 0");
-        require(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, who + " inertia", p.inertia[i],
-                "> 0");
+        check(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, i, "radius", p.radius[i], "> 0");
+        check(std::isfinite(p.mass[i]) && p.mass[i] > 0.0, i, "mass", p.mass[i], "> 0");
+        check(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, i, "inertia", p.inertia[i],
+              "> 0");
         for (double v : {p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i]})
-            require(std::isfinite(v), who + " position/velocity", v, "finite");
-        if (p.tracks_theta())
-            require(std::isfinite(p.theta[i]), who + " theta", p.theta[i], "finite");
+            check(std::isfinite(v), i, "position/velocity", v, "finite");
+        if (p.tracks_theta()) check(std::isfinite(p.theta[i]), i, "theta", p.theta[i], "finite");
     }
     check_box();
 }

@@ -751,6 +751,7 @@ Snapshot decode_or_bad(std::span<const std::uint8_t> bytes, const std::string& n
     if (hash != stored_hash)
         throw Bad{"state hash mismatch (stored " + stored_hash.substr(0, 64) + ", decoded " + hash +
                   "): the file was written or read incorrectly"};
+    out.read_hash = hash;
     return out;
 }
 

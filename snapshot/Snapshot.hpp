@@ -39,6 +39,8 @@ struct Snapshot {
     State state;
     Provenance provenance;
     std::uint32_t schema_version = kSchemaVersion;  ///< version of the file it was read from
+    /// state_hash(state) as the reader verified it against the file (empty if not read)
+    std::string read_hash;
 };
 
 /// Knobs of the encoder (the defaults are what save_snapshot uses).
