@@ -1,5 +1,7 @@
 #include "engine/NeighborList.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -7,7 +9,8 @@
 namespace grainfork {
 
 namespace {
-bool within(const Particles& p, const Box& box, std::uint32_t a, std::uint32_t b, double skin) {
+inline bool within(const Particles& p, const Box& box, std::uint32_t a, std::uint32_t b,
+                   double skin) {
     double dx = p.x[a] - p.x[b];
     double dy = p.y[a] - p.y[b];
     box.minimum_image(dx, dy);
@@ -86,7 +89,6 @@ void NeighborList::build(const Particles& p, const Box& box,
     // Each grain's partners of higher storage index, in two passes (count, then fill in place),
     // so the pairs need no array besides their own: pairs in storage order of their first
     // member, each grain's by partner index, then oriented by id.
-    std::vector<std::uint32_t> start(n + 1, 0);
     auto partners = [&](std::uint32_t i, auto&& visit) {
         if (cells)
             cell_partners(p, box, g, i, visit);
@@ -94,23 +96,38 @@ void NeighborList::build(const Particles& p, const Box& box,
             for (std::uint32_t j = i + 1; j < n; ++j)
                 if (within(p, box, i, j, skin_)) visit(j);
     };
-#pragma omp parallel for schedule(static) if (cells)
-    for (std::size_t i = 0; i < n; ++i) {
-        std::uint32_t c = 0;
-        partners(static_cast<std::uint32_t>(i), [&](std::uint32_t) { ++c; });
-        start[i + 1] = c;
-    }
-    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-    pairs_.resize(start[n]);
-#pragma omp parallel for schedule(static) if (cells)
-    for (std::size_t i = 0; i < n; ++i) {
-        const auto a = static_cast<std::uint32_t>(i);
-        Pair* const out = pairs_.data() + start[i];
-        std::uint32_t c = 0;
-        partners(a, [&](std::uint32_t b) { out[c++] = Pair{a, b}; });
+    // grain a's pairs out[0…c): by partner index, then oriented by id
+    auto finish_grain = [&](std::uint32_t a, Pair* out, std::uint32_t c) {
         std::sort(out, out + c, [](const Pair& u, const Pair& v) { return u.j < v.j; });
         for (std::uint32_t t = 0; t < c; ++t)
             if (p.id[out[t].j] < p.id[a]) out[t] = Pair{out[t].j, a};
+    };
+    if (!cells || omp_get_max_threads() == 1) {  // one pass
+        pairs_.clear();
+        for (std::uint32_t a = 0; a < n; ++a) {
+            const std::size_t first = pairs_.size();
+            partners(a, [&](std::uint32_t b) { pairs_.push_back(Pair{a, b}); });
+            finish_grain(a, pairs_.data() + first,
+                         static_cast<std::uint32_t>(pairs_.size() - first));
+        }
+    } else {  // on the team: count, then fill in place (the same pairs in the same order)
+        std::vector<std::uint32_t> start(n + 1, 0);
+#pragma omp parallel for schedule(static)
+        for (std::size_t i = 0; i < n; ++i) {
+            std::uint32_t c = 0;
+            partners(static_cast<std::uint32_t>(i), [&](std::uint32_t) { ++c; });
+            start[i + 1] = c;
+        }
+        for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+        pairs_.resize(start[n]);
+#pragma omp parallel for schedule(static)
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto a = static_cast<std::uint32_t>(i);
+            Pair* const out = pairs_.data() + start[i];
+            std::uint32_t c = 0;
+            partners(a, [&](std::uint32_t b) { out[c++] = Pair{a, b}; });
+            finish_grain(a, out, c);
+        }
     }
     // adjacency, each grain's entries sorted by partner id
     adj_start_.assign(n + 1, 0);

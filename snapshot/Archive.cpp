@@ -2,6 +2,7 @@
 
 #include <archive.h>
 #include <archive_entry.h>
+#include <dlfcn.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -27,6 +28,8 @@ namespace grainfork {
 namespace fs = std::filesystem;
 
 namespace {
+
+#include "snapshot/LibArchive.hpp"
 
 constexpr const char* kFormatName = "grainfork-archive";
 constexpr std::size_t kChunk = 1 << 20;
