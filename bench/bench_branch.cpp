@@ -10,8 +10,14 @@
 // re-check), the parent-hash check and the setup (start state, neighbor list, forces at rest).
 // The same loop on `grainfork --version` gives the bare process start, and on /bin/true the
 // platform's floor (process creation, exec and exit with nothing to load), for comparison.
+// Then an oscillatory test of the paper's length in this process against its steps alone, and
+// the pool: --pool-jobs such tests through the local pool, one per core at a time (as
+// `grainfork run` and `campaign` run branch processes), their summed particle-steps per second
+// against the machine's ceiling for the same grains: one plain 1-thread `grainfork md` per core
+// started together, measured before and after the pool (their mean).
 //
-//   grainfork_bench_branch [--n 10000] [--repeats 20] [--binary PATH] [--json FILE] [--keep]
+//   grainfork_bench_branch [--n 10000] [--repeats 20] [--pool-jobs 8] [--binary PATH]
+//                          [--json FILE] [--keep]
 #include <omp.h>
 
 #include <CLI/CLI.hpp>
@@ -22,12 +28,14 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "branches/BranchRunner.hpp"
 #include "branches/LocalPoolExecutor.hpp"
 #include "engine/Packing.hpp"
 #include "engine/Simulation.hpp"
+#include "io/LammpsData.hpp"
 #include "io/TextFile.hpp"
 #include "kinds/KindRegistry.hpp"
 #include "run/RunConfig.hpp"
@@ -103,6 +111,53 @@ nlohmann::json to_json(const Stats& s) {
             {"max_ms", 1e3 * s.max}};
 }
 
+/// Runs `jobs` through `exec` (as many at a time as it allows) and returns the wall time from
+/// the first submission to the last end.
+double run_all(gf::LocalPoolExecutor& exec, const std::vector<gf::ExecJob>& jobs) {
+    const auto t0 = Clock::now();
+    for (const auto& j : jobs) exec.submit(j);
+    for (std::size_t ended = 0; ended < jobs.size();) {
+        for (const gf::ExecResult& r : exec.poll(std::chrono::milliseconds(1000))) {
+            if (!r.ok()) {
+                std::fprintf(stderr, "grainfork_bench_branch: job failed: %s\n",
+                             r.describe().c_str());
+                std::exit(1);
+            }
+            ++ended;
+        }
+    }
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The machine's ceiling for plain stepping of `data`: `cores` 1-thread `grainfork md` runs of
+/// `steps` steps started together, their summed particle-steps per second (md's loop line).
+double ceiling_rate(const std::string& binary, const fs::path& data, std::uint64_t steps,
+                    unsigned cores, const fs::path& dir) {
+    const std::string s = std::to_string(steps);
+    gf::LocalPoolExecutor exec(gf::LocalPoolOptions{
+        {binary, "md", "--data", data.string(), "--steps", s, "--every", s, "--threads", "1"},
+        cores, 1});
+    std::vector<gf::ExecJob> jobs;
+    for (unsigned k = 0; k < cores; ++k) {
+        gf::ExecJob j;
+        j.id = k;
+        j.log_file = dir / ("ceiling" + std::to_string(k) + ".log");
+        jobs.push_back(j);
+    }
+    run_all(exec, jobs);
+    double sum = 0.0;
+    for (const auto& j : jobs) {
+        const std::string log = gf::read_text(j.log_file);
+        const auto at = log.find("particle-steps/s ");
+        if (at == std::string::npos) {
+            std::fprintf(stderr, "grainfork_bench_branch: no rate in %s\n", j.log_file.c_str());
+            std::exit(1);
+        }
+        sum += std::stod(log.substr(at + 17));
+    }
+    return sum;
+}
+
 /// Runs `exec` jobs one at a time and returns their wall times measured by the executor.
 std::vector<double> run_serial(gf::LocalPoolExecutor& exec, const std::vector<gf::ExecJob>& jobs) {
     std::vector<double> wall;
@@ -132,6 +187,9 @@ int main(int argc, char** argv) {
     std::string binary = std::string(GRAINFORK_BINARY_DIR) + "/cli/grainfork", json_out;
     app.add_option("--n", n, "grains");
     app.add_option("--repeats", repeats, "launches measured");
+    int pool_jobs = 8;
+    app.add_option("--pool-jobs", pool_jobs, "paper-length oscillatory tests run by the pool")
+        ->check(CLI::PositiveNumber);
     app.add_option("--binary", binary, "the grainfork executable");
     app.add_option("--json", json_out, "also write the results as JSON");
     bool keep = false;
@@ -230,8 +288,46 @@ int main(int argc, char** argv) {
     check(stepping.run(branch_steps), "stepping");
     const double stepping_s = std::chrono::duration<double>(Clock::now() - s0).count();
 
+    // the pool against the ceiling
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    const fs::path data = dir / "parent.data";
+    gf::write_lammps_data(data, state);
+    const double ceiling_before = ceiling_rate(binary, data, branch_steps, cores, dir);
+    std::vector<gf::ExecJob> pjobs;
+    for (int k = 0; k < pool_jobs; ++k) {
+        const fs::path jd = dir / ("pool" + std::to_string(k));
+        fs::create_directories(jd);
+        gf::write_text_atomic(jd / "spec.json", paper.to_json());
+        gf::ExecJob j;
+        j.id = static_cast<std::uint64_t>(k);
+        j.args = {(jd / "spec.json").string()};
+        j.log_file = jd / "stderr.log";
+        pjobs.push_back(j);
+    }
+    gf::LocalPoolExecutor pool(gf::LocalPoolOptions{{binary, "branch-exec"}, cores, 1});
+    const double pool_s = run_all(pool, pjobs);
+    double pool_steps = 0.0;
+    for (const auto& j : pjobs) {
+        const auto r = nlohmann::json::parse(gf::read_text(fs::path(j.args[0]).parent_path() /
+                                                           "result.json"));
+        pool_steps += r.at("summary").at("steps").get<double>();
+    }
+    const double pool_rate = pool_steps * static_cast<double>(n) / pool_s;
+    const double ceiling_after = ceiling_rate(binary, data, branch_steps, cores, dir);
+    const double ceiling = 0.5 * (ceiling_before + ceiling_after);
+
     const Stats ls = stats(launch);
     nlohmann::json out{
+        {"pool",
+         {{"jobs", pool_jobs},
+          {"at_a_time", cores},
+          {"steps_per_job", branch_steps},
+          {"wall_seconds", pool_s},
+          {"particle_steps_per_second", pool_rate},
+          {"ceiling_particle_steps_per_second", ceiling},
+          {"ceiling_before_after", {ceiling_before, ceiling_after}},
+          {"pool_over_ceiling", pool_rate / ceiling},
+          {"target_ratio", 0.9}}},
         {"paper_oscillation",
          {{"steps", branch_steps},
           {"branch_seconds", branch_s},
@@ -262,6 +358,10 @@ int main(int argc, char** argv) {
                  "of its steps alone (target <= 1.2x)\n",
                  static_cast<unsigned long long>(branch_steps), branch_s, branch_s / stepping_s,
                  stepping_s);
+    std::fprintf(stderr,
+                 "pool: %d paper-length tests, %u at a time, %.3g particle-steps/s = %.2fx the "
+                 "ceiling of %u plain 1-thread processes (%.3g; target >= 0.9x)\n",
+                 pool_jobs, cores, pool_rate, pool_rate / ceiling, cores, ceiling);
     if (!json_out.empty()) gf::write_text_atomic(json_out, out.dump(2) + "\n");
     std::error_code ec;
     if (keep)

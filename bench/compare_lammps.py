@@ -21,7 +21,8 @@ N is prepared directly. Every packing goes through grainfork once (`md --steps 0
                           [--steps 0] [--repeats 3] [--json FILE] [--work DIR] [--force]
   bench/compare_lammps.py --scaling [--sizes 1e3,1e4,1e5,1e6]    # 1 thread / serial only,
                           time per particle-step and peak memory per particle
-  --branch: also the branch launch and a paper-length oscillatory test (grainfork_bench_branch)
+  --branch: also the branch launch, a paper-length oscillatory test against its stepping and
+            the local pool's summed rate against the ceiling (grainfork_bench_branch)
   --lanes auto|sse2|avx2: grainfork's contact-law lanes (the same bits)
 
 Every grainfork run also reports the engine's own memory (state, working grains, neighbor list,
@@ -269,7 +270,8 @@ def main():
                     help="grainfork md --lanes (the same bits)")
     ap.add_argument("--branch", action="store_true",
                     help="also run build/bench/grainfork_bench_branch (launch overhead, a paper-length "
-                         "oscillatory test against its stepping) and add its JSON as 'branch'")
+                         "oscillatory test against its stepping, the pool against the ceiling) "
+                         "and add its JSON as 'branch'")
     a = ap.parse_args()
     sizes = [int(float(s)) for s in (a.sizes or ("1e3,1e4,1e5,1e6" if a.scaling else "1e3,1e4,1e5")).split(",")]
     if a.quick_prep:
@@ -348,9 +350,11 @@ def main():
         report["branch"] = json.loads(out)
         br = report["branch"]
         print("branch launch (spawn -> first step), N = 1e4: median %.1f ms (target <= 20); "
-              "paper-length oscillatory test %.2fx its stepping (target <= 1.2)" % (
+              "paper-length oscillatory test %.2fx its stepping (target <= 1.2); the pool's "
+              "summed rate %.2fx the ceiling (target >= 0.9)" % (
                   br["launch_to_first_step"]["median_ms"],
-                  br["paper_oscillation"]["branch_over_stepping"]))
+                  br["paper_oscillation"]["branch_over_stepping"],
+                  br["pool"]["pool_over_ceiling"]))
     report["disturbed"] = b.disturbed
     report["machine"]["loadavg_at_end"] = loadavg()
     print_summary(rows, a.scaling)
