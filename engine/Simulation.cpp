@@ -244,7 +244,8 @@ StepStatus Simulation::step() {
 
 // One OpenMP team for all the steps. Per step: (A) half kick, drift, wrap and the list validity
 // test per grain, fused with (F) of the previous step; [rebuild]; (C) pair forces; (D) gather
-// and second half kick; (E) serial: stress for the controller, new box; (F) affine remap. Every
+// and second half kick; (E) serial: stress for the controller, new box; (F) affine remap (in the
+// next step's (A), or after the last step). Every
 // thread takes the same branches: decisions come from values all threads read after a barrier.
 // Per grain and per pair the arithmetic is exactly that of the plain loops, in the same order.
 void Simulation::update_kick_factors() {
@@ -282,14 +283,19 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
 #pragma omp parallel
     {
         const int nthreads = omp_get_num_threads();
+        bool remap_pending = false;  // (F) of the last step not applied yet (the same on all)
         for (std::uint64_t s = 0; s < nsteps; ++s) {
-            // (A) half kick + drift + wrap + list validity
+            // (F) of the previous step + (A) half kick + drift + wrap + list validity
             const Box box = state_.box;
             const NeighborList::Validity v = list_.validity(box);
+            const BoxControl::Step remap = box_step;  // box_step is written again in (E)
+            const bool moved = remap_pending;
+            remap_pending = false;
             std::size_t bad = kNone;
             bool ok = v.possible;
 #pragma omp for schedule(static) nowait
             for (std::size_t i = 0; i < n; ++i) {
+                if (moved) remap.remap(p.x[i], p.y[i]);  // with the cell, into a flipped one
                 p.vx[i] += kick_v_[i] * p.fx[i];  // kick_v_[i] = 0.5 * dt / mass[i]
                 p.vy[i] += kick_v_[i] * p.fy[i];
                 p.omega[i] += kick_w_[i] * p.torque[i];  // kick_w_[i] = 0.5 * dt / inertia[i]
@@ -345,6 +351,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                                                    ? observables().stress_from_tally(
                                                          kin_xx_, kin_yy_, tally_)
                                                         : StressSample{};
+                    box_step = BoxControl::Step{};  // none if advance() throws
                     box_step = BoxControl::advance(state_, sigma);
                     if (box_step.moved) check_box();
                 } catch (...) {
@@ -354,14 +361,15 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 state_.step += 1;
                 state_.time += dt;
             }
-            // (F) affine remap with the cell (and into the flipped cell). The next (A) treats the
-            // same grains on the same thread (same static schedule), so no barrier is needed.
-            if (box_step.moved) {
-                const BoxControl::Step bs = box_step;
-#pragma omp for schedule(static) nowait
-                for (std::size_t i = 0; i < n; ++i) bs.remap(p.x[i], p.y[i]);
-            }
+            // (F) affine remap with the cell (and into the flipped cell): in the next (A), which
+            // treats the same grains on the same thread (same static schedule), or below
+            remap_pending = box_step.moved;
             if (stop) break;
+        }
+        if (remap_pending) {
+            const BoxControl::Step bs = box_step;
+#pragma omp for schedule(static) nowait
+            for (std::size_t i = 0; i < n; ++i) bs.remap(p.x[i], p.y[i]);
         }
     }
     particles_dirty_ = true;
