@@ -110,6 +110,8 @@ void NeighborList::build(const Particles& p, const Box& box,
             finish_grain(a, pairs_.data() + first,
                          static_cast<std::uint32_t>(pairs_.size() - first));
         }
+        // growth by doubling can leave up to twice the room needed (8 bytes a pair)
+        if (pairs_.capacity() > pairs_.size() + pairs_.size() / 8) pairs_.shrink_to_fit();
     } else {  // on the team: count, then fill in place (the same pairs in the same order)
         std::vector<std::uint32_t> start(n + 1, 0);
 #pragma omp parallel for schedule(static)
