@@ -136,7 +136,8 @@ double ceiling_rate(const std::string& binary, const fs::path& data, std::uint64
     const std::string s = std::to_string(steps);
     gf::LocalPoolExecutor exec(gf::LocalPoolOptions{
         {binary, "md", "--data", data.string(), "--steps", s, "--every", s, "--threads", "1"},
-        cores, 1});
+        cores,
+        1});
     std::vector<gf::ExecJob> jobs;
     for (unsigned k = 0; k < cores; ++k) {
         gf::ExecJob j;
@@ -308,8 +309,8 @@ int main(int argc, char** argv) {
     const double pool_s = run_all(pool, pjobs);
     double pool_steps = 0.0;
     for (const auto& j : pjobs) {
-        const auto r = nlohmann::json::parse(gf::read_text(fs::path(j.args[0]).parent_path() /
-                                                           "result.json"));
+        const auto r =
+            nlohmann::json::parse(gf::read_text(fs::path(j.args[0]).parent_path() / "result.json"));
         pool_steps += r.at("summary").at("steps").get<double>();
     }
     const double pool_rate = pool_steps * static_cast<double>(n) / pool_s;

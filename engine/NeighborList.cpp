@@ -65,8 +65,8 @@ std::vector<std::size_t> NeighborList::spatial_order(const Particles& p, const B
 }
 
 template <class Visit>
-void NeighborList::cell_partners(const Particles& p, const Box& box, const Grid& g,
-                                 std::uint32_t i, Visit&& visit) const {
+void NeighborList::cell_partners(const Particles& p, const Box& box, const Grid& g, std::uint32_t i,
+                                 Visit&& visit) const {
     const int ncx = g.ncx, ncy = g.ncy;
     const int cx = static_cast<int>(cell_of_[i] % ncx), cy = static_cast<int>(cell_of_[i] / ncx);
     for (int oy = -1; oy <= 1; ++oy)

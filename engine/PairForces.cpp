@@ -283,8 +283,8 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         std::copy(touch + u, touch + nt, touch);
         nt -= u;
     }
-    std::size_t u = force_pairs<lanes::D2>(law, touch, 0, nt, pstate_.data(), advance, dt,
-                                           geometry, finish);
+    std::size_t u =
+        force_pairs<lanes::D2>(law, touch, 0, nt, pstate_.data(), advance, dt, geometry, finish);
     if (u < nt) {
         const ContactGeometry g = geometry(touch[u]);
         const ContactForce f =
@@ -363,8 +363,8 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
 }
 
 std::size_t PairForces::memory_bytes() const {
-    return vector_bytes(pair_) + vector_bytes(pstate_) +
-           vector_bytes(pforce_) + vector_bytes(vir_xx_) + vector_bytes(vir_yy_) + vector_bytes(ptouch_) +
+    return vector_bytes(pair_) + vector_bytes(pstate_) + vector_bytes(pforce_) +
+           vector_bytes(vir_xx_) + vector_bytes(vir_yy_) + vector_bytes(ptouch_) +
            vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }
 

@@ -78,8 +78,7 @@ void Simulation::validate_state() const {
     for (std::size_t i = 0; i < n; ++i) {
         check(std::isfinite(p.radius[i]) && p.radius[i] > 0.0, i, "radius", p.radius[i], "> 0");
         check(std::isfinite(p.mass[i]) && p.mass[i] > 0.0, i, "mass", p.mass[i], "> 0");
-        check(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, i, "inertia", p.inertia[i],
-              "> 0");
+        check(std::isfinite(p.inertia[i]) && p.inertia[i] > 0.0, i, "inertia", p.inertia[i], "> 0");
         for (double v : {p.x[i], p.y[i], p.vx[i], p.vy[i], p.omega[i]})
             check(std::isfinite(v), i, "position/velocity", v, "finite");
         if (p.tracks_theta()) check(std::isfinite(p.theta[i]), i, "theta", p.theta[i], "finite");
@@ -296,7 +295,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
 #pragma omp for schedule(static) nowait
             for (std::size_t i = 0; i < n; ++i) {
                 if (moved) remap.remap(p.x[i], p.y[i]);  // with the cell, into a flipped one
-                p.vx[i] += kick_v_[i] * p.fx[i];  // kick_v_[i] = 0.5 * dt / mass[i]
+                p.vx[i] += kick_v_[i] * p.fx[i];         // kick_v_[i] = 0.5 * dt / mass[i]
                 p.vy[i] += kick_v_[i] * p.fy[i];
                 p.omega[i] += kick_w_[i] * p.torque[i];  // kick_w_[i] = 0.5 * dt / inertia[i]
                 p.x[i] += dt * p.vx[i];
@@ -336,8 +335,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 eval_strain_ = state_.strain;
                 history_dirty_ = true;
                 if (bad_pair != kNone) {
-                    message = blowup_message(
-                        pairs_.first_bad_by_key(list_, work_, state_.dynamics.max_overlap_fraction));
+                    message = blowup_message(pairs_.first_bad_by_key(
+                        list_, work_, state_.dynamics.max_overlap_fraction));
                     stop = true;
                 }
                 try {
@@ -345,12 +344,10 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     // flip) asks for a rebuild at the next step, and until then the pair arrays
                     // still describe the evaluated configuration for observe().
                     // a stress-controlled tilt needs σ_xy, which is not tallied
-                    const StressSample sigma = state_.dynamics.deformation.tilt_stress()
-                                                   ? observables().stress()
-                                               : tally_.any()
-                                                   ? observables().stress_from_tally(
-                                                         kin_xx_, kin_yy_, tally_)
-                                                        : StressSample{};
+                    const StressSample sigma =
+                        state_.dynamics.deformation.tilt_stress() ? observables().stress()
+                        : tally_.any() ? observables().stress_from_tally(kin_xx_, kin_yy_, tally_)
+                                       : StressSample{};
                     box_step = BoxControl::Step{};  // none if advance() throws
                     box_step = BoxControl::advance(state_, sigma);
                     if (box_step.moved) check_box();
@@ -399,8 +396,8 @@ Simulation::Memory Simulation::memory() const {
     Memory m;
     m.state = state_.particles.memory_bytes() + vector_bytes(state_.contacts);
     m.grains = work_.memory_bytes() + vector_bytes(orig_) + vector_bytes(order_by_id_) +
-               vector_bytes(kick_v_) + vector_bytes(kick_w_) +
-               vector_bytes(kin_xx_) + vector_bytes(kin_yy_);
+               vector_bytes(kick_v_) + vector_bytes(kick_w_) + vector_bytes(kin_xx_) +
+               vector_bytes(kin_yy_);
     m.list = list_.memory_bytes();
     m.pairs = pairs_.memory_bytes();
     return m;

@@ -259,8 +259,8 @@ TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
     pairs.fit_team();
     pairs.rebuild(list, p, s.contacts);
     EXPECT_EQ(pairs.history(list, p), s.contacts);  // every record of the state is in range
-    const PairForces::Setup setup{s.box, s.box_rate, s.dynamics.dt, 0.5, false, false, true, true,
-                                  false};
+    const PairForces::Setup setup{s.box, s.box_rate, s.dynamics.dt, 0.5,  false,
+                                  false, true,       true,          false};
     ASSERT_EQ(pairs.compute(ContactLaw(law), p, setup), kNone);
     std::vector<double> fx(n), fy(n), tq(n);
     pairs.gather(list, p, [&](std::size_t q, double a, double b, double c) {
