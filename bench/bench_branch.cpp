@@ -111,6 +111,23 @@ nlohmann::json to_json(const Stats& s) {
             {"max_ms", 1e3 * s.max}};
 }
 
+/// `count` job directories DIR/<prefix><k>/ with `spec`, as branch-exec jobs.
+std::vector<gf::ExecJob> branch_jobs(const fs::path& dir, const std::string& prefix,
+                                     const gf::BranchSpec& spec, int count) {
+    std::vector<gf::ExecJob> jobs;
+    for (int k = 0; k < count; ++k) {
+        const fs::path jd = dir / (prefix + std::to_string(k));
+        fs::create_directories(jd);
+        gf::write_text_atomic(jd / "spec.json", spec.to_json());
+        gf::ExecJob j;
+        j.id = static_cast<std::uint64_t>(k);
+        j.args = {(jd / "spec.json").string()};
+        j.log_file = jd / "stderr.log";
+        jobs.push_back(j);
+    }
+    return jobs;
+}
+
 /// Runs `jobs` through `exec` (as many at a time as it allows) and returns the wall time from
 /// the first submission to the last end.
 double run_all(gf::LocalPoolExecutor& exec, const std::vector<gf::ExecJob>& jobs) {
@@ -225,17 +242,8 @@ int main(int argc, char** argv) {
     spec.params["cycles"] = std::uint64_t{1};  // one short cycle: only the launch matters here
     spec.params["fit_cycles"] = std::uint64_t{1};
     spec.params["period"] = 8 * gf::real_param(spec.params, "dt_oscillation");
-    std::vector<gf::ExecJob> jobs;
-    for (int k = 0; k < repeats + 1; ++k) {  // the first launch warms the page cache; not counted
-        const fs::path jd = dir / ("job" + std::to_string(k));
-        fs::create_directories(jd);
-        gf::write_text_atomic(jd / "spec.json", spec.to_json());
-        gf::ExecJob j;
-        j.id = static_cast<std::uint64_t>(k);
-        j.args = {(jd / "spec.json").string()};
-        j.log_file = jd / "stderr.log";
-        jobs.push_back(j);
-    }
+    // the first launch warms the page cache; not counted
+    const std::vector<gf::ExecJob> jobs = branch_jobs(dir, "job", spec, repeats + 1);
     gf::LocalPoolExecutor exec(gf::LocalPoolOptions{{binary, "branch-exec"}, 1, 1});
     run_serial(exec, jobs);
     std::vector<double> launch, startup, load, hash_check, setup;
@@ -294,17 +302,7 @@ int main(int argc, char** argv) {
     const fs::path data = dir / "parent.data";
     gf::write_lammps_data(data, state);
     const double ceiling_before = ceiling_rate(binary, data, branch_steps, cores, dir);
-    std::vector<gf::ExecJob> pjobs;
-    for (int k = 0; k < pool_jobs; ++k) {
-        const fs::path jd = dir / ("pool" + std::to_string(k));
-        fs::create_directories(jd);
-        gf::write_text_atomic(jd / "spec.json", paper.to_json());
-        gf::ExecJob j;
-        j.id = static_cast<std::uint64_t>(k);
-        j.args = {(jd / "spec.json").string()};
-        j.log_file = jd / "stderr.log";
-        pjobs.push_back(j);
-    }
+    const std::vector<gf::ExecJob> pjobs = branch_jobs(dir, "pool", paper, pool_jobs);
     gf::LocalPoolExecutor pool(gf::LocalPoolOptions{{binary, "branch-exec"}, cores, 1});
     const double pool_s = run_all(pool, pjobs);
     double pool_steps = 0.0;
