@@ -4,7 +4,9 @@
 // the search method may change nothing at all). Square, tilted, flipped and maximally tilted
 // cells.
 #include <gtest/gtest.h>
+#include <omp.h>
 
+#include <algorithm>
 #include <ostream>
 #include <set>
 #include <string>
@@ -90,6 +92,40 @@ TEST_P(NeighborSearchOracle, CellsEqualBruteForce) {
     EXPECT_EQ(oa.contacts, oracle.size());
     EXPECT_TRUE(test::same_bits(oa.sxx, ob.sxx) && test::same_bits(oa.sxy, ob.sxy) &&
                 test::same_bits(oa.syy, ob.syy));
+}
+
+// The search's two paths (one pass on one thread; count, then fill in place on a team) and
+// the brute force build the same list: the same pairs in the same order, the same adjacency
+// and key order.
+TEST(NeighborList, OnePassAndTeamSearchesBuildTheSameList) {
+    const State s = make_state(Geometry{"flipped", 0.7, false, 43});
+    const Particles& p = s.particles;
+    std::vector<std::uint32_t> by_id(p.size());
+    for (std::uint32_t k = 0; k < by_id.size(); ++k) by_id[k] = k;
+    std::sort(by_id.begin(), by_id.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return p.id[a] < p.id[b]; });
+    auto built = [&](NeighborSearch search, int threads) {
+        const int before = omp_get_max_threads();
+        omp_set_num_threads(threads);
+        NeighborList list(0.3, search);
+        list.build(p, s.box, by_id);
+        omp_set_num_threads(before);
+        return list;
+    };
+    auto flat = [&](const NeighborList& l) {
+        std::vector<std::uint32_t> v;
+        for (const NeighborList::Pair& pr : l.pairs()) v.insert(v.end(), {pr.i, pr.j});
+        v.push_back(0xffffffffu);
+        for (std::size_t q = 0; q < p.size(); ++q)
+            for (std::uint32_t e = l.adj_begin(q); e < l.adj_end(q); ++e) v.push_back(l.adj(e));
+        v.push_back(0xffffffffu);
+        v.insert(v.end(), l.key_order().begin(), l.key_order().end());
+        return v;
+    };
+    const std::vector<std::uint32_t> one = flat(built(NeighborSearch::Cells, 1));
+    EXPECT_EQ(flat(built(NeighborSearch::Cells, 2)), one);
+    EXPECT_EQ(flat(built(NeighborSearch::BruteForce, 2)), one);
+    EXPECT_GT(built(NeighborSearch::Cells, 1).pairs().size(), 2 * p.size());
 }
 
 INSTANTIATE_TEST_SUITE_P(Cells, NeighborSearchOracle,
