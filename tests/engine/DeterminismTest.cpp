@@ -112,6 +112,26 @@ TEST(Determinism, SkinDoesNotChangeResults) {
     EXPECT_GT(a.builds, 2 * b.builds) << "the skins should give different rebuild schedules";
 }
 
+// The export copy (state(), particles()) is made when asked and freed by the next run(): while
+// a simulation runs it holds no second copy of the grains or the contacts, and what state()
+// gives after any sequence of runs is the state a simulation run straight through reaches.
+TEST(Determinism, TheExportCopyIsFreedByRunAndMadeAgainExactly) {
+    const State s = sheared_frictional(55, 160);
+    Simulation a(s), b(s);
+    EXPECT_EQ(a.memory().state, 0u) << "construction keeps no export copy";
+    const State first = a.state();
+    EXPECT_TRUE(test::states_bitwise_equal(first, Simulation(s).state()));
+    EXPECT_GT(a.memory().state, 0u);
+    ASSERT_TRUE(a.run(300));
+    EXPECT_EQ(a.memory().state, 0u) << "run() frees the export copy";
+    EXPECT_EQ(a.particles().size(), s.particles.size());  // particles() alone: grains, no contacts
+    ASSERT_TRUE(a.run(200));
+    ASSERT_TRUE(a.run(1));
+    ASSERT_TRUE(b.run(501));
+    EXPECT_TRUE(test::states_bitwise_equal(a.state(), b.state()));
+    EXPECT_FALSE(a.state().contacts.empty());
+}
+
 TEST(Determinism, LaneWidthsGiveTheSameBits) {
     // The contact law four pairs at a time (AVX2, where the CPU has it) against two at a time
     // (SSE2): a frictional shear with sliding contacts, rebuilds and a cell flip, on 1 and on 2
