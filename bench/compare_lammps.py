@@ -349,12 +349,23 @@ def main():
                      "grainfork_bench_branch")
         report["branch"] = json.loads(out)
         br = report["branch"]
+        # the pool against this run's ceiling too (the sheared, stress-controlled md pair at
+        # N = 1e4), beside grainfork_bench_branch's own (plain stepping, fixed box)
+        at_1e4 = [r for r in rows if r["n"] == 10000 and "ceiling_2" in r]
+        if at_1e4:
+            br["pool"]["compare_ceiling_particle_steps_per_second"] = \
+                at_1e4[0]["ceiling_2"]["median_particle_steps_per_second"]
+            br["pool"]["pool_over_compare_ceiling"] = (
+                br["pool"]["particle_steps_per_second"] /
+                br["pool"]["compare_ceiling_particle_steps_per_second"])
         print("branch launch (spawn -> first step), N = 1e4: median %.1f ms (target <= 20); "
               "paper-length oscillatory test %.2fx its stepping (target <= 1.2); the pool's "
-              "summed rate %.2fx the ceiling (target >= 0.9)" % (
+              "summed rate %.2fx the ceiling of plain stepping%s (target >= 0.9)" % (
                   br["launch_to_first_step"]["median_ms"],
                   br["paper_oscillation"]["branch_over_stepping"],
-                  br["pool"]["pool_over_ceiling"]))
+                  br["pool"]["pool_over_ceiling"],
+                  ", %.2fx this run's (sheared md) at N = 1e4" % br["pool"]["pool_over_compare_ceiling"]
+                  if "pool_over_compare_ceiling" in br["pool"] else ""))
     report["disturbed"] = b.disturbed
     report["machine"]["loadavg_at_end"] = loadavg()
     print_summary(rows, a.scaling)
