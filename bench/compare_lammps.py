@@ -330,6 +330,11 @@ def main():
                                                  entry["ceiling_2"]["median_particle_steps_per_second"])
             entry["ceiling_over_one_thread"] = (entry["ceiling_2"]["median_particle_steps_per_second"] /
                                                 entry["grainfork_1"]["median_particle_steps_per_second"])
+            # the same ratio repeat by repeat (the 2-thread run and the ceiling pair measured
+            # one after the other), whose median a change of the VM's state between repeats
+            # cannot mix
+            entry["two_threads_over_ceiling_per_repeat"] = [
+                g["rate"] / c["rate"] for g, c in zip(res[("grainfork", 2)], res[("ceiling", 2)])]
         eb = [r["engine_bytes"]["total"] for r in res[("grainfork", 1)] if "engine_bytes" in r]
         if eb:
             entry["engine_bytes_per_grain"] = statistics.median(eb) / n
