@@ -86,9 +86,9 @@ void NeighborList::build(const Particles& p, const Box& box,
     Grid g;
     const bool cells = search_ == NeighborSearch::Cells && cells_usable(box, rmax_, g);
     if (cells) fill_cells(p, box, g);
-    // Each grain's partners of higher storage index, in two passes (count, then fill in place),
-    // so the pairs need no array besides their own: pairs in storage order of their first
-    // member, each grain's by partner index, then oriented by id.
+    // Each grain's partners of higher storage index, into the pair array itself (no array per
+    // grain): in one pass on one thread, or counted then filled in place on a team. Pairs in
+    // storage order of their first member, each grain's by partner index, then oriented by id.
     auto partners = [&](std::uint32_t i, auto&& visit) {
         if (cells)
             cell_partners(p, box, g, i, visit);
