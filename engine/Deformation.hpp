@@ -63,10 +63,6 @@ struct AxisDrive {
 /// (two Stress drives on the same component give coupled isotropic control).
 struct Deformation {
     AxisDrive x, y, xy;
-    /// L_x or L_y stress controlled (they need σ_xx and σ_yy).
-    bool any_stress() const {
-        return x.mode == AxisDrive::Mode::Stress || y.mode == AxisDrive::Mode::Stress;
-    }
     /// γ̇ of a constant-rate tilt, 0 for any other tilt drive (thermo's I column).
     double shear_rate() const { return xy.mode == AxisDrive::Mode::Rate ? xy.rate : 0.0; }
     /// The tilt stress controlled (it needs σ_xy).
