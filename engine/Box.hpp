@@ -75,15 +75,32 @@ struct Box {
         }
     }
 
+    /// wrap() for the many positions of one step in this cell (below).
+    struct Wrap;
+    Wrap wrapper() const;
+
+    /// The affine map from this cell to another (x' = H' H^-1 x, Box::remap), with the ratios
+    /// of the two cells taken once for many points.
+    struct Remap {
+        double ly, xy;
+        double dxy;      ///< to.xy − xy
+        double fx, fy;   ///< to.lx/lx − 1, to.ly/ly − 1
+        bool lx_changes, ly_changes;
+        void operator()(double& x, double& y) const {
+            const double sy = y / ly;
+            const double xr = x - xy * sy;  // x measured from the cell's sheared left edge
+            x += dxy * sy;
+            if (lx_changes) x += fx * xr;
+            if (ly_changes) y += fy * y;
+        }
+    };
+    Remap remap_to(const Box& to) const {
+        return {ly, xy, to.xy - xy, to.lx / lx - 1.0, to.ly / ly - 1.0, to.lx != lx, to.ly != ly};
+    }
+
     /// Moves a point affinely from this cell to `to` (x' = H' H^-1 x), written as an increment
     /// so that a pure tilt change leaves y untouched and changes x by exactly (Δxy)*s_y.
-    void remap(const Box& to, double& x, double& y) const {
-        const double sy = y / ly;
-        const double xr = x - xy * sy;  // x measured from the cell's sheared left edge
-        x += (to.xy - xy) * sy;
-        if (to.lx != lx) x += (to.lx / lx - 1.0) * xr;
-        if (to.ly != ly) y += (to.ly / ly - 1.0) * y;
-    }
+    void remap(const Box& to, double& x, double& y) const { remap_to(to)(x, y); }
 
     /// True if |xy| > lx/2: the cell should be flipped to the equivalent, less tilted one.
     bool needs_flip() const { return std::abs(xy) > 0.5 * lx; }
@@ -96,5 +113,29 @@ struct Box {
 
     bool operator==(const Box&) const = default;
 };
+
+/// wrap() for the many positions of one step in this cell, with the same results: a
+/// position clearly inside the cell, which wrap() leaves as it is, is recognised without
+/// wrap()'s two divisions (multiplying by 1/L_y, whose few ulps of error the margin
+/// covers); only positions within ~1e-12 of an edge, or outside, take wrap() itself.
+struct Box::Wrap {
+    Box box;
+    double inv_ly;
+    void operator()(double& x, double& y) const {
+        if (y >= 0.0 && y < box.ly) {  // wrap()'s first branch is not taken
+            // x − xy·s_y differs from wrap()'s by a few ulps of |x| + |xy|; inside a margin
+            // of 1e-12 (|x| + |xy| + L_x) from both edges, wrap()'s s_x is in [0, 1) too
+            // (s_x >= 1 needs x − xy·s_y >= L_x (1 − 2^-52))
+            const double u = x - box.xy * (y * inv_ly);
+            const double m = 1e-12 * (std::abs(x) + std::abs(box.xy) + box.lx);
+            if (u > m && u < box.lx - m) return;
+        }
+        box.wrap(x, y);
+    }
+};
+
+inline Box::Wrap Box::wrapper() const {
+    return {*this, 1.0 / ly};
+}
 
 }  // namespace grainfork

@@ -18,8 +18,10 @@ BoxControl::Step BoxControl::advance(State& s, const StressSample& sigma) {
     st.moved = true;
     st.from = old;
     st.to = nb;
+    st.map = old.remap_to(nb);
     if (nb.needs_flip()) {
         st.flip_to = nb.flipped();
+        st.flip_wrap = st.flip_to.wrapper();
         AxisDrive& xy = s.dynamics.deformation.xy;
         if (xy.mode == AxisDrive::Mode::Oscillate) xy.ref += st.flip_to.xy - nb.xy;
         s.box = st.flip_to;

@@ -90,9 +90,19 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
     // the contacts in (id_i, id_j) order and the grains in id order: the fixed order of every
     // global sum (the sums stress() and stress_from_tally() take, in the same order)
     const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
+    const std::size_t nc = touching.size();
+    // Key order and id order are not storage order: the loads a few dozen terms ahead are
+    // requested early (as in stress_from_tally), so that the additions set the pace. This runs
+    // at every step of an oscillatory test (its recorder).
+    constexpr std::size_t kAhead = 32;
     interleaved(
-        touching.size(), order_by_id_.size(),
+        nc, n,
         [&](std::size_t t) {
+            if (t + kAhead < nc) {
+                const std::uint32_t ka = touching[t + kAhead];
+                __builtin_prefetch(&pairs_.force(ka));
+                __builtin_prefetch(pairs_.sliding_flags() + ka);
+            }
             const std::uint32_t k = touching[t];
             const PairForces::PairForce& f = pairs_.force(k);
             wxx += f.lx * f.fx;
@@ -102,6 +112,12 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
             ns += pairs_.sliding(k) ? 1 : 0;
         },
         [&](std::size_t t) {
+            if (t + kAhead < n) {
+                const std::uint32_t qa = order_by_id_[t + kAhead];
+                for (const double* a : {p.mass.data(), p.vx.data(), p.vy.data(),
+                                        p.inertia.data(), p.omega.data(), p.radius.data()})
+                    __builtin_prefetch(a + qa);
+            }
             const std::uint32_t q = order_by_id_[t];
             const double m = p.mass[q];
             kxx += m * p.vx[q] * p.vx[q];
@@ -111,7 +127,6 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
                          p.inertia[q] * p.omega[q] * p.omega[q]);
             area_p += std::numbers::pi * p.radius[q] * p.radius[q];
         });
-    const std::uint64_t nc = touching.size();
     const double area = box_.area();
     o.sxx = (kxx + wxx) / area;
     o.syy = (kyy + wyy) / area;

@@ -95,6 +95,7 @@ class PairForces {
     const PairData& pair(std::size_t k) const { return pair_[k]; }
     bool touching(std::size_t k) const { return ptouch_[k] != 0; }
     bool sliding(std::size_t k) const { return pslide_[k] != 0; }
+    const std::uint8_t* sliding_flags() const { return pslide_.data(); }
     const PairForce& force(std::size_t k) const { return pforce_[k]; }
     /// The products of the last compute() with Setup::tally_xx / tally_yy.
     const std::vector<double>& tally_xx() const { return vir_xx_; }

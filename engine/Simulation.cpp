@@ -286,6 +286,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
         for (std::uint64_t s = 0; s < nsteps; ++s) {
             // (F) of the previous step + (A) half kick + drift + wrap + list validity
             const Box box = state_.box;
+            const Box::Wrap wrap = box.wrapper();
             const NeighborList::Validity v = list_.validity(box);
             const BoxControl::Step remap = box_step;  // box_step is written again in (E)
             const bool moved = remap_pending;
@@ -305,7 +306,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                     bad = std::min<std::size_t>(bad, orig_[i]);
                     continue;
                 }
-                box.wrap(p.x[i], p.y[i]);
+                wrap(p.x[i], p.y[i]);
                 if (ok && !list_.valid(v, box, i, p.x[i], p.y[i])) ok = false;
             }
             drift_slots_.mine() = DriftSlot{bad, ok};

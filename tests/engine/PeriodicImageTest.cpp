@@ -264,5 +264,74 @@ TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
     }
 }
 
+// Box::Wrap recognises positions well inside the cell without wrap()'s divisions; it must give
+// wrap()'s bits everywhere: inside, outside by up to a cell, and within a few ulps of every
+// edge (where its margin sends the position to wrap() itself), tilted cells included.
+TEST(Wrap, FastPathBitwiseEqualsWrap) {
+    std::uint64_t s = 0xD1B54A32D192ED03ull;
+    auto uniform = [&]() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return static_cast<double>(s >> 11) * 0x1.0p-53;
+    };
+    std::uint64_t fast = 0;
+    for (const Box b : {Box{12.0, 9.5, 0.0}, Box{12.0, 9.5, -6.0}, Box{7.25, 30.0, 3.1},
+                        Box{101.3, 99.7, 50.6}}) {
+        const Box::Wrap wrap = b.wrapper();
+        for (int k = 0; k < 400000; ++k) {
+            double sx = (uniform() - 0.5) * 3.0 + 0.5, sy = (uniform() - 0.5) * 3.0 + 0.5;
+            if (k % 4 == 0) sx = std::round(sx);  // on an edge s_x = 0 or 1, then nudged
+            if (k % 8 == 1) sy = std::round(sy);
+            double x = b.lx * sx + b.xy * sy, y = b.ly * sy;
+            for (int u = static_cast<int>(uniform() * 6.0) - 3; u != 0; u += u > 0 ? -1 : 1) {
+                x = std::nextafter(x, u > 0 ? 1e9 : -1e9);
+                if (k % 8 == 1) y = std::nextafter(y, u > 0 ? 1e9 : -1e9);
+            }
+            double ax = x, ay = y, px = x, py = y;
+            wrap(ax, ay);
+            b.wrap(px, py);
+            fast += ax == x && ay == y;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ax), std::bit_cast<std::uint64_t>(px))
+                << x << " " << y;
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ay), std::bit_cast<std::uint64_t>(py))
+                << x << " " << y;
+        }
+    }
+    EXPECT_GT(fast, 100000u);  // the inside positions were there (left as they are)
+}
+
+// Box::Remap takes the two cells' ratios once; a point moves with the bits of the formula
+// written out per point (x += Δxy s_y + (L_x'/L_x − 1)(x − xy s_y), y += (L_y'/L_y − 1) y).
+TEST(Remap, PreparedMapBitwiseEqualsFormulaPerPoint) {
+    auto plain = [](const Box& from, const Box& to, double& x, double& y) {
+        const double sy = y / from.ly;
+        const double xr = x - from.xy * sy;
+        x += (to.xy - from.xy) * sy;
+        if (to.lx != from.lx) x += (to.lx / from.lx - 1.0) * xr;
+        if (to.ly != from.ly) y += (to.ly / from.ly - 1.0) * y;
+    };
+    std::uint64_t s = 0x2545F4914F6CDD1Dull;
+    auto uniform = [&]() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return static_cast<double>(s >> 11) * 0x1.0p-53;
+    };
+    const Box from{12.0, 9.5, -2.0};
+    for (const Box to : {Box{12.0, 9.5, -1.999}, Box{12.0, 9.5000001, -2.0},
+                         Box{12.0000003, 9.4999, -2.0001}, from}) {
+        const Box::Remap map = from.remap_to(to);
+        for (int k = 0; k < 100000; ++k) {
+            const double x0 = (uniform() - 0.2) * 1.4 * from.lx, y0 = uniform() * from.ly;
+            double ax = x0, ay = y0, px = x0, py = y0;
+            map(ax, ay);
+            plain(from, to, px, py);
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ax), std::bit_cast<std::uint64_t>(px));
+            ASSERT_EQ(std::bit_cast<std::uint64_t>(ay), std::bit_cast<std::uint64_t>(py));
+        }
+    }
+}
+
 }  // namespace
 }  // namespace grainfork
