@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <string>
 
+#include "engine/Constants.hpp"
+
 namespace grainfork {
 
 /// A state of a run at a strain where no snapshot was saved, made a branch parent.
@@ -25,7 +27,7 @@ struct AtStrainState {
 /// with `out` (e.g. for a run that is not writable), in `out`, leaving the run untouched.
 /// grainfork::Error if `gamma` is beyond the end of the shear or a start file does not match
 /// the manifest.
-AtStrainState state_at_strain(const std::filesystem::path& run_dir, double gamma, double skin = 0.3,
-                              const std::filesystem::path& out = {});
+AtStrainState state_at_strain(const std::filesystem::path& run_dir, double gamma,
+                              double skin = kDefaultSkin, const std::filesystem::path& out = {});
 
 }  // namespace grainfork

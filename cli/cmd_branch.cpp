@@ -10,6 +10,7 @@
 #include "branches/RunBranches.hpp"
 #include "cli/Command.hpp"
 #include "cli/Signals.hpp"
+#include "engine/Constants.hpp"
 #include "engine/Error.hpp"
 #include "kinds/KindRegistry.hpp"
 #include "run/EventRewind.hpp"
@@ -33,7 +34,7 @@ struct BranchOpts {
     int retries = -1;
     double timeout = -1.0;
     bool quiet = false;
-    double skin = 0.3;
+    double skin = kDefaultSkin;
 };
 
 bool is_run_dir(const fs::path& p) {

@@ -11,6 +11,7 @@
 
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
+#include "engine/Constants.hpp"
 #include "engine/Error.hpp"
 #include "engine/Simulation.hpp"
 #include "io/LammpsData.hpp"
@@ -37,7 +38,7 @@ struct MdOptions {
     std::string xyz;
     std::string dump;
     bool hash = false;
-    double skin = 0.3;
+    double skin = kDefaultSkin;
     std::string lanes = "auto";
 };
 
@@ -171,7 +172,8 @@ void register_md(CLI::App& app) {
         "write the final per-particle state (id x y vx vy omega fx fy torque, id order, "
         "17 digits)");
     cmd->add_flag("--hash", o->hash, "print the final state hash (bitwise comparison of runs)");
-    cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only; default 0.3)");
+    cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only)")
+        ->capture_default_str();
     cmd->add_option("--lanes", o->lanes,
                     "contact-law lanes: auto (AVX2 where the CPU has it), sse2 or avx2 "
                     "(performance only: the same bits)");

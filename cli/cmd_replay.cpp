@@ -4,6 +4,7 @@
 
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
+#include "engine/Constants.hpp"
 #include "engine/Error.hpp"
 #include "engine/Simulation.hpp"
 #include "io/LammpsData.hpp"
@@ -27,7 +28,7 @@ struct ReplayOpts {
     std::string dump;
     std::string dump_format;
     int threads = 0;
-    double skin = 0.3;
+    double skin = kDefaultSkin;
 };
 
 void run_replay(const ReplayOpts& o, CLI::App* cmd) {

@@ -11,6 +11,7 @@
 #include "cli/Command.hpp"
 #include "cli/MaterialFlags.hpp"
 #include "cli/Signals.hpp"
+#include "engine/Constants.hpp"
 #include "run/Pipeline.hpp"
 
 namespace grainfork::cli {
@@ -20,11 +21,12 @@ namespace {
 struct Common {
     int threads = 0;
     bool quiet = false;
-    double skin = 0.3;
+    double skin = kDefaultSkin;
     void add_to(CLI::App* cmd) {
         add_threads_flag(cmd, threads);
         cmd->add_flag("--quiet", quiet, "no progress display on stderr");
-        cmd->add_option("--skin", skin, "neighbor-list skin [d̄] (performance only; default 0.3)");
+        cmd->add_option("--skin", skin, "neighbor-list skin [d̄] (performance only)")
+            ->capture_default_str();
     }
     RunOptions options() const {
         apply_threads(threads);

@@ -83,8 +83,8 @@ struct Box {
     /// of the two cells taken once for many points.
     struct Remap {
         double ly, xy;
-        double dxy;      ///< to.xy − xy
-        double fx, fy;   ///< to.lx/lx − 1, to.ly/ly − 1
+        double dxy;     ///< to.xy − xy
+        double fx, fy;  ///< to.lx/lx − 1, to.ly/ly − 1
         bool lx_changes, ly_changes;
         void operator()(double& x, double& y) const {
             const double sy = y / ly;

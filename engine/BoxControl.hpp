@@ -17,7 +17,7 @@ struct BoxControl {
         Box from, to;
         bool flipped = false;  ///< then wrap into `flip_to`, the flipped `to`
         Box flip_to;
-        Box::Remap map{};        ///< from.remap_to(to)
+        Box::Remap map{};       ///< from.remap_to(to)
         Box::Wrap flip_wrap{};  ///< flip_to.wrapper()
 
         /// Moves one grain with the cell (and into the flipped cell).

@@ -5,6 +5,7 @@
 #include <functional>
 #include <optional>
 
+#include "engine/Constants.hpp"
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
 #include "snapshot/Snapshot.hpp"
@@ -16,7 +17,7 @@ class Rewinder;
 struct RunOptions {
     bool quiet = false;                       ///< no progress display on stderr
     const std::atomic<bool>* stop = nullptr;  ///< set by SIGINT/SIGTERM: checkpoint and return
-    double skin = 0.3;
+    double skin = kDefaultSkin;
     /// Called for each snapshot the manifest already lists when a resumed shear starts (or
     /// finds itself complete), then after each snapshot is written and listed (the branch
     /// engine hooks in here to launch that snapshot's tests while the shear continues).

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/Constants.hpp"
 #include "engine/Simulation.hpp"
 #include "engine/State.hpp"
 #include "engine/protocol/Protocol.hpp"
@@ -21,7 +22,7 @@ struct ReplayTarget {
 struct ReplayOptions {
     std::uint64_t dump_every = 0;   ///< append an extended-XYZ frame every K steps (0: none)
     std::string* frames = nullptr;  ///< where the frames go
-    double skin = 0.3;
+    double skin = kDefaultSkin;
     /// Instead of `frames`: called with the state every `dump_every` steps.
     std::function<void(const State&)> on_frame = {};
 };
@@ -77,6 +78,6 @@ struct VerifyResult {
 /// Re-derives every listed snapshot and keyframe from its predecessor (the first from
 /// prepared.gfsnap), and every rewound event state from the base it was replayed from, and
 /// compares state hashes; also checks that each file's own hash matches the manifest.
-std::vector<VerifyResult> verify_run(const std::filesystem::path& dir, double skin = 0.3);
+std::vector<VerifyResult> verify_run(const std::filesystem::path& dir, double skin = kDefaultSkin);
 
 }  // namespace grainfork
