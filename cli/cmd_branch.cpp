@@ -192,7 +192,8 @@ void register_branch(CLI::App& app) {
                         "seconds per attempt, 0: none (default: [branches] timeout_seconds)");
         cmd->add_flag("--quiet", o->quiet, "only failures on stderr");
         cmd->add_option("--skin", o->skin,
-                        "neighbor-list skin of the --at-strain replay (performance only)");
+                        "neighbor-list skin of the --at-strain replay (performance only)")
+            ->capture_default_str();
         cmd->callback([o, cmd] { run_branch_command(*o, cmd); });
     }
     {

@@ -106,7 +106,8 @@ void register_replay(CLI::App& app) {
                     "collection), xyz, contacts (LAMMPS dump local) or csv (FILE_<step>.csv); "
                     "the start is frame 0, the reference of ux, uy, d2min (docs/micro.md)");
     add_threads_flag(cmd, o->threads);
-    cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only)");
+    cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only)")
+        ->capture_default_str();
     cmd->callback([o, cmd] { run_replay(*o, cmd); });
 }
 
