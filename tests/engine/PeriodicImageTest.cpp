@@ -224,6 +224,17 @@ TEST(RoundHalfAway, BitwiseEqualsStdRound) {
     EXPECT_TRUE(std::isnan(round_half_away(std::numeric_limits<double>::quiet_NaN())));
 }
 
+/// Uniform doubles in [0, 1) from a fixed seed (xorshift64): the tests' sample points.
+struct Uniform {
+    std::uint64_t s;
+    double operator()() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return static_cast<double>(s >> 11) * 0x1.0p-53;
+    }
+};
+
 // Box::minimum_image skips the divisions when |d| < L/4; it must give the bits of the plain
 // formula d −= round(d/L)·L everywhere, signed zeros and the L/4 and L/2 borders included.
 TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
@@ -233,13 +244,7 @@ TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
         dx -= ny * b.xy;
         dx -= std::round(dx / b.lx) * b.lx;
     };
-    std::uint64_t s = 0x9E3779B97F4A7C15ull;
-    auto uniform = [&]() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return static_cast<double>(s >> 11) * 0x1.0p-53;
-    };
+    Uniform uniform{0x9E3779B97F4A7C15ull};
     for (const Box b : {Box{12.0, 9.5, 0.0}, Box{12.0, 9.5, -6.0}, Box{7.25, 30.0, 3.1}}) {
         std::vector<double> special = {0.0, -0.0, 0.25, -0.25, 0.5, -0.5, 1e-300, -1e-300};
         for (int k = 0; k < 400000; ++k) {
@@ -268,13 +273,7 @@ TEST(MinimumImage, FastPathBitwiseEqualsPlainFormula) {
 // wrap()'s bits everywhere: inside, outside by up to a cell, and within a few ulps of every
 // edge (where its margin sends the position to wrap() itself), tilted cells included.
 TEST(Wrap, FastPathBitwiseEqualsWrap) {
-    std::uint64_t s = 0xD1B54A32D192ED03ull;
-    auto uniform = [&]() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return static_cast<double>(s >> 11) * 0x1.0p-53;
-    };
+    Uniform uniform{0xD1B54A32D192ED03ull};
     std::uint64_t fast = 0;
     for (const Box b : {Box{12.0, 9.5, 0.0}, Box{12.0, 9.5, -6.0}, Box{7.25, 30.0, 3.1},
                         Box{101.3, 99.7, 50.6}}) {
@@ -311,13 +310,7 @@ TEST(Remap, PreparedMapBitwiseEqualsFormulaPerPoint) {
         if (to.lx != from.lx) x += (to.lx / from.lx - 1.0) * xr;
         if (to.ly != from.ly) y += (to.ly / from.ly - 1.0) * y;
     };
-    std::uint64_t s = 0x2545F4914F6CDD1Dull;
-    auto uniform = [&]() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return static_cast<double>(s >> 11) * 0x1.0p-53;
-    };
+    Uniform uniform{0x2545F4914F6CDD1Dull};
     const Box from{12.0, 9.5, -2.0};
     for (const Box to : {Box{12.0, 9.5, -1.999}, Box{12.0, 9.5000001, -2.0},
                          Box{12.0000003, 9.4999, -2.0001}, from}) {
