@@ -21,6 +21,12 @@ void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain
     for (std::size_t u = t; u < nc; ++u) contact(u);
     for (std::size_t u = t; u < n; ++u) grain(u);
 }
+
+/// The sums walk the contacts in (id_i, id_j) order and the grains in id order, neither of
+/// which is storage order, so their loads are scattered (and on several threads half of them
+/// were written by another core): the loads this many terms ahead are requested early, which
+/// keeps enough of them in flight that the additions, not the loads, set the pace.
+constexpr std::size_t kAhead = 32;
 }  // namespace
 
 StressSample ObservablesCompute::stress() const {
@@ -52,11 +58,6 @@ StressSample ObservablesCompute::stress_from_tally(const std::vector<double>& ki
     const std::uint32_t* const key = touching.data();
     const std::uint32_t* const grain = order_by_id_.data();
     const std::size_t nc = touching.size(), n = order_by_id_.size();
-    // The contacts' terms are scattered over the pair arrays (key order is not storage order),
-    // and on several threads half of them were written by another core: prefetching a few
-    // dozen terms ahead keeps enough loads in flight that the additions, not the loads, set
-    // the pace.
-    constexpr std::size_t kAhead = 32;
     // σ_αα = (Σ_grains m v_α² + Σ_contacts l_α F_α) / area, each sum in its fixed order
     auto component = [&](const std::vector<double>& contact, const std::vector<double>& kinetic) {
         const double* const c = contact.data();
@@ -91,10 +92,7 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
     // global sum (the sums stress() and stress_from_tally() take, in the same order)
     const std::vector<std::uint32_t>& touching = pairs_.touching_by_key(list_);
     const std::size_t nc = touching.size();
-    // Key order and id order are not storage order: the loads a few dozen terms ahead are
-    // requested early (as in stress_from_tally), so that the additions set the pace. This runs
-    // at every step of an oscillatory test (its recorder).
-    constexpr std::size_t kAhead = 32;
+    // (prefetched: this runs at every step of an oscillatory test, its recorder)
     interleaved(
         nc, n,
         [&](std::size_t t) {

@@ -244,8 +244,8 @@ StepStatus Simulation::step() {
 // One OpenMP team for all the steps. Per step: (A) half kick, drift, wrap and the list validity
 // test per grain, fused with (F) of the previous step; [rebuild]; (C) pair forces; (D) gather
 // and second half kick; (E) serial: stress for the controller, new box; (F) affine remap (in the
-// next step's (A), or after the last step). Every
-// thread takes the same branches: decisions come from values all threads read after a barrier.
+// next step's (A), or after the last step). Every thread takes the same branches: decisions come
+// from values all threads read after a barrier.
 // Per grain and per pair the arithmetic is exactly that of the plain loops, in the same order.
 void Simulation::update_kick_factors() {
     const double dt = state_.dynamics.dt;
