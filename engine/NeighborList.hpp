@@ -53,6 +53,10 @@ class NeighborList {
         return dx * dx + dy * dy < v.dlim2;
     }
 
+    /// The positions at the build (valid()'s reference), by storage index.
+    const double* build_x() const { return xb_.data(); }
+    const double* build_y() const { return yb_.data(); }
+
     const std::vector<Pair>& pairs() const { return pairs_; }
     /// Adjacency entries of grain p: entry e encodes pair index e >> 1, and e & 1 = 1 if p is the
     /// pair's j (higher id), so the pair's force on p is −F (F is the force on i).

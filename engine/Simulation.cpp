@@ -9,6 +9,7 @@
 #include <numeric>
 
 #include "engine/BoxControl.hpp"
+#include "engine/Drift.hpp"
 #include "engine/Error.hpp"
 #include "engine/ObservablesCompute.hpp"
 
@@ -272,7 +273,6 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     Particles& p = work_;
     const std::size_t n = p.size();
     const double dt = state_.dynamics.dt;
-    const bool theta = p.tracks_theta();
     // shared between the threads; written in `single` blocks, read after their barrier
     std::size_t bad_particle = kNone;
     std::string message;
@@ -282,34 +282,28 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
 #pragma omp parallel
     {
         const int nthreads = omp_get_num_threads();
+        const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+        const std::size_t share_begin = n * tid / static_cast<std::size_t>(nthreads);
+        const std::size_t share_end = n * (tid + 1) / static_cast<std::size_t>(nthreads);
         bool remap_pending = false;  // (F) of the last step not applied yet (the same on all)
         for (std::uint64_t s = 0; s < nsteps; ++s) {
             // (F) of the previous step + (A) half kick + drift + wrap + list validity
-            const Box box = state_.box;
-            const Box::Wrap wrap = box.wrapper();
-            const NeighborList::Validity v = list_.validity(box);
-            const BoxControl::Step remap = box_step;  // box_step is written again in (E)
-            const bool moved = remap_pending;
+            // (engine/Drift.hpp), this thread's share of the grains
+            DriftStep d;
+            d.dt = dt;
+            d.kick_v = kick_v_.data();  // kick_v_[i] = 0.5 * dt / mass[i]
+            d.kick_w = kick_w_.data();  // kick_w_[i] = 0.5 * dt / inertia[i]
+            d.orig = orig_.data();
+            d.moved = remap_pending;
+            d.remap = box_step;  // box_step is written again in (E)
+            d.box = state_.box;
+            d.wrap = d.box.wrapper();
+            d.list = &list_;
+            d.validity = list_.validity(d.box);
             remap_pending = false;
+            const DriftResult a = drift(p, d, share_begin, share_end, pairs_.wide());
+            drift_slots_.mine() = DriftSlot{a.bad, a.list_ok};
             std::size_t bad = kNone;
-            bool ok = v.possible;
-#pragma omp for schedule(static) nowait
-            for (std::size_t i = 0; i < n; ++i) {
-                if (moved) remap.remap(p.x[i], p.y[i]);  // with the cell, into a flipped one
-                p.vx[i] += kick_v_[i] * p.fx[i];         // kick_v_[i] = 0.5 * dt / mass[i]
-                p.vy[i] += kick_v_[i] * p.fy[i];
-                p.omega[i] += kick_w_[i] * p.torque[i];  // kick_w_[i] = 0.5 * dt / inertia[i]
-                p.x[i] += dt * p.vx[i];
-                p.y[i] += dt * p.vy[i];
-                if (theta) p.theta[i] += dt * p.omega[i];  // θ as x: with the half-step spin
-                if (!std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {
-                    bad = std::min<std::size_t>(bad, orig_[i]);
-                    continue;
-                }
-                wrap(p.x[i], p.y[i]);
-                if (ok && !list_.valid(v, box, i, p.x[i], p.y[i])) ok = false;
-            }
-            drift_slots_.mine() = DriftSlot{bad, ok};
 #pragma omp barrier
             bool list_ok = !options_.rebuild_every_step;
             for (int t = 0; t < nthreads; ++t) {
@@ -366,8 +360,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
         }
         if (remap_pending) {
             const BoxControl::Step bs = box_step;
-#pragma omp for schedule(static) nowait
-            for (std::size_t i = 0; i < n; ++i) bs.remap(p.x[i], p.y[i]);
+            for (std::size_t i = share_begin; i < share_end; ++i) bs.remap(p.x[i], p.y[i]);
         }
     }
     particles_dirty_ = true;

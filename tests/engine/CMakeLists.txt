@@ -9,6 +9,7 @@ grainfork_add_test(NAME grainfork_engine_tests
     PhasesTest.cpp
     ConservationTest.cpp
     PeriodicImageTest.cpp
+    DriftTest.cpp
     VirialStressTest.cpp
     MicroTest.cpp
     NeighborListTest.cpp

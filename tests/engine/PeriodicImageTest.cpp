@@ -224,16 +224,7 @@ TEST(RoundHalfAway, BitwiseEqualsStdRound) {
     EXPECT_TRUE(std::isnan(round_half_away(std::numeric_limits<double>::quiet_NaN())));
 }
 
-/// Uniform doubles in [0, 1) from a fixed seed (xorshift64): the tests' sample points.
-struct Uniform {
-    std::uint64_t s;
-    double operator()() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        return static_cast<double>(s >> 11) * 0x1.0p-53;
-    }
-};
+using test::Uniform;
 
 // Box::minimum_image skips the divisions when |d| < L/4; it must give the bits of the plain
 // formula d −= round(d/L)·L everywhere, signed zeros and the L/4 and L/2 borders included.

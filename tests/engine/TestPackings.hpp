@@ -20,6 +20,17 @@
 
 namespace grainfork::test {
 
+/// Uniform doubles in [0, 1) from a fixed seed (xorshift64): the tests' sample points.
+struct Uniform {
+    std::uint64_t s;
+    double operator()() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        return static_cast<double>(s >> 11) * 0x1.0p-53;
+    }
+};
+
 /// The parameters of the paper's law (Hertz/history); the helpers below derive from them.
 using PaperParams = HertzHistory::Params;
 
