@@ -174,9 +174,10 @@ void register_md(CLI::App& app) {
     cmd->add_flag("--hash", o->hash, "print the final state hash (bitwise comparison of runs)");
     cmd->add_option("--skin", o->skin, "neighbor-list skin [d̄] (performance only)")
         ->capture_default_str();
-    cmd->add_option("--lanes", o->lanes,
-                    "contact-law lanes: auto (AVX2 where the CPU has it), sse2 or avx2 "
-                    "(performance only: the same bits)");
+    cmd->add_option(
+        "--lanes", o->lanes,
+        "lanes of the contact law and the drift: auto (AVX2 where the CPU has it), sse2 or avx2 "
+        "(performance only: the same bits)");
     cmd->callback([o] { run_md(*o); });
 }
 

@@ -45,8 +45,8 @@ GRAINFORK_AVX2 inline __m256d absv(__m256d a) {
 /// is not finite (nothing of it stored yet); a grain whose wrap or validity test leaves the
 /// common path (Box::Wrap's and minimum_image's fast tests, the same comparisons) takes the
 /// scalar wrap or test on the stored values.
-GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t begin,
-                               std::size_t end, DriftResult& r) {
+GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end,
+                               DriftResult& r) {
     const bool remap = s.moved, theta = !p.theta.empty();
     const Box::Remap& map = s.remap.map;
     const Box& box = s.box;
@@ -81,10 +81,9 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
         // Box::Wrap's test for "clearly inside"
         const D4 u = x - D4(box.xy) * (y * D4(s.wrap.inv_ly));
         const D4 m = D4(1e-12) * ((D4(absv(x.v)) + D4(std::abs(box.xy))) + D4(box.lx));
-        const __m256d inside =
-            _mm256_and_pd(_mm256_and_pd(_mm256_cmp_pd(y.v, zero, _CMP_GE_OQ),
-                                        less(y.v, _mm256_set1_pd(box.ly))),
-                          _mm256_and_pd(less(m.v, u.v), less(u.v, (D4(box.lx) - m).v)));
+        const __m256d inside = _mm256_and_pd(
+            _mm256_and_pd(_mm256_cmp_pd(y.v, zero, _CMP_GE_OQ), less(y.v, _mm256_set1_pd(box.ly))),
+            _mm256_and_pd(less(m.v, u.v), less(u.v, (D4(box.lx) - m).v)));
         x.store(&p.x[i]);
         y.store(&p.y[i]);
         const unsigned in = static_cast<unsigned>(_mm256_movemask_pd(inside));
@@ -115,8 +114,7 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
 
 }  // namespace
 
-DriftResult drift(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end,
-                  bool wide) {
+DriftResult drift(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end, bool wide) {
     DriftResult r;
     r.list_ok = s.validity.possible;
 #if defined(GRAINFORK_HAVE_D4)

@@ -17,13 +17,13 @@ namespace grainfork {
 /// What phase (A) of one step needs besides the grains.
 struct DriftStep {
     double dt = 0.0;
-    const double* kick_v = nullptr;  ///< 0.5 dt / m per grain
-    const double* kick_w = nullptr;  ///< 0.5 dt / J per grain
+    const double* kick_v = nullptr;       ///< 0.5 dt / m per grain
+    const double* kick_w = nullptr;       ///< 0.5 dt / J per grain
     const std::uint32_t* orig = nullptr;  ///< working index -> the index a blow-up reports
-    bool moved = false;          ///< apply `remap` first (the previous step moved the cell)
-    BoxControl::Step remap;      ///< that step's map
-    Box box;                     ///< the cell the grains drift in
-    Box::Wrap wrap;              ///< box.wrapper()
+    bool moved = false;      ///< apply `remap` first (the previous step moved the cell)
+    BoxControl::Step remap;  ///< that step's map
+    Box box;                 ///< the cell the grains drift in
+    Box::Wrap wrap;          ///< box.wrapper()
     const NeighborList* list = nullptr;
     NeighborList::Validity validity;  ///< list->validity(box)
 };
@@ -37,7 +37,6 @@ struct DriftResult {
 /// Phase (A) for the grains [begin, end), four at a time if `wide` (AVX2: the CPU must have it,
 /// avx2_available()), else one at a time. The validity test is skipped for every grain once one
 /// failed (as the scalar loop does: list_ok is all a caller reads).
-DriftResult drift(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end,
-                  bool wide);
+DriftResult drift(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end, bool wide);
 
 }  // namespace grainfork

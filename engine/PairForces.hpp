@@ -22,8 +22,9 @@ namespace grainfork {
 /// working order); pair indices are the list's. compute() and gather() are orphaned worksharing:
 /// every thread of a team calls them (or one thread outside a parallel region), after
 /// fit_team() outside the region.
-/// The widest lanes of the contact law: Auto = AVX2 where the CPU has it, else SSE2; Sse2 and
-/// Avx2 force one (Avx2 on a CPU without it is an error). Every choice gives the same bits.
+/// The widest lanes of the contact law (and of the drift, engine/Drift.hpp: four grains with
+/// AVX2, one with SSE2): Auto = AVX2 where the CPU has it, else SSE2; Sse2 and Avx2 force one
+/// (Avx2 on a CPU without it is an error). Every choice gives the same bits.
 enum class LaneWidth { Auto, Sse2, Avx2 };
 
 /// True if this build and CPU can run the AVX2 lanes.

@@ -30,7 +30,8 @@ struct SimulationOptions {
         kDefaultSkin;  ///< Verlet skin in d̄ (performance only: results do not depend on it)
     NeighborSearch search = NeighborSearch::Cells;
     bool rebuild_every_step = false;  ///< for tests: proves results ignore rebuild timing
-    /// The contact law's lane width (performance only: every width gives the same bits).
+    /// The lane width of the contact law and the drift (performance only: every width gives the
+    /// same bits).
     LaneWidth lanes = LaneWidth::Auto;
 };
 

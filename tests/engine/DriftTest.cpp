@@ -92,10 +92,10 @@ struct Grains {
 TEST(Drift, FourLanesEqualTheScalarLoop) {
     if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU: only the scalar loop runs";
     const Case cases[] = {
-        {"plain", false, false, false, false},     {"remap", true, false, false, false},
-        {"theta", false, true, false, false},      {"remap+theta", true, true, false, false},
-        {"runaway", false, false, true, false},    {"remap+runaway", true, false, true, false},
-        {"non-finite", false, true, false, true},  {"all", true, true, true, true},
+        {"plain", false, false, false, false},    {"remap", true, false, false, false},
+        {"theta", false, true, false, false},     {"remap+theta", true, true, false, false},
+        {"runaway", false, false, true, false},   {"remap+runaway", true, false, true, false},
+        {"non-finite", false, true, false, true}, {"all", true, true, true, true},
     };
     for (const Case& c : cases) {
         Grains g;
