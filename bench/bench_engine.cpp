@@ -221,8 +221,9 @@ int main(int argc, char** argv) {
     app.add_option("--max-seconds", max_seconds, "wall-time cap of one measurement");
     app.add_option("--json", json_path, "write results as JSON to this file");
     std::string lanes = "auto";
-    app.add_option("--lanes", lanes, "contact-law lanes: auto, sse2 or avx2 (the same bits)")
-        ->check(CLI::IsMember({"auto", "sse2", "avx2"}));
+    app.add_option("--lanes", lanes,
+                   "contact-law lanes: auto, sse2, avx2 or avx512vl (the same bits)")
+        ->check(CLI::IsMember({"auto", "sse2", "avx2", "avx512vl"}));
     double skin = gf::SimulationOptions{}.skin;
     app.add_option("--skin", skin, "neighbor-list skin [d̄] (the same bits)");
     std::string versus_lanes;
@@ -230,14 +231,10 @@ int main(int argc, char** argv) {
     app.add_option("--versus-lanes", versus_lanes,
                    "also run B with these lanes beside A (--lanes/--skin) on 1 thread, "
                    "alternating chunks: the robust A/B ratio on a shared machine")
-        ->check(CLI::IsMember({"auto", "sse2", "avx2"}));
+        ->check(CLI::IsMember({"auto", "sse2", "avx2", "avx512vl"}));
     app.add_option("--versus-skin", versus_skin, "B's skin for --versus-* (0: A's)");
     CLI11_PARSE(app, argc, argv);
-    const auto lane_width = [](const std::string& l) {
-        return l == "sse2"   ? gf::LaneWidth::Sse2
-               : l == "avx2" ? gf::LaneWidth::Avx2
-                             : gf::LaneWidth::Auto;
-    };
+    const auto lane_width = [](const std::string& l) { return gf::parse_lanes(l, "--lanes"); };
     gf::SimulationOptions options;
     options.skin = skin;
     options.lanes = lane_width(lanes);
@@ -264,23 +261,22 @@ int main(int argc, char** argv) {
                        {"compiler", gf::build::kCompiler},
                        {"flags", gf::build::kFlags},
                        {"build_type", gf::build::kBuildType}};
-    report["workload"] = {
-        {"law", "hertz/history"},
-        {"kn", 2.2},
-        {"kt", 1.81},
-        {"gamma_n", 99.8},
-        {"gamma_t", 94.2},
-        {"mu", 0.7},
-        {"dt", 1.4e-3},
-        {"shear_rate", 2.625e-5},
-        {"sigma_yy_target", "packing's own after preparation"},
-        {"t_p", 2.0},
-        {"b_ref", 1e-2},
-        {"skin", options.skin},
-        {"lanes", lanes},
-        {"wide_lanes", options.lanes == gf::LaneWidth::Avx2 ||
-                           (options.lanes == gf::LaneWidth::Auto && gf::avx2_available())},
-        {"warmup_steps", warmup}};
+    report["workload"] = {{"law", "hertz/history"},
+                          {"kn", 2.2},
+                          {"kt", 1.81},
+                          {"gamma_n", 99.8},
+                          {"gamma_t", 94.2},
+                          {"mu", 0.7},
+                          {"dt", 1.4e-3},
+                          {"shear_rate", 2.625e-5},
+                          {"sigma_yy_target", "packing's own after preparation"},
+                          {"t_p", 2.0},
+                          {"b_ref", 1e-2},
+                          {"skin", options.skin},
+                          {"lanes", lanes},
+                          {"wide_lanes", gf::resolve_lanes(options.lanes) != gf::LaneWidth::Sse2},
+                          {"lanes_resolved", gf::lanes_name(gf::resolve_lanes(options.lanes))},
+                          {"warmup_steps", warmup}};
     std::printf("grainfork_bench  %s  %s  %s  nproc=%u  threads(all)=%d\n", gf::build::kGitCommit,
                 gf::build::kCompiler, gf::build::kFlags, std::thread::hardware_concurrency(), all);
     std::printf("%9s %7s %9s %7s %6s %9s | %12s %9s | %12s %9s %7s | %s\n", "N", "steps", "prep[s]",

@@ -42,14 +42,6 @@ struct MdOptions {
     std::string lanes = "auto";
 };
 
-/// --lanes auto|sse2|avx2.
-LaneWidth lane_width(const std::string& name) {
-    if (name == "auto") return LaneWidth::Auto;
-    if (name == "sse2") return LaneWidth::Sse2;
-    if (name == "avx2") return LaneWidth::Avx2;
-    throw Error("--lanes " + name + ": expected auto, sse2 or avx2");
-}
-
 /// Per-particle table of the final state, one grain per line in id order, every double with
 /// 17 significant digits (exact): id x y vx vy omega fx fy torque. Forces and torques are
 /// those of the last force evaluation (the run-start one for --steps 0).
@@ -90,7 +82,7 @@ void run_md(const MdOptions& o) {
     if (o.every == 0) throw Error("--every = 0: must be >= 1");
     SimulationOptions so;
     so.skin = o.skin;
-    so.lanes = lane_width(o.lanes);
+    so.lanes = parse_lanes(o.lanes, "--lanes");
     Simulation sim(std::move(s), so);
     const std::uint64_t builds0 = sim.neighbor_builds();
     double loop_seconds = 0.0;
@@ -176,8 +168,8 @@ void register_md(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option(
         "--lanes", o->lanes,
-        "lanes of the contact law and the drift: auto (AVX2 where the CPU has it), sse2 or avx2 "
-        "(performance only: the same bits)");
+        "lanes of the contact law and the drift: auto (the widest the CPU has), sse2, avx2, or "
+        "avx512vl (avx2's lanes with the AVX-512VL registers); performance only: the same bits");
     cmd->callback([o] { run_md(*o); });
 }
 

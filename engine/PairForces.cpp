@@ -171,6 +171,16 @@ GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
     bool advance, double dt, Geometry& geometry, Finish& finish) {
     return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
 }
+
+/// The same four lanes compiled with the AVX-512VL registers (32 instead of 16: the law's
+/// intermediate values spill less); the same instructions otherwise (the intrinsics are AVX2's,
+/// and no contraction into fused multiply-adds: -ffp-contract=off), so the same bits.
+template <class Law, class Touch, class State, class Geometry, class Finish>
+__attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pairs_avx512vl(
+    const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
+    bool advance, double dt, Geometry& geometry, Finish& finish) {
+    return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
+}
 #endif
 
 }  // namespace
@@ -184,10 +194,53 @@ bool avx2_available() {
 #endif
 }
 
-void PairForces::set_lanes(LaneWidth w) {
-    if (w == LaneWidth::Avx2 && !avx2_available())
-        throw Error("lanes avx2: this CPU (or build) has no AVX2");
-    wide_ = w == LaneWidth::Avx2 || (w == LaneWidth::Auto && avx2_available());
+bool avx512vl_available() {
+#if defined(GRAINFORK_HAVE_D4)
+    static const bool yes =
+        avx2_available() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+    return yes;
+#else
+    return false;
+#endif
+}
+
+LaneWidth resolve_lanes(LaneWidth w) {
+    switch (w) {
+        case LaneWidth::Auto:
+            return avx512vl_available() ? LaneWidth::Avx512vl
+                   : avx2_available()   ? LaneWidth::Avx2
+                                        : LaneWidth::Sse2;
+        case LaneWidth::Sse2:
+            return w;
+        case LaneWidth::Avx2:
+            if (!avx2_available()) throw Error("lanes avx2: this CPU (or build) has no AVX2");
+            return w;
+        case LaneWidth::Avx512vl:
+            if (!avx512vl_available())
+                throw Error("lanes avx512vl: this CPU (or build) has no AVX-512VL");
+            return w;
+    }
+    throw Error("lanes: unknown width");
+}
+
+const char* lanes_name(LaneWidth w) {
+    switch (w) {
+        case LaneWidth::Auto:
+            return "auto";
+        case LaneWidth::Sse2:
+            return "sse2";
+        case LaneWidth::Avx2:
+            return "avx2";
+        case LaneWidth::Avx512vl:
+            return "avx512vl";
+    }
+    return "?";
+}
+
+LaneWidth parse_lanes(const std::string& name, const std::string& what) {
+    for (LaneWidth w : {LaneWidth::Auto, LaneWidth::Sse2, LaneWidth::Avx2, LaneWidth::Avx512vl})
+        if (name == lanes_name(w)) return w;
+    throw Error(what + " " + name + ": expected auto, sse2, avx2 or avx512vl");
 }
 
 std::size_t PairForces::compute(const ContactLaw& law, const Particles& p, const Setup& s) {
@@ -274,10 +327,13 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         }
         std::size_t u = 0;
 #if defined(GRAINFORK_HAVE_D4)
-        if (wide_)
+        if (lanes_ == LaneWidth::Avx512vl)
+            u = force_pairs_avx512vl(law, touch, u, nt, pstate_.data(), advance, dt, geometry,
+                                     finish);
+        if (lanes_ == LaneWidth::Avx2)
             u = force_pairs_avx2(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
 #endif
-        if (!wide_)
+        if (lanes_ == LaneWidth::Sse2)
             u = force_pairs<lanes::D2>(law, touch, u, nt, pstate_.data(), advance, dt, geometry,
                                        finish);
         std::copy(touch + u, touch + nt, touch);

@@ -1,5 +1,6 @@
 #pragma once
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "engine/Box.hpp"
@@ -22,13 +23,23 @@ namespace grainfork {
 /// working order); pair indices are the list's. compute() and gather() are orphaned worksharing:
 /// every thread of a team calls them (or one thread outside a parallel region), after
 /// fit_team() outside the region.
-/// The widest lanes of the contact law (and of the drift, engine/Drift.hpp: four grains with
-/// AVX2, one with SSE2): Auto = AVX2 where the CPU has it, else SSE2; Sse2 and Avx2 force one
-/// (Avx2 on a CPU without it is an error). Every choice gives the same bits.
-enum class LaneWidth { Auto, Sse2, Avx2 };
+/// The lanes of the contact law (and of the drift, engine/Drift.hpp: four grains with AVX2,
+/// one with SSE2): Sse2 two pairs at a time; Avx2 four; Avx512vl the same four-lane code
+/// compiled with AVX-512VL's 32 vector registers (fewer spills, no other instruction changes);
+/// Auto the widest the CPU has. Every choice gives the same bits.
+enum class LaneWidth { Auto, Sse2, Avx2, Avx512vl };
 
 /// True if this build and CPU can run the AVX2 lanes.
 bool avx2_available();
+/// True if they can run them with the AVX-512VL registers.
+bool avx512vl_available();
+/// The width `w` stands for here (Auto: the widest available); grainfork::Error if this CPU
+/// (or build) cannot run `w`.
+LaneWidth resolve_lanes(LaneWidth w);
+/// "auto", "sse2", "avx2", "avx512vl".
+const char* lanes_name(LaneWidth w);
+/// The width called `name`; grainfork::Error naming `what` and the choices otherwise.
+LaneWidth parse_lanes(const std::string& name, const std::string& what);
 
 class PairForces {
   public:
@@ -65,10 +76,12 @@ class PairForces {
         bool keep_memory = false;
     };
 
-    /// The lane width of compute() (grainfork::Error for Avx2 where it is not available).
-    void set_lanes(LaneWidth w);
-    /// True if compute() runs four pairs at a time (AVX2).
-    bool wide() const { return wide_; }
+    /// The lane width of compute() (grainfork::Error where it is not available).
+    void set_lanes(LaneWidth w) { lanes_ = resolve_lanes(w); }
+    /// The width compute() uses (never Auto).
+    LaneWidth lanes() const { return lanes_; }
+    /// True if compute() runs four pairs at a time (AVX2, with or without AVX-512VL registers).
+    bool wide() const { return lanes_ != LaneWidth::Sse2; }
 
     /// Room for the team of the next parallel region (call outside regions).
     void fit_team() { slots_.fit_team(); }
@@ -167,7 +180,7 @@ class PairForces {
     // read are refreshed only when the touching set changed.
     mutable std::vector<std::uint32_t> touching_by_key_;
     mutable bool touching_stale_ = true;
-    bool wide_ = avx2_available();  // four lanes (AVX2)
+    LaneWidth lanes_ = resolve_lanes(LaneWidth::Auto);
 };
 
 template <class Finish>

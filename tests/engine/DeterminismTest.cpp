@@ -133,22 +133,44 @@ TEST(Determinism, TheExportCopyIsFreedByRunAndMadeAgainExactly) {
 }
 
 TEST(Determinism, LaneWidthsGiveTheSameBits) {
-    // The contact law four pairs at a time (AVX2, where the CPU has it) against two at a time
-    // (SSE2): a frictional shear with sliding contacts, rebuilds and a cell flip, on 1 and on 2
-    // threads (so the lanes meet different remainders of touching pairs per thread).
+    // The contact law four pairs at a time (AVX2, where the CPU has it; again with the
+    // AVX-512VL registers where it has those) and the drift four grains at a time, against two
+    // pairs and one grain at a time (SSE2): a frictional shear with sliding contacts, rebuilds
+    // and a cell flip, on 1 and on 2 threads (so the lanes meet different remainders of
+    // touching pairs and grains per thread).
     if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 lanes run";
     const State s = sheared_frictional(55, 160);
-    SimulationOptions sse2, avx2;
+    SimulationOptions sse2;
     sse2.lanes = LaneWidth::Sse2;
-    avx2.lanes = LaneWidth::Avx2;
     EXPECT_FALSE(Simulation(s, sse2).wide_lanes());
-    EXPECT_TRUE(Simulation(s, avx2).wide_lanes());
-    for (int threads : {1, 2}) {
-        const ThreadCount tc(threads);
-        const RunResult a = run(s, 10000, sse2), b = run(s, 10000, avx2);
-        EXPECT_TRUE(test::states_bitwise_equal(a.state, b.state)) << threads << " threads";
-        EXPECT_GT(a.sliding, 0u);
-        EXPECT_GT(a.builds, 2u);
+    std::vector<LaneWidth> wide = {LaneWidth::Avx2};
+    if (avx512vl_available()) wide.push_back(LaneWidth::Avx512vl);
+    for (LaneWidth w : wide) {
+        SimulationOptions o;
+        o.lanes = w;
+        EXPECT_TRUE(Simulation(s, o).wide_lanes());
+        for (int threads : {1, 2}) {
+            const ThreadCount tc(threads);
+            const RunResult a = run(s, 10000, sse2), b = run(s, 10000, o);
+            EXPECT_TRUE(test::states_bitwise_equal(a.state, b.state))
+                << lanes_name(w) << ", " << threads << " threads";
+            EXPECT_GT(a.sliding, 0u);
+            EXPECT_GT(a.builds, 2u);
+        }
+    }
+}
+
+TEST(Lanes, NamesAndAvailability) {
+    for (LaneWidth w : {LaneWidth::Auto, LaneWidth::Sse2, LaneWidth::Avx2, LaneWidth::Avx512vl})
+        EXPECT_EQ(parse_lanes(lanes_name(w), "--lanes"), w);
+    EXPECT_THROW(parse_lanes("avx512", "--lanes"), Error);
+    EXPECT_EQ(resolve_lanes(LaneWidth::Sse2), LaneWidth::Sse2);
+    EXPECT_NE(resolve_lanes(LaneWidth::Auto), LaneWidth::Auto);
+    if (!avx512vl_available()) {
+        EXPECT_THROW(resolve_lanes(LaneWidth::Avx512vl), Error);
+    }
+    if (!avx2_available()) {
+        EXPECT_THROW(resolve_lanes(LaneWidth::Avx2), Error);
     }
 }
 
