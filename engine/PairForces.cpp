@@ -181,6 +181,71 @@ __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pair
     bool advance, double dt, Geometry& geometry, Finish& finish) {
     return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
 }
+
+/// The distance pass (compute_with) on the pairs [k, k1) four at a time, as long as four
+/// remain: the branch vectors with the operations of Box::minimum_image's no-image path (the
+/// signed zeros included; a lane off that path takes minimum_image itself), each pair to
+/// touch[nt] with nt advanced if it touches, `apart(k, lx, ly)` for a pair that was touching
+/// and is not any more. Returns the first pair left; `nt` is updated.
+template <class Pair, class Touch, class Apart>
+GRAINFORK_AVX2 __attribute__((flatten)) std::size_t distances_avx2(
+    const Pair* pair, const double* x, const double* y, const std::uint8_t* was_touching,
+    const Box& box, std::size_t k, std::size_t k1, Touch* touch, std::size_t& nt, Apart& apart) {
+    const __m256d sign = _mm256_set1_pd(-0.0);
+    const __m256d qy = _mm256_set1_pd(0.25 * box.ly), qx = _mm256_set1_pd(0.25 * box.lx);
+    const __m256d ly_box = _mm256_set1_pd(box.ly), lx_box = _mm256_set1_pd(box.lx),
+                  xy_box = _mm256_set1_pd(box.xy);
+    for (; k + 4 <= k1; k += 4) {
+        const Pair &p0 = pair[k], &p1 = pair[k + 1], &p2 = pair[k + 2], &p3 = pair[k + 3];
+        __m256d dx = _mm256_sub_pd(_mm256_set_pd(x[p3.i], x[p2.i], x[p1.i], x[p0.i]),
+                                   _mm256_set_pd(x[p3.j], x[p2.j], x[p1.j], x[p0.j]));
+        __m256d dy = _mm256_sub_pd(_mm256_set_pd(y[p3.i], y[p2.i], y[p1.i], y[p0.i]),
+                                   _mm256_set_pd(y[p3.j], y[p2.j], y[p1.j], y[p0.j]));
+        const __m256d rad = _mm256_set_pd(p3.rad, p2.rad, p1.rad, p0.rad);
+        // minimum_image with n_y = ±0 and n_x = ±0 (the signs of dy and of the new dx)
+        const __m256d near_y = _mm256_cmp_pd(_mm256_andnot_pd(sign, dy), qy, _CMP_LT_OQ);
+        const __m256d ny = _mm256_and_pd(sign, dy);
+        __m256d mx = _mm256_sub_pd(dx, _mm256_mul_pd(ny, xy_box));
+        const __m256d my = _mm256_sub_pd(dy, _mm256_mul_pd(ny, ly_box));
+        const __m256d near_x = _mm256_cmp_pd(_mm256_andnot_pd(sign, mx), qx, _CMP_LT_OQ);
+        mx = _mm256_sub_pd(mx, _mm256_mul_pd(_mm256_and_pd(sign, mx), lx_box));
+        alignas(32) double lx[4], ly[4];
+        _mm256_store_pd(lx, mx);
+        _mm256_store_pd(ly, my);
+        const unsigned near =
+            static_cast<unsigned>(_mm256_movemask_pd(_mm256_and_pd(near_x, near_y)));
+        __m256d rsq;
+        if (near != 0xF) {
+            alignas(32) double ox[4], oy[4];
+            _mm256_store_pd(ox, dx);
+            _mm256_store_pd(oy, dy);
+            for (unsigned w = 0; w < 4; ++w) {
+                if (near & (1u << w)) continue;
+                lx[w] = ox[w];
+                ly[w] = oy[w];
+                box.minimum_image(lx[w], ly[w]);
+            }
+            mx = _mm256_load_pd(lx);
+            rsq = _mm256_add_pd(_mm256_mul_pd(mx, mx),
+                                _mm256_mul_pd(_mm256_load_pd(ly), _mm256_load_pd(ly)));
+        } else {
+            rsq = _mm256_add_pd(_mm256_mul_pd(mx, mx), _mm256_mul_pd(my, my));
+        }
+        const unsigned t = static_cast<unsigned>(
+            _mm256_movemask_pd(_mm256_cmp_pd(rsq, _mm256_mul_pd(rad, rad), _CMP_LT_OQ)));
+        for (unsigned w = 0; w < 4; ++w) {
+            touch[nt] = Touch{static_cast<std::uint32_t>(k + w), lx[w], ly[w]};
+            nt += (t >> w) & 1u;
+        }
+        const unsigned was = (was_touching[k] ? 1u : 0u) | (was_touching[k + 1] ? 2u : 0u) |
+                             (was_touching[k + 2] ? 4u : 0u) | (was_touching[k + 3] ? 8u : 0u);
+        if (was & ~t) {
+            for (unsigned w = 0; w < 4; ++w)
+                if ((was & ~t) & (1u << w)) apart(k + w, lx[w], ly[w]);
+        }
+    }
+    return k;
+}
 #endif
 
 }  // namespace
@@ -297,10 +362,29 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
             bad = std::min<std::size_t>(bad, k);
     };
+    // It stopped touching: the spring is deleted (a pair that was not touching holds zeros
+    // already).
+    auto apart = [&](std::size_t k, double lx, double ly) {
+        if (keep) {  // remembered, apart here: no force, the memory untouched
+            pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
+            return;
+        }
+        changed = true;
+        pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
+        ptouch_[k] = 0;
+        pslide_[k] = 0;
+        pstate_[k].sx = 0.0;
+        pstate_[k].sy = 0.0;
+    };
     std::size_t nt = 0;  // pairs in touch[]
     for (std::size_t k0 = begin; k0 < end; k0 += kChunk) {
         const std::size_t k1 = std::min(end, k0 + kChunk);
-        for (std::size_t k = k0; k < k1; ++k) {
+        std::size_t k = k0;
+#if defined(GRAINFORK_HAVE_D4)
+        if (lanes_ != LaneWidth::Sse2)
+            k = distances_avx2(pair_.data(), x, y, ptouch_.data(), box, k, k1, touch, nt, apart);
+#endif
+        for (; k < k1; ++k) {
             const PairData& d = pair_[k];
             double lx = x[d.i] - x[d.j];
             double ly = y[d.i] - y[d.j];
@@ -309,21 +393,10 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             const bool touching = rsq < d.rad * d.rad;
             touch[nt] = Touch{static_cast<std::uint32_t>(k), lx, ly};
             nt += touching ? 1 : 0;
-            // It stopped touching: the spring is deleted (a pair that was not touching holds
-            // zeros already). `&`, not `&&`: one branch on a rarely true value, instead of a
-            // branch on `touching` first.
-            if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching)) {
-                if (keep) {  // remembered, apart here: no force, the memory untouched
-                    pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
-                    continue;
-                }
-                changed = true;
-                pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
-                ptouch_[k] = 0;
-                pslide_[k] = 0;
-                pstate_[k].sx = 0.0;
-                pstate_[k].sy = 0.0;
-            }
+            // `&`, not `&&`: one branch on a rarely true value, instead of a branch on
+            // `touching` first.
+            if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching))
+                apart(k, lx, ly);
         }
         std::size_t u = 0;
 #if defined(GRAINFORK_HAVE_D4)

@@ -243,6 +243,89 @@ std::pair<std::uint64_t, double> rattlers(const BruteForce& b) {
     return {n - kept, kept ? static_cast<double>(ends) / static_cast<double>(kept) : 0.0};
 }
 
+// The distance pass four pairs at a time (AVX2) and the contact law four (or with the AVX-512VL
+// registers) against two at a time (SSE2), pair by pair: a square lattice of touching grains
+// whose first row and column sit at y = ∓0 and x = ∓0 (branch vectors of −0 and +0), pairs
+// across every edge of a tilted cell (minimum_image's full path), and contacts that open (their
+// springs deleted, or remembered under keep_memory): the same records, flags and verdicts.
+TEST(PairForces, LaneWidthsGiveTheSameRecords) {
+    if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU: only the SSE2 lanes run";
+    const int side = 13;  // 169 grains, 338 pairs
+    const Box box{13.0, 13.0, 2.5};
+    test::Uniform u{0x510E527FADE682D1ull};
+    Particles p;
+    for (int r = 0; r < side; ++r)
+        for (int c = 0; c < side; ++c) {
+            const std::uint64_t id = static_cast<std::uint64_t>(r * side + c);
+            const bool exact = r == 0 || c == 0;
+            double x = c + 2.5 * r / 13.0 + (exact ? 0.0 : 0.01 * (u() - 0.5));
+            double y = r + (exact ? 0.0 : 0.01 * (u() - 0.5));
+            if (c == 0 && r == 0) x = 0.0;
+            if (c == 0 && id % 2 == 1) x = -0.0;
+            if (r == 0 && id % 2 == 1) y = -0.0;
+            p.add(id, 0.51, x, y);
+            p.vx.back() = u() - 0.5;
+            p.vy.back() = u() - 0.5;
+            p.omega.back() = u() - 0.5;
+        }
+    std::vector<std::uint32_t> by_id(p.size());
+    for (std::uint32_t k = 0; k < by_id.size(); ++k) by_id[k] = k;
+    NeighborList list(0.3, NeighborSearch::BruteForce);
+    list.build(p, box, by_id);
+    const ContactLaw law = make_law(HertzHistory::Params{});
+    std::vector<LaneWidth> widths = {LaneWidth::Sse2, LaneWidth::Avx2};
+    if (avx512vl_available()) widths.push_back(LaneWidth::Avx512vl);
+    std::vector<PairForces> pairs(widths.size());
+    for (std::size_t w = 0; w < widths.size(); ++w) {
+        pairs[w].set_lanes(widths[w]);
+        pairs[w].fit_team();
+        pairs[w].rebuild(list, p, {});
+    }
+    std::size_t touching = 0, apart = 0;
+    for (int round = 0; round < 4; ++round) {
+        if (round == 2)  // grain 100 leaves its four partners
+            for (double* c : {&p.x[100], &p.y[100]}) *c += 0.1;
+        PairForces::Setup setup{box,  Box{0.0, 0.0, 0.0}, 1e-3, 0.5, false, round > 0, true,
+                                true, round == 3};
+        std::vector<std::size_t> bad;
+        for (PairForces& pf : pairs) bad.push_back(pf.compute(law, p, setup));
+        for (std::size_t w = 1; w < widths.size(); ++w) {
+            EXPECT_EQ(bad[w], bad[0]) << lanes_name(widths[w]);
+            for (std::size_t k = 0; k < pairs[0].size(); ++k) {
+                const PairForces::PairForce &a = pairs[0].force(k), &b = pairs[w].force(k);
+                for (auto [va, vb] : {std::pair{a.fx, b.fx},
+                                      {a.fy, b.fy},
+                                      {a.tq, b.tq},
+                                      {a.lx, b.lx},
+                                      {a.ly, b.ly}})
+                    ASSERT_TRUE(test::same_bits(va, vb))
+                        << lanes_name(widths[w]) << " round " << round << " pair " << k;
+                ASSERT_EQ(pairs[0].touching(k), pairs[w].touching(k));
+                ASSERT_EQ(pairs[0].sliding(k), pairs[w].sliding(k));
+                ASSERT_TRUE(test::same_bits(pairs[0].tally_yy()[k], pairs[w].tally_yy()[k]));
+            }
+            EXPECT_EQ(pairs[0].history(list, p), pairs[w].history(list, p));
+        }
+        for (std::size_t k = 0; k < pairs[0].size(); ++k) {
+            touching += pairs[0].touching(k);
+            apart += round >= 2 && !(pairs[0].force(k).fx != 0.0);
+        }
+    }
+    // the cases were there: −0 before the minimum image (which makes it +0), pairs across the
+    // edges, opened contacts
+    std::size_t neg_zero = 0, across = 0;
+    for (std::size_t k = 0; k < pairs[0].size(); ++k) {
+        const auto& d = pairs[0].pair(k);
+        const double dx = p.x[d.i] - p.x[d.j], dy = p.y[d.i] - p.y[d.j];
+        neg_zero += (dx == 0.0 && std::signbit(dx)) || (dy == 0.0 && std::signbit(dy));
+        across += std::abs(p.x[d.i] - p.x[d.j]) > 6.0 || std::abs(p.y[d.i] - p.y[d.j]) > 6.0;
+    }
+    EXPECT_GT(neg_zero, 0u);
+    EXPECT_GT(across, 20u);
+    EXPECT_GT(touching, 1000u);
+    EXPECT_GT(apart, 0u);
+}
+
 TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
     const State s = frictional_state();
     const Particles& p = s.particles;
