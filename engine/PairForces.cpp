@@ -423,7 +423,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     Slot& mine = slots_.mine();
     mine.bad_pair = bad;
     mine.touch_changed = changed;
-#pragma omp barrier
+    team_barrier();
     std::size_t all = kNone;
     for (int t = 0; t < omp_get_num_threads(); ++t) {
         all = std::min(all, slots_[t].bad_pair);

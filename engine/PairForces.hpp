@@ -98,7 +98,7 @@ class PairForces {
     /// the smaller radius, or a non-finite force), the same on every thread, or kNone.
     std::size_t compute(const ContactLaw& law, const Particles& p, const Setup& s);
 
-    /// Per grain q (an orphaned `omp for`, static schedule, ends with a barrier): the sum of its
+    /// Per grain q (an orphaned `omp for`, static schedule, then team_barrier()): the sum of its
     /// pairs' forces in partner-id order and the torque, handed to finish(q, fx, fy, tq).
     template <class Finish>
     void gather(const NeighborList& list, const Particles& p, Finish&& finish) const;
@@ -191,7 +191,7 @@ void PairForces::gather(const NeighborList& list, const Particles& p, Finish&& f
     static constexpr double kSign[2] = {1.0, -1.0};
     const std::size_t n = p.size();
     const PairForce* const pf = pforce_.data();
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) nowait
     for (std::size_t q = 0; q < n; ++q) {
         double fx = 0.0, fy = 0.0, tq = 0.0;
         const double rq = p.radius[q];
@@ -205,6 +205,7 @@ void PairForces::gather(const NeighborList& list, const Particles& p, Finish&& f
         }
         finish(q, fx, fy, tq);
     }
+    team_barrier();
 }
 
 }  // namespace grainfork

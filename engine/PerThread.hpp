@@ -7,6 +7,15 @@
 
 namespace grainfork {
 
+/// A barrier of the enclosing parallel region's team, skipped when the team is one thread
+/// (libgomp's team barrier makes a futex system call even then: four per step, ~10% of a step
+/// at N = 1e3 on a VM). Every thread of a team takes the same branch.
+inline void team_barrier() {
+    if (omp_get_num_threads() > 1) {
+#pragma omp barrier
+    }
+}
+
 /// One value per thread of a parallel region, each on its own cache line (no false sharing):
 /// threads write theirs, and after a barrier every thread reads all of them and reaches the same
 /// decision.

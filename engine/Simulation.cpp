@@ -304,7 +304,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             const DriftResult a = drift(p, d, share_begin, share_end, pairs_.wide());
             drift_slots_.mine() = DriftSlot{a.bad, a.list_ok};
             std::size_t bad = kNone;
-#pragma omp barrier
+            team_barrier();
             bool list_ok = !options_.rebuild_every_step;
             for (int t = 0; t < nthreads; ++t) {
                 bad = std::min(bad, drift_slots_[t].bad_particle);
@@ -316,15 +316,16 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 break;
             }
             if (!list_ok) {
-#pragma omp single
+#pragma omp single nowait
                 rebuild();
+                team_barrier();
             }
             // (C) pair forces
             const std::size_t bad_pair = pairs_.compute(law_, work_, pair_setup(true));
             // (D) gather + second half kick
             gather(true);
             // (E) serial: the box of the next step
-#pragma omp single
+#pragma omp single nowait
             {
                 eval_box_ = state_.box;
                 eval_strain_ = state_.strain;
@@ -353,8 +354,9 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
                 state_.step += 1;
                 state_.time += dt;
             }
+            team_barrier();
             // (F) affine remap with the cell (and into the flipped cell): in the next (A), which
-            // treats the same grains on the same thread (same static schedule), or below
+            // treats the same grains on the same thread (the same share), or below
             remap_pending = box_step.moved;
             if (stop) break;
         }
