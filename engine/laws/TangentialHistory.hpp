@@ -37,6 +37,18 @@ struct TangentialHistory {
     double mu;          ///< μ_g
     double gt_over_kt;  ///< Γ_T/K_T, used by the Coulomb rescale of the spring (0 if K_T = 0)
 
+    /// False only where the Coulomb test sqrt(ft2) > fn must fail (fn >= 0), without the
+    /// root: ft2 <= fn²(1 − 2^-40) (both products rounded, fn² a normal double) gives
+    /// sqrt(ft2) < fn (1 − 2^-42), whose rounding is at most fn. Where fn² is not normal
+    /// (under- or overflow, NaN) it is true, and the exact test decides.
+    template <class V>
+    static lanes::Mask<V> may_slide(V ft2, V fn) {
+        const V fn2 = fn * fn;
+        const lanes::Mask<V> normal = (fn2 > V(std::numeric_limits<double>::min())) &
+                                      (V(std::numeric_limits<double>::max()) > fn2);
+        return ft2 > lanes::select(normal, fn2 * V(1.0 - 0x1p-40), V(-1.0));
+    }
+
     TangentialHistory(double kt_, double gamma_t_, double mu_)
         : kt(kt_), gamma_t(gamma_t_), mu(mu_), gt_over_kt(kt_ > 0.0 ? gamma_t_ / kt_ : 0.0) {}
 
@@ -79,22 +91,26 @@ struct TangentialHistory {
         const V mg = g.meff * V(gamma_t);
         V ftx = -h * (V(kt) * sx + mg * ux);
         V fty = -h * (V(kt) * sy + mg * uy);
-        const V ft = sqrt(ftx * ftx + fty * fty);
+        const V ft2 = ftx * ftx + fty * fty;
         const V fn = V(mu) * abs(n.fnl * k.r);
-        const M sliding = ft > fn;
-        if (any(sliding)) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
-            const M scaled = sliding & (smag2 != V(0.0));  // |s| = 0: F_t = 0 instead
-            const V scale = fn / ft;
-            // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
-            // divide by zero here).
-            if (kt > 0.0) {
-                const V dx = g.meff * V(gt_over_kt) * ux;
-                const V dy = g.meff * V(gt_over_kt) * uy;
-                sx = select(scaled, scale * (sx + dx) - dx, sx);
-                sy = select(scaled, scale * (sy + dy) - dy, sy);
+        M sliding = V(0.0) > V(0.0);    // none
+        if (any(may_slide(ft2, fn))) {  // else |F_t| = sqrt(ft2) <= fn in every lane
+            const V ft = sqrt(ft2);
+            sliding = ft > fn;
+            if (any(sliding)) {  // Coulomb: scale the force to μ|F_n| and the spring consistently
+                const M scaled = sliding & (smag2 != V(0.0));  // |s| = 0: F_t = 0 instead
+                const V scale = fn / ft;
+                // With K_T = 0 the spring carries no force and is reset below (LAMMPS would
+                // divide by zero here).
+                if (kt > 0.0) {
+                    const V dx = g.meff * V(gt_over_kt) * ux;
+                    const V dy = g.meff * V(gt_over_kt) * uy;
+                    sx = select(scaled, scale * (sx + dx) - dx, sx);
+                    sy = select(scaled, scale * (sy + dy) - dy, sy);
+                }
+                ftx = select(scaled, ftx * scale, select(sliding, V(0.0), ftx));
+                fty = select(scaled, fty * scale, select(sliding, V(0.0), fty));
             }
-            ftx = select(scaled, ftx * scale, select(sliding, V(0.0), ftx));
-            fty = select(scaled, fty * scale, select(sliding, V(0.0), fty));
         }
         if (kt == 0.0) {
             // No tangential spring (K_T = 0: the preparation's "tangential force off"), so no

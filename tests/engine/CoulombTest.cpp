@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "TestPackings.hpp"
 #include "engine/ContactLaw.hpp"
@@ -12,6 +13,42 @@
 
 namespace grainfork {
 namespace {
+
+// TangentialHistory::may_slide skips the Coulomb test's square root where the test must fail:
+// it may never be false where sqrt(ft2) > fn holds. Checked on pairs at and a few ulps either
+// side of the limit, across magnitudes from subnormal to overflowing squares, and at random.
+TEST(Coulomb, RootlessFilterNeverHidesASlidingContact) {
+    test::Uniform u{0x3C6EF372FE94F82Bull};
+    const double inf = std::numeric_limits<double>::infinity();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    auto check = [&](double ft2, double fn) {
+        const bool slides = std::sqrt(ft2) > fn;
+        const bool maybe = TangentialHistory::may_slide(ft2, fn);
+        EXPECT_TRUE(maybe || !slides) << ft2 << " " << fn;
+        return maybe;
+    };
+    std::uint64_t random = 0, skipped = 0;
+    for (int e = -1074; e <= 1023; e += 7) {
+        for (int k = 0; k < 200; ++k) {
+            const double fn = std::ldexp(1.0 + u(), e / 2);
+            double ft2 = fn * fn;  // at the limit, then nudged by up to ±40 ulps
+            const int nudge = static_cast<int>(u() * 81.0) - 40;
+            for (int s = 0; s < std::abs(nudge); ++s)
+                ft2 = std::nextafter(ft2, nudge > 0 ? inf : 0.0);
+            check(ft2, fn);
+            const double f = std::sqrt(ft2);  // and the root's own neighbours
+            check(std::nextafter(f, inf) * std::nextafter(f, inf), fn);
+            check(ft2 * (1.0 - std::ldexp(1.0, -40 + static_cast<int>(u() * 6.0) - 3)), fn);
+            ++random;  // a random |F_t|² below 2 (μ|F_n|)²
+            skipped += !check(u() * 2.0 * fn * fn, fn);
+        }
+    }
+    for (double fn : {0.0, 1e-320, 1e-160, 1e154, 1e200, inf, nan})
+        for (double ft2 : {0.0, 1e-320, 1e-300, 1.0, 1e308, inf, nan}) check(ft2, fn);
+    // the root is skipped for the random ones below the limit (half of them, but where fn² is
+    // not a normal double)
+    EXPECT_GT(skipped, random / 3);
+}
 
 // Rounding: every quantity below is a handful of flops from exact inputs, so agreement to a few
 // ulp is expected; 1e-13 relative leaves a factor ~500 over ε = 2.2e-16.
