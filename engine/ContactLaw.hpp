@@ -30,6 +30,9 @@ concept ContactLawType = requires(const L& law, const typename L::Params& p,
     {L(p)};
     { law.force(g, 0.0, 0.0, true, 0.0) } -> std::same_as<ContactForce>;
     { law.force(g2, s2, s2, true, 0.0) } -> std::same_as<ContactForceT<lanes::D2>>;
+    {
+        law.template force<Coulomb::Deferred>(g2, s2, s2, true, 0.0)
+        } -> std::same_as<ContactForceT<lanes::D2>>;
     { law.normal_energy(0.0, 0.0, 0.0) } -> std::same_as<double>;
     // a normal stiffness: the paper's time unit t_N is defined with it (engine/Units.hpp)
     { p.kn } -> std::convertible_to<double>;

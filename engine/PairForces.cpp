@@ -111,11 +111,13 @@ GRAINFORK_AVX2 inline unsigned lane_bits(lanes::M4 m) {
 
 /// The contact law on the touching pairs touch[u…nt) W at a time, as long as W remain: each
 /// pair's geometry (`geometry(touch)`) into lanes, the law, each lane's result to
-/// `finish(k, g, fx, fy, tq, sx, sy, sliding, delta)`. Returns the first pair left.
-template <class V, class Law, class Touch, class State, class Geometry, class Finish>
+/// `finish(k, g, fx, fy, tq, sx, sy, sliding, delta)`. Returns the first pair left. With `C`
+/// Deferred, a lane where the Coulomb limit may bind is not finished but appended to
+/// deferred[nd++] (for an Exact evaluation later).
+template <class V, Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
 inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u, std::size_t nt,
                                const State* st, bool advance, double dt, Geometry& geometry,
-                               Finish& finish) {
+                               Finish& finish, Touch* deferred, std::size_t& nd) {
     constexpr std::size_t W = kLaneWidth<V>;
     for (; u + W <= nt; u += W) {
         ContactGeometry g[W];
@@ -146,7 +148,7 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
         gv.vry = lane_load(vry, tag);
         gv.wsum = lane_load(wsum, tag);
         const ContactForceT<V> f =
-            law.force(gv, lane_load(sx, tag), lane_load(sy, tag), advance, dt);
+            law.template force<C>(gv, lane_load(sx, tag), lane_load(sy, tag), advance, dt);
         double fx[W], fy[W], tq[W], nsx[W], nsy[W], delta[W];
         lane_store(f.fx(), fx);
         lane_store(f.fy(), fy);
@@ -155,9 +157,15 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
         lane_store(f.sy, nsy);
         lane_store(f.delta, delta);
         const unsigned sliding = lane_bits(f.sliding);
-        for (std::size_t w = 0; w < W; ++w)
-            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w],
-                   ((sliding >> w) & 1u) != 0, delta[w]);
+        for (std::size_t w = 0; w < W; ++w) {
+            const bool flag = ((sliding >> w) & 1u) != 0;
+            if constexpr (C == Coulomb::Deferred) {
+                deferred[nd] = touch[u + w];
+                nd += flag ? 1 : 0;
+                if (flag) continue;
+            }
+            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag, delta[w]);
+        }
     }
     return u;
 }
@@ -165,21 +173,25 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
 #if defined(GRAINFORK_HAVE_D4)
 /// force_pairs with four lanes, compiled for AVX2 (flatten: the law and the lambdas are
 /// inlined into it, so all of it is AVX2 code); called only where the CPU has AVX2.
-template <class Law, class Touch, class State, class Geometry, class Finish>
+template <Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
 GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Geometry& geometry, Finish& finish) {
-    return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
+    bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
+    std::size_t& nd) {
+    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
+                                     deferred, nd);
 }
 
 /// The same four lanes compiled with the AVX-512VL registers (32 instead of 16: the law's
 /// intermediate values spill less); the same instructions otherwise (the intrinsics are AVX2's,
 /// and no contraction into fused multiply-adds: -ffp-contract=off), so the same bits.
-template <class Law, class Touch, class State, class Geometry, class Finish>
+template <Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
 __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pairs_avx512vl(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Geometry& geometry, Finish& finish) {
-    return force_pairs<lanes::D4>(law, touch, u, nt, st, advance, dt, geometry, finish);
+    bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
+    std::size_t& nd) {
+    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
+                                     deferred, nd);
 }
 
 /// The distance pass (compute_with) on the pairs [k, k1) four at a time, as long as four
@@ -326,15 +338,23 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     // pass lists the chunk's touching pairs without a branch: which pairs touch looks random
     // from one pair to the next (about a third do), so branching on it would be mispredicted
     // at every other pair. The force pass then runs the contact law on whole lane groups of that
-    // list; the few pairs left over go to the front of the next chunk's list, and the last ones
-    // two at a time (SSE2), the odd one out alone. Every lane width gives the bits of one pair
-    // at a time, so the grouping changes no result; the list stays in L1 (no array per pair).
+    // list with the Coulomb limit deferred: the few pairs where it may bind (~4% in a dense
+    // shear, but a quarter of the four-lane groups) are listed, again without a branch, and
+    // evaluated exactly in lane groups of their own once four are listed, instead of a branch
+    // per group on a long-latency root that goes the other way one time in four. The few
+    // pairs left over in either list go to the front of the next chunk's, and the last ones two
+    // at a time (SSE2), the odd one out alone. Every lane width gives the bits of one pair at a
+    // time, so the grouping changes no result; the lists stay in L1 (no array per pair).
     const std::size_t m = pair_.size();
     const std::size_t nth = static_cast<std::size_t>(omp_get_num_threads());
     const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t begin = m * tid / nth, end = m * (tid + 1) / nth;
     constexpr std::size_t kChunk = 256;
-    Touch touch[kChunk + 4] = {};  // a chunk and the fewer than four left over
+    constexpr std::size_t kMaxLanes = 4;
+    Touch touch[kChunk + kMaxLanes] = {};  // a chunk and the fewer than four left over
+    // the pairs whose Coulomb limit may bind, for an exact evaluation in lanes of their own: at
+    // most a chunk's worth and the fewer than four left over (touch[]'s, at the end)
+    Touch deferred[kChunk + 2 * kMaxLanes] = {};
     const bool tally_xx = s.tally_xx, tally_yy = s.tally_yy;
     std::size_t bad = kNone;
     bool changed = false;
@@ -376,6 +396,34 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         pstate_[k].sx = 0.0;
         pstate_[k].sy = 0.0;
     };
+    // The law on list[0…n) in whole lane groups of the width chosen, Coulomb limits deferred
+    // (to deferred[nd…)) or exact; the pairs left over are moved to the front. Returns how many
+    // were evaluated.
+    using Deferred = std::integral_constant<Coulomb, Coulomb::Deferred>;
+    using Exact = std::integral_constant<Coulomb, Coulomb::Exact>;
+    std::size_t nd = 0;  // pairs in deferred[]
+    auto evaluate = [&](auto c, Touch* list, std::size_t n) {
+        constexpr Coulomb C = decltype(c)::value;
+        const PairState* const st = pstate_.data();
+        std::size_t u = 0;
+        switch (lanes_) {
+#if defined(GRAINFORK_HAVE_D4)
+            case LaneWidth::Avx512vl:
+                u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                                            deferred, nd);
+                break;
+            case LaneWidth::Avx2:
+                u = force_pairs_avx2<C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                                        deferred, nd);
+                break;
+#endif
+            default:
+                u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                                              deferred, nd);
+        }
+        std::copy(list + u, list + n, list);
+        return u;
+    };
     std::size_t nt = 0;  // pairs in touch[]
     for (std::size_t k0 = begin; k0 < end; k0 += kChunk) {
         const std::size_t k1 = std::min(end, k0 + kChunk);
@@ -398,27 +446,21 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             if (static_cast<unsigned>(ptouch_[k]) & static_cast<unsigned>(!touching))
                 apart(k, lx, ly);
         }
-        std::size_t u = 0;
-#if defined(GRAINFORK_HAVE_D4)
-        if (lanes_ == LaneWidth::Avx512vl)
-            u = force_pairs_avx512vl(law, touch, u, nt, pstate_.data(), advance, dt, geometry,
-                                     finish);
-        if (lanes_ == LaneWidth::Avx2)
-            u = force_pairs_avx2(law, touch, u, nt, pstate_.data(), advance, dt, geometry, finish);
-#endif
-        if (lanes_ == LaneWidth::Sse2)
-            u = force_pairs<lanes::D2>(law, touch, u, nt, pstate_.data(), advance, dt, geometry,
-                                       finish);
-        std::copy(touch + u, touch + nt, touch);
-        nt -= u;
+        nt -= evaluate(Deferred{}, touch, nt);
+        if (nd >= kMaxLanes) nd -= evaluate(Exact{}, deferred, nd);
     }
-    std::size_t u =
-        force_pairs<lanes::D2>(law, touch, 0, nt, pstate_.data(), advance, dt, geometry, finish);
-    if (u < nt) {
-        const ContactGeometry g = geometry(touch[u]);
-        const ContactForce f =
-            law.force(g, pstate_[touch[u].k].sx, pstate_[touch[u].k].sy, advance, dt);
-        finish(touch[u].k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding, f.delta);
+    // the fewer than four of each list left: all of them exactly, two at a time, then one
+    std::copy(touch, touch + nt, deferred + nd);
+    nd += nt;
+    nd -= evaluate(Exact{}, deferred, nd);
+    std::size_t unused = 0;
+    const std::size_t u = force_pairs<lanes::D2, Coulomb::Exact>(law, deferred, 0, nd, pstate_.data(), advance, dt,
+                                               geometry, finish, deferred, unused);
+    if (u < nd) {
+        const ContactGeometry g = geometry(deferred[u]);
+        const std::uint32_t k = deferred[u].k;
+        const ContactForce f = law.force(g, pstate_[k].sx, pstate_[k].sy, advance, dt);
+        finish(k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding, f.delta);
     }
     Slot& mine = slots_.mine();
     mine.bad_pair = bad;

@@ -28,6 +28,13 @@ struct TangentialSpring {
     double sx = 0.0, sy = 0.0;
 };
 
+/// How an evaluation meets the Coulomb limit. Exact: applied where it binds. Deferred: not
+/// applied; the result's `sliding` marks instead the lanes where it may bind
+/// (TangentialHistory::may_slide), whose results are not final — the pair loop evaluates those
+/// pairs again with Exact, packed densely, so the pass over all pairs has no branch on the
+/// rare, unpredictable sliding contact. Every unmarked lane has Exact's bits.
+enum class Coulomb { Exact, Deferred };
+
 /// What a law returns for one pair. Everything a per-contact analysis needs comes out of the one
 /// evaluation (an unused member costs nothing once the law is inlined into the pair loop):
 /// - the normal and tangential forces on i, F_n = (fnx, fny) and F_t = (ftx, fty) (after the

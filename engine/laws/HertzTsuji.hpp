@@ -74,11 +74,11 @@ struct HertzTsuji {
           two_kn(2.0 * params_.kn),
           tangential(params_.kt, params_.gamma_t, params_.mu) {}
 
-    template <class V>
+    template <Coulomb C = Coulomb::Exact, class V>
     ContactForceT<V> force(const ContactGeometryT<V>& g, V sx, V sy, bool advance,
                            double dt) const {
         using lanes::sqrt;
-        return tangential.force(g, sx, sy, advance, dt, [&](const ContactKinematicsT<V>& k) {
+        return tangential.force<C>(g, sx, sy, advance, dt, [&](const ContactKinematicsT<V>& k) {
             const V h = sqrt(k.delta * g.ri * g.rj / (g.ri + g.rj));
             const V eta = V(a) * sqrt(V(two_kn) * g.meff * h);
             return NormalForceT<V>{h, h * V(p.kn) * k.delta * k.rinv - eta * k.vnnr * k.rsqinv};

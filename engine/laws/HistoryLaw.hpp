@@ -49,10 +49,10 @@ struct HistoryLaw {
 
     /// F_n = h (K_N δ/r − m_eff Γ_N (v_r·l)/r²) l, then TangentialHistory (one pair, or two as
     /// lanes::D2: the same bits per lane).
-    template <class V>
+    template <Coulomb C = Coulomb::Exact, class V>
     ContactForceT<V> force(const ContactGeometryT<V>& g, V sx, V sy, bool advance,
                            double dt) const {
-        return tangential.force(g, sx, sy, advance, dt, [&](const ContactKinematicsT<V>& k) {
+        return tangential.force<C>(g, sx, sy, advance, dt, [&](const ContactKinematicsT<V>& k) {
             const V h = Shape::h(k.delta, g.ri, g.rj);
             return NormalForceT<V>{
                 h, h * (V(p.kn) * k.delta * k.rinv - g.meff * V(p.gamma_n) * k.vnnr * k.rsqinv)};

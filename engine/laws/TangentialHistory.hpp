@@ -57,7 +57,7 @@ struct TangentialHistory {
     /// bit for bit. `normal(const ContactKinematicsT<V>&)` returns the law's NormalForceT<V>.
     /// The Coulomb branch is a per-lane select; selecting between the results of identical
     /// operations gives the bits the branch would.
-    template <class V, class Normal>
+    template <Coulomb C = Coulomb::Exact, class V, class Normal>
     ContactForceT<V> force(const ContactGeometryT<V>& g, V sx, V sy, bool advance, double dt,
                            Normal&& normal) const {
         using namespace lanes;
@@ -93,8 +93,10 @@ struct TangentialHistory {
         V fty = -h * (V(kt) * sy + mg * uy);
         const V ft2 = ftx * ftx + fty * fty;
         const V fn = V(mu) * abs(n.fnl * k.r);
-        M sliding = V(0.0) > V(0.0);    // none
-        if (any(may_slide(ft2, fn))) {  // else |F_t| = sqrt(ft2) <= fn in every lane
+        M sliding = V(0.0) > V(0.0);  // none
+        if constexpr (C == Coulomb::Deferred) {
+            sliding = may_slide(ft2, fn);
+        } else if (any(may_slide(ft2, fn))) {  // else |F_t| = sqrt(ft2) <= fn in every lane
             const V ft = sqrt(ft2);
             sliding = ft > fn;
             if (any(sliding)) {  // Coulomb: scale the force to μ|F_n| and the spring consistently

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <numbers>
 #include <string>
+#include <utility>
 
 #include "TestPackings.hpp"
 #include "engine/ContactLaw.hpp"
@@ -243,6 +244,65 @@ TYPED_TEST(ContactLawTest, TwoLanesEqualTheScalarEvaluationBitwise) {
     }
     EXPECT_GT(sliding, 10000);
     EXPECT_GT(sticking, 10000);
+}
+
+TYPED_TEST(ContactLawTest, DeferredCoulombMarksEverySlidingPairAndOtherwiseEqualsExact) {
+    // The pair loop evaluates every pair with the Coulomb limit deferred and evaluates the
+    // marked ones again exactly (PairForces::compute_with): a sliding pair must be marked, and
+    // an unmarked one must carry the exact evaluation's bits — alone and as a lane of two.
+    using L = TypeParam;
+    using lanes::D2;
+    Rng rng;
+    int marked = 0, unmarked = 0;
+    for (const auto& prm : parameter_sets<L>()) {
+        const L law(prm);
+        for (int k = 0; k < 20000; ++k) {
+            ContactGeometry g[2];
+            double sx[2], sy[2];
+            for (int l = 0; l < 2; ++l) {
+                g[l] = random_pair(rng);
+                const bool zero_spring = (k + l) % 7 == 0;
+                sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
+                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
+            }
+            const bool advance = k % 3 != 0;
+            ContactGeometryT<D2> g2;
+            g2.lx = D2::of(g[0].lx, g[1].lx);
+            g2.ly = D2::of(g[0].ly, g[1].ly);
+            g2.rsq = D2::of(g[0].rsq, g[1].rsq);
+            g2.ri = D2::of(g[0].ri, g[1].ri);
+            g2.rj = D2::of(g[0].rj, g[1].rj);
+            g2.meff = D2::of(g[0].meff, g[1].meff);
+            g2.vrx = D2::of(g[0].vrx, g[1].vrx);
+            g2.vry = D2::of(g[0].vry, g[1].vry);
+            g2.wsum = D2::of(g[0].wsum, g[1].wsum);
+            const auto d2 = law.template force<Coulomb::Deferred>(g2, D2::of(sx[0], sx[1]),
+                                                                   D2::of(sy[0], sy[1]), advance,
+                                                                   1e-3);
+            for (int l = 0; l < 2; ++l) {
+                const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
+                const ContactForce d =
+                    law.template force<Coulomb::Deferred>(g[l], sx[l], sy[l], advance, 1e-3);
+                auto lane = [&](const D2& v) { return l == 0 ? v.lane0() : v.lane1(); };
+                ASSERT_EQ(d.sliding, l == 0 ? lanes::lane0(d2.sliding) : lanes::lane1(d2.sliding));
+                ASSERT_TRUE(d.sliding || !f.sliding) << "a sliding pair left unmarked, " << k;
+                if (d.sliding) {
+                    ++marked;
+                    continue;
+                }
+                ++unmarked;
+                for (const auto& [a, b] : {std::pair{f.fnx, d.fnx}, {f.fny, d.fny}, {f.ftx, d.ftx},
+                                           {f.fty, d.fty}, {f.tq, d.tq}, {f.sx, d.sx},
+                                           {f.sy, d.sy}, {f.delta, d.delta}})
+                    ASSERT_EQ(bits(a), bits(b)) << k;
+                ASSERT_EQ(bits(f.fx()), bits(lane(d2.fx())));
+                ASSERT_EQ(bits(f.tq), bits(lane(d2.tq)));
+                ASSERT_EQ(bits(f.sx), bits(lane(d2.sx)));
+            }
+        }
+    }
+    EXPECT_GT(marked, 10000);
+    EXPECT_GT(unmarked, 10000);
 }
 
 #if defined(GRAINFORK_HAVE_D4)
