@@ -1,4 +1,5 @@
 #pragma once
+#include <algorithm>
 #include <cmath>
 #if defined(__SSE2__)
 #include <emmintrin.h>  // SSE2: part of every x86-64 CPU, so no -m flag is needed
@@ -59,6 +60,18 @@ inline M2 operator>(D2 a, D2 b) {
 inline M2 operator!=(D2 a, D2 b) {
     return M2{_mm_cmpneq_pd(a.v, b.v)};
 }
+// false on NaN, as < and <=
+inline M2 operator<(D2 a, D2 b) {
+    return M2{_mm_cmplt_pd(a.v, b.v)};
+}
+inline M2 operator<=(D2 a, D2 b) {
+    return M2{_mm_cmple_pd(a.v, b.v)};
+}
+// as std::min(a, b), (b < a) ? b : a, NaN included (minpd returns its second operand unless
+// the first is less)
+inline D2 min(D2 a, D2 b) {
+    return D2(_mm_min_pd(b.v, a.v));
+}
 inline M2 operator&(M2 a, M2 b) {
     return {_mm_and_pd(a.m, b.m)};
 }
@@ -116,6 +129,15 @@ inline M2 operator>(D2 x, D2 y) {
 }
 inline M2 operator!=(D2 x, D2 y) {
     return M2{x.a != y.a, x.b != y.b};
+}
+inline M2 operator<(D2 x, D2 y) {
+    return M2{x.a < y.a, x.b < y.b};
+}
+inline M2 operator<=(D2 x, D2 y) {
+    return M2{x.a <= y.a, x.b <= y.b};
+}
+inline D2 min(D2 x, D2 y) {
+    return D2(std::min(x.a, y.a), std::min(x.b, y.b));
 }
 inline M2 operator&(M2 x, M2 y) {
     return M2{x.a && y.a, x.b && y.b};
@@ -184,6 +206,17 @@ GRAINFORK_AVX2 inline M4 operator>(D4 a, D4 b) {
 GRAINFORK_AVX2 inline M4 operator!=(D4 a, D4 b) {
     return M4{_mm256_cmp_pd(a.v, b.v, _CMP_NEQ_UQ)};
 }
+// ordered, quiet: false on NaN, as < and <=
+GRAINFORK_AVX2 inline M4 operator<(D4 a, D4 b) {
+    return M4{_mm256_cmp_pd(a.v, b.v, _CMP_LT_OQ)};
+}
+GRAINFORK_AVX2 inline M4 operator<=(D4 a, D4 b) {
+    return M4{_mm256_cmp_pd(a.v, b.v, _CMP_LE_OQ)};
+}
+// as std::min(a, b) (see D2's)
+GRAINFORK_AVX2 inline D4 min(D4 a, D4 b) {
+    return D4(_mm256_min_pd(b.v, a.v));
+}
 GRAINFORK_AVX2 inline M4 operator&(M4 a, M4 b) {
     return {_mm256_and_pd(a.m, b.m)};
 }
@@ -202,6 +235,9 @@ GRAINFORK_AVX2 inline D4 select(M4 m, D4 a, D4 b) {
 // The same vocabulary for plain doubles, so one formula serves both.
 using std::abs;
 using std::sqrt;
+inline double min(double a, double b) {
+    return std::min(a, b);
+}
 inline bool any(bool a) {
     return a;
 }

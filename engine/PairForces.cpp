@@ -109,15 +109,28 @@ GRAINFORK_AVX2 inline unsigned lane_bits(lanes::M4 m) {
 }
 #endif
 
+/// compute()'s blow-up test on an evaluation, true where it passes: the overlap within `frac` of
+/// the smaller radius and the force and torque finite (a NaN fails both). δ is (r_i + r_j) − r,
+/// the value first_bad_by_key() recomputes from the stored branch vector.
+template <class V>
+lanes::Mask<V> sound(const ContactForceT<V>& f, V ri, V rj, double frac) {
+    using namespace lanes;
+    const V total = (f.fx() + f.fy()) + f.tq;
+    return (f.delta <= V(frac) * min(ri, rj)) &
+           (abs(total) < V(std::numeric_limits<double>::infinity()));
+}
+
 /// The contact law on the touching pairs touch[u…nt) W at a time, as long as W remain: each
 /// pair's geometry (`geometry(touch)`) into lanes, the law, each lane's result to
-/// `finish(k, g, fx, fy, tq, sx, sy, sliding, delta)`. Returns the first pair left. With `C`
-/// Deferred, a lane where the Coulomb limit may bind is not finished but appended to
-/// deferred[nd++] (for an Exact evaluation later).
+/// `finish(k, g, fx, fy, tq, sx, sy, sliding)`, and the lowest pair failing the blow-up test
+/// (sound()) to `bad`. Returns the first pair left. With `C` Deferred, a lane where the Coulomb
+/// limit may bind is not finished but appended to deferred[nd++] (for an Exact evaluation
+/// later).
 template <class V, Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
 inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u, std::size_t nt,
                                const State* st, bool advance, double dt, Geometry& geometry,
-                               Finish& finish, Touch* deferred, std::size_t& nd) {
+                               Finish& finish, Touch* deferred, std::size_t& nd, double frac,
+                               std::size_t& bad) {
     constexpr std::size_t W = kLaneWidth<V>;
     for (; u + W <= nt; u += W) {
         ContactGeometry g[W];
@@ -149,14 +162,21 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
         gv.wsum = lane_load(wsum, tag);
         const ContactForceT<V> f =
             law.template force<C>(gv, lane_load(sx, tag), lane_load(sy, tag), advance, dt);
-        double fx[W], fy[W], tq[W], nsx[W], nsy[W], delta[W];
+        double fx[W], fy[W], tq[W], nsx[W], nsy[W];
         lane_store(f.fx(), fx);
         lane_store(f.fy(), fy);
         lane_store(f.tq, tq);
         lane_store(f.sx, nsx);
         lane_store(f.sy, nsy);
-        lane_store(f.delta, delta);
         const unsigned sliding = lane_bits(f.sliding);
+        // a deferred lane's evaluation is not final: its exact one is tested
+        constexpr unsigned kAll = (1u << W) - 1u;
+        const unsigned failed = ~lane_bits(sound(f, gv.ri, gv.rj, frac)) & kAll &
+                                (C == Coulomb::Deferred ? ~sliding : kAll);
+        if (failed != 0) {
+            for (std::size_t w = 0; w < W; ++w)
+                if ((failed >> w) & 1u) bad = std::min<std::size_t>(bad, touch[u + w].k);
+        }
         for (std::size_t w = 0; w < W; ++w) {
             const bool flag = ((sliding >> w) & 1u) != 0;
             if constexpr (C == Coulomb::Deferred) {
@@ -164,7 +184,7 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
                 nd += flag ? 1 : 0;
                 if (flag) continue;
             }
-            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag, delta[w]);
+            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag);
         }
     }
     return u;
@@ -177,9 +197,9 @@ template <Coulomb C, class Law, class Touch, class State, class Geometry, class 
 GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
     bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
-    std::size_t& nd) {
+    std::size_t& nd, double frac, std::size_t& bad) {
     return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
-                                     deferred, nd);
+                                     deferred, nd, frac, bad);
 }
 
 /// The same four lanes compiled with the AVX-512VL registers (32 instead of 16: the law's
@@ -189,9 +209,9 @@ template <Coulomb C, class Law, class Touch, class State, class Geometry, class 
 __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pairs_avx512vl(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
     bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
-    std::size_t& nd) {
+    std::size_t& nd, double frac, std::size_t& bad) {
     return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
-                                     deferred, nd);
+                                     deferred, nd, frac, bad);
 }
 
 /// The distance pass (compute_with) on the pairs [k, k1) four at a time, as long as four
@@ -359,9 +379,9 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     std::size_t bad = kNone;
     bool changed = false;
     auto geometry = [&](const Touch& t) { return pair_geometry(t.k, t.lx, t.ly, p, flow); };
-    // stores one pair's result: force on i, torque factor, spring, sliding flag, overlap
+    // stores one pair's result: force on i, torque factor, spring, sliding flag
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
-                      double sx, double sy, bool sliding, double delta) {
+                      double sx, double sy, bool sliding) {
         if (keep && !ptouch_[k]) {  // not remembered: stays a pair without force or spring
             pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
             return;
@@ -378,9 +398,6 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             ptouch_[k] = 1;
             pslide_[k] = sliding ? 1 : 0;
         }
-        // delta is (r_i + r_j) − sqrt(rsq), the very value rad − sqrt(rsq) (rad = r_i + r_j)
-        if (!(delta <= frac * std::min(g.ri, g.rj)) || !std::isfinite(fx + fy + tq))
-            bad = std::min<std::size_t>(bad, k);
     };
     // It stopped touching: the spring is deleted (a pair that was not touching holds zeros
     // already).
@@ -410,16 +427,16 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
 #if defined(GRAINFORK_HAVE_D4)
             case LaneWidth::Avx512vl:
                 u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, geometry, finish,
-                                            deferred, nd);
+                                            deferred, nd, frac, bad);
                 break;
             case LaneWidth::Avx2:
                 u = force_pairs_avx2<C>(law, list, 0, n, st, advance, dt, geometry, finish,
-                                        deferred, nd);
+                                        deferred, nd, frac, bad);
                 break;
 #endif
             default:
                 u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, geometry, finish,
-                                              deferred, nd);
+                                              deferred, nd, frac, bad);
         }
         std::copy(list + u, list + n, list);
         return u;
@@ -454,13 +471,15 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     nd += nt;
     nd -= evaluate(Exact{}, deferred, nd);
     std::size_t unused = 0;
-    const std::size_t u = force_pairs<lanes::D2, Coulomb::Exact>(law, deferred, 0, nd, pstate_.data(), advance, dt,
-                                               geometry, finish, deferred, unused);
+    const std::size_t u = force_pairs<lanes::D2, Coulomb::Exact>(
+        law, deferred, 0, nd, pstate_.data(), advance, dt, geometry, finish, deferred, unused, frac,
+        bad);
     if (u < nd) {
         const ContactGeometry g = geometry(deferred[u]);
         const std::uint32_t k = deferred[u].k;
         const ContactForce f = law.force(g, pstate_[k].sx, pstate_[k].sy, advance, dt);
-        finish(k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding, f.delta);
+        if (!sound(f, g.ri, g.rj, frac)) bad = std::min<std::size_t>(bad, k);
+        finish(k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding);
     }
     Slot& mine = slots_.mine();
     mine.bad_pair = bad;

@@ -326,6 +326,61 @@ TEST(PairForces, LaneWidthsGiveTheSameRecords) {
     EXPECT_GT(apart, 0u);
 }
 
+TEST(PairForces, TheBlowUpReportedIsTheLowestOffendingPairInEveryLaneWidth) {
+    // compute() returns the lowest pair whose overlap exceeds the allowed fraction of the
+    // smaller radius or whose force is not finite: checked against a search over the pairs
+    // written here, for overlaps alone, a sliding offender (its Coulomb limit is deferred and
+    // evaluated again: the test must be the second evaluation's) and a NaN velocity.
+    const int side = 12;  // 144 grains on a unit lattice, radius 0.51: every neighbor overlaps
+    const Box box{12.0, 12.0, 0.0};
+    Particles p;
+    for (int r = 0; r < side; ++r)
+        for (int c = 0; c < side; ++c) p.add(static_cast<std::uint64_t>(r * side + c), 0.51, c, r);
+    std::vector<std::uint32_t> by_id(p.size());
+    for (std::uint32_t k = 0; k < by_id.size(); ++k) by_id[k] = k;
+    NeighborList list(0.3, NeighborSearch::BruteForce);
+    list.build(p, box, by_id);
+    const ContactLaw law = make_law(HertzHistory::Params{});
+    const double frac = 0.1;  // the lattice's overlap is 0.02, within 0.1 × 0.51
+    std::vector<LaneWidth> widths = {LaneWidth::Sse2};
+    if (avx2_available()) widths.push_back(LaneWidth::Avx2);
+    if (avx512vl_available()) widths.push_back(LaneWidth::Avx512vl);
+    // the oracle: the lowest touching pair beyond the limit or with a non-finite velocity
+    auto expected = [&](const PairForces& pf) {
+        for (std::size_t k = 0; k < pf.size(); ++k) {
+            const auto& d = pf.pair(k);
+            double lx = p.x[d.i] - p.x[d.j], ly = p.y[d.i] - p.y[d.j];
+            box.minimum_image(lx, ly);
+            const double r = std::sqrt(lx * lx + ly * ly);
+            if (!(r < 1.02)) continue;
+            const bool finite = std::isfinite(p.vx[d.i] + p.vx[d.j]);
+            if (1.02 - r > frac * 0.51 || !finite) return k;
+        }
+        return kNone;
+    };
+    std::size_t reported = 0, sliding_offender = 0;
+    for (int round = 0; round < 4; ++round) {
+        if (round == 1) p.x[100] -= 0.07;    // overlaps 99 by 0.09
+        if (round == 1) p.x[40] -= 0.07;     // and 40 overlaps 39
+        if (round == 2) p.omega[40] = 50.0;  // which now slides
+        if (round == 3) p.vx[17] = std::nan("");
+        for (LaneWidth w : widths) {
+            PairForces pf;
+            pf.set_lanes(w);
+            pf.fit_team();
+            pf.rebuild(list, p, {});
+            const PairForces::Setup setup{box,  Box{0.0, 0.0, 0.0}, 1e-3, frac, false, true,
+                                          false, false};
+            const std::size_t bad = pf.compute(law, p, setup);
+            EXPECT_EQ(bad, expected(pf)) << lanes_name(w) << " round " << round;
+            reported += bad != kNone;
+            if (round == 2 && bad != kNone) sliding_offender += pf.sliding(bad);
+        }
+    }
+    EXPECT_EQ(reported, 3 * widths.size());
+    EXPECT_EQ(sliding_offender, widths.size()) << "the offender of round 2 should slide";
+}
+
 TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
     const State s = frictional_state();
     const Particles& p = s.particles;
