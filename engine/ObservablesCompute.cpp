@@ -37,9 +37,10 @@ StressSample ObservablesCompute::stress() const {
         touching.size(), order_by_id_.size(),
         [&](std::size_t t) {
             const PairForces::PairForce& f = pairs_.force(touching[t]);
-            wxx += f.lx * f.fx;
-            wyy += f.ly * f.fy;
-            wxy += f.lx * f.fy;
+            const PairForces::Branch& l = pairs_.branch(touching[t]);
+            wxx += l.lx * f.fx;
+            wyy += l.ly * f.fy;
+            wxy += l.lx * f.fy;
         },
         [&](std::size_t t) {
             const std::uint32_t q = order_by_id_[t];
@@ -99,14 +100,16 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
             if (t + kAhead < nc) {
                 const std::uint32_t ka = touching[t + kAhead];
                 __builtin_prefetch(&pairs_.force(ka));
+                __builtin_prefetch(&pairs_.branch(ka));
                 __builtin_prefetch(pairs_.sliding_flags() + ka);
             }
             const std::uint32_t k = touching[t];
             const PairForces::PairForce& f = pairs_.force(k);
-            wxx += f.lx * f.fx;
-            wyy += f.ly * f.fy;
-            wxy += f.lx * f.fy;
-            wyx += f.ly * f.fx;
+            const PairForces::Branch& l = pairs_.branch(k);
+            wxx += l.lx * f.fx;
+            wyy += l.ly * f.fy;
+            wxy += l.lx * f.fy;
+            wyx += l.ly * f.fx;
             ns += pairs_.sliding(k) ? 1 : 0;
         },
         [&](std::size_t t) {
@@ -200,8 +203,8 @@ double ObservablesCompute::normal_energy(const ContactLaw& law) const {
     for (std::uint32_t k : list_.key_order()) {  // (id_i, id_j) order
         if (!pairs_.touching(k)) continue;
         const std::uint32_t i = pairs_.pair(k).i, j = pairs_.pair(k).j;
-        const PairForces::PairForce& f = pairs_.force(k);
-        const double delta = p.radius[i] + p.radius[j] - std::sqrt(f.lx * f.lx + f.ly * f.ly);
+        const PairForces::Branch& l = pairs_.branch(k);
+        const double delta = p.radius[i] + p.radius[j] - std::sqrt(l.lx * l.lx + l.ly * l.ly);
         u += std::visit(
             [&](const auto& l) { return l.normal_energy(delta, p.radius[i], p.radius[j]); }, law);
     }

@@ -19,7 +19,8 @@ void PairForces::rebuild(const NeighborList& list, const Particles& p, const Con
         pair_[k] = PairData{i, j, p.radius[i] + p.radius[j]};
         pstate_[k] = PairState{p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]), 0.0, 0.0};
     }
-    pforce_.assign(m, PairForce{0.0, 0.0, 0.0, 0.0, 0.0});
+    pforce_.assign(m, PairForce{0.0, 0.0, 0.0});
+    pbranch_.assign(m, Branch{0.0, 0.0});
     vir_xx_.resize(m);
     vir_yy_.resize(m);
     ptouch_.assign(m, 0);
@@ -383,10 +384,12 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
                       double sx, double sy, bool sliding) {
         if (keep && !ptouch_[k]) {  // not remembered: stays a pair without force or spring
-            pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
+            pforce_[k] = PairForce{0.0, 0.0, 0.0};
+            pbranch_[k] = Branch{0.0, 0.0};
             return;
         }
-        pforce_[k] = PairForce{fx, fy, tq, g.lx, g.ly};
+        pforce_[k] = PairForce{fx, fy, tq};
+        pbranch_[k] = Branch{g.lx, g.ly};
         if (tally_xx) vir_xx_[k] = g.lx * fx;
         if (tally_yy) vir_yy_[k] = g.ly * fy;
         if (keep) {  // a remembered contact keeps its spring
@@ -403,11 +406,13 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     // already).
     auto apart = [&](std::size_t k, double lx, double ly) {
         if (keep) {  // remembered, apart here: no force, the memory untouched
-            pforce_[k] = PairForce{0.0, 0.0, 0.0, lx, ly};
+            pforce_[k] = PairForce{0.0, 0.0, 0.0};
+            pbranch_[k] = Branch{lx, ly};
             return;
         }
         changed = true;
-        pforce_[k] = PairForce{0.0, 0.0, 0.0, 0.0, 0.0};
+        pforce_[k] = PairForce{0.0, 0.0, 0.0};
+        pbranch_[k] = Branch{0.0, 0.0};
         ptouch_[k] = 0;
         pslide_[k] = 0;
         pstate_[k].sx = 0.0;
@@ -516,7 +521,8 @@ std::size_t PairForces::first_bad_by_key(const NeighborList& list, const Particl
     for (std::uint32_t k : list.key_order()) {
         if (!ptouch_[k]) continue;
         const PairForce& f = pforce_[k];
-        const double delta = pair_[k].rad - std::sqrt(f.lx * f.lx + f.ly * f.ly);
+        const Branch& l = pbranch_[k];
+        const double delta = pair_[k].rad - std::sqrt(l.lx * l.lx + l.ly * l.ly);
         if (!(delta <= frac * std::min(p.radius[pair_[k].i], p.radius[pair_[k].j])) ||
             !std::isfinite(f.fx + f.fy + f.tq))
             return k;
@@ -534,8 +540,8 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
     std::visit(
         [&](const auto& l) {
             for (std::uint32_t k : touching_by_key(list)) {
-                const PairForce& pf = pforce_[k];
-                const ContactGeometry g = pair_geometry(k, pf.lx, pf.ly, p, flow);
+                const Branch& b = pbranch_[k];
+                const ContactGeometry g = pair_geometry(k, b.lx, b.ly, p, flow);
                 const PairState& st = pstate_[k];
                 if (!(g.rsq < pair_[k].rad * pair_[k].rad)) {  // remembered, apart here
                     ContactForce f{};
@@ -554,6 +560,7 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
 
 std::size_t PairForces::memory_bytes() const {
     return vector_bytes(pair_) + vector_bytes(pstate_) + vector_bytes(pforce_) +
+           vector_bytes(pbranch_) +
            vector_bytes(vir_xx_) + vector_bytes(vir_yy_) + vector_bytes(ptouch_) +
            vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }

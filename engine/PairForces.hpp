@@ -49,14 +49,17 @@ class PairForces {
         std::uint32_t i, j;  ///< grain indices, id[i] < id[j]
         double rad;          ///< r_i + r_j
     };
-    /// What a pair leaves for the gather and the observables. Pairs not touching hold exact
-    /// zeros in fx, fy, tq: adding them to a sum that starts at +0.0 changes no bit (the running
-    /// sum is never −0.0), so the gather needs no branch. lx, ly are only meaningful for touching
-    /// pairs.
+    /// What a pair leaves for the gather (24 bytes: the gather reads nothing else). Pairs not
+    /// touching hold exact zeros: adding them to a sum that starts at +0.0 changes no bit (the
+    /// running sum is never −0.0), so the gather needs no branch.
     struct PairForce {
         double fx, fy;  ///< force on i
         double tq;      ///< torque factor: torque on i is r_i tq, on j r_j tq
-        double lx, ly;  ///< branch vector x_i − x_j
+    };
+    /// The branch vector x_i − x_j a pair's force was evaluated at, for the observables
+    /// (meaningful for touching pairs only).
+    struct Branch {
+        double lx, ly;
     };
     /// What an evaluation needs besides the grains and the law.
     struct Setup {
@@ -111,6 +114,7 @@ class PairForces {
     bool sliding(std::size_t k) const { return pslide_[k] != 0; }
     const std::uint8_t* sliding_flags() const { return pslide_.data(); }
     const PairForce& force(std::size_t k) const { return pforce_[k]; }
+    const Branch& branch(std::size_t k) const { return pbranch_[k]; }
     /// The products of the last compute() with Setup::tally_xx / tally_yy.
     const std::vector<double>& tally_xx() const { return vir_xx_; }
     const std::vector<double>& tally_yy() const { return vir_yy_; }
@@ -173,6 +177,7 @@ class PairForces {
     std::vector<PairData> pair_;
     std::vector<PairState> pstate_;
     std::vector<PairForce> pforce_;
+    std::vector<Branch> pbranch_;
     std::vector<double> vir_xx_, vir_yy_;
     std::vector<std::uint8_t> ptouch_, pslide_;
     PerThread<Slot> slots_;

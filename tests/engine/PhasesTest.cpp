@@ -293,11 +293,12 @@ TEST(PairForces, LaneWidthsGiveTheSameRecords) {
             EXPECT_EQ(bad[w], bad[0]) << lanes_name(widths[w]);
             for (std::size_t k = 0; k < pairs[0].size(); ++k) {
                 const PairForces::PairForce &a = pairs[0].force(k), &b = pairs[w].force(k);
+                const PairForces::Branch &la = pairs[0].branch(k), &lb = pairs[w].branch(k);
                 for (auto [va, vb] : {std::pair{a.fx, b.fx},
                                       {a.fy, b.fy},
                                       {a.tq, b.tq},
-                                      {a.lx, b.lx},
-                                      {a.ly, b.ly}})
+                                      {la.lx, lb.lx},
+                                      {la.ly, lb.ly}})
                     ASSERT_TRUE(test::same_bits(va, vb))
                         << lanes_name(widths[w]) << " round " << round << " pair " << k;
                 ASSERT_EQ(pairs[0].touching(k), pairs[w].touching(k));
