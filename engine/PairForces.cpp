@@ -60,24 +60,30 @@ PairForces::AffineFlow PairForces::affine_flow(const Setup& s) {
     return {g00, (hr.xy - g00 * box.xy) / box.ly, hr.ly / box.ly, s.consistent};
 }
 
-inline ContactGeometry PairForces::pair_geometry(std::uint32_t k, double lx, double ly,
-                                                 const Particles& p, const AffineFlow& flow) const {
+inline PairForces::PairInputs<double> PairForces::pair_inputs(std::uint32_t k, double lx,
+                                                              double ly,
+                                                              const Particles& p) const {
     const std::uint32_t i = pair_[k].i, j = pair_[k].j;
-    const PairState& st = pstate_[k];
-    ContactGeometry g;
-    g.lx = lx;
-    g.ly = ly;
-    g.rsq = lx * lx + ly * ly;
-    g.ri = p.radius[i];
-    g.rj = p.radius[j];
-    g.meff = st.meff;
-    g.vrx = p.vx[i] - p.vx[j];
-    g.vry = p.vy[i] - p.vy[j];
+    return {lx,       ly,       p.radius[i], p.radius[j], pstate_[k].meff, p.vx[i],
+            p.vx[j],  p.vy[i],  p.vy[j],     p.omega[i],  p.omega[j]};
+}
+
+template <class V>
+inline ContactGeometryT<V> PairForces::assemble(const PairInputs<V>& in, const AffineFlow& flow) {
+    ContactGeometryT<V> g;
+    g.lx = in.lx;
+    g.ly = in.ly;
+    g.rsq = in.lx * in.lx + in.ly * in.ly;
+    g.ri = in.ri;
+    g.rj = in.rj;
+    g.meff = in.meff;
+    g.vrx = in.vxi - in.vxj;
+    g.vry = in.vyi - in.vyj;
     if (flow.consistent) {
-        g.vrx += flow.g00 * lx + flow.g01 * ly;
-        g.vry += flow.g11 * ly;
+        g.vrx = g.vrx + (V(flow.g00) * in.lx + V(flow.g01) * in.ly);
+        g.vry = g.vry + V(flow.g11) * in.ly;
     }
-    g.wsum = g.ri * p.omega[i] + g.rj * p.omega[j];
+    g.wsum = in.ri * in.wi + in.rj * in.wj;
     return g;
 }
 
@@ -122,45 +128,43 @@ lanes::Mask<V> sound(const ContactForceT<V>& f, V ri, V rj, double frac) {
 }
 
 /// The contact law on the touching pairs touch[u…nt) W at a time, as long as W remain: each
-/// pair's geometry (`geometry(touch)`) into lanes, the law, each lane's result to
-/// `finish(k, g, fx, fy, tq, sx, sy, sliding)`, and the lowest pair failing the blow-up test
+/// pair's inputs (`inputs(touch)`, a PairInputs<double>) into lanes, their geometry assembled
+/// in lanes (`assemble(PairInputs<V>)`), the law, each lane's result to
+/// `finish(k, lx, ly, fx, fy, tq, sx, sy, sliding)`, and the lowest pair failing the blow-up test
 /// (sound()) to `bad`. Returns the first pair left. With `C` Deferred, a lane where the Coulomb
 /// limit may bind is not finished but appended to deferred[nd++] (for an Exact evaluation
 /// later).
-template <class V, Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
+template <class V, Coulomb C, class Law, class Touch, class State, class Inputs, class Assemble,
+          class Finish>
 inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u, std::size_t nt,
-                               const State* st, bool advance, double dt, Geometry& geometry,
-                               Finish& finish, Touch* deferred, std::size_t& nd, double frac,
-                               std::size_t& bad) {
+                               const State* st, bool advance, double dt, Inputs& inputs,
+                               Assemble& assemble, Finish& finish, Touch* deferred,
+                               std::size_t& nd, double frac, std::size_t& bad) {
     constexpr std::size_t W = kLaneWidth<V>;
     for (; u + W <= nt; u += W) {
-        ContactGeometry g[W];
-        double lx[W], ly[W], rsq[W], ri[W], rj[W], meff[W], vrx[W], vry[W], wsum[W], sx[W], sy[W];
+        double lx[W], ly[W], ri[W], rj[W], meff[W], vxi[W], vxj[W], vyi[W], vyj[W], wi[W], wj[W],
+            sx[W], sy[W];
         for (std::size_t w = 0; w < W; ++w) {
-            g[w] = geometry(touch[u + w]);
-            lx[w] = g[w].lx;
-            ly[w] = g[w].ly;
-            rsq[w] = g[w].rsq;
-            ri[w] = g[w].ri;
-            rj[w] = g[w].rj;
-            meff[w] = g[w].meff;
-            vrx[w] = g[w].vrx;
-            vry[w] = g[w].vry;
-            wsum[w] = g[w].wsum;
+            const auto in = inputs(touch[u + w]);
+            lx[w] = in.lx;
+            ly[w] = in.ly;
+            ri[w] = in.ri;
+            rj[w] = in.rj;
+            meff[w] = in.meff;
+            vxi[w] = in.vxi;
+            vxj[w] = in.vxj;
+            vyi[w] = in.vyi;
+            vyj[w] = in.vyj;
+            wi[w] = in.wi;
+            wj[w] = in.wj;
             sx[w] = st[touch[u + w].k].sx;
             sy[w] = st[touch[u + w].k].sy;
         }
         V* const tag = nullptr;
-        ContactGeometryT<V> gv;
-        gv.lx = lane_load(lx, tag);
-        gv.ly = lane_load(ly, tag);
-        gv.rsq = lane_load(rsq, tag);
-        gv.ri = lane_load(ri, tag);
-        gv.rj = lane_load(rj, tag);
-        gv.meff = lane_load(meff, tag);
-        gv.vrx = lane_load(vrx, tag);
-        gv.vry = lane_load(vry, tag);
-        gv.wsum = lane_load(wsum, tag);
+        const ContactGeometryT<V> gv = assemble(
+            lane_load(lx, tag), lane_load(ly, tag), lane_load(ri, tag), lane_load(rj, tag),
+            lane_load(meff, tag), lane_load(vxi, tag), lane_load(vxj, tag), lane_load(vyi, tag),
+            lane_load(vyj, tag), lane_load(wi, tag), lane_load(wj, tag));
         const ContactForceT<V> f =
             law.template force<C>(gv, lane_load(sx, tag), lane_load(sy, tag), advance, dt);
         double fx[W], fy[W], tq[W], nsx[W], nsy[W];
@@ -185,7 +189,7 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
                 nd += flag ? 1 : 0;
                 if (flag) continue;
             }
-            finish(touch[u + w].k, g[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag);
+            finish(touch[u + w].k, lx[w], ly[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag);
         }
     }
     return u;
@@ -194,24 +198,26 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
 #if defined(GRAINFORK_HAVE_D4)
 /// force_pairs with four lanes, compiled for AVX2 (flatten: the law and the lambdas are
 /// inlined into it, so all of it is AVX2 code); called only where the CPU has AVX2.
-template <Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
+template <Coulomb C, class Law, class Touch, class State, class Inputs, class Assemble,
+          class Finish>
 GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
-    std::size_t& nd, double frac, std::size_t& bad) {
-    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
+    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish,
+    Touch* deferred, std::size_t& nd, double frac, std::size_t& bad) {
+    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, inputs, assemble, finish,
                                      deferred, nd, frac, bad);
 }
 
 /// The same four lanes compiled with the AVX-512VL registers (32 instead of 16: the law's
 /// intermediate values spill less); the same instructions otherwise (the intrinsics are AVX2's,
 /// and no contraction into fused multiply-adds: -ffp-contract=off), so the same bits.
-template <Coulomb C, class Law, class Touch, class State, class Geometry, class Finish>
+template <Coulomb C, class Law, class Touch, class State, class Inputs, class Assemble,
+          class Finish>
 __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pairs_avx512vl(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Geometry& geometry, Finish& finish, Touch* deferred,
-    std::size_t& nd, double frac, std::size_t& bad) {
-    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, geometry, finish,
+    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish,
+    Touch* deferred, std::size_t& nd, double frac, std::size_t& bad) {
+    return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, inputs, assemble, finish,
                                      deferred, nd, frac, bad);
 }
 
@@ -379,9 +385,16 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     const bool tally_xx = s.tally_xx, tally_yy = s.tally_yy;
     std::size_t bad = kNone;
     bool changed = false;
-    auto geometry = [&](const Touch& t) { return pair_geometry(t.k, t.lx, t.ly, p, flow); };
+    auto inputs = [&](const Touch& t) { return pair_inputs(t.k, t.lx, t.ly, p); };
+    // the lanes' geometry (generic: instantiated for the lane type of each width)
+    auto assemble = [&](auto lx, auto ly, auto ri, auto rj, auto meff, auto vxi, auto vxj,
+                        auto vyi, auto vyj, auto wi, auto wj) {
+        using V = decltype(lx);
+        return PairForces::assemble(PairInputs<V>{lx, ly, ri, rj, meff, vxi, vxj, vyi, vyj, wi, wj},
+                                    flow);
+    };
     // stores one pair's result: force on i, torque factor, spring, sliding flag
-    auto finish = [&](std::uint32_t k, const ContactGeometry& g, double fx, double fy, double tq,
+    auto finish = [&](std::uint32_t k, double lx, double ly, double fx, double fy, double tq,
                       double sx, double sy, bool sliding) {
         if (keep && !ptouch_[k]) {  // not remembered: stays a pair without force or spring
             pforce_[k] = PairForce{0.0, 0.0, 0.0};
@@ -389,9 +402,9 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
             return;
         }
         pforce_[k] = PairForce{fx, fy, tq};
-        pbranch_[k] = Branch{g.lx, g.ly};
-        if (tally_xx) vir_xx_[k] = g.lx * fx;
-        if (tally_yy) vir_yy_[k] = g.ly * fy;
+        pbranch_[k] = Branch{lx, ly};
+        if (tally_xx) vir_xx_[k] = lx * fx;
+        if (tally_yy) vir_yy_[k] = ly * fy;
         if (keep) {  // a remembered contact keeps its spring
             pslide_[k] = sliding ? 1 : 0;
         } else {
@@ -431,16 +444,16 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         switch (lanes_) {
 #if defined(GRAINFORK_HAVE_D4)
             case LaneWidth::Avx512vl:
-                u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
                                             deferred, nd, frac, bad);
                 break;
             case LaneWidth::Avx2:
-                u = force_pairs_avx2<C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                u = force_pairs_avx2<C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
                                         deferred, nd, frac, bad);
                 break;
 #endif
             default:
-                u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, geometry, finish,
+                u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
                                               deferred, nd, frac, bad);
         }
         std::copy(list + u, list + n, list);
@@ -477,14 +490,14 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     nd -= evaluate(Exact{}, deferred, nd);
     std::size_t unused = 0;
     const std::size_t u = force_pairs<lanes::D2, Coulomb::Exact>(
-        law, deferred, 0, nd, pstate_.data(), advance, dt, geometry, finish, deferred, unused, frac,
+        law, deferred, 0, nd, pstate_.data(), advance, dt, inputs, assemble, finish, deferred, unused, frac,
         bad);
     if (u < nd) {
-        const ContactGeometry g = geometry(deferred[u]);
+        const ContactGeometry g = pair_geometry(deferred[u].k, deferred[u].lx, deferred[u].ly, p, flow);
         const std::uint32_t k = deferred[u].k;
         const ContactForce f = law.force(g, pstate_[k].sx, pstate_[k].sy, advance, dt);
         if (!sound(f, g.ri, g.rj, frac)) bad = std::min<std::size_t>(bad, k);
-        finish(k, g, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding);
+        finish(k, g.lx, g.ly, f.fx(), f.fy(), f.tq, f.sx, f.sy, f.sliding);
     }
     Slot& mine = slots_.mine();
     mine.bad_pair = bad;

@@ -168,9 +168,22 @@ class PairForces {
         bool consistent;
     };
     static AffineFlow affine_flow(const Setup& s);
-    /// What the law needs of pair k with branch vector (lx, ly): the one place it is assembled.
+    /// What a pair's geometry is made of (one pair, or a lane of each): the branch vector, the
+    /// grains' radii, velocities and spins, and m_eff.
+    template <class V>
+    struct PairInputs {
+        V lx, ly, ri, rj, meff, vxi, vxj, vyi, vyj, wi, wj;
+    };
+    /// Pair k's inputs with branch vector (lx, ly).
+    PairInputs<double> pair_inputs(std::uint32_t k, double lx, double ly,
+                                   const Particles& p) const;
+    /// What the law needs of a pair (or of lanes of pairs): the one place it is assembled.
+    template <class V>
+    static ContactGeometryT<V> assemble(const PairInputs<V>& in, const AffineFlow& flow);
     ContactGeometry pair_geometry(std::uint32_t k, double lx, double ly, const Particles& p,
-                                  const AffineFlow& flow) const;
+                                  const AffineFlow& flow) const {
+        return assemble(pair_inputs(k, lx, ly, p), flow);
+    }
     template <class Law>
     std::size_t compute_with(const Law& law, const Particles& p, const Setup& s);
 
