@@ -348,10 +348,15 @@ LaneWidth parse_lanes(const std::string& name, const std::string& what) {
 }
 
 std::size_t PairForces::compute(const ContactLaw& law, const Particles& p, const Setup& s) {
-    return std::visit([&](const auto& l) { return compute_with(l, p, s); }, law);
+    // the observe-only evaluation compiled apart, so that the steps' has no branch on it
+    return std::visit(
+        [&](const auto& l) {
+            return s.keep_memory ? compute_with<true>(l, p, s) : compute_with<false>(l, p, s);
+        },
+        law);
 }
 
-template <class Law>
+template <bool keep, class Law>
 std::size_t PairForces::compute_with(const Law& law, const Particles& p, const Setup& s) {
     const double* const x = p.x.data();
     const double* const y = p.y.data();
@@ -359,7 +364,6 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     const double dt = s.dt;
     const double frac = s.max_overlap_fraction;
     const bool advance = s.advance;
-    const bool keep = s.keep_memory;
     const AffineFlow flow = affine_flow(s);
     // This thread's share of the pairs (a fixed split) in chunks, two passes each. The distance
     // pass lists the chunk's touching pairs without a branch: which pairs touch looks random
@@ -405,7 +409,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         pbranch_[k] = Branch{lx, ly};
         if (tally_xx) vir_xx_[k] = lx * fx;
         if (tally_yy) vir_yy_[k] = ly * fy;
-        if (keep) {  // a remembered contact keeps its spring
+        if constexpr (keep) {  // a remembered contact keeps its spring
             pslide_[k] = sliding ? 1 : 0;
         } else {
             pstate_[k].sx = sx;
@@ -418,7 +422,7 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     // It stopped touching: the spring is deleted (a pair that was not touching holds zeros
     // already).
     auto apart = [&](std::size_t k, double lx, double ly) {
-        if (keep) {  // remembered, apart here: no force, the memory untouched
+        if constexpr (keep) {  // remembered, apart here: no force, the memory untouched
             pforce_[k] = PairForce{0.0, 0.0, 0.0};
             pbranch_[k] = Branch{lx, ly};
             return;

@@ -184,7 +184,7 @@ class PairForces {
                                   const AffineFlow& flow) const {
         return assemble(pair_inputs(k, lx, ly, p), flow);
     }
-    template <class Law>
+    template <bool keep, class Law>
     std::size_t compute_with(const Law& law, const Particles& p, const Setup& s);
 
     std::vector<PairData> pair_;
