@@ -266,7 +266,7 @@ def main():
     ap.add_argument("--max-busy", type=float, default=0.3,
                     help="refuse (or with --force, mark) a case when other processes used more cores than this just before it")
     ap.add_argument("--force", action="store_true", help="measure even on a busy machine (results marked)")
-    ap.add_argument("--lanes", default="auto", choices=["auto", "sse2", "avx2"],
+    ap.add_argument("--lanes", default="auto", choices=["auto", "sse2", "avx2", "avx512vl"],
                     help="grainfork md --lanes (the same bits)")
     ap.add_argument("--branch", action="store_true",
                     help="also run build/bench/grainfork_bench_branch (launch overhead, a paper-length "
