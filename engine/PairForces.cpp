@@ -60,12 +60,11 @@ PairForces::AffineFlow PairForces::affine_flow(const Setup& s) {
     return {g00, (hr.xy - g00 * box.xy) / box.ly, hr.ly / box.ly, s.consistent};
 }
 
-inline PairForces::PairInputs<double> PairForces::pair_inputs(std::uint32_t k, double lx,
-                                                              double ly,
+inline PairForces::PairInputs<double> PairForces::pair_inputs(std::uint32_t k, double lx, double ly,
                                                               const Particles& p) const {
     const std::uint32_t i = pair_[k].i, j = pair_[k].j;
-    return {lx,       ly,       p.radius[i], p.radius[j], pstate_[k].meff, p.vx[i],
-            p.vx[j],  p.vy[i],  p.vy[j],     p.omega[i],  p.omega[j]};
+    return {lx,      ly,      p.radius[i], p.radius[j], pstate_[k].meff, p.vx[i],
+            p.vx[j], p.vy[i], p.vy[j],     p.omega[i],  p.omega[j]};
 }
 
 template <class V>
@@ -138,8 +137,8 @@ template <class V, Coulomb C, class Law, class Touch, class State, class Inputs,
           class Finish>
 inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u, std::size_t nt,
                                const State* st, bool advance, double dt, Inputs& inputs,
-                               Assemble& assemble, Finish& finish, Touch* deferred,
-                               std::size_t& nd, double frac, std::size_t& bad) {
+                               Assemble& assemble, Finish& finish, Touch* deferred, std::size_t& nd,
+                               double frac, std::size_t& bad) {
     constexpr std::size_t W = kLaneWidth<V>;
     for (; u + W <= nt; u += W) {
         double lx[W], ly[W], ri[W], rj[W], meff[W], vxi[W], vxj[W], vyi[W], vyj[W], wi[W], wj[W],
@@ -202,8 +201,8 @@ template <Coulomb C, class Law, class Touch, class State, class Inputs, class As
           class Finish>
 GRAINFORK_AVX2 __attribute__((flatten)) std::size_t force_pairs_avx2(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish,
-    Touch* deferred, std::size_t& nd, double frac, std::size_t& bad) {
+    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish, Touch* deferred,
+    std::size_t& nd, double frac, std::size_t& bad) {
     return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, inputs, assemble, finish,
                                      deferred, nd, frac, bad);
 }
@@ -215,8 +214,8 @@ template <Coulomb C, class Law, class Touch, class State, class Inputs, class As
           class Finish>
 __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pairs_avx512vl(
     const Law& law, const Touch* touch, std::size_t u, std::size_t nt, const State* st,
-    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish,
-    Touch* deferred, std::size_t& nd, double frac, std::size_t& bad) {
+    bool advance, double dt, Inputs& inputs, Assemble& assemble, Finish& finish, Touch* deferred,
+    std::size_t& nd, double frac, std::size_t& bad) {
     return force_pairs<lanes::D4, C>(law, touch, u, nt, st, advance, dt, inputs, assemble, finish,
                                      deferred, nd, frac, bad);
 }
@@ -391,8 +390,8 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     bool changed = false;
     auto inputs = [&](const Touch& t) { return pair_inputs(t.k, t.lx, t.ly, p); };
     // the lanes' geometry (generic: instantiated for the lane type of each width)
-    auto assemble = [&](auto lx, auto ly, auto ri, auto rj, auto meff, auto vxi, auto vxj,
-                        auto vyi, auto vyj, auto wi, auto wj) {
+    auto assemble = [&](auto lx, auto ly, auto ri, auto rj, auto meff, auto vxi, auto vxj, auto vyi,
+                        auto vyj, auto wi, auto wj) {
         using V = decltype(lx);
         return PairForces::assemble(PairInputs<V>{lx, ly, ri, rj, meff, vxi, vxj, vyi, vyj, wi, wj},
                                     flow);
@@ -448,8 +447,8 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
         switch (lanes_) {
 #if defined(GRAINFORK_HAVE_D4)
             case LaneWidth::Avx512vl:
-                u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
-                                            deferred, nd, frac, bad);
+                u = force_pairs_avx512vl<C>(law, list, 0, n, st, advance, dt, inputs, assemble,
+                                            finish, deferred, nd, frac, bad);
                 break;
             case LaneWidth::Avx2:
                 u = force_pairs_avx2<C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
@@ -457,8 +456,8 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
                 break;
 #endif
             default:
-                u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, inputs, assemble, finish,
-                                              deferred, nd, frac, bad);
+                u = force_pairs<lanes::D2, C>(law, list, 0, n, st, advance, dt, inputs, assemble,
+                                              finish, deferred, nd, frac, bad);
         }
         std::copy(list + u, list + n, list);
         return u;
@@ -494,10 +493,11 @@ std::size_t PairForces::compute_with(const Law& law, const Particles& p, const S
     nd -= evaluate(Exact{}, deferred, nd);
     std::size_t unused = 0;
     const std::size_t u = force_pairs<lanes::D2, Coulomb::Exact>(
-        law, deferred, 0, nd, pstate_.data(), advance, dt, inputs, assemble, finish, deferred, unused, frac,
-        bad);
+        law, deferred, 0, nd, pstate_.data(), advance, dt, inputs, assemble, finish, deferred,
+        unused, frac, bad);
     if (u < nd) {
-        const ContactGeometry g = pair_geometry(deferred[u].k, deferred[u].lx, deferred[u].ly, p, flow);
+        const ContactGeometry g =
+            pair_geometry(deferred[u].k, deferred[u].lx, deferred[u].ly, p, flow);
         const std::uint32_t k = deferred[u].k;
         const ContactForce f = law.force(g, pstate_[k].sx, pstate_[k].sy, advance, dt);
         if (!sound(f, g.ri, g.rj, frac)) bad = std::min<std::size_t>(bad, k);
@@ -577,9 +577,8 @@ std::vector<PairForces::Evaluation> PairForces::evaluate_touching(const ContactL
 
 std::size_t PairForces::memory_bytes() const {
     return vector_bytes(pair_) + vector_bytes(pstate_) + vector_bytes(pforce_) +
-           vector_bytes(pbranch_) +
-           vector_bytes(vir_xx_) + vector_bytes(vir_yy_) + vector_bytes(ptouch_) +
-           vector_bytes(pslide_) + vector_bytes(touching_by_key_);
+           vector_bytes(pbranch_) + vector_bytes(vir_xx_) + vector_bytes(vir_yy_) +
+           vector_bytes(ptouch_) + vector_bytes(pslide_) + vector_bytes(touching_by_key_);
 }
 
 }  // namespace grainfork

@@ -175,8 +175,7 @@ class PairForces {
         V lx, ly, ri, rj, meff, vxi, vxj, vyi, vyj, wi, wj;
     };
     /// Pair k's inputs with branch vector (lx, ly).
-    PairInputs<double> pair_inputs(std::uint32_t k, double lx, double ly,
-                                   const Particles& p) const;
+    PairInputs<double> pair_inputs(std::uint32_t k, double lx, double ly, const Particles& p) const;
     /// What the law needs of a pair (or of lanes of pairs): the one place it is assembled.
     template <class V>
     static ContactGeometryT<V> assemble(const PairInputs<V>& in, const AffineFlow& flow);

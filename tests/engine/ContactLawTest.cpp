@@ -276,9 +276,8 @@ TYPED_TEST(ContactLawTest, DeferredCoulombMarksEverySlidingPairAndOtherwiseEqual
             g2.vrx = D2::of(g[0].vrx, g[1].vrx);
             g2.vry = D2::of(g[0].vry, g[1].vry);
             g2.wsum = D2::of(g[0].wsum, g[1].wsum);
-            const auto d2 = law.template force<Coulomb::Deferred>(g2, D2::of(sx[0], sx[1]),
-                                                                   D2::of(sy[0], sy[1]), advance,
-                                                                   1e-3);
+            const auto d2 = law.template force<Coulomb::Deferred>(
+                g2, D2::of(sx[0], sx[1]), D2::of(sy[0], sy[1]), advance, 1e-3);
             for (int l = 0; l < 2; ++l) {
                 const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
                 const ContactForce d =
@@ -291,9 +290,14 @@ TYPED_TEST(ContactLawTest, DeferredCoulombMarksEverySlidingPairAndOtherwiseEqual
                     continue;
                 }
                 ++unmarked;
-                for (const auto& [a, b] : {std::pair{f.fnx, d.fnx}, {f.fny, d.fny}, {f.ftx, d.ftx},
-                                           {f.fty, d.fty}, {f.tq, d.tq}, {f.sx, d.sx},
-                                           {f.sy, d.sy}, {f.delta, d.delta}})
+                for (const auto& [a, b] : {std::pair{f.fnx, d.fnx},
+                                           {f.fny, d.fny},
+                                           {f.ftx, d.ftx},
+                                           {f.fty, d.fty},
+                                           {f.tq, d.tq},
+                                           {f.sx, d.sx},
+                                           {f.sy, d.sy},
+                                           {f.delta, d.delta}})
                     ASSERT_EQ(bits(a), bits(b)) << k;
                 ASSERT_EQ(bits(f.fx()), bits(lane(d2.fx())));
                 ASSERT_EQ(bits(f.tq), bits(lane(d2.tq)));

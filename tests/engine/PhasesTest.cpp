@@ -370,8 +370,8 @@ TEST(PairForces, TheBlowUpReportedIsTheLowestOffendingPairInEveryLaneWidth) {
             pf.set_lanes(w);
             pf.fit_team();
             pf.rebuild(list, p, {});
-            const PairForces::Setup setup{box,  Box{0.0, 0.0, 0.0}, 1e-3, frac, false, true,
-                                          false, false};
+            const PairForces::Setup setup{box,  Box{0.0, 0.0, 0.0}, 1e-3, frac, false, true, false,
+                                          false};
             const std::size_t bad = pf.compute(law, p, setup);
             EXPECT_EQ(bad, expected(pf)) << lanes_name(w) << " round " << round;
             reported += bad != kNone;
