@@ -140,6 +140,7 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
                                Assemble& assemble, Finish& finish, Touch* deferred, std::size_t& nd,
                                double frac, std::size_t& bad) {
     constexpr std::size_t W = kLaneWidth<V>;
+    std::size_t n_deferred = nd;  // in a register (see distances_avx2)
     for (; u + W <= nt; u += W) {
         double lx[W], ly[W], ri[W], rj[W], meff[W], vxi[W], vxj[W], vyi[W], vyj[W], wi[W], wj[W],
             sx[W], sy[W];
@@ -184,13 +185,14 @@ inline std::size_t force_pairs(const Law& law, const Touch* touch, std::size_t u
         for (std::size_t w = 0; w < W; ++w) {
             const bool flag = ((sliding >> w) & 1u) != 0;
             if constexpr (C == Coulomb::Deferred) {
-                deferred[nd] = touch[u + w];
-                nd += flag ? 1 : 0;
+                deferred[n_deferred] = touch[u + w];
+                n_deferred += flag ? 1 : 0;
                 if (flag) continue;
             }
             finish(touch[u + w].k, lx[w], ly[w], fx[w], fy[w], tq[w], nsx[w], nsy[w], flag);
         }
     }
+    nd = n_deferred;
     return u;
 }
 
@@ -228,7 +230,11 @@ __attribute__((target("avx2,avx512f,avx512vl"), flatten)) std::size_t force_pair
 template <class Pair, class Touch, class Apart>
 GRAINFORK_AVX2 __attribute__((flatten)) std::size_t distances_avx2(
     const Pair* pair, const double* x, const double* y, const std::uint8_t* was_touching,
-    const Box& box, std::size_t k, std::size_t k1, Touch* touch, std::size_t& nt, Apart& apart) {
+    const Box& box, std::size_t k, std::size_t k1, Touch* touch, std::size_t& nt_out,
+    Apart& apart) {
+    // the count in a register: through the reference it would go to memory and back at every
+    // store into touch[], which may alias it
+    std::size_t nt = nt_out;
     const __m256d sign = _mm256_set1_pd(-0.0);
     const __m256d qy = _mm256_set1_pd(0.25 * box.ly), qx = _mm256_set1_pd(0.25 * box.lx);
     const __m256d ly_box = _mm256_set1_pd(box.ly), lx_box = _mm256_set1_pd(box.lx),
@@ -282,6 +288,7 @@ GRAINFORK_AVX2 __attribute__((flatten)) std::size_t distances_avx2(
                 if ((was & ~t) & (1u << w)) apart(k + w, lx[w], ly[w]);
         }
     }
+    nt_out = nt;
     return k;
 }
 #endif
