@@ -194,21 +194,21 @@ void Simulation::gather(bool kick) {
     const bool tally_xx = tally_.xx && kick, tally_yy = tally_.yy && kick;
     // the flags by value and the new velocities in registers: through references and the
     // arrays they would be loaded again after every store
-    pairs_.gather(list_, p, [&, kick, tally_xx, tally_yy](std::size_t q, double fx, double fy,
-                                                           double tq) {
-        p.fx[q] = fx;
-        p.fy[q] = fy;
-        p.torque[q] = tq;
-        if (kick) {  // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
-            const double vx = p.vx[q] + kick_v_[q] * fx;
-            const double vy = p.vy[q] + kick_v_[q] * fy;
-            p.vx[q] = vx;
-            p.vy[q] = vy;
-            p.omega[q] += kick_w_[q] * tq;
-            if (tally_xx) kin_xx_[q] = p.mass[q] * vx * vx;
-            if (tally_yy) kin_yy_[q] = p.mass[q] * vy * vy;
-        }
-    });
+    pairs_.gather(
+        list_, p, [&, kick, tally_xx, tally_yy](std::size_t q, double fx, double fy, double tq) {
+            p.fx[q] = fx;
+            p.fy[q] = fy;
+            p.torque[q] = tq;
+            if (kick) {  // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
+                const double vx = p.vx[q] + kick_v_[q] * fx;
+                const double vy = p.vy[q] + kick_v_[q] * fy;
+                p.vx[q] = vx;
+                p.vy[q] = vy;
+                p.omega[q] += kick_w_[q] * tq;
+                if (tally_xx) kin_xx_[q] = p.mass[q] * vx * vx;
+                if (tally_yy) kin_yy_[q] = p.mass[q] * vy * vy;
+            }
+        });
 }
 
 void Simulation::evaluate_forces(bool advance, bool keep_memory) {
