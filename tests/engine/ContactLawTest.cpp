@@ -74,6 +74,37 @@ std::vector<typename L::Params> parameter_sets() {
             std::get<typename L::Params>(without_friction(typename L::Params{}))};
 }
 
+/// Case k of the lane tests: lanes random pairs with springs, one in seven of them zero (of
+/// either sign), so that sticking and sliding lanes, and lanes that disagree, all occur.
+template <int Lanes>
+struct LaneCase {
+    ContactGeometry g[Lanes];
+    double sx[Lanes], sy[Lanes];
+    LaneCase(Rng& rng, int k) {
+        for (int l = 0; l < Lanes; ++l) {
+            g[l] = random_pair(rng);
+            const bool zero_spring = (k + l) % 7 == 0;
+            sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
+            sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
+        }
+    }
+    /// The two pairs as the lanes of one lanes::D2 geometry.
+    ContactGeometryT<lanes::D2> two_lanes() const requires(Lanes == 2) {
+        using lanes::D2;
+        ContactGeometryT<D2> g2;
+        g2.lx = D2::of(g[0].lx, g[1].lx);
+        g2.ly = D2::of(g[0].ly, g[1].ly);
+        g2.rsq = D2::of(g[0].rsq, g[1].rsq);
+        g2.ri = D2::of(g[0].ri, g[1].ri);
+        g2.rj = D2::of(g[0].rj, g[1].rj);
+        g2.meff = D2::of(g[0].meff, g[1].meff);
+        g2.vrx = D2::of(g[0].vrx, g[1].vrx);
+        g2.vry = D2::of(g[0].vry, g[1].vry);
+        g2.wsum = D2::of(g[0].wsum, g[1].wsum);
+        return g2;
+    }
+};
+
 template <class L>
 class ContactLawTest : public ::testing::Test {};
 
@@ -203,25 +234,12 @@ TYPED_TEST(ContactLawTest, TwoLanesEqualTheScalarEvaluationBitwise) {
     for (const auto& prm : parameter_sets<L>()) {
         const L law(prm);
         for (int k = 0; k < 20000; ++k) {
-            ContactGeometry g[2];
-            double sx[2], sy[2];
-            for (int l = 0; l < 2; ++l) {
-                g[l] = random_pair(rng);
-                const bool zero_spring = (k + l) % 7 == 0;
-                sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
-                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
-            }
+            const LaneCase<2> c(rng, k);
+            const ContactGeometry(&g)[2] = c.g;
+            const double(&sx)[2] = c.sx;
+            const double(&sy)[2] = c.sy;
             const bool advance = k % 3 != 0;
-            ContactGeometryT<D2> g2;
-            g2.lx = D2::of(g[0].lx, g[1].lx);
-            g2.ly = D2::of(g[0].ly, g[1].ly);
-            g2.rsq = D2::of(g[0].rsq, g[1].rsq);
-            g2.ri = D2::of(g[0].ri, g[1].ri);
-            g2.rj = D2::of(g[0].rj, g[1].rj);
-            g2.meff = D2::of(g[0].meff, g[1].meff);
-            g2.vrx = D2::of(g[0].vrx, g[1].vrx);
-            g2.vry = D2::of(g[0].vry, g[1].vry);
-            g2.wsum = D2::of(g[0].wsum, g[1].wsum);
+            const ContactGeometryT<D2> g2 = c.two_lanes();
             const auto f2 =
                 law.force(g2, D2::of(sx[0], sx[1]), D2::of(sy[0], sy[1]), advance, 1e-3);
             for (int l = 0; l < 2; ++l) {
@@ -257,25 +275,12 @@ TYPED_TEST(ContactLawTest, DeferredCoulombMarksEverySlidingPairAndOtherwiseEqual
     for (const auto& prm : parameter_sets<L>()) {
         const L law(prm);
         for (int k = 0; k < 20000; ++k) {
-            ContactGeometry g[2];
-            double sx[2], sy[2];
-            for (int l = 0; l < 2; ++l) {
-                g[l] = random_pair(rng);
-                const bool zero_spring = (k + l) % 7 == 0;
-                sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
-                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
-            }
+            const LaneCase<2> c(rng, k);
+            const ContactGeometry(&g)[2] = c.g;
+            const double(&sx)[2] = c.sx;
+            const double(&sy)[2] = c.sy;
             const bool advance = k % 3 != 0;
-            ContactGeometryT<D2> g2;
-            g2.lx = D2::of(g[0].lx, g[1].lx);
-            g2.ly = D2::of(g[0].ly, g[1].ly);
-            g2.rsq = D2::of(g[0].rsq, g[1].rsq);
-            g2.ri = D2::of(g[0].ri, g[1].ri);
-            g2.rj = D2::of(g[0].rj, g[1].rj);
-            g2.meff = D2::of(g[0].meff, g[1].meff);
-            g2.vrx = D2::of(g[0].vrx, g[1].vrx);
-            g2.vry = D2::of(g[0].vry, g[1].vry);
-            g2.wsum = D2::of(g[0].wsum, g[1].wsum);
+            const ContactGeometryT<D2> g2 = c.two_lanes();
             const auto d2 = law.template force<Coulomb::Deferred>(
                 g2, D2::of(sx[0], sx[1]), D2::of(sy[0], sy[1]), advance, 1e-3);
             for (int l = 0; l < 2; ++l) {
@@ -362,14 +367,10 @@ TYPED_TEST(ContactLawTest, FourLanesEqualTheScalarEvaluationBitwise) {
     for (const auto& prm : parameter_sets<L>()) {
         const L law(prm);
         for (int k = 0; k < 10000; ++k) {
-            ContactGeometry g[4];
-            double sx[4], sy[4];
-            for (int l = 0; l < 4; ++l) {
-                g[l] = random_pair(rng);
-                const bool zero_spring = (k + l) % 7 == 0;
-                sx[l] = zero_spring ? 0.0 : rng.uniform(-0.05, 0.05);
-                sy[l] = zero_spring ? (k % 2 ? -0.0 : 0.0) : rng.uniform(-0.05, 0.05);
-            }
+            const LaneCase<4> c(rng, k);
+            const ContactGeometry(&g)[4] = c.g;
+            const double(&sx)[4] = c.sx;
+            const double(&sy)[4] = c.sy;
             const bool advance = k % 3 != 0;
             ContactForce f4[4];
             force4(law, g, sx, sy, advance, f4);
