@@ -80,7 +80,8 @@ template <int Lanes>
 struct LaneCase {
     ContactGeometry g[Lanes];
     double sx[Lanes], sy[Lanes];
-    LaneCase(Rng& rng, int k) {
+    bool advance;  ///< false in one case in three: the evaluation that starts a run
+    LaneCase(Rng& rng, int k) : advance(k % 3 != 0) {
         for (int l = 0; l < Lanes; ++l) {
             g[l] = random_pair(rng);
             const bool zero_spring = (k + l) % 7 == 0;
@@ -103,6 +104,7 @@ struct LaneCase {
         g2.wsum = D2::of(g[0].wsum, g[1].wsum);
         return g2;
     }
+    lanes::D2 two_lanes(const double (&v)[2]) const { return lanes::D2::of(v[0], v[1]); }
 };
 
 template <class L>
@@ -235,15 +237,10 @@ TYPED_TEST(ContactLawTest, TwoLanesEqualTheScalarEvaluationBitwise) {
         const L law(prm);
         for (int k = 0; k < 20000; ++k) {
             const LaneCase<2> c(rng, k);
-            const ContactGeometry(&g)[2] = c.g;
-            const double(&sx)[2] = c.sx;
-            const double(&sy)[2] = c.sy;
-            const bool advance = k % 3 != 0;
-            const ContactGeometryT<D2> g2 = c.two_lanes();
             const auto f2 =
-                law.force(g2, D2::of(sx[0], sx[1]), D2::of(sy[0], sy[1]), advance, 1e-3);
+                law.force(c.two_lanes(), c.two_lanes(c.sx), c.two_lanes(c.sy), c.advance, 1e-3);
             for (int l = 0; l < 2; ++l) {
-                const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
+                const ContactForce f = law.force(c.g[l], c.sx[l], c.sy[l], c.advance, 1e-3);
                 auto lane = [&](const D2& v) { return l == 0 ? v.lane0() : v.lane1(); };
                 ASSERT_EQ(bits(f.fnx), bits(lane(f2.fnx)));
                 ASSERT_EQ(bits(f.fny), bits(lane(f2.fny)));
@@ -276,17 +273,12 @@ TYPED_TEST(ContactLawTest, DeferredCoulombMarksEverySlidingPairAndOtherwiseEqual
         const L law(prm);
         for (int k = 0; k < 20000; ++k) {
             const LaneCase<2> c(rng, k);
-            const ContactGeometry(&g)[2] = c.g;
-            const double(&sx)[2] = c.sx;
-            const double(&sy)[2] = c.sy;
-            const bool advance = k % 3 != 0;
-            const ContactGeometryT<D2> g2 = c.two_lanes();
             const auto d2 = law.template force<Coulomb::Deferred>(
-                g2, D2::of(sx[0], sx[1]), D2::of(sy[0], sy[1]), advance, 1e-3);
+                c.two_lanes(), c.two_lanes(c.sx), c.two_lanes(c.sy), c.advance, 1e-3);
             for (int l = 0; l < 2; ++l) {
-                const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
-                const ContactForce d =
-                    law.template force<Coulomb::Deferred>(g[l], sx[l], sy[l], advance, 1e-3);
+                const ContactForce f = law.force(c.g[l], c.sx[l], c.sy[l], c.advance, 1e-3);
+                const ContactForce d = law.template force<Coulomb::Deferred>(
+                    c.g[l], c.sx[l], c.sy[l], c.advance, 1e-3);
                 auto lane = [&](const D2& v) { return l == 0 ? v.lane0() : v.lane1(); };
                 ASSERT_EQ(d.sliding, l == 0 ? lanes::lane0(d2.sliding) : lanes::lane1(d2.sliding));
                 ASSERT_TRUE(d.sliding || !f.sliding) << "a sliding pair left unmarked, " << k;
@@ -368,14 +360,10 @@ TYPED_TEST(ContactLawTest, FourLanesEqualTheScalarEvaluationBitwise) {
         const L law(prm);
         for (int k = 0; k < 10000; ++k) {
             const LaneCase<4> c(rng, k);
-            const ContactGeometry(&g)[4] = c.g;
-            const double(&sx)[4] = c.sx;
-            const double(&sy)[4] = c.sy;
-            const bool advance = k % 3 != 0;
             ContactForce f4[4];
-            force4(law, g, sx, sy, advance, f4);
+            force4(law, c.g, c.sx, c.sy, c.advance, f4);
             for (int l = 0; l < 4; ++l) {
-                const ContactForce f = law.force(g[l], sx[l], sy[l], advance, 1e-3);
+                const ContactForce f = law.force(c.g[l], c.sx[l], c.sy[l], c.advance, 1e-3);
                 ASSERT_EQ(bits(f.fnx), bits(f4[l].fnx));
                 ASSERT_EQ(bits(f.fny), bits(f4[l].fny));
                 ASSERT_EQ(bits(f.ftx), bits(f4[l].ftx));
