@@ -13,9 +13,11 @@ namespace {
 /// (it is then left unwrapped and untested).
 inline bool drift_one(Particles& p, const DriftStep& s, std::size_t i, bool& list_ok) {
     if (s.moved) s.remap.remap(p.x[i], p.y[i]);  // with the cell, into a flipped one
-    p.vx[i] += s.kick_v[i] * p.fx[i];
-    p.vy[i] += s.kick_v[i] * p.fy[i];
-    p.omega[i] += s.kick_w[i] * p.torque[i];
+    if (!s.kicked) {
+        p.vx[i] += s.kick_v[i] * p.fx[i];
+        p.vy[i] += s.kick_v[i] * p.fy[i];
+        p.omega[i] += s.kick_w[i] * p.torque[i];
+    }
     p.x[i] += s.dt * p.vx[i];
     p.y[i] += s.dt * p.vy[i];
     if (!p.theta.empty()) p.theta[i] += s.dt * p.omega[i];  // θ as x: with the half-step spin
@@ -47,7 +49,7 @@ GRAINFORK_AVX2 inline __m256d absv(__m256d a) {
 /// scalar wrap or test on the stored values.
 GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t begin, std::size_t end,
                                DriftResult& r) {
-    const bool remap = s.moved, theta = !p.theta.empty();
+    const bool remap = s.moved, theta = !p.theta.empty(), kicked = s.kicked;
     const Box::Remap& map = s.remap.map;
     const Box& box = s.box;
     const NeighborList::Validity& v = s.validity;
@@ -64,9 +66,15 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
             if (map.lx_changes) x = x + D4(map.fx) * xr;
             if (map.ly_changes) y = y + D4(map.fy) * y;
         }
-        const D4 vx = D4::load(&p.vx[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fx[i]);
-        const D4 vy = D4::load(&p.vy[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fy[i]);
-        const D4 w = D4::load(&p.omega[i]) + D4::load(&s.kick_w[i]) * D4::load(&p.torque[i]);
+        D4 vx, vy, w;
+        if (kicked) {
+            vx = D4::load(&p.vx[i]);
+            vy = D4::load(&p.vy[i]);
+        } else {
+            vx = D4::load(&p.vx[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fx[i]);
+            vy = D4::load(&p.vy[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fy[i]);
+            w = D4::load(&p.omega[i]) + D4::load(&s.kick_w[i]) * D4::load(&p.torque[i]);
+        }
         x = x + D4(s.dt) * vx;
         y = y + D4(s.dt) * vy;
         const __m256d finite = _mm256_and_pd(less(absv(x.v), inf), less(absv(y.v), inf));
@@ -74,9 +82,13 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
             drift_scalar(p, s, i, i + 4, r);
             continue;
         }
-        vx.store(&p.vx[i]);
-        vy.store(&p.vy[i]);
-        w.store(&p.omega[i]);
+        if (!kicked) {
+            vx.store(&p.vx[i]);
+            vy.store(&p.vy[i]);
+            w.store(&p.omega[i]);
+        } else if (theta) {
+            w = D4::load(&p.omega[i]);
+        }
         if (theta) (D4::load(&p.theta[i]) + D4(s.dt) * w).store(&p.theta[i]);
         // Box::Wrap's test for "clearly inside"
         const D4 u = x - D4(box.xy) * (y * D4(s.wrap.inv_ly));

@@ -20,7 +20,10 @@ struct DriftStep {
     const double* kick_v = nullptr;       ///< 0.5 dt / m per grain
     const double* kick_w = nullptr;       ///< 0.5 dt / J per grain
     const std::uint32_t* orig = nullptr;  ///< working index -> the index a blow-up reports
-    bool moved = false;      ///< apply `remap` first (the previous step moved the cell)
+    bool moved = false;  ///< apply `remap` first (the previous step moved the cell)
+    /// The velocities have this step's half kick already (the previous step's gather gave
+    /// it, Simulation::Kick::SecondAndNextFirst): the drift reads them and leaves them.
+    bool kicked = false;
     BoxControl::Step remap;  ///< that step's map
     Box box;                 ///< the cell the grains drift in
     Box::Wrap wrap;          ///< box.wrapper()

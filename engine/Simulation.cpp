@@ -188,27 +188,51 @@ PairForces::Setup Simulation::pair_setup(bool advance, bool keep_memory) const {
 }
 
 // Orphaned worksharing (ends with the loop's barrier): the forces of the pair phase onto the
-// grains; with `kick`, the second half kick of velocity Verlet follows at once.
-void Simulation::gather(bool kick) {
+// grains, and the kicks `kick` asks for (Simulation.hpp). One loop per kind, each without a
+// test of it per grain.
+void Simulation::gather(Kick kick) {
+    switch (kick) {
+        case Kick::None:
+            return gather_with<Kick::None>();
+        case Kick::Second:
+            return gather_with<Kick::Second>();
+        case Kick::SecondAndNextFirst:
+            return gather_with<Kick::SecondAndNextFirst>();
+    }
+}
+
+template <Simulation::Kick K>
+void Simulation::gather_with() {
     Particles& p = work_;
-    const bool tally_xx = tally_.xx && kick, tally_yy = tally_.yy && kick;
+    const bool tally_xx = tally_.xx && K != Kick::None, tally_yy = tally_.yy && K != Kick::None;
     // the flags by value and the new velocities in registers: through references and the
     // arrays they would be loaded again after every store
-    pairs_.gather(
-        list_, p, [&, kick, tally_xx, tally_yy](std::size_t q, double fx, double fy, double tq) {
-            p.fx[q] = fx;
-            p.fy[q] = fy;
-            p.torque[q] = tq;
-            if (kick) {  // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
-                const double vx = p.vx[q] + kick_v_[q] * fx;
-                const double vy = p.vy[q] + kick_v_[q] * fy;
-                p.vx[q] = vx;
-                p.vy[q] = vy;
-                p.omega[q] += kick_w_[q] * tq;
-                if (tally_xx) kin_xx_[q] = p.mass[q] * vx * vx;
-                if (tally_yy) kin_yy_[q] = p.mass[q] * vy * vy;
-            }
-        });
+    pairs_.gather(list_, p,
+                  [&, tally_xx, tally_yy](std::size_t q, double fx, double fy, double tq) {
+                      p.fx[q] = fx;
+                      p.fy[q] = fy;
+                      p.torque[q] = tq;
+                      if constexpr (K != Kick::None) {
+                          // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
+                          const double kv = kick_v_[q], kw = kick_w_[q];
+                          const double vx = p.vx[q] + kv * fx;  // the step's end
+                          const double vy = p.vy[q] + kv * fy;
+                          const double w = p.omega[q] + kw * tq;
+                          if (tally_xx) kin_xx_[q] = p.mass[q] * vx * vx;
+                          if (tally_yy) kin_yy_[q] = p.mass[q] * vy * vy;
+                          if constexpr (K == Kick::SecondAndNextFirst) {
+                              // the next step's half kick: the drift's operations, on the same
+                              // values
+                              p.vx[q] = vx + kv * fx;
+                              p.vy[q] = vy + kv * fy;
+                              p.omega[q] = w + kw * tq;
+                          } else {
+                              p.vx[q] = vx;
+                              p.vy[q] = vy;
+                              p.omega[q] = w;
+                          }
+                      }
+                  });
 }
 
 void Simulation::evaluate_forces(bool advance, bool keep_memory) {
@@ -218,7 +242,7 @@ void Simulation::evaluate_forces(bool advance, bool keep_memory) {
     {
         // the run-start evaluation reports no blow-up; each step reports its own
         pairs_.compute(law_, work_, setup);
-        gather(false);
+        gather(Kick::None);
     }
     eval_box_ = state_.box;
     eval_strain_ = state_.strain;
@@ -249,8 +273,9 @@ StepStatus Simulation::step() {
 
 // One OpenMP team for all the steps. Per step: (A) half kick, drift, wrap and the list validity
 // test per grain, fused with (F) of the previous step; [rebuild]; (C) pair forces; (D) gather
-// and second half kick; (E) serial: stress for the controller, new box; (F) affine remap (in the
-// next step's (A), or after the last step). Every thread takes the same branches: decisions come
+// and second half kick, with the next step's half kick of (A) where that step follows; (E)
+// serial: stress for the controller, new box; (F) affine remap (in the next step's (A), or after
+// the last step). Every thread takes the same branches: decisions come
 // from values all threads read after a barrier.
 // Per grain and per pair the arithmetic is exactly that of the plain loops, in the same order.
 void Simulation::update_kick_factors() {
@@ -284,12 +309,14 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
     std::exception_ptr error;
     BoxControl::Step box_step;
     bool stop = false;
+    const bool kick_ahead = !deformation.tilt_stress();
 #pragma omp parallel
     {
         const int nthreads = omp_get_num_threads();
         const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
         const std::size_t share_begin = n * tid / static_cast<std::size_t>(nthreads);
         const std::size_t share_end = n * (tid + 1) / static_cast<std::size_t>(nthreads);
+        bool kicked = false;         // (D) of the last step gave this step's first half kick
         bool remap_pending = false;  // (F) of the last step not applied yet (the same on all)
         for (std::uint64_t s = 0; s < nsteps; ++s) {
             // (F) of the previous step + (A) half kick + drift + wrap + list validity
@@ -300,6 +327,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             d.kick_w = kick_w_.data();  // kick_w_[i] = 0.5 * dt / inertia[i]
             d.orig = orig_.data();
             d.moved = remap_pending;
+            d.kicked = kicked;
             d.remap = box_step;  // box_step is written again in (E)
             d.box = state_.box;
             d.wrap = d.box.wrapper();
@@ -327,8 +355,13 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             }
             // (C) pair forces
             const std::size_t bad_pair = pairs_.compute(law_, work_, pair_setup(true));
-            // (D) gather + second half kick
-            gather(true);
+            // (D) gather + second half kick, and the next step's first where that step
+            // follows for sure (this is not the run's last step, nothing blew up) and nothing
+            // reads the velocities of the step's end in between (a stress-controlled tilt's σ
+            // does): one pass over the velocities, the forces and the kick factors fewer
+            const bool next = kick_ahead && s + 1 < nsteps && bad_pair == kNone;
+            gather(next ? Kick::SecondAndNextFirst : Kick::Second);
+            kicked = next;
             // (E) serial: the box of the next step
 #pragma omp single nowait
             {

@@ -66,7 +66,10 @@ class Simulation {
     const Dynamics& dynamics() const { return state_.dynamics; }
     /// Advances one step.
     StepStatus step();
-    /// Advances up to n steps, stopping at the first failed one.
+    /// Advances up to n steps, stopping at the first failed one. Throws Error if the box
+    /// control moves the cell out of its valid range (check_box); the simulation is then left
+    /// in that step, its box the invalid one and its velocities possibly with the next step's
+    /// first half kick already given (Kick): go back to a snapshot.
     StepStatus run(std::uint64_t n);
 
     /// Observables of the configuration of the last force evaluation.
@@ -123,7 +126,14 @@ class Simulation {
     void update_kick_factors();
     PairForces::Setup pair_setup(bool advance, bool keep_memory = false) const;
     void evaluate_forces(bool advance, bool keep_memory = false);
-    void gather(bool kick);
+    /// What a gather does after the forces: nothing (an evaluation), the step's second half
+    /// kick (with the controller's kinetic tallies), or that and the next step's first half
+    /// kick, which that step's drift then skips (the same operations on the same values, so
+    /// the same bits; the velocities in memory are then the next step's half-step ones).
+    enum class Kick { None, Second, SecondAndNextFirst };
+    void gather(Kick kick);
+    template <Kick K>
+    void gather_with();
     ObservablesCompute observables() const;
     std::string blowup_message(std::size_t pair) const;
 

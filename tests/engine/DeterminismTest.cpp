@@ -174,6 +174,63 @@ TEST(Lanes, NamesAndAvailability) {
     }
 }
 
+/// A run's steps give the next step's first half kick in their gather when the next step is
+/// sure to follow (engine/Simulation.hpp, Kick): one run of n steps, n runs of one step (each the
+/// last of its run, so none gives it ahead) and runs of uneven lengths end in the same state, on
+/// one and two threads, θ tracked, through the flip and rebuilds.
+void expect_runs_of_any_length_agree(const State& s, std::uint64_t steps, bool flips) {
+    ASSERT_TRUE(s.particles.tracks_theta());
+    const std::uint64_t lengths[] = {1, 7, 2, 31, 1, 64, 5};
+    for (int threads : {1, 2}) {
+        ThreadCount tc(threads);
+        Simulation whole(s), single(s), uneven(s);
+        ASSERT_TRUE(whole.run(steps));
+        for (std::uint64_t k = 0; k < steps; ++k) ASSERT_TRUE(single.run(1));
+        for (std::uint64_t done = 0, k = 0; done < steps; ++k) {
+            const std::uint64_t len = std::min(lengths[k % std::size(lengths)], steps - done);
+            ASSERT_TRUE(uneven.run(len));
+            done += len;
+        }
+        EXPECT_TRUE(test::states_bitwise_equal(whole.state(), single.state()))
+            << threads << " threads: one run against single steps";
+        EXPECT_TRUE(test::states_bitwise_equal(whole.state(), uneven.state()))
+            << threads << " threads: one run against uneven runs";
+        EXPECT_EQ(whole.observe().pressure, single.observe().pressure);
+        if (flips) {
+            EXPECT_LT(whole.state().box.xy, 0.0) << "no flip happened";
+            EXPECT_GT(whole.neighbor_builds(), 2u);
+        }
+    }
+}
+
+TEST(Determinism, RunsOfAnyLengthGiveTheSameBits) {
+    State s = sheared_frictional(57, 128);
+    expect_runs_of_any_length_agree(s, 6000, true);
+    // a stress-controlled tilt reads the velocities of every step's end (its σ_xy): no kick
+    // ahead there
+    s.dynamics.deformation.xy = AxisDrive::stress(Simulation(s).stress_sample().xy * -1.0,
+                                                  StressComponent::Shear, 2.0, 1e-2);
+    expect_runs_of_any_length_agree(s, 1500, false);
+}
+
+/// A run stopped by a blow-up: the step that blew up gives no kick ahead (the run ends there),
+/// so the state it stops in is the one single steps stop in. One grain thrown at its
+/// neighbours makes an overlap beyond the allowed fraction some steps in.
+TEST(Determinism, ARunStoppedByABlowUpStopsInTheStateOfSingleSteps) {
+    State s = sheared_frictional(55, 128);
+    s.dynamics.max_overlap_fraction = 0.05;
+    s.particles.vx[17] = 6.0;
+    s.particles.vy[17] = -4.0;
+    Simulation whole(s), single(s);
+    const StepStatus a = whole.run(1000);
+    ASSERT_FALSE(a);
+    StepStatus b;
+    while ((b = single.run(1))) ASSERT_LT(single.step_count(), 1000u);
+    EXPECT_EQ(a.message, b.message);
+    EXPECT_GT(whole.step_count(), 2u) << "the blow-up should come some steps into the run";
+    EXPECT_TRUE(test::states_bitwise_equal(whole.state(), single.state()));
+}
+
 /// The central promise of snapshots: a Simulation built from the state of a running one at any
 /// step continues exactly like it, although the saved positions are those after the step's
 /// affine remap and the contacts were decided before it. Checked one step after a restart at

@@ -20,10 +20,11 @@ using test::Uniform;
 
 struct Case {
     const char* name;
-    bool remap;      // the previous step moved the cell: tilt, L_x and L_y change
-    bool theta;      // θ tracked
-    bool runaway;    // one grain moves farther than the list allows
-    bool nonfinite;  // two grains get an infinite and a NaN force
+    bool remap;           // the previous step moved the cell: tilt, L_x and L_y change
+    bool theta;           // θ tracked
+    bool runaway;         // one grain moves farther than the list allows
+    bool nonfinite;       // two grains get an infinite and a NaN force
+    bool kicked = false;  // the velocities have the step's half kick already (DriftStep::kicked)
 };
 
 /// 1003 grains (250 groups of four and three left) in a tilted cell: most at random, some exactly
@@ -89,13 +90,29 @@ struct Grains {
     }
 };
 
+/// The half kick the drift gives unless DriftStep::kicked (Simulation's gather gives it ahead).
+void half_kick(Particles& p, const Grains& g) {
+    for (std::size_t q = 0; q < p.size(); ++q) {
+        p.vx[q] += g.kick_v[q] * p.fx[q];
+        p.vy[q] += g.kick_v[q] * p.fy[q];
+        p.omega[q] += g.kick_w[q] * p.torque[q];
+    }
+}
+
 TEST(Drift, FourLanesEqualTheScalarLoop) {
     if (!avx2_available()) GTEST_SKIP() << "no AVX2 on this CPU: only the scalar loop runs";
     const Case cases[] = {
-        {"plain", false, false, false, false},    {"remap", true, false, false, false},
-        {"theta", false, true, false, false},     {"remap+theta", true, true, false, false},
-        {"runaway", false, false, true, false},   {"remap+runaway", true, false, true, false},
-        {"non-finite", false, true, false, true}, {"all", true, true, true, true},
+        {"plain", false, false, false, false},
+        {"remap", true, false, false, false},
+        {"theta", false, true, false, false},
+        {"remap+theta", true, true, false, false},
+        {"runaway", false, false, true, false},
+        {"remap+runaway", true, false, true, false},
+        {"non-finite", false, true, false, true},
+        {"all", true, true, true, true},
+        {"kicked", false, false, false, false, true},
+        {"kicked+remap+theta", true, true, false, false, true},
+        {"kicked, all", true, true, true, true, true},
     };
     for (const Case& c : cases) {
         Grains g;
@@ -105,8 +122,13 @@ TEST(Drift, FourLanesEqualTheScalarLoop) {
             g.p.fx[290] = std::numeric_limits<double>::infinity();
             g.p.fy[291] = std::numeric_limits<double>::quiet_NaN();
         }
+        // the drift of the same grains that gives the kick itself: a kicked drift must end
+        // where it does
+        Particles unkicked = g.p;
+        if (c.kicked) half_kick(g.p, g);
         DriftStep s;
         s.dt = g.dt;
+        s.kicked = c.kicked;
         s.kick_v = g.kick_v.data();
         s.kick_w = g.kick_w.data();
         s.orig = g.orig.data();
@@ -127,6 +149,19 @@ TEST(Drift, FourLanesEqualTheScalarLoop) {
         const DriftResult ra = drift(a, s, 0, a.size(), false);
         const DriftResult rb = drift(b, s, 0, b.size(), true);
         EXPECT_TRUE(test::particles_bitwise_equal(a, b)) << c.name;
+        if (c.kicked) {
+            DriftStep plain = s;
+            plain.kicked = false;
+            for (bool wide : {false, true}) {
+                Particles u = unkicked;
+                const DriftResult ru = drift(u, plain, 0, u.size(), wide);
+                EXPECT_TRUE(test::particles_bitwise_equal(a, u)) << c.name << " wide " << wide;
+                for (std::size_t q = 0; q < a.theta.size(); ++q)
+                    ASSERT_TRUE(same_bits(a.theta[q], u.theta[q])) << c.name << " theta " << q;
+                EXPECT_EQ(ru.bad, ra.bad) << c.name;
+                EXPECT_EQ(ru.list_ok, ra.list_ok) << c.name;
+            }
+        }
         for (std::size_t q = 0; q < a.theta.size(); ++q)
             ASSERT_TRUE(same_bits(a.theta[q], b.theta[q])) << c.name << " theta " << q;
         EXPECT_EQ(ra.bad, rb.bad) << c.name;
