@@ -35,13 +35,7 @@ void drift_scalar(Particles& p, const DriftStep& s, std::size_t begin, std::size
 
 #if defined(GRAINFORK_HAVE_D4)
 using lanes::D4;
-
-GRAINFORK_AVX2 inline __m256d less(__m256d a, __m256d b) {
-    return _mm256_cmp_pd(a, b, _CMP_LT_OQ);
-}
-GRAINFORK_AVX2 inline __m256d absv(__m256d a) {
-    return _mm256_andnot_pd(_mm256_set1_pd(-0.0), a);
-}
+using lanes::M4;
 
 /// drift_scalar four grains at a time. A group goes to drift_one whole if one of its positions
 /// is not finite (nothing of it stored yet); a grain whose wrap or validity test leaves the
@@ -55,7 +49,7 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
     const NeighborList::Validity& v = s.validity;
     const double* const xb = s.list->build_x();
     const double* const yb = s.list->build_y();
-    const __m256d inf = _mm256_set1_pd(INFINITY), zero = _mm256_setzero_pd();
+    const D4 inf(INFINITY);
     std::size_t i = begin;
     for (; i + 4 <= end; i += 4) {
         D4 x = D4::load(&p.x[i]), y = D4::load(&p.y[i]);
@@ -77,8 +71,7 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
         }
         x = x + D4(s.dt) * vx;
         y = y + D4(s.dt) * vy;
-        const __m256d finite = _mm256_and_pd(less(absv(x.v), inf), less(absv(y.v), inf));
-        if (_mm256_movemask_pd(finite) != 0xF) {
+        if (bits((abs(x) < inf) & (abs(y) < inf)) != 0xF) {  // a non-finite position
             drift_scalar(p, s, i, i + 4, r);
             continue;
         }
@@ -92,13 +85,11 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
         if (theta) (D4::load(&p.theta[i]) + D4(s.dt) * w).store(&p.theta[i]);
         // Box::Wrap's test for "clearly inside"
         const D4 u = x - D4(box.xy) * (y * D4(s.wrap.inv_ly));
-        const D4 m = D4(1e-12) * ((D4(absv(x.v)) + D4(std::abs(box.xy))) + D4(box.lx));
-        const __m256d inside = _mm256_and_pd(
-            _mm256_and_pd(_mm256_cmp_pd(y.v, zero, _CMP_GE_OQ), less(y.v, _mm256_set1_pd(box.ly))),
-            _mm256_and_pd(less(m.v, u.v), less(u.v, (D4(box.lx) - m).v)));
+        const D4 m = D4(1e-12) * ((abs(x) + D4(std::abs(box.xy))) + D4(box.lx));
+        const M4 inside = (D4(0.0) <= y) & (y < D4(box.ly)) & (m < u) & (u < D4(box.lx) - m);
         x.store(&p.x[i]);
         y.store(&p.y[i]);
-        const unsigned in = static_cast<unsigned>(_mm256_movemask_pd(inside));
+        const unsigned in = bits(inside);
         if (in != 0xF) {
             for (unsigned l = 0; l < 4; ++l)
                 if (!(in & (1u << l))) box.wrap(p.x[i + l], p.y[i + l]);
@@ -108,11 +99,10 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
         const D4 xw = in == 0xF ? x : D4::load(&p.x[i]), yw = in == 0xF ? y : D4::load(&p.y[i]);
         const D4 dx = xw - (D4(v.f00) * D4::load(&xb[i]) + D4(v.f01) * D4::load(&yb[i]));
         const D4 dy = yw - D4(v.f11) * D4::load(&yb[i]);
-        const __m256d near = _mm256_and_pd(less(absv(dy.v), _mm256_set1_pd(0.25 * box.ly)),
-                                           less(absv(dx.v), _mm256_set1_pd(0.25 * box.lx)));
-        const __m256d within = less((dx * dx + dy * dy).v, _mm256_set1_pd(v.dlim2));
-        const unsigned nr = static_cast<unsigned>(_mm256_movemask_pd(near));
-        const unsigned ok = static_cast<unsigned>(_mm256_movemask_pd(_mm256_and_pd(near, within)));
+        const M4 near = (abs(dy) < D4(0.25 * box.ly)) & (abs(dx) < D4(0.25 * box.lx));
+        const M4 within = dx * dx + dy * dy < D4(v.dlim2);
+        const unsigned nr = bits(near);
+        const unsigned ok = bits(near & within);
         if (ok == 0xF) continue;
         for (unsigned l = 0; l < 4 && r.list_ok; ++l) {
             if (ok & (1u << l)) continue;
