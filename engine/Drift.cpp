@@ -64,6 +64,7 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
         if (kicked) {
             vx = D4::load(&p.vx[i]);
             vy = D4::load(&p.vy[i]);
+            w = theta ? D4::load(&p.omega[i]) : D4(0.0);  // read for θ only
         } else {
             vx = D4::load(&p.vx[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fx[i]);
             vy = D4::load(&p.vy[i]) + D4::load(&s.kick_v[i]) * D4::load(&p.fy[i]);
@@ -79,8 +80,6 @@ GRAINFORK_AVX2 void drift_avx2(Particles& p, const DriftStep& s, std::size_t beg
             vx.store(&p.vx[i]);
             vy.store(&p.vy[i]);
             w.store(&p.omega[i]);
-        } else if (theta) {
-            w = D4::load(&p.omega[i]);
         }
         if (theta) (D4::load(&p.theta[i]) + D4(s.dt) * w).store(&p.theta[i]);
         // Box::Wrap's test for "clearly inside"
