@@ -209,9 +209,11 @@ void Simulation::gather_with() {
     // arrays they would be loaded again after every store
     pairs_.gather(list_, p,
                   [&, tally_xx, tally_yy](std::size_t q, double fx, double fy, double tq) {
-                      p.fx[q] = fx;
-                      p.fy[q] = fy;
-                      p.torque[q] = tq;
+                      if constexpr (K != Kick::SecondAndNextFirst) {  // (Kick)
+                          p.fx[q] = fx;
+                          p.fy[q] = fy;
+                          p.torque[q] = tq;
+                      }
                       if constexpr (K != Kick::None) {
                           // kick_v_[q] = 0.5 * dt / mass[q], kick_w_[q] = 0.5 * dt / inertia[q]
                           const double kv = kick_v_[q], kw = kick_w_[q];
@@ -358,7 +360,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             // (D) gather + second half kick, and the next step's first where that step
             // follows for sure (this is not the run's last step, nothing blew up) and nothing
             // reads the velocities of the step's end in between (a stress-controlled tilt's σ
-            // does): one pass over the velocities, the forces and the kick factors fewer
+            // does): one pass over the velocities, the forces and the kick factors fewer, and
+            // the forces not stored
             const bool next = kick_ahead && s + 1 < nsteps && bad_pair == kNone;
             gather(next ? Kick::SecondAndNextFirst : Kick::Second);
             kicked = next;
@@ -402,6 +405,8 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
             const BoxControl::Step bs = box_step;
             for (std::size_t i = share_begin; i < share_end; ++i) bs.remap(p.x[i], p.y[i]);
         }
+        // stopped after a gather that kicked ahead: the forces of that evaluation (Kick)
+        if (kicked) gather(Kick::None);
     }
     particles_dirty_ = true;
     tally_ = {};

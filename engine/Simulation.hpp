@@ -130,6 +130,10 @@ class Simulation {
     /// kick (with the controller's kinetic tallies), or that and the next step's first half
     /// kick, which that step's drift then skips (the same operations on the same values, so
     /// the same bits; the velocities in memory are then the next step's half-step ones).
+    /// Every kind but SecondAndNextFirst stores the grains' forces: the kicked drift does not
+    /// read them, so a run stores them at its last step only, and a run that stops after such
+    /// a gather (a non-finite position in the drift, a box error) gathers them again from the
+    /// pair records, the same sums in the same order (Kick::None).
     enum class Kick { None, Second, SecondAndNextFirst };
     void gather(Kick kick);
     template <Kick K>

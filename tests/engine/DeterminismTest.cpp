@@ -231,6 +231,42 @@ TEST(Determinism, ARunStoppedByABlowUpStopsInTheStateOfSingleSteps) {
     EXPECT_TRUE(test::states_bitwise_equal(whole.state(), single.state()));
 }
 
+/// A run stopped by a box error (the controller took the cell out of its valid range) after
+/// steps whose gather kicked ahead and so stored no forces (Simulation.hpp, Kick): the grains'
+/// forces are those of the last evaluation, as after single steps. (Its velocities may have the
+/// next step's half kick: Simulation::run.) Four grains in a row, pressed together, at one
+/// height in a cell whose height shrinks until it is less than two contact diameters.
+TEST(Determinism, ARunStoppedByABoxErrorHasTheForcesOfItsLastEvaluation) {
+    State s;
+    s.box = Box{20.0, 20.0, 0.0};
+    for (std::uint64_t k = 0; k < 4; ++k)
+        s.particles.add(k + 1, 0.5, 5.0 + 0.98 * static_cast<double>(k), 10.0);
+    test::set_law(s, test::paper_params());
+    s.dynamics.dt = 1.4e-3;
+    s.dynamics.deformation.y = AxisDrive::with_rate(-80.0);  // L_y x 0.888 per step
+    for (int threads : {1, 2}) {
+        ThreadCount tc(threads);
+        Simulation whole(s), single(s);
+        const Particles start = whole.particles();
+        EXPECT_THROW(whole.run(1000), Error);
+        bool threw = false;
+        while (!threw && single.step_count() < 1000) {
+            try {
+                ASSERT_TRUE(single.run(1));
+            } catch (const Error&) {
+                threw = true;
+            }
+        }
+        ASSERT_TRUE(threw);
+        EXPECT_GT(whole.step_count(), 10u) << "the box error should come some steps in";
+        EXPECT_EQ(whole.step_count(), single.step_count());
+        EXPECT_TRUE(test::particles_bitwise_equal(whole.particles(), single.particles(), true))
+            << threads << " threads";
+        EXPECT_FALSE(test::particles_bitwise_equal(whole.particles(), start, true))
+            << "the forces should have changed since the start";
+    }
+}
+
 /// The central promise of snapshots: a Simulation built from the state of a running one at any
 /// step continues exactly like it, although the saved positions are those after the step's
 /// affine remap and the contacts were decided before it. Checked one step after a restart at
