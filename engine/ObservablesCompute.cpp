@@ -27,6 +27,11 @@ void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain
 /// were written by another core): the loads this many terms ahead are requested early, which
 /// keeps enough of them in flight that the additions, not the loads, set the pace.
 constexpr std::size_t kAhead = 32;
+/// The controller's sums of stored products (stress_from_tally, every step): kAhead while the
+/// arrays they read (`bytes`) fit a core's L2 (about 1 MiB); beyond, where the loads come from
+/// L3 or memory, further ahead (one thread, against kAhead: 1.06x at N = 1e5, 1.09x at 1e6; 512
+/// ahead 1.04x at 1e5; 128 or 256 always: 0.99x at 1e4).
+std::size_t ahead(std::size_t bytes) { return bytes > (std::size_t{1} << 20) ? 256 : kAhead; }
 }  // namespace
 
 StressSample ObservablesCompute::stress() const {
@@ -63,15 +68,16 @@ StressSample ObservablesCompute::stress_from_tally(const std::vector<double>& ki
     auto component = [&](const std::vector<double>& contact, const std::vector<double>& kinetic) {
         const double* const c = contact.data();
         const double* const k = kinetic.data();
+        const std::size_t far = ahead(sizeof(double) * (contact.size() + kinetic.size()));
         double w = 0, kin = 0;
         interleaved(
             nc, n,
             [&](std::size_t t) {
-                if (t + kAhead < nc) __builtin_prefetch(c + key[t + kAhead]);
+                if (t + far < nc) __builtin_prefetch(c + key[t + far]);
                 w += c[key[t]];
             },
             [&](std::size_t t) {
-                if (t + kAhead < n) __builtin_prefetch(k + grain[t + kAhead]);
+                if (t + far < n) __builtin_prefetch(k + grain[t + far]);
                 kin += k[grain[t]];
             });
         return (kin + w) / box_.area();
