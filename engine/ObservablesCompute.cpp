@@ -1,5 +1,7 @@
 #include "engine/ObservablesCompute.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -28,10 +30,13 @@ void interleaved(std::size_t nc, std::size_t n, Contact&& contact, Grain&& grain
 /// keeps enough of them in flight that the additions, not the loads, set the pace.
 constexpr std::size_t kAhead = 32;
 /// The controller's sums of stored products (stress_from_tally, every step): kAhead while the
-/// arrays they read (`bytes`) fit a core's L2 (about 1 MiB); beyond, where the loads come from
-/// L3 or memory, further ahead (one thread, against kAhead: 1.06x at N = 1e5, 1.09x at 1e6; 512
-/// ahead 1.04x at 1e5; 128 or 256 always: 0.99x at 1e4).
-std::size_t ahead(std::size_t bytes) { return bytes > (std::size_t{1} << 20) ? 256 : kAhead; }
+/// arrays they read (`bytes`) fit the core's L2 (about 1 MiB); further ahead where the loads
+/// come from L3 or memory, or from the other threads' cores (against kAhead: one thread 1.06x at
+/// N = 1e5 and 1.09x at 1e6, 0.99x at 1e4; two threads at 1e4 1.01-1.04x; 512 ahead: 1.04x at
+/// 1e5).
+std::size_t ahead(std::size_t bytes) {
+    return bytes > (std::size_t{1} << 20) || omp_get_num_threads() > 1 ? 256 : kAhead;
+}
 }  // namespace
 
 StressSample ObservablesCompute::stress() const {
