@@ -94,11 +94,18 @@ StressSample ObservablesCompute::stress_from_tally(const std::vector<double>& ki
     return s;
 }
 
+double ObservablesCompute::grains_area(const Particles& p,
+                                       const std::vector<std::uint32_t>& order_by_id) {
+    double a = 0.0;
+    for (std::uint32_t q : order_by_id) a += std::numbers::pi * p.radius[q] * p.radius[q];
+    return a;
+}
+
 Observables ObservablesCompute::observe(bool with_rattlers) const {
     const Particles& p = p_;
     const std::size_t n = p.size();
     Observables o;
-    double wxx = 0, wyy = 0, wxy = 0, wyx = 0, kxx = 0, kyy = 0, kxy = 0, ke = 0, area_p = 0;
+    double wxx = 0, wyy = 0, wxy = 0, wyx = 0, kxx = 0, kyy = 0, kxy = 0, ke = 0;
     std::uint64_t ns = 0;
     // the contacts in (id_i, id_j) order and the grains in id order: the fixed order of every
     // global sum (the sums stress() and stress_from_tally() take, in the same order)
@@ -127,7 +134,7 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
             if (t + kAhead < n) {
                 const std::uint32_t qa = order_by_id_[t + kAhead];
                 for (const double* a : {p.mass.data(), p.vx.data(), p.vy.data(), p.inertia.data(),
-                                        p.omega.data(), p.radius.data()})
+                                        p.omega.data()})
                     __builtin_prefetch(a + qa);
             }
             const std::uint32_t q = order_by_id_[t];
@@ -137,7 +144,6 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
             kxy += m * p.vx[q] * p.vy[q];
             ke += 0.5 * (m * (p.vx[q] * p.vx[q] + p.vy[q] * p.vy[q]) +
                          p.inertia[q] * p.omega[q] * p.omega[q]);
-            area_p += std::numbers::pi * p.radius[q] * p.radius[q];
         });
     const double area = box_.area();
     o.sxx = (kxx + wxx) / area;
@@ -150,7 +156,7 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
     o.contacts = nc;
     o.sliding = ns;
     o.z = 2.0 * static_cast<double>(nc) / static_cast<double>(n);
-    o.phi = area_p / area;
+    o.phi = grains_area_ / area;
     o.ke = ke;
     o.lx = box_.lx;
     o.ly = box_.ly;

@@ -27,10 +27,20 @@ std::vector<std::uint8_t> rattlers(
 /// A view: it holds references and computes on demand.
 class ObservablesCompute {
   public:
-    /// `order_by_id[k]` is the index in `p` of the k-th smallest id; `box` is the evaluated cell.
+    /// `order_by_id[k]` is the index in `p` of the k-th smallest id; `box` is the evaluated cell;
+    /// `grains_area` is grains_area(p, order_by_id) (the radii do not change: taken once).
     ObservablesCompute(const Particles& p, const PairForces& pairs, const NeighborList& list,
-                       const std::vector<std::uint32_t>& order_by_id, const Box& box)
-        : p_(p), pairs_(pairs), list_(list), order_by_id_(order_by_id), box_(box) {}
+                       const std::vector<std::uint32_t>& order_by_id, const Box& box,
+                       double grains_area)
+        : p_(p),
+          pairs_(pairs),
+          list_(list),
+          order_by_id_(order_by_id),
+          box_(box),
+          grains_area_(grains_area) {}
+
+    /// Σ π r² over the grains in id order: the packing fraction's numerator.
+    static double grains_area(const Particles& p, const std::vector<std::uint32_t>& order_by_id);
 
     /// Everything but step, time and strain (the caller's). Without `rattlers`, the rattler
     /// analysis is skipped: rattlers = 0 and z_nonrattler = NaN, every other field the same bits.
@@ -53,6 +63,7 @@ class ObservablesCompute {
     const NeighborList& list_;
     const std::vector<std::uint32_t>& order_by_id_;
     const Box& box_;
+    double grains_area_;
 };
 
 }  // namespace grainfork

@@ -40,6 +40,7 @@ Simulation::Simulation(State state, SimulationOptions options)
     for (std::size_t k = 1; k < n; ++k)
         if (id[order_by_id_[k]] == id[order_by_id_[k - 1]])
             throw Error("particle id " + std::to_string(id[order_by_id_[k]]) + " appears twice");
+    grains_area_ = ObservablesCompute::grains_area(work_, order_by_id_);
     rebuild_with(state_.contacts);
     state_.contacts = ContactHistory{};  // now in the pair arrays
     eval_box_ = state_.box;
@@ -420,7 +421,7 @@ StepStatus Simulation::run(std::uint64_t nsteps) {
 }
 
 ObservablesCompute Simulation::observables() const {
-    return ObservablesCompute(work_, pairs_, list_, order_by_id_, eval_box_);
+    return ObservablesCompute(work_, pairs_, list_, order_by_id_, eval_box_, grains_area_);
 }
 
 Observables Simulation::observe() const {

@@ -152,6 +152,7 @@ class Simulation {
     Particles work_;                          // grains in working (spatial) order
     std::vector<std::uint32_t> orig_;         // working index -> storage index in state_.particles
     std::vector<std::uint32_t> order_by_id_;  // k-th smallest id -> working index
+    double grains_area_ = 0.0;                // Σ π r² in id order (the radii never change)
     bool history_dirty_ = false;
     PerThread<DriftSlot> drift_slots_;
     double rmax_ = 0.0;

@@ -417,7 +417,8 @@ TEST(PairForcesAndObservables, MatchAnOrderNSquaredEvaluation) {
         EXPECT_NEAR(fy[q], b.fy[q], 1e-12 * fscale) << q;
         EXPECT_NEAR(tq[q], b.tq[q], 1e-12 * fscale) << q;
     }
-    const ObservablesCompute obs(p, pairs, list, by_id, s.box);
+    const ObservablesCompute obs(p, pairs, list, by_id, s.box,
+                                 ObservablesCompute::grains_area(p, by_id));
     const Observables o = obs.observe();
     const double area = s.box.area();
     double kxx = 0, kyy = 0, kxy = 0, ke = 0, ap = 0;
