@@ -133,8 +133,8 @@ Observables ObservablesCompute::observe(bool with_rattlers) const {
         [&](std::size_t t) {
             if (t + kAhead < n) {
                 const std::uint32_t qa = order_by_id_[t + kAhead];
-                for (const double* a : {p.mass.data(), p.vx.data(), p.vy.data(), p.inertia.data(),
-                                        p.omega.data()})
+                for (const double* a :
+                     {p.mass.data(), p.vx.data(), p.vy.data(), p.inertia.data(), p.omega.data()})
                     __builtin_prefetch(a + qa);
             }
             const std::uint32_t q = order_by_id_[t];
