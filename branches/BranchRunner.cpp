@@ -95,7 +95,11 @@ struct FirstStepClock final : Observer {
 class FrameKeeper final : public Observer {
   public:
     explicit FrameKeeper(const std::vector<double>& times) : times_(times) {}
-    std::uint64_t every() const override { return 1; }
+    std::uint64_t steps_to_next(const Simulation& sim) const override {
+        if (frames.size() >= steps_.size()) return 0;
+        const std::uint64_t k = sim.step_count() - step0_;
+        return steps_[frames.size()] > k ? steps_[frames.size()] - k : 1;
+    }
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind == Event::Kind::StageStarted) {
             step0_ = sim.step_count();

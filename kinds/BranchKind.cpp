@@ -54,6 +54,11 @@ bool FixedStepsStage::done(Simulation& sim) const {
     return static_cast<double>(elapsed(sim)) >= sim.protocol().aux;
 }
 
+std::uint64_t FixedStepsStage::quiet_steps(const Simulation& sim) const {
+    const double left = sim.protocol().aux - static_cast<double>(elapsed(sim));
+    return left >= 1.0 ? static_cast<std::uint64_t>(left) : 1;
+}
+
 double FixedStepsStage::progress(const Simulation& sim) const {
     const double n = sim.protocol().aux;
     return n > 0 ? static_cast<double>(elapsed(sim)) / n : 1.0;
@@ -62,6 +67,12 @@ double FixedStepsStage::progress(const Simulation& sim) const {
 LogSpacedRecorder::LogSpacedRecorder(std::vector<std::string> columns, std::uint64_t n,
                                      std::uint64_t samples)
     : BranchRecorder(std::move(columns)), steps_(log_spaced_steps(n, samples)) {}
+
+std::uint64_t LogSpacedRecorder::steps_to_next(const Simulation& sim) const {
+    if (next_ >= steps_.size()) return 0;
+    const std::uint64_t k = sim.step_count() - step0_;
+    return steps_[next_] > k ? steps_[next_] - k : 1;
+}
 
 void LogSpacedRecorder::on_event(const Event& e, Simulation& sim) {
     if (e.kind == Event::Kind::StageStarted) {

@@ -59,7 +59,8 @@ struct RunContext {
     double t_N = kNotAvailable;
 };
 
-/// Records a branch test while it runs: an Observer (every step) that fills a Record.
+/// Records a branch test while it runs: an Observer (every step, unless it asks for fewer)
+/// that fills a Record.
 class BranchRecorder : public Observer {
   public:
     std::uint64_t every() const override { return 1; }
@@ -159,6 +160,7 @@ class BranchKind {
 class FixedStepsStage : public Stage {
   public:
     bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
     double progress(const Simulation& sim) const override;
 };
 
@@ -166,6 +168,8 @@ class FixedStepsStage : public Stage {
 /// samples) after it; sample() adds one row.
 class LogSpacedRecorder : public BranchRecorder {
   public:
+    /// To its next sample (the steps in between run as one).
+    std::uint64_t steps_to_next(const Simulation& sim) const override;
     void on_event(const Event& e, Simulation& sim) override;
 
   protected:

@@ -62,10 +62,11 @@ class CallbackObserver final : public Observer {
     std::uint64_t period_;
 };
 
-/// Calls `action` at the first step after each `interval_seconds` of wall time since it last
-/// acted (it returns true), construction or restart(): the wall-clock checkpoints (0: never).
-/// Reading the clock costs ~20 ns a step. Wall time decides only when a resume point is
-/// written, never a result.
+/// Calls `action` at the first multiple of kEvery steps after each `interval_seconds` of wall
+/// time since it last acted (it returns true), construction or restart(): the wall-clock
+/// checkpoints (0: never). It looks at the clock every kEvery steps, not every step, so that
+/// the steps in between run as one (run_protocol). Wall time decides only when a resume point
+/// is written, never a result.
 class WallClockObserver final : public Observer {
   public:
     using Action = std::function<bool(const Event&, Simulation&)>;
@@ -73,7 +74,8 @@ class WallClockObserver final : public Observer {
         : interval_(interval_seconds), action_(std::move(action)) {}
     bool enabled() const { return interval_ > 0.0; }
     void restart() { last_ = std::chrono::steady_clock::now(); }
-    std::uint64_t every() const override { return enabled() ? 1 : 0; }
+    static constexpr std::uint64_t kEvery = 100;
+    std::uint64_t every() const override { return enabled() ? kEvery : 0; }
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind != Event::Kind::Every) return;
         const auto now = std::chrono::steady_clock::now();

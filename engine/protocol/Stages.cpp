@@ -1,7 +1,9 @@
 #include "engine/protocol/Stages.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 #include "engine/Error.hpp"
@@ -21,6 +23,18 @@ Dynamics with(const Simulation& sim, const ContactLawSpec& law, Kinematics k, do
 std::uint64_t elapsed_steps(const Simulation& sim) {
     return sim.step_count() - sim.protocol().stage_start_step;
 }
+
+/// Steps before a quantity that grows by at most `per_step` a step (a bound that covers its
+/// rounding) can have covered `gap`: half of what the bound allows, so that a stage's runs
+/// shrink geometrically towards its target and end on single steps there.
+std::uint64_t steps_within(double gap, double per_step) {
+    if (!(gap > 0.0 && per_step > 0.0)) return 1;
+    const double k = std::floor(0.5 * gap / per_step);
+    return k >= 1e15 ? std::uint64_t{1'000'000'000'000'000}
+                     : std::max<std::uint64_t>(1, static_cast<std::uint64_t>(k));
+}
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
 }  // namespace
 
 double packing_fraction(const Particles& p, const Box& box) {
@@ -42,6 +56,17 @@ bool CompactionStage::done(Simulation& sim) const {
     return sim.protocol().aux / sim.box().area() >= phi_target;
 }
 
+std::uint64_t CompactionStage::quiet_steps(const Simulation& sim) const {
+    // both lengths L ← L (1 + rate Δt), rate < 0: ln φ grows by −ln(1 + rate_x Δt) − ln(1 +
+    // rate_y Δt) a step, up to the rounding of the two products and of the area (a few ε)
+    const Deformation& d = sim.dynamics().deformation;
+    if (d.x.mode != AxisDrive::Mode::Rate || d.y.mode != AxisDrive::Mode::Rate) return 1;
+    const double dt = sim.dynamics().dt;
+    const double per_step = -std::log1p(d.x.rate * dt) - std::log1p(d.y.rate * dt) + 16.0 * kEps;
+    const double phi = sim.protocol().aux / sim.box().area();
+    return steps_within(std::log(phi_target / phi), per_step);
+}
+
 double CompactionStage::progress(const Simulation& sim) const {
     const auto& ps = sim.protocol();
     const double phi = ps.aux / sim.box().area();
@@ -55,6 +80,11 @@ void RelaxationStage::begin(Simulation& sim) const {
 
 bool RelaxationStage::done(Simulation& sim) const {
     return static_cast<double>(elapsed_steps(sim)) >= sim.protocol().aux;
+}
+
+std::uint64_t RelaxationStage::quiet_steps(const Simulation& sim) const {
+    const double left = sim.protocol().aux - static_cast<double>(elapsed_steps(sim));
+    return left >= 1.0 ? static_cast<std::uint64_t>(left) : 1;
 }
 
 double RelaxationStage::progress(const Simulation& sim) const {
@@ -91,6 +121,10 @@ bool PressureStage::done(Simulation& sim) const {
     return false;
 }
 
+std::uint64_t PressureStage::quiet_steps(const Simulation& sim) const {
+    return check_every - elapsed_steps(sim) % check_every;  // to the next check
+}
+
 void ShearStage::begin(Simulation& sim) const {
     Deformation d;
     d.y = AxisDrive::stress(sigma_yy, StressComponent::YY, t_p, b_ref);
@@ -100,6 +134,21 @@ void ShearStage::begin(Simulation& sim) const {
 
 bool ShearStage::done(Simulation& sim) const {
     return sim.strain() >= gamma_max;
+}
+
+std::uint64_t ShearStage::quiet_steps(const Simulation& sim) const {
+    // a step adds (xy' − xy)/L_y with xy' = xy + γ̇ L_y Δt: γ̇ Δt up to the rounding of the
+    // product, of the sum (ε |xy|, |xy| <= L_x/2 between flips), of the difference and the
+    // division, and of the accumulated strain (ε |γ|); 16 ε of each covers them all
+    const Deformation& d = sim.dynamics().deformation;
+    if (d.xy.mode != AxisDrive::Mode::Rate || !(d.xy.rate > 0.0)) return 1;
+    const auto& targets = strain_targets();
+    const std::size_t next = sim.protocol().next_event;
+    const double goal = next < targets.size() ? std::min(gamma_max, targets[next]) : gamma_max;
+    const Box& b = sim.box();
+    const double per_step = d.xy.rate * sim.dynamics().dt * (1.0 + 16.0 * kEps) +
+                            16.0 * kEps * ((b.lx + std::abs(b.xy)) / b.ly + std::abs(goal) + 1.0);
+    return steps_within(goal - sim.strain(), per_step);
 }
 
 double ShearStage::progress(const Simulation& sim) const {

@@ -20,6 +20,7 @@ struct CompactionStage final : Stage {
     std::string name() const override { return "compaction"; }
     void begin(Simulation& sim) const override;
     bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
     double progress(const Simulation& sim) const override;
 };
 
@@ -32,6 +33,7 @@ struct RelaxationStage final : Stage {
     std::string name() const override { return "relaxation"; }
     void begin(Simulation& sim) const override;
     bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
     double progress(const Simulation& sim) const override;
 };
 
@@ -53,6 +55,7 @@ struct PressureStage final : Stage {
     std::string name() const override { return "pressure"; }
     void begin(Simulation& sim) const override;
     bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
 };
 
 /// §7.5: simple shear with friction: L_x fixed, σ_yy held by stress control of L_y, tilt at a
@@ -70,6 +73,7 @@ struct ShearStage final : Stage {
     std::string name() const override { return "shear"; }
     void begin(Simulation& sim) const override;
     bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
     double progress(const Simulation& sim) const override;
     const std::vector<double>& strain_targets() const override { return snapshot_strains; }
 };

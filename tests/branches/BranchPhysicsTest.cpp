@@ -260,6 +260,51 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     EXPECT_EQ(summary.at("P_0").get<double>(), p.front());
 }
 
+// A log-spaced recorder asks for its samples only (LogSpacedRecorder::steps_to_next), so the
+// steps in between run as one: the record and the end state are those of one step at a time.
+TEST(BranchPhysics, LogSpacedRecordsInRunsOfStepsAreThoseOfOneStepAtATime) {
+    State s = crystal();
+    s.dynamics.deformation.xy = AxisDrive::with_rate(1e-2);
+    for (std::size_t i = 0; i < s.particles.size(); ++i) {
+        s.particles.vx[i] = 1e-4 * std::sin(1.0 + 3.0 * static_cast<double>(i));
+        s.particles.vy[i] = 1e-4 * std::cos(2.0 + 5.0 * static_cast<double>(i));
+    }
+    s.forces_valid = false;
+    Simulation shear(s);
+    ASSERT_TRUE(shear.run(50));
+    const State parent = shear.state();
+    for (const char* kind : {"relaxation", "creep"}) {
+        SCOPED_TRACE(kind);
+        BranchSpec spec = spec_for(kind, parent);
+        spec.params[std::string(kind) + "_time"] = 3000.5 * parent.dynamics.dt;  // 3001 steps
+        auto record = [&](std::uint64_t max_run, std::uint64_t& runs, std::string& end) {
+            Simulation sim(branch_start_state(parent, spec));
+            Protocol p;
+            p.push_back(spec.kind->stage(spec.params));
+            const std::unique_ptr<BranchRecorder> rec = spec.kind->recorder(spec.params, sim);
+            const RunOutcome o = run_protocol(p, sim, {rec.get()}, nullptr, max_run);
+            EXPECT_EQ(o.kind, RunOutcome::Kind::Finished) << o.message;
+            runs = o.runs;
+            end = state_hash(sim.state());
+            return rec->record();
+        };
+        std::uint64_t runs_a = 0, runs_b = 0;
+        std::string end_a, end_b;
+        const Record a = record(1, runs_a, end_a), b = record(0, runs_b, end_b);
+        EXPECT_EQ(runs_a, 3001u);
+        EXPECT_LE(runs_b, b.rows());  // one run to each sample (the first is the start)
+        ASSERT_GT(b.rows(), 10u);
+        ASSERT_EQ(a.rows(), b.rows());
+        ASSERT_EQ(a.columns(), b.columns());
+        for (std::size_t r = 0; r < a.rows(); ++r) {
+            EXPECT_EQ(a.step(r), b.step(r));
+            for (std::size_t c = 0; c < a.columns().size(); ++c)
+                EXPECT_EQ(a.at(r, c), b.at(r, c)) << "row " << r << " " << a.columns()[c];
+        }
+        EXPECT_EQ(end_a, end_b);
+    }
+}
+
 TEST(BranchPhysics, StreamingStartAddsTheAffineFlowOfTheStoppedShear) {
     // A parent sheared at γ̇ = 1e-2 (tilt rate γ̇ L_y, L_x fixed) while L_y shrinks: with
     // H = [[L_x, xy], [0, L_y]], L = Ḣ H⁻¹ has L_00 = 0, L_01 = ẋy/L_y, L_11 = L̇_y/L_y, and the

@@ -223,13 +223,13 @@ TEST(Pipeline, WallClockObserverFiresAfterItsIntervalOnly) {
     EXPECT_EQ(never.every(), 0u);
     Simulation sim(random_gas(10, 0.3, 1));
     WallClockObserver soon(0.05, count);
-    EXPECT_EQ(soon.every(), 1u);
+    EXPECT_EQ(soon.every(), WallClockObserver::kEvery);
     soon.on_event({Event::Kind::Every, "s"}, sim);
     EXPECT_EQ(calls, 0);
     std::this_thread::sleep_for(std::chrono::milliseconds(60));
     soon.on_event({Event::Kind::StageFinished, "s"}, sim);  // only Every events count
     EXPECT_EQ(calls, 0);
-    act = false;  // declined (the stage has just ended): asked again at the next step
+    act = false;  // declined (the stage has just ended): asked again at its next look
     soon.on_event({Event::Kind::Every, "s"}, sim);
     EXPECT_EQ(calls, 0);
     act = true;

@@ -204,6 +204,58 @@ TEST(Protocol, ResumedRunFiresOnlyWhatRemains) {
     EXPECT_TRUE(whole.state() == second.state());
 }
 
+// The run loop hands the engine runs of steps (Stage::quiet_steps, Observer::steps_to_next):
+// every event, every sampled state and the end are those of one step at a time, bit for bit.
+// Fails if a stage's bound runs past a strain target, a pressure check or the stage's end, or
+// if an observer misses a step it asked for.
+TEST(Protocol, RunsOfStepsGiveTheEventsAndStatesOfOneStepAtATime) {
+    RunConfig c = RunConfig::from_string(small_config(64, 7), "runs.toml");
+    c.shear.gamma_max = 0.02;
+    // targets close together and one a step apart from the next (γ̇ Δt = 1e-6)
+    c.snapshot_strains = {0.0, 2e-6, 3e-6, 1e-3, 1.0005e-3, 0.0101, 0.02};
+    struct Outcome {
+        std::vector<Recorder::Fired> fired;
+        std::string thermo;
+        State end;
+        std::uint64_t steps = 0, runs = 0;
+    };
+    auto run = [&](std::uint64_t max_run) {
+        Simulation sim(gas(c));
+        Recorder rec;
+        rec.period = 37;  // not a divisor of the stages' lengths or checks
+        Outcome out;
+        const RunOutcome a = run_protocol(c.preparation_protocol(), sim, {&rec}, nullptr, max_run);
+        EXPECT_EQ(a.kind, RunOutcome::Kind::Finished);
+        sim.protocol() = ProtocolState{};
+        const RunOutcome b = run_protocol(c.shear_protocol(), sim, {&rec}, nullptr, max_run);
+        EXPECT_EQ(b.kind, RunOutcome::Kind::Finished);
+        out.fired = rec.fired;
+        out.thermo = rec.thermo;
+        out.end = sim.state();
+        out.steps = sim.step_count();
+        out.runs = a.runs + b.runs;
+        return out;
+    };
+    const Outcome single = run(1), runs = run(0);
+    EXPECT_EQ(single.runs, single.steps);
+    EXPECT_LT(runs.runs * 10, runs.steps) << "the steps were not handed over in runs";
+    ASSERT_EQ(runs.fired.size(), single.fired.size());
+    for (std::size_t k = 0; k < runs.fired.size(); ++k) {
+        const Recorder::Fired &a = runs.fired[k], &b = single.fired[k];
+        SCOPED_TRACE(k);
+        EXPECT_EQ(a.e.kind, b.e.kind);
+        EXPECT_EQ(a.e.stage, b.e.stage);
+        EXPECT_EQ(a.e.index, b.e.index);
+        EXPECT_EQ(a.step, b.step);
+        EXPECT_EQ(a.strain, b.strain);
+    }
+    EXPECT_EQ(runs.thermo, single.thermo);
+    EXPECT_TRUE(runs.end == single.end);
+    int reached = 0;
+    for (const auto& f : runs.fired) reached += f.e.kind == Event::Kind::StrainReached;
+    EXPECT_EQ(reached, 7);
+}
+
 TEST(Protocol, SameSeedIsBitwiseIdenticalAndAnotherSeedDiffers) {
     auto run = [](int seed) {
         RunConfig c = RunConfig::from_string(small_config(64, seed), "det.toml");
