@@ -6,6 +6,7 @@
 
 #include "engine/Error.hpp"
 #include "engine/protocol/Protocol.hpp"
+#include "engine/protocol/Stages.hpp"
 #include "io/LammpsData.hpp"
 #include "run/RunConfig.hpp"
 #include "run/RunDirectory.hpp"
@@ -26,7 +27,15 @@ struct DriverObserver final : Observer {
     DriverObserver(const ReplayTarget& t, std::uint64_t k_,
                    const std::function<void(Simulation&)>& f, std::atomic<bool>& s)
         : target(t), k(k_), every_k(f), stop(s) {}
-    std::uint64_t every() const override { return 1; }
+    // the first step that may reach the target, or the next callback
+    std::uint64_t steps_to_next(const Simulation& sim) const override {
+        const std::uint64_t step = sim.step_count();
+        std::uint64_t n = max_steps_per_run(sim.size());
+        if (target.step) n = std::min(n, *target.step > step ? *target.step - step : 1);
+        if (target.strain) n = std::min(n, steps_below_strain(sim, *target.strain));
+        if (every_k) n = std::min(n, k - step % k);
+        return n;
+    }
     void on_event(const Event& e, Simulation& sim) override {
         if (e.kind != Event::Kind::Every) return;
         if (every_k && sim.step_count() % k == 0) every_k(sim);

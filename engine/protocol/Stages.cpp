@@ -137,16 +137,20 @@ bool ShearStage::done(Simulation& sim) const {
 }
 
 std::uint64_t ShearStage::quiet_steps(const Simulation& sim) const {
+    const auto& targets = strain_targets();
+    const std::size_t next = sim.protocol().next_event;
+    return steps_below_strain(
+        sim, next < targets.size() ? std::min(gamma_max, targets[next]) : gamma_max);
+}
+
+std::uint64_t steps_below_strain(const Simulation& sim, double goal) {
     // a step adds (xy' − xy)/L_y with xy' = xy + γ̇ L_y Δt: γ̇ Δt up to the rounding of the
     // product, of the sum (ε |xy|, |xy| <= L_x/2 between flips), of the difference and the
     // division, and of the accumulated strain (ε |γ|); 16 ε of each covers them all
-    const Deformation& d = sim.dynamics().deformation;
-    if (d.xy.mode != AxisDrive::Mode::Rate || !(d.xy.rate > 0.0)) return 1;
-    const auto& targets = strain_targets();
-    const std::size_t next = sim.protocol().next_event;
-    const double goal = next < targets.size() ? std::min(gamma_max, targets[next]) : gamma_max;
+    const AxisDrive& xy = sim.dynamics().deformation.xy;
+    if (xy.mode != AxisDrive::Mode::Rate || !(xy.rate > 0.0)) return 1;
     const Box& b = sim.box();
-    const double per_step = d.xy.rate * sim.dynamics().dt * (1.0 + 16.0 * kEps) +
+    const double per_step = xy.rate * sim.dynamics().dt * (1.0 + 16.0 * kEps) +
                             16.0 * kEps * ((b.lx + std::abs(b.xy)) / b.ly + std::abs(goal) + 1.0);
     return steps_within(goal - sim.strain(), per_step);
 }

@@ -78,6 +78,11 @@ struct ShearStage final : Stage {
     const std::vector<double>& strain_targets() const override { return snapshot_strains; }
 };
 
+/// Steps that leave the accumulated strain below `goal` after each of them, for sure, under a
+/// tilt driven at a constant rate γ̇ > 0 (half of what γ̇ Δt and the rounding allow); 1 for any
+/// other tilt drive. A run loop's bound (Stage::quiet_steps).
+std::uint64_t steps_below_strain(const Simulation& sim, double goal);
+
 /// 0 and `n_log` values log-spaced from `lo` to `hi` (the default: 0, 1e-4 … 0.3, 19 strains).
 std::vector<double> default_snapshot_strains(std::size_t n_log = 18, double lo = 1e-4,
                                              double hi = kPaperGammaMax);
