@@ -12,6 +12,7 @@
 #include "analysis/Oscillation.hpp"
 #include "analysis/RelaxationFit.hpp"
 #include "branches/BranchRunner.hpp"
+#include "engine/Error.hpp"
 #include "engine/Packing.hpp"
 #include "kinds/KindRegistry.hpp"
 #include "kinds/Oscillation.hpp"
@@ -202,8 +203,10 @@ TEST(BranchPhysics, RecordedStrainIsTheImposedSine) {
     }
 }
 
-TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
-    // A parent in mid-shear: tilt driven at a constant rate, grains moving.
+namespace {
+/// A parent in mid-shear: the crystal's tilt driven at a constant rate for 50 steps, grains
+/// moving.
+State mid_shear_parent() {
     State s = crystal();
     s.dynamics.deformation.xy = AxisDrive::with_rate(1e-2);
     for (std::size_t i = 0; i < s.particles.size(); ++i) {  // the crystal alone stays at rest
@@ -212,8 +215,13 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
     }
     s.forces_valid = false;
     Simulation shear(s);
-    ASSERT_TRUE(shear.run(50));
-    const State parent = shear.state();
+    if (!shear.run(50)) throw Error("mid_shear_parent: the shear blew up");
+    return shear.state();
+}
+}  // namespace
+
+TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
+    const State parent = mid_shear_parent();
     double v2 = 0;
     for (std::size_t i = 0; i < parent.particles.size(); ++i)
         v2 += parent.particles.vx[i] * parent.particles.vx[i] +
@@ -263,16 +271,7 @@ TEST(BranchPhysics, RelaxationKeepsTheBoxFrozenAndContinuesTheDynamics) {
 // A log-spaced recorder asks for its samples only (LogSpacedRecorder::steps_to_next), so the
 // steps in between run as one: the record and the end state are those of one step at a time.
 TEST(BranchPhysics, LogSpacedRecordsInRunsOfStepsAreThoseOfOneStepAtATime) {
-    State s = crystal();
-    s.dynamics.deformation.xy = AxisDrive::with_rate(1e-2);
-    for (std::size_t i = 0; i < s.particles.size(); ++i) {
-        s.particles.vx[i] = 1e-4 * std::sin(1.0 + 3.0 * static_cast<double>(i));
-        s.particles.vy[i] = 1e-4 * std::cos(2.0 + 5.0 * static_cast<double>(i));
-    }
-    s.forces_valid = false;
-    Simulation shear(s);
-    ASSERT_TRUE(shear.run(50));
-    const State parent = shear.state();
+    const State parent = mid_shear_parent();
     for (const char* kind : {"relaxation", "creep"}) {
         SCOPED_TRACE(kind);
         BranchSpec spec = spec_for(kind, parent);
