@@ -159,16 +159,18 @@ Measurement measure(const gf::State& start, std::uint64_t steps, int threads, do
     return m;
 }
 
-/// A against B on one thread, in alternating chunks of 1% of `steps` (so that a shared machine's
-/// slow and fast phases fall on both alike): the rates of each and whether the states agree.
+/// A against B on `threads` threads, in alternating chunks of 1% of `steps` (so that a shared
+/// machine's slow and fast phases fall on both alike): the rates of each and whether the states
+/// agree. With `b_single_steps` B runs each chunk one step per run() (as a loop handing the
+/// engine one step at a time), A as one run.
 struct Versus {
     double rate_a = 0.0, rate_b = 0.0;
     std::uint64_t rebuilds_a = 0, rebuilds_b = 0;
     bool identical = false;
 };
 Versus versus(const gf::State& start, std::uint64_t steps, const gf::SimulationOptions& a,
-              const gf::SimulationOptions& b) {
-    omp_set_num_threads(1);
+              const gf::SimulationOptions& b, int threads, bool b_single_steps) {
+    omp_set_num_threads(threads);
     gf::Simulation sa(start, a), sb(start, b);
     const std::uint64_t ba = sa.neighbor_builds(), bb = sb.neighbor_builds();
     const std::uint64_t chunk = std::max<std::uint64_t>(1, steps / 100);
@@ -179,7 +181,10 @@ Versus versus(const gf::State& start, std::uint64_t steps, const gf::SimulationO
         check(sa.run(k), "shear A");
         ta += seconds_since(t0);
         t0 = Clock::now();
-        check(sb.run(k), "shear B");
+        if (b_single_steps)
+            for (std::uint64_t u = 0; u < k; ++u) check(sb.step(), "shear B");
+        else
+            check(sb.run(k), "shear B");
         tb += seconds_since(t0);
         done += k;
     }
@@ -233,12 +238,18 @@ int main(int argc, char** argv) {
                    "alternating chunks: the robust A/B ratio on a shared machine")
         ->check(CLI::IsMember({"auto", "sse2", "avx2", "avx512vl"}));
     app.add_option("--versus-skin", versus_skin, "B's skin for --versus-* (0: A's)");
+    bool versus_single = false;
+    app.add_flag("--versus-single-steps", versus_single,
+                 "also run B, the same simulation stepped one step per run(), beside A");
+    int versus_threads = 1;
+    app.add_option("--versus-threads", versus_threads, "threads of A and B in --versus-*")
+        ->check(CLI::Range(1, 1024));
     CLI11_PARSE(app, argc, argv);
     const auto lane_width = [](const std::string& l) { return gf::parse_lanes(l, "--lanes"); };
     gf::SimulationOptions options;
     options.skin = skin;
     options.lanes = lane_width(lanes);
-    const bool ab = !versus_lanes.empty() || versus_skin > 0.0;
+    const bool ab = !versus_lanes.empty() || versus_skin > 0.0 || versus_single;
     gf::SimulationOptions options_b = options;
     if (!versus_lanes.empty()) options_b.lanes = lane_width(versus_lanes);
     if (versus_skin > 0.0) options_b.skin = versus_skin;
@@ -310,13 +321,15 @@ int main(int argc, char** argv) {
                       static_cast<std::uint64_t>(2e7 / static_cast<double>(n)), 200, 20000);
         const std::string load = read_first_line("/proc/loadavg");
         if (ab) {
-            const Versus v = versus(start, steps, options, options_b);
+            const Versus v =
+                versus(start, steps, options, options_b, versus_threads, versus_single);
             std::printf(
-                "%9zu %7llu  A %s skin %.3g: %.4g (rebuilds %llu)  B %s skin %.3g: %.4g "
-                "(rebuilds %llu)  B/A %.3f  identical %s\n",
-                n, static_cast<unsigned long long>(steps), lanes.c_str(), options.skin, v.rate_a,
-                static_cast<unsigned long long>(v.rebuilds_a),
-                (versus_lanes.empty() ? lanes : versus_lanes).c_str(), options_b.skin, v.rate_b,
+                "%9zu %7llu  %d thread(s)  A %s skin %.3g: %.4g (rebuilds %llu)  B %s skin "
+                "%.3g%s: %.4g (rebuilds %llu)  B/A %.3f  identical %s\n",
+                n, static_cast<unsigned long long>(steps), versus_threads, lanes.c_str(),
+                options.skin, v.rate_a, static_cast<unsigned long long>(v.rebuilds_a),
+                (versus_lanes.empty() ? lanes : versus_lanes).c_str(), options_b.skin,
+                versus_single ? " single steps" : "", v.rate_b,
                 static_cast<unsigned long long>(v.rebuilds_b), v.rate_b / v.rate_a,
                 v.identical ? "yes" : "NO");
             report["results"].push_back({{"n", n},
@@ -326,9 +339,11 @@ int main(int argc, char** argv) {
                                            {"skin", options.skin},
                                            {"particle_steps_per_second", v.rate_a},
                                            {"neighbor_rebuilds", v.rebuilds_a}}},
+                                         {"threads", versus_threads},
                                          {"b",
                                           {{"lanes", versus_lanes.empty() ? lanes : versus_lanes},
                                            {"skin", options_b.skin},
+                                           {"single_steps", versus_single},
                                            {"particle_steps_per_second", v.rate_b},
                                            {"neighbor_rebuilds", v.rebuilds_b}}},
                                          {"b_over_a", v.rate_b / v.rate_a},
