@@ -294,6 +294,7 @@ int main(int argc, char** argv) {
                 "phi", "Z", "P", "1 thread", "rebuilds", "all threads", "rebuilds", "speedup",
                 "identical");
 
+    bool disagreed = false;  // some final states that must be equal were not: exit 1
     for (const std::size_t n : sizes) {
         // Small systems prepare faster on one thread (fork/join overhead per step dominates,
         // badly so on a shared machine); the result does not depend on the thread count.
@@ -349,7 +350,10 @@ int main(int argc, char** argv) {
                                          {"b_over_a", v.rate_b / v.rate_a},
                                          {"loadavg_before_runs", load},
                                          {"bitwise_identical", v.identical}});
-            if (!v.identical) std::cerr << "grainfork_bench: N=" << n << ": A and B disagree!\n";
+            if (!v.identical) {
+                std::cerr << "grainfork_bench: N=" << n << ": A and B disagree!\n";
+                disagreed = true;
+            }
             continue;
         }
         const Measurement par = measure(start, steps, all, max_seconds, options);
@@ -386,7 +390,10 @@ int main(int argc, char** argv) {
                                      {"speedup", par.rate / one.rate},
                                      {"loadavg_before_runs", load},
                                      {"bitwise_identical_across_threads", identical}});
-        if (!identical) std::cerr << "grainfork_bench: N=" << n << ": thread counts disagree!\n";
+        if (!identical) {
+            std::cerr << "grainfork_bench: N=" << n << ": thread counts disagree!\n";
+            disagreed = true;
+        }
     }
     report["machine"]["loadavg_at_end"] = read_first_line("/proc/loadavg");
     const double load1 = std::atof(read_first_line("/proc/loadavg").c_str());
@@ -403,5 +410,5 @@ int main(int argc, char** argv) {
             return 2;
         }
     }
-    return 0;
+    return disagreed ? 1 : 0;
 }

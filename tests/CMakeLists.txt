@@ -42,3 +42,14 @@ if(GRAINFORK_CLI)  # tests through the grainfork executable
   add_subdirectory(lammps)
 endif()
 add_subdirectory(campaign)
+
+# The engine benchmark still runs and its final states still agree (it exits 1 if not): A/B of
+# one run against single steps, and 1 against 2 threads, on a tiny packing (not a timing).
+if(GRAINFORK_BENCH)
+  add_test(NAME bench.engine_smoke COMMAND grainfork_bench --sizes 300 --steps 60 --warmup 20
+           --versus-single-steps --versus-threads 2)
+  add_test(NAME bench.engine_threads_smoke COMMAND grainfork_bench --sizes 300 --steps 60
+           --warmup 20 --threads 2)
+  set_tests_properties(bench.engine_smoke bench.engine_threads_smoke PROPERTIES
+                       LABELS "bench" TIMEOUT 120 PROCESSORS 2)
+endif()
