@@ -44,26 +44,6 @@ State BranchKind::start_state(State parent, const ParamValues& p) const {
     return parent;
 }
 
-namespace {
-std::uint64_t elapsed(const Simulation& sim) {
-    return sim.step_count() - sim.protocol().stage_start_step;
-}
-}  // namespace
-
-bool FixedStepsStage::done(Simulation& sim) const {
-    return static_cast<double>(elapsed(sim)) >= sim.protocol().aux;
-}
-
-std::uint64_t FixedStepsStage::quiet_steps(const Simulation& sim) const {
-    const double left = sim.protocol().aux - static_cast<double>(elapsed(sim));
-    return left >= 1.0 ? static_cast<std::uint64_t>(left) : 1;
-}
-
-double FixedStepsStage::progress(const Simulation& sim) const {
-    const double n = sim.protocol().aux;
-    return n > 0 ? static_cast<double>(elapsed(sim)) / n : 1.0;
-}
-
 LogSpacedRecorder::LogSpacedRecorder(std::vector<std::string> columns, std::uint64_t n,
                                      std::uint64_t samples)
     : BranchRecorder(std::move(columns)), steps_(log_spaced_steps(n, samples)) {}

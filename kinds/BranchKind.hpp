@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/protocol/Protocol.hpp"
+#include "engine/protocol/Stages.hpp"
 #include "kinds/KindParam.hpp"
 #include "kinds/Record.hpp"
 
@@ -154,14 +155,6 @@ class BranchKind {
                               const RunContext& run) const = 0;
     /// The cells of a branch that cannot be used: numbers NaN, statuses no_fit with `reason`.
     virtual KindCells no_result(const std::string& reason) const = 0;
-};
-
-/// A stage that runs the whole steps it fixes when it starts (kept in ProtocolState::aux).
-class FixedStepsStage : public Stage {
-  public:
-    bool done(Simulation& sim) const override;
-    std::uint64_t quiet_steps(const Simulation& sim) const override;
-    double progress(const Simulation& sim) const override;
 };
 
 /// A BranchRecorder of log-spaced states: the stage start (step 0) and the log_spaced_steps(n,

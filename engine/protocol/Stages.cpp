@@ -73,23 +73,23 @@ double CompactionStage::progress(const Simulation& sim) const {
     return std::min(1.0, std::log(phi) / std::log(phi_target));  // crude: phi grows from < 1
 }
 
-void RelaxationStage::begin(Simulation& sim) const {
-    sim.set_dynamics(with(sim, law, kinematics, dt, Deformation{}));
-    sim.protocol().aux = std::ceil(duration / dt);
-}
-
-bool RelaxationStage::done(Simulation& sim) const {
+bool FixedStepsStage::done(Simulation& sim) const {
     return static_cast<double>(elapsed_steps(sim)) >= sim.protocol().aux;
 }
 
-std::uint64_t RelaxationStage::quiet_steps(const Simulation& sim) const {
+std::uint64_t FixedStepsStage::quiet_steps(const Simulation& sim) const {
     const double left = sim.protocol().aux - static_cast<double>(elapsed_steps(sim));
     return left >= 1.0 ? static_cast<std::uint64_t>(left) : 1;
 }
 
-double RelaxationStage::progress(const Simulation& sim) const {
+double FixedStepsStage::progress(const Simulation& sim) const {
     const double n = sim.protocol().aux;
     return n > 0 ? static_cast<double>(elapsed_steps(sim)) / n : 1.0;
+}
+
+void RelaxationStage::begin(Simulation& sim) const {
+    sim.set_dynamics(with(sim, law, kinematics, dt, Deformation{}));
+    sim.protocol().aux = std::ceil(duration / dt);
 }
 
 void PressureStage::begin(Simulation& sim) const {

@@ -24,17 +24,23 @@ struct CompactionStage final : Stage {
     double progress(const Simulation& sim) const override;
 };
 
+/// A stage that runs the whole steps it fixes when it starts (its begin() stores their count in
+/// ProtocolState::aux): done once that many have run since the stage's start.
+class FixedStepsStage : public Stage {
+  public:
+    bool done(Simulation& sim) const override;
+    std::uint64_t quiet_steps(const Simulation& sim) const override;
+    double progress(const Simulation& sim) const override;
+};
+
 /// §7.3: constant volume for a fixed duration (rounded up to whole steps).
-struct RelaxationStage final : Stage {
+struct RelaxationStage final : FixedStepsStage {
     ContactLawSpec law;
     Kinematics kinematics = Kinematics::Lammps;
     double dt = kPaperPreparationDt;
     double duration = 7e4;
     std::string name() const override { return "relaxation"; }
     void begin(Simulation& sim) const override;
-    bool done(Simulation& sim) const override;
-    std::uint64_t quiet_steps(const Simulation& sim) const override;
-    double progress(const Simulation& sim) const override;
 };
 
 /// §7.4: both axes stress-controlled (coupled, on P) until, at a check, |P − P_t| <= tol·P_t
